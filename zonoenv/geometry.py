@@ -1,0 +1,131 @@
+"""Shapely helpers: validation, boxes, zonotopes as polygons, convex pieces.
+
+Coordinates are metres. Boxes are ``(xmin, xmax, ymin, ymax)`` throughout the
+project (the scenario file's order), which is *not* shapely's
+``box(xmin, ymin, xmax, ymax)`` order: always go through :func:`box_polygon`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+from shapely.geometry import MultiPolygon, Polygon
+from shapely.geometry.base import BaseGeometry
+
+Box = tuple[float, float, float, float]  # (xmin, xmax, ymin, ymax) [m]
+
+
+def box_polygon(box: Sequence[float]) -> Polygon:
+    """The polygon of a box ``(xmin, xmax, ymin, ymax)``."""
+    xmin, xmax, ymin, ymax = (float(b) for b in box)
+    return shapely.box(xmin, ymin, xmax, ymax)
+
+
+def polygon_problem(vertices: ArrayLike) -> str | None:
+    """Why a vertex list is not a usable simple polygon, or ``None`` if it is.
+
+    Args:
+        vertices: ``(n, 2)`` vertices in order, not closed (first != last).
+    """
+    pts = np.asarray(vertices, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        return "must be a list of [x, y] pairs"
+    if len(pts) < 3:
+        return "needs at least 3 vertices"
+    if not np.all(np.isfinite(pts)):
+        return "vertices must be finite numbers"
+    centred = pts - pts.mean(axis=0)
+    if np.linalg.matrix_rank(centred, tol=1e-9) < 2:
+        return "is degenerate (all vertices on one line)"
+    ring = shapely.LinearRing(pts)
+    if not ring.is_simple:
+        return "is self-intersecting"
+    poly = Polygon(pts)
+    if not poly.is_valid or poly.area <= 1e-12:
+        return "is degenerate (zero area or repeated vertices)"
+    return None
+
+
+def zonotope_polygon(center: ArrayLike, generators: ArrayLike) -> Polygon:
+    """The 2-D zonotope ``{c + G xi : ||xi||_inf <= 1}`` as a convex polygon.
+
+    Args:
+        center: ``(2,)`` centre ``c`` [m].
+        generators: ``(2, k)`` generator matrix ``G`` (one generator per column).
+
+    Returns:
+        The zonotope, a centrally symmetric convex polygon with up to ``2k`` vertices.
+    """
+    c = np.asarray(center, dtype=np.float64).reshape(2)
+    g = np.asarray(generators, dtype=np.float64).reshape(2, -1)
+    # Orient every generator into the upper half plane and sort by angle: the
+    # boundary walks the generators once forward and once backward.
+    g = np.where((g[1] < 0) | ((g[1] == 0) & (g[0] < 0)), -g, g)
+    g = g[:, np.argsort(np.arctan2(g[1], g[0]))]
+    start = c - g.sum(axis=1)
+    steps = np.concatenate([2.0 * g, -2.0 * g], axis=1).T
+    verts = start + np.cumsum(np.vstack([np.zeros((1, 2)), steps[:-1]]), axis=0)
+    return shapely.convex_hull(shapely.MultiPoint(verts))
+
+
+def convex_pieces(geom: BaseGeometry) -> list[NDArray[np.float64]]:
+    """Split a (possibly concave, possibly multi-part) polygon into convex pieces.
+
+    pymunk's ``Poly`` takes the convex hull of what it is given, so concave
+    obstacles must be split first. Convex inputs come back whole.
+
+    Returns:
+        A list of ``(k, 2)`` vertex arrays, each a convex polygon (counter-clockwise).
+    """
+    polys = list(geom.geoms) if isinstance(geom, MultiPolygon) else [geom]
+    out: list[NDArray[np.float64]] = []
+    for poly in polys:
+        if poly.is_empty:
+            continue
+        hull = poly.convex_hull
+        if abs(hull.area - poly.area) <= 1e-9 * max(1.0, poly.area):
+            out.append(_ccw_coords(shapely.simplify(hull, 0.0)))
+            continue
+        tris = shapely.constrained_delaunay_triangles(poly)
+        for tri in tris.geoms:
+            if tri.area > 1e-12:
+                out.append(_ccw_coords(tri))
+    return out
+
+
+def _ccw_coords(poly: Polygon) -> NDArray[np.float64]:
+    poly = shapely.geometry.polygon.orient(poly, sign=1.0)
+    return np.asarray(poly.exterior.coords, dtype=np.float64)[:-1]
+
+
+def free_space(workspace: Polygon, obstacles: BaseGeometry, margin: float) -> BaseGeometry:
+    """The set of disk centres of radius ``margin`` that touch neither obstacles nor the boundary.
+
+    Args:
+        workspace: the workspace polygon.
+        obstacles: the union of the obstacles.
+        margin: clearance [m] (the robot radius, possibly plus a safety margin).
+    """
+    inner = workspace.buffer(-margin, join_style="mitre") if margin > 0 else workspace
+    if obstacles.is_empty:
+        return inner
+    return inner.difference(obstacles.buffer(margin, quad_segs=16))
+
+
+def polygon_edges(geom: BaseGeometry) -> NDArray[np.float64]:
+    """All boundary edges of a polygonal geometry, for ray casting.
+
+    Returns:
+        ``(e, 2, 2)`` array of segments ``[[x0, y0], [x1, y1]]``.
+    """
+    rings = shapely.get_rings(shapely.get_parts(geom))
+    segs = []
+    for ring in rings:
+        c = np.asarray(ring.coords, dtype=np.float64)
+        segs.append(np.stack([c[:-1], c[1:]], axis=1))
+    if not segs:
+        return np.zeros((0, 2, 2))
+    return np.concatenate(segs, axis=0)

@@ -1,0 +1,237 @@
+"""Scenario generators: parametric families and random layouts.
+
+Both return ordinary validated :class:`~zonoenv.scenario.Scenario` objects and
+are loadable by name: ``load("circle_swap", n=4)``, ``load("random:n_robots=10,seed=3")``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from zonoenv.scenario import AbstractionParams, Region, RobotDefaults, RobotSpec, Scenario
+
+_DEFAULTS = RobotDefaults(radius=0.1, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))
+
+
+def circle_swap(
+    n: int = 8,
+    radius: float = 4.0,
+    goal_size: float = 0.6,
+    sensing_radius: float = 1.5,
+    max_time: float = 90.0,
+) -> Scenario:
+    """``n`` robots evenly spaced on a circle, each to the antipode, no obstacles.
+
+    Every route passes the centre, so this is the densest conflict there is.
+
+    Args:
+        n: number of robots (``>= 2``).
+        radius: circle radius [m]; the workspace is a square with 1.5 m of margin.
+        goal_size: side of each square goal region [m].
+        sensing_radius: R [m].
+        max_time: episode limit [s].
+    """
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        raise ValueError(f"circle_swap: n must be an integer >= 2, got {n!r}")
+    if not radius > 0 or not goal_size > 0:
+        raise ValueError(
+            f"circle_swap: radius and goal_size must be positive, got {radius}, {goal_size}"
+        )
+    half = radius + 1.5
+    c = half
+    angles = 2.0 * math.pi * np.arange(n) / n
+    robots = []
+    for a in angles:
+        sx, sy = c + radius * math.cos(a), c + radius * math.sin(a)
+        gx, gy = c - radius * math.cos(a), c - radius * math.sin(a)
+        h = goal_size / 2
+        robots.append(
+            RobotSpec(
+                start=(round(sx, 6), round(sy, 6), round(math.atan2(c - sy, c - sx), 6)),
+                goal=Region.box(
+                    round(gx - h, 6), round(gx + h, 6), round(gy - h, 6), round(gy + h, 6)
+                ),
+                **_robot_kw(),
+            )
+        )
+    return Scenario(
+        name=f"circle_swap_{n}",
+        description=f"{n} robots on a circle of radius {radius} m swap to the antipodes.",
+        tau=0.3,
+        max_time=float(max_time),
+        sensing_radius=float(sensing_radius),
+        bounds=((0.0, 2 * half), (0.0, 2 * half)),
+        robots=tuple(robots),
+        robot_defaults=_DEFAULTS,
+        abstraction=AbstractionParams(zonotopes=max(9, round((2 * half) ** 2 / 2.5))),
+    )
+
+
+def _robot_kw() -> dict:
+    return {
+        "radius": _DEFAULTS.radius,
+        "v_range": _DEFAULTS.v_range,
+        "omega_range": _DEFAULTS.omega_range,
+    }
+
+
+def random_scenario(
+    n_robots: int = 10,
+    n_obstacles: int = 8,
+    size: float | None = None,
+    seed: int = 0,
+    clearance: float = 0.45,
+    goal_size: float = 0.8,
+) -> Scenario:
+    """A random, always valid layout: boxes, triangles and L-shaped (concave) obstacles.
+
+    Starts and goals are drawn in one connected component of the free space
+    at ``clearance`` from obstacles and walls (enough for the abstraction
+    controller's grown obstacles), starts at least 1 m apart, goals disjoint
+    from each other and from every start.
+
+    Args:
+        n_robots: number of robots (``>= 1``).
+        n_obstacles: number of obstacles (``>= 0``).
+        size: side of the square workspace [m]; default ``max(10, 4 sqrt(n_robots))``.
+        seed: random seed; the same arguments always give the same scenario.
+        clearance: [m] distance kept between starts/goals and obstacles or walls.
+        goal_size: side of the square goal regions [m].
+
+    Raises:
+        ValueError: for bad arguments, or if the robots cannot be placed
+            (too many for the size); the message says which.
+    """
+    if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
+        raise ValueError(f"random_scenario: n_robots must be an integer >= 1, got {n_robots!r}")
+    if isinstance(n_obstacles, bool) or not isinstance(n_obstacles, int) or n_obstacles < 0:
+        raise ValueError(
+            f"random_scenario: n_obstacles must be an integer >= 0, got {n_obstacles!r}"
+        )
+    size = float(size) if size is not None else round(max(10.0, 4.0 * math.sqrt(n_robots)), 1)
+    if not size >= 4.0:
+        raise ValueError(f"random_scenario: size must be >= 4 m, got {size}")
+    rng = np.random.default_rng(seed)
+    workspace = shapely.box(0.0, 0.0, size, size)
+    for _ in range(50):
+        obstacles = _random_obstacles(rng, n_obstacles, size)
+        union = shapely.union_all([o.polygon for o in obstacles]) if obstacles else None
+        free = workspace.buffer(-clearance, join_style="mitre")
+        if union is not None:
+            free = free.difference(union.buffer(clearance))
+        parts = sorted(shapely.get_parts(free), key=lambda g: -g.area)
+        if parts and parts[0].area >= 0.5 * size * size:
+            comp = parts[0]
+            robots = _place_robots(rng, comp, n_robots, size, goal_size)
+            if robots is not None:
+                break
+    else:
+        raise ValueError(
+            f"random_scenario: could not place {n_robots} robots among {n_obstacles} obstacles "
+            f"in a {size} m workspace (seed {seed}); use a larger size or fewer robots"
+        )
+    return Scenario(
+        name=f"random_{n_robots}r_{n_obstacles}o_{size:g}m_s{seed}",
+        description=f"random_scenario(n_robots={n_robots}, n_obstacles={n_obstacles}, "
+        f"size={size:g}, seed={seed})",
+        tau=0.3,
+        max_time=float(round(max(60.0, 6.0 * size), 1)),
+        sensing_radius=1.5,
+        bounds=((0.0, size), (0.0, size)),
+        obstacles=tuple(obstacles),
+        robots=tuple(robots),
+        robot_defaults=_DEFAULTS,
+        abstraction=AbstractionParams(zonotopes=max(9, round(size * size / 2.5))),
+    )
+
+
+def _r(x: float) -> float:
+    return float(round(x, 4))
+
+
+def _random_obstacles(rng: np.random.Generator, n: int, size: float) -> list[Region]:
+    out: list[Region] = []
+    smax = max(0.6, 0.15 * size)
+    while len(out) < n:
+        kind = rng.choice(["box", "box", "box", "triangle", "ell"])
+        w, h = rng.uniform(0.4, smax, size=2)
+        x0 = rng.uniform(0.0, size - w)
+        y0 = rng.uniform(0.0, size - h)
+        if kind == "box":
+            out.append(Region.box(_r(x0), _r(x0 + w), _r(y0), _r(y0 + h)))
+        elif kind == "triangle":
+            pts = [(x0, y0), (x0 + w, y0), (x0 + rng.uniform(0, w), y0 + h)]
+            out.append(Region.from_polygon([(_r(a), _r(b)) for a, b in pts]))
+        else:
+            t = min(w, h) * rng.uniform(0.3, 0.5)
+            pts = [
+                (x0, y0),
+                (x0 + w, y0),
+                (x0 + w, y0 + t),
+                (x0 + t, y0 + t),
+                (x0 + t, y0 + h),
+                (x0, y0 + h),
+            ]
+            out.append(Region.from_polygon([(_r(a), _r(b)) for a, b in pts]))
+    return out
+
+
+def _place_robots(
+    rng: np.random.Generator, comp: Polygon, n: int, size: float, goal_size: float
+) -> list[RobotSpec] | None:
+    h = goal_size / 2
+    goal_area = comp.buffer(-h, join_style="mitre")
+    if goal_area.is_empty:
+        return None
+    starts: list[tuple[float, float]] = []
+    goals: list[tuple[float, float]] = []
+    min_travel = min(size / 3.0, 4.0)
+    for _ in range(n):
+        placed = False
+        for _attempt in range(20):
+            cand = rng.uniform(0.0, size, size=(256, 2))
+            ok = shapely.contains_xy(comp, cand[:, 0], cand[:, 1])
+            cand = cand[ok]
+            if starts:
+                s = np.asarray(starts)
+                ok = np.min(np.linalg.norm(cand[:, None] - s[None], axis=2), axis=1) >= 1.0
+                cand = cand[ok]
+            if goals:
+                g = np.asarray(goals)
+                ok = np.all(np.max(np.abs(cand[:, None] - g[None]), axis=2) > h + 0.3, axis=1)
+                cand = cand[ok]
+            if len(cand) == 0:
+                continue
+            start = cand[0]
+            gc = rng.uniform(0.0, size, size=(512, 2))
+            ok = shapely.contains_xy(goal_area, gc[:, 0], gc[:, 1])
+            ok &= np.linalg.norm(gc - start, axis=1) >= min_travel
+            pts = np.asarray([*starts, start])
+            ok &= np.all(np.max(np.abs(gc[:, None] - pts[None]), axis=2) > h + 0.3, axis=1)
+            if goals:
+                g = np.asarray(goals)
+                ok &= np.all(
+                    np.max(np.abs(gc[:, None] - g[None]), axis=2) > goal_size + 0.1, axis=1
+                )
+            gc = gc[ok]
+            if len(gc) == 0:
+                continue
+            starts.append((float(start[0]), float(start[1])))
+            goals.append((float(gc[0, 0]), float(gc[0, 1])))
+            placed = True
+            break
+        if not placed:
+            return None
+    thetas = rng.uniform(-math.pi, math.pi, size=n)
+    return [
+        RobotSpec(
+            start=(_r(sx), _r(sy), _r(th)),
+            goal=Region.box(_r(gx - h), _r(gx + h), _r(gy - h), _r(gy + h)),
+            **_robot_kw(),
+        )
+        for (sx, sy), (gx, gy), th in zip(starts, goals, thetas, strict=True)
+    ]
