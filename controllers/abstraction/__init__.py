@@ -1,1 +1,34 @@
-"""(filled in by its issue)"""
+"""The paper's offline half: grid, posts, synthesis, controller; covering, graph, planner.
+
+Reading order, as in SCOTS: :mod:`grid` (UniformGrid) -> :mod:`posts`
+(the unicycle's offset boxes and growth bound) -> :mod:`synthesis`
+(reach-avoid value function) -> :mod:`controller` (StaticController with
+``get_control`` / ``peek_control``) -> :mod:`store` (files and cache).
+"""
+
+from __future__ import annotations
+
+from controllers.abstraction.controller import StaticController
+from controllers.abstraction.grid import UniformGrid, input_grid, state_grid
+from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
+from controllers.abstraction.problem import Problem, load_problem, problem_from_dict, synthesize
+from controllers.abstraction.store import ControllerCache, load, save
+from controllers.abstraction.synthesis import ReachAvoidResult, solve_reach_avoid
+
+__all__ = [
+    "ControllerCache",
+    "Problem",
+    "ReachAvoidResult",
+    "StaticController",
+    "UnicyclePosts",
+    "UniformGrid",
+    "input_grid",
+    "load",
+    "load_problem",
+    "problem_from_dict",
+    "save",
+    "solve_reach_avoid",
+    "state_grid",
+    "synthesize",
+    "unicycle_posts",
+]

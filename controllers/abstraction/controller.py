@@ -1,0 +1,214 @@
+"""The refined controller ``C(x) = C_a(F(x))`` of a value function.
+
+Only the value function is stored. At run time the quantisation map ``F``
+takes a concrete state to the cell that contains it (its nearest grid point;
+the cell radius ``eta/2`` is within the precision of Lemma 2), and ``C_a``
+picks, among the inputs allowed there, one whose post has the smallest
+worst-case value. Ties are broken by the smallest sum of values over the post
+(the post that lies deepest inside the lower levels), then by input index,
+so the choice is deterministic. The chosen input of each visited cell is
+cached.
+
+Soundness: the post of a cell contains the flow of every state of the cell
+(growth bound), and the chosen post's worst value is ``V(cell) - 1``, so from
+any state of a winning cell the value drops by at least one per step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.abstraction.posts import UnicyclePosts
+from controllers.errors import NotWinningError
+
+_BIG = np.int32(2**30)
+
+
+@dataclass(eq=False)
+class StaticController:
+    """A reach-avoid controller on a uniform grid.
+
+    Attributes:
+        posts: the abstraction (grid, inputs, offset boxes).
+        value_tyx: ``(n_theta, n_y, n_x)`` int32 value function, -1 where losing.
+        meta: free-form description (what produced it; saved with the file).
+    """
+
+    posts: UnicyclePosts
+    value_tyx: NDArray[np.int32]
+    meta: dict = field(default_factory=dict)
+    _cache: dict[int, int] = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        nx, ny, nt = self.posts.grid.shape
+        if self.value_tyx.shape != (nt, ny, nx):
+            raise ValueError(
+                f"StaticController: value_tyx must have shape {(nt, ny, nx)}, "
+                f"got {self.value_tyx.shape}"
+            )
+        self.value_tyx = np.ascontiguousarray(self.value_tyx, dtype=np.int32)
+        lo, hi = self.posts.lo, self.posts.hi
+        self._pad = pad = int(max(np.abs(lo[..., :2]).max(), np.abs(hi[..., :2]).max())) + 1
+        vinf = np.where(self.value_tyx < 0, _BIG, self.value_tyx).astype(np.int32)
+        self._vpad = np.pad(vinf, ((0, 0), (pad, pad), (pad, pad)), constant_values=_BIG)
+        self._vflat = self._vpad.ravel()
+        self._offsets_cache: dict[int, tuple[NDArray[np.int64], NDArray[np.bool_]]] = {}
+        ext = hi - lo
+        self._m = tuple(int(e) + 1 for e in ext.max(axis=(0, 1)))
+
+    # -- views --------------------------------------------------------------------------
+
+    @property
+    def grid(self):
+        """The state grid."""
+        return self.posts.grid
+
+    @property
+    def value(self) -> NDArray[np.int32]:
+        """``(n_x, n_y, n_theta)`` value function indexed ``[x, y, theta]``, -1 where losing."""
+        return self.value_tyx.transpose(2, 1, 0)
+
+    @property
+    def winning(self) -> NDArray[np.bool_]:
+        """``(n_x, n_y, n_theta)`` the winning domain."""
+        return self.value >= 0
+
+    def cell(self, x: ArrayLike) -> NDArray[np.int64] | None:
+        """``F(x)``: the index ``(i, j, k)`` of the cell containing state ``x``, or None outside."""
+        idx = self.grid.index(np.asarray(x, dtype=np.float64)[:3])
+        if not self.grid.contains_index(idx):
+            return None
+        return idx
+
+    def value_at(self, x: ArrayLike) -> int:
+        """The value of the cell containing ``x`` (-1 if losing or outside the grid)."""
+        idx = self.cell(x)
+        if idx is None:
+            return -1
+        return int(self.value_tyx[idx[2], idx[1], idx[0]])
+
+    def values_at(self, states: ArrayLike) -> NDArray[np.int32]:
+        """Vectorised :meth:`value_at` for states ``(n, 3)``; returns ``(n,)``."""
+        idx = self.grid.index(np.asarray(states, dtype=np.float64)[..., :3])
+        inside = self.grid.contains_index(idx)
+        safe = np.where(inside[..., None], idx, 0)
+        vals = self.value_tyx[safe[..., 2], safe[..., 1], safe[..., 0]]
+        return np.where(inside, vals, -1).astype(np.int32)
+
+    def in_domain(self, x: ArrayLike) -> bool:
+        """Whether ``x`` lies in the winning domain."""
+        return self.value_at(x) >= 0
+
+    # -- control ------------------------------------------------------------------------
+
+    def _offsets(self, k: int) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+        """Flat offsets ``(U, M)`` of orientation ``k``'s posts into the padded values, and
+        a mask that counts every cell once (offsets are padded by repetition)."""
+        hit = self._offsets_cache.get(k)
+        if hit is not None:
+            return hit
+        lo, hi = self.posts.lo[k], self.posts.hi[k]  # (U, 3)
+        mx, my, mt = self._m
+        ax = np.arange(mx)
+        ay = np.arange(my)
+        at = np.arange(mt)
+        xs = np.minimum(lo[:, 0:1] + ax, hi[:, 0:1])  # (U, mx) relative
+        ys = np.minimum(lo[:, 1:2] + ay, hi[:, 1:2])
+        nt = self.grid.shape[2]
+        ts = np.minimum(lo[:, 2:3] + at, hi[:, 2:3])
+        if self.grid.periodic[2]:
+            ts = (k + ts) % nt
+        ts = np.clip(ts, 0, nt - 1)
+        _, nyp, nxp = self._vpad.shape
+        flat = (ts[:, :, None, None] * nyp + ys[:, None, :, None]) * nxp + xs[:, None, None, :]
+        once = (
+            (at[None, :, None, None] <= (hi[:, 2] - lo[:, 2])[:, None, None, None])
+            & (ay[None, None, :, None] <= (hi[:, 1] - lo[:, 1])[:, None, None, None])
+            & (ax[None, None, None, :] <= (hi[:, 0] - lo[:, 0])[:, None, None, None])
+        )
+        out = (flat.reshape(len(lo), -1), once.reshape(len(lo), -1))
+        self._offsets_cache[k] = out
+        return out
+
+    def post_values(self, idx: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Worst and summed value over the post of cell ``idx`` for every input.
+
+        Returns:
+            ``(worst, total)``, each ``(n_u,)``; ``worst >= 2**30`` marks inputs
+            that are not allowed or whose post meets a losing cell.
+        """
+        i, j, k = (int(v) for v in idx)
+        flat, once = self._offsets(k)
+        _, _nyp, nxp = self._vpad.shape
+        base = (j + self._pad) * nxp + (i + self._pad)  # theta is inside the offsets
+        vals = self._vflat[base + flat]  # (U, M)
+        worst = vals.max(axis=1).astype(np.int64)
+        total = np.where(once, vals, 0).sum(axis=1, dtype=np.int64)
+        worst[~self.posts.theta_ok[k]] = int(_BIG)
+        return worst, total
+
+    def input_index(self, idx: ArrayLike) -> int | None:
+        """Index (into ``posts.u``) of the input chosen at cell ``idx``, None if losing."""
+        i, j, k = (int(v) for v in idx)
+        nx, ny, _ = self.grid.shape
+        flat = (k * ny + j) * nx + i
+        hit = self._cache.get(flat)
+        if hit is not None:
+            return hit
+        v = int(self.value_tyx[k, j, i])
+        if v < 0:
+            return None
+        if v == 0:
+            choice = -1  # target reached: no input needed
+        else:
+            worst, total = self.post_values((i, j, k))
+            best = worst.min()
+            if best >= _BIG or best > v - 1:  # pragma: no cover - would mean an unsound value
+                raise RuntimeError(f"StaticController: no input realises V={v} at cell {idx}")
+            cand = np.flatnonzero(worst == best)
+            choice = int(cand[np.argmin(total[cand])])
+        self._cache[flat] = choice
+        return choice
+
+    def peek_control(self, x: ArrayLike) -> NDArray[np.float64] | None:
+        """The input ``(v, omega)`` for state ``x``, or None outside the winning domain.
+
+        In a target cell (value 0) the controller's job is done; it returns the
+        zero-speed input ``(0, 0)`` if that is an input, else the input of
+        smallest speed.
+        """
+        idx = self.cell(x)
+        if idx is None:
+            return None
+        choice = self.input_index(idx)
+        if choice is None:
+            return None
+        if choice < 0:
+            return self._rest_input().copy()
+        return self.posts.u[choice].copy()
+
+    def get_control(self, x: ArrayLike) -> NDArray[np.float64]:
+        """The input ``(v, omega)`` for state ``x``.
+
+        Raises:
+            NotWinningError: ``x`` lies outside the winning domain (or the grid).
+        """
+        u = self.peek_control(x)
+        if u is None:
+            raise NotWinningError(
+                f"StaticController.get_control: state {np.asarray(x).tolist()} is outside "
+                f"the winning domain (value {self.value_at(x)})"
+            )
+        return u
+
+    def _rest_input(self) -> NDArray[np.float64]:
+        u = self.posts.u
+        return u[np.argmin(np.abs(u[:, 0]) * 1e3 + np.abs(u[:, 1]))]
+
+    @property
+    def n_winning(self) -> int:
+        """Number of cells in the winning domain."""
+        return int((self.value_tyx >= 0).sum())

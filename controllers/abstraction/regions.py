@@ -1,0 +1,77 @@
+"""Sets of cells from shapely regions, rounded the sound way (Dionysos's INNER / OUTER).
+
+Targets are rounded INNER: a cell counts only if its whole extent (centre
+``+- eta/2`` in x and y) lies inside the region. Obstacles are rounded OUTER:
+a cell is avoided if its extent touches the obstacle grown by a margin (the
+robot's radius plus the precision eps), or leaves the workspace shrunk by
+that margin. Local state spaces (a zonotope cell ``X_k``) take the cells whose
+centre lies in the region, the partition ``A(X_k, lambda)`` of eq. (7).
+
+All functions work on the (x, y) plane of a grid and return ``(n_x, n_y)``
+bool arrays, vectorised with shapely 2 (one call over all cell boxes).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
+
+from controllers.abstraction.grid import UniformGrid
+
+
+def cell_boxes(grid: UniformGrid) -> NDArray[np.object_]:
+    """``(n_x, n_y)`` shapely boxes of the cells' (x, y) extents."""
+    xs, ys = grid.axis(0), grid.axis(1)
+    hx, hy = grid.step[0] / 2, grid.step[1] / 2
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return shapely.box(gx - hx, gy - hy, gx + hx, gy + hy)
+
+
+def inner(grid: UniformGrid, region: BaseGeometry) -> NDArray[np.bool_]:
+    """Cells whose extent lies inside ``region`` (closed): INNER rounding of targets."""
+    if region.is_empty:
+        return np.zeros(grid.shape[:2], dtype=bool)
+    shapely.prepare(region)
+    return shapely.covers(region, cell_boxes(grid))
+
+
+def outer(grid: UniformGrid, region: BaseGeometry, margin: float = 0.0) -> NDArray[np.bool_]:
+    """Cells whose extent touches ``region`` grown by ``margin`` [m] (OUTER rounding)."""
+    if region.is_empty:
+        return np.zeros(grid.shape[:2], dtype=bool)
+    grown = region.buffer(margin, quad_segs=16) if margin > 0 else region
+    shapely.prepare(grown)
+    return shapely.intersects(grown, cell_boxes(grid))
+
+
+def outside(grid: UniformGrid, workspace: Polygon, margin: float = 0.0) -> NDArray[np.bool_]:
+    """Cells whose extent leaves ``workspace`` shrunk by ``margin`` [m] (the boundary, OUTER)."""
+    inner_ws = workspace.buffer(-margin, join_style="mitre") if margin > 0 else workspace
+    if inner_ws.is_empty:
+        return np.ones(grid.shape[:2], dtype=bool)
+    shapely.prepare(inner_ws)
+    return ~shapely.covers(inner_ws, cell_boxes(grid))
+
+
+def centres_in(grid: UniformGrid, region: BaseGeometry) -> NDArray[np.bool_]:
+    """Cells whose centre lies in ``region`` (closed): the partition of a local state space."""
+    gx, gy = np.meshgrid(grid.axis(0), grid.axis(1), indexing="ij")
+    if region.is_empty:
+        return np.zeros(gx.shape, dtype=bool)
+    shapely.prepare(region)
+    return shapely.intersects_xy(region, gx, gy)
+
+
+def avoid_mask(
+    grid: UniformGrid, obstacles: BaseGeometry, workspace: Polygon, margin: float
+) -> NDArray[np.bool_]:
+    """``(n_x, n_y)`` cells the robot must avoid: near an obstacle or the boundary (OUTER)."""
+    return outer(grid, obstacles, margin) | outside(grid, workspace, margin)
+
+
+def lift(mask2d: NDArray[np.bool_], n_theta: int) -> NDArray[np.bool_]:
+    """Repeat an ``(n_x, n_y)`` mask over theta: ``(n_x, n_y, n_theta)``."""
+    return np.repeat(mask2d[:, :, None], n_theta, axis=2)

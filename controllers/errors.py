@@ -1,0 +1,50 @@
+"""The controllers package's exception classes.
+
+Errors a user can cause (a bad problem file, a damaged controller file, an
+unrealisable task) are typed, and their messages say what and where.
+"""
+
+from __future__ import annotations
+
+from zonoenv.errors import ZonoEnvError
+
+
+class ControllerError(ZonoEnvError):
+    """Base class of the controllers package's errors."""
+
+
+class ProblemError(ControllerError, ValueError):
+    """A PROBLEM.toml (or problem dict) is invalid; names the key and the value."""
+
+    def __init__(self, key: str, value: object, reason: str, source: str | None = None):
+        self.key = key
+        self.value = value
+        self.reason = reason
+        self.source = source
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{key}: {reason}, got {value!r}")
+
+
+class ControllerFileError(ControllerError, OSError):
+    """A controller file cannot be used; the subclass says why."""
+
+
+class TruncatedControllerError(ControllerFileError):
+    """The file ends early (an interrupted write, a partial copy)."""
+
+
+class CorruptControllerError(ControllerFileError):
+    """The file's content does not match its checksum, or its arrays are malformed."""
+
+
+class ForeignFileError(ControllerFileError):
+    """The file is not a zonoenv controller at all."""
+
+
+class StaleControllerError(ControllerFileError):
+    """The file is a zonoenv controller, but of another format version, or was
+    produced by other inputs or code than the caller expects."""
+
+
+class NotWinningError(ControllerError, ValueError):
+    """``get_control`` was asked for a state outside the winning domain."""
