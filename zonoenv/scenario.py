@@ -40,19 +40,35 @@ The file schema (keys exactly these)::
     zonotopes = 64                       # M
 
 A robot has *reached* its goal when its centre lies in the goal region.
+
+Validation, in the cases where a rule had to be chosen:
+
+- every number must be finite, and a bool is not a number;
+- a robot may *touch* an obstacle, a wall or another robot's start disk, not overlap it;
+- a goal may not overlap an obstacle at all (touching its boundary is fine), and it
+  must be reachable: the start and some point of the goal lie in one component of
+  the free space at the robot's radius;
+- an ``[abstraction]`` table, when present, needs all five keys (they are the
+  parameters the scenario was designed with, so none is silently defaulted).
+
+A scenario built in code is validated the same way, with the same messages, and
+its numbers and sequences are normalised (ints, numpy values and lists become
+floats and tuples) so that it equals, hashes and dumps like the file it writes.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
+import numbers
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
+import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
@@ -66,6 +82,49 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
+
+# --------------------------------------------------------------------------- normalisation
+# The dataclasses convert what they are given into one canonical form (floats,
+# tuples) so that a scenario built in code with ints, lists or numpy arrays
+# equals, hashes and dumps like the same scenario loaded from its file. They never
+# raise: anything that does not convert is left as it is, and the validation of
+# :class:`Scenario` rejects it with the field's path.
+
+
+def _num(v: Any) -> Any:
+    """A real number (not a bool) as a plain float; anything else unchanged."""
+    if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
+        return float(v)
+    return v
+
+
+def _vec(v: Any) -> Any:
+    """A sequence of numbers as a tuple of floats; anything else unchanged."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        return tuple(_num(x) for x in v)
+    return v
+
+
+def _mat(v: Any) -> Any:
+    """A sequence of sequences of numbers as a tuple of tuples of floats."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        return tuple(_vec(x) for x in v)
+    return v
+
+
+def _int(v: Any) -> Any:
+    """A numpy integer as a plain int; anything else unchanged."""
+    return int(v) if isinstance(v, np.integer) else v
+
+
+def _set(obj: object, **values: Any) -> None:
+    for k, v in values.items():
+        object.__setattr__(obj, k, v)
+
 
 # --------------------------------------------------------------------------- dataclasses
 
@@ -82,6 +141,9 @@ class Region:
 
     kind: Literal["box", "polygon"]
     coords: tuple
+
+    def __post_init__(self) -> None:
+        _set(self, coords=_mat(self.coords) if self.kind == "polygon" else _vec(self.coords))
 
     @staticmethod
     def box(xmin: float, xmax: float, ymin: float, ymax: float) -> Region:
@@ -128,6 +190,14 @@ class RobotDefaults:
     v_range: tuple[float, float] | None = None  # [m/s]
     omega_range: tuple[float, float] | None = None  # [rad/s]
 
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            radius=_num(self.radius),
+            v_range=_vec(self.v_range),
+            omega_range=_vec(self.omega_range),
+        )
+
 
 @dataclass(frozen=True)
 class RobotSpec:
@@ -149,6 +219,16 @@ class RobotSpec:
     v_range: tuple[float, float] = (0.0, 1.0)
     omega_range: tuple[float, float] = (-1.5, 1.5)
 
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            start=_vec(self.start),
+            start_time=_num(self.start_time),
+            radius=_num(self.radius),
+            v_range=_vec(self.v_range),
+            omega_range=_vec(self.omega_range),
+        )
+
 
 @dataclass(frozen=True)
 class AbstractionParams:
@@ -168,6 +248,16 @@ class AbstractionParams:
     input_eta: tuple[float, float] = (0.1, 0.1)
     horizon: int = 3
     zonotopes: int = 64
+
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            eps=_num(self.eps),
+            state_eta=_vec(self.state_eta),
+            input_eta=_vec(self.input_eta),
+            horizon=_int(self.horizon),
+            zonotopes=_int(self.zonotopes),
+        )
 
 
 @dataclass(frozen=True)
@@ -199,6 +289,16 @@ class Scenario:
     abstraction: AbstractionParams | None = None
 
     def __post_init__(self) -> None:
+        seq = (list, tuple)
+        _set(
+            self,
+            tau=_num(self.tau),
+            max_time=_num(self.max_time),
+            sensing_radius=_num(self.sensing_radius),
+            bounds=_mat(self.bounds),
+            robots=tuple(self.robots) if isinstance(self.robots, seq) else self.robots,
+            obstacles=tuple(self.obstacles) if isinstance(self.obstacles, seq) else self.obstacles,
+        )
         _validate(self)
 
     # -- derived geometry -------------------------------------------------------------
@@ -235,54 +335,65 @@ class Scenario:
 
 
 # --------------------------------------------------------------------------- validation
+# The messages of type and shape errors are the parser's own, word for word, so
+# that a bad value gives the same error from a file and from code.
+
+_NUMBER = "must be a number"
+_FINITE = "must be finite (no NaN or inf)"
 
 
-def _fail(field_: str, value: object, reason: str) -> None:
+def _fail(field_: str, value: object, reason: str) -> NoReturn:
     raise ScenarioError(field_, value, reason)
 
 
-def _check_finite(field_: str, value: object) -> None:
-    flat = _flatten(value)
-    if any(not math.isfinite(v) for v in flat):
-        _fail(field_, value, "must be finite (no NaN or inf)")
+def _check_number(field_: str, value: object) -> float:
+    if not isinstance(value, float):  # the dataclasses turned every real number into a float
+        _fail(field_, value, _NUMBER)
+    if not math.isfinite(value):
+        _fail(field_, value, _FINITE)
+    return value
 
 
-def _flatten(value: object) -> list[float]:
-    if isinstance(value, (tuple, list)):
-        out: list[float] = []
-        for v in value:
-            out.extend(_flatten(v))
-        return out
-    if isinstance(value, Region):
-        return _flatten(value.coords)
-    return [float(value)]  # type: ignore[arg-type]
+def _check_positive(field_: str, value: object) -> None:
+    if not _check_number(field_, value) > 0:
+        _fail(field_, value, "must be positive")
 
 
-def _check_range(field_: str, rng: tuple[float, float], what: str) -> None:
-    _check_finite(field_, rng)
-    if len(rng) != 2:
-        _fail(field_, rng, f"must be [{what}_min, {what}_max]")
-    if not rng[0] < rng[1]:
+def _check_vector(field_: str, value: object, n: int) -> tuple[float, ...]:
+    if not isinstance(value, tuple) or len(value) != n:
+        _fail(field_, value, f"must be a list of {n} numbers")
+    for k, v in enumerate(value):
+        _check_number(f"{field_}[{k}]", v)
+    return value
+
+
+def _check_range(field_: str, rng: object) -> None:
+    lo, hi = _check_vector(field_, rng, 2)
+    if not lo < hi:
         _fail(field_, rng, "is empty or inverted (need min < max)")
 
 
-def _check_region(field_: str, region: Region, workspace: Polygon) -> None:
-    _check_finite(field_, region)
+def _check_region(field_: str, region: object, workspace: Polygon) -> None:
+    if not isinstance(region, Region):
+        _fail(field_, region, "must be a Region (a box or a polygon)")
+    key = f"{field_}.{region.kind}"
+    coords = region.coords
     if region.kind == "box":
-        if len(region.coords) != 4:
-            _fail(f"{field_}.box", region.coords, "must be [xmin, xmax, ymin, ymax]")
-        x0, x1, y0, y1 = region.coords
+        x0, x1, y0, y1 = _check_vector(key, coords, 4)
         if not (x0 < x1 and y0 < y1):
-            _fail(f"{field_}.box", region.coords, "has crossed or empty bounds")
+            _fail(key, coords, "has crossed or empty bounds (need xmin < xmax, ymin < ymax)")
     elif region.kind == "polygon":
-        problem = polygon_problem(region.coords)
+        if not isinstance(coords, tuple) or len(coords) < 3:
+            _fail(key, coords, "must be a list of at least 3 [x, y] vertices")
+        for k, v in enumerate(coords):
+            _check_vector(f"{key}[{k}]", v, 2)
+        problem = polygon_problem(coords)
         if problem:
-            _fail(f"{field_}.polygon", region.coords, problem)
+            _fail(key, coords, problem)
     else:
         _fail(field_, region.kind, "must be a box or a polygon")
-    if not workspace.buffer(1e-9).covers(region.polygon):
-        key = f"{field_}.{region.kind}"
-        _fail(key, region.coords, "lies (partly) outside the workspace")
+    if not workspace.buffer(1e-9, join_style="mitre").covers(region.polygon):
+        _fail(key, coords, "lies (partly) outside the workspace")
 
 
 def _validate(s: Scenario) -> None:
@@ -290,113 +401,124 @@ def _validate(s: Scenario) -> None:
         _fail("name", s.name, "must be a non-empty string")
     if not isinstance(s.description, str):
         _fail("description", s.description, "must be a string")
+    for key in ("name", "description"):
+        try:
+            getattr(s, key).encode("utf-8")
+        except UnicodeEncodeError:
+            _fail(key, getattr(s, key), "must be valid Unicode (no lone surrogates)")
     for key in ("tau", "max_time", "sensing_radius"):
-        value = getattr(s, key)
-        _check_finite(key, value)
-        if not value > 0:
-            _fail(key, value, "must be positive")
-    if len(s.bounds) != 2 or any(len(b) != 2 for b in s.bounds):
-        _fail("workspace.bounds", s.bounds, "must be [[xmin, xmax], [ymin, ymax]]")
-    _check_finite("workspace.bounds", s.bounds)
-    for axis, (lo, hi) in zip("xy", s.bounds, strict=True):
+        _check_positive(key, getattr(s, key))
+    b = s.bounds
+    if not isinstance(b, tuple) or len(b) != 2:
+        _fail("workspace.bounds", b, "must be [[xmin, xmax], [ymin, ymax]]")
+    for k, axis in enumerate("xy"):
+        lo, hi = _check_vector(f"workspace.bounds[{k}]", b[k], 2)
         if not lo < hi:
-            _fail("workspace.bounds", s.bounds, f"has crossed {axis} bounds (need min < max)")
+            _fail("workspace.bounds", b, f"has crossed {axis} bounds (need {axis}min < {axis}max)")
     workspace = s.workspace
+    if not isinstance(s.obstacles, tuple):
+        _fail("obstacles", s.obstacles, "must be a list of Regions")
     for i, obs in enumerate(s.obstacles):
         _check_region(f"obstacles[{i}]", obs, workspace)
     if s.robot_defaults is not None:
         d = s.robot_defaults
+        if not isinstance(d, RobotDefaults):
+            _fail("robot_defaults", d, "must be a RobotDefaults or None")
         if d.radius is not None:
-            _check_finite("robot_defaults.radius", d.radius)
-            if not d.radius > 0:
-                _fail("robot_defaults.radius", d.radius, "must be positive")
+            _check_positive("robot_defaults.radius", d.radius)
         if d.v_range is not None:
-            _check_range("robot_defaults.v_range", d.v_range, "v")
+            _check_range("robot_defaults.v_range", d.v_range)
         if d.omega_range is not None:
-            _check_range("robot_defaults.omega_range", d.omega_range, "omega")
+            _check_range("robot_defaults.omega_range", d.omega_range)
     if s.abstraction is not None:
         _validate_abstraction(s.abstraction)
-    if len(s.robots) == 0:
-        _fail("robots", [], "needs at least one robot")
+    if not isinstance(s.robots, tuple) or not s.robots:
+        _fail("robots", s.robots, "must be a non-empty array of tables")
     obstacles = s.obstacle_union
+    tree = shapely.STRtree([o.polygon for o in s.obstacles])
     for i, r in enumerate(s.robots):
-        _validate_robot(i, r, s, workspace, obstacles)
+        _validate_robot(i, r, s, workspace, obstacles, tree)
     _validate_start_overlaps(s)
     _validate_connectivity(s)
 
 
-def _validate_abstraction(a: AbstractionParams) -> None:
+def _validate_abstraction(a: object) -> None:
     p = "abstraction"
-    _check_finite(f"{p}.eps", a.eps)
-    if not a.eps > 0:
-        _fail(f"{p}.eps", a.eps, "must be positive")
-    if len(a.state_eta) != 3:
-        _fail(f"{p}.state_eta", a.state_eta, "must be [eta_x, eta_y, eta_theta]")
-    if len(a.input_eta) != 2:
-        _fail(f"{p}.input_eta", a.input_eta, "must be [eta_v, eta_omega]")
-    for key in ("state_eta", "input_eta"):
+    if not isinstance(a, AbstractionParams):
+        _fail(p, a, "must be an AbstractionParams or None")
+    _check_positive(f"{p}.eps", a.eps)
+    for key, n in (("state_eta", 3), ("input_eta", 2)):
         value = getattr(a, key)
-        _check_finite(f"{p}.{key}", value)
-        if not all(v > 0 for v in value):
-            _fail(f"{p}.{key}", value, "must be positive")
-    if isinstance(a.horizon, bool) or not isinstance(a.horizon, int) or a.horizon < 1:
-        _fail(f"{p}.horizon", a.horizon, "must be an integer >= 1")
-    if isinstance(a.zonotopes, bool) or not isinstance(a.zonotopes, int) or a.zonotopes < 3:
-        _fail(f"{p}.zonotopes", a.zonotopes, "must be an integer > 2 (M > n1 = 2)")
+        _check_vector(f"{p}.{key}", value, n)
+        for k, v in enumerate(value):
+            if not v > 0:
+                _fail(f"{p}.{key}[{k}]", v, "must be positive")
+    for key, least in (("horizon", 1), ("zonotopes", 3)):
+        value = getattr(a, key)
+        if isinstance(value, bool) or not isinstance(value, int):
+            _fail(f"{p}.{key}", value, "must be an integer")
+        if value < least:
+            why = "N >= 1" if key == "horizon" else "M > n = 2"
+            _fail(f"{p}.{key}", value, f"must be an integer >= {least} ({why})")
 
 
 def _validate_robot(
-    i: int, r: RobotSpec, s: Scenario, workspace: Polygon, obstacles: BaseGeometry
+    i: int,
+    r: object,
+    s: Scenario,
+    workspace: Polygon,
+    obstacles: BaseGeometry,
+    tree: shapely.STRtree,
 ) -> None:
     p = f"robots[{i}]"
-    if len(r.start) != 3:
-        _fail(f"{p}.start", r.start, "must be [x, y, theta]")
-    _check_finite(f"{p}.start", r.start)
-    _check_finite(f"{p}.start_time", r.start_time)
+    if not isinstance(r, RobotSpec):
+        _fail(p, r, "must be a RobotSpec")
+    x, y, _ = _check_vector(f"{p}.start", r.start, 3)
+    _check_number(f"{p}.start_time", r.start_time)
     if r.start_time < 0:
         _fail(f"{p}.start_time", r.start_time, "must be >= 0")
-    _check_finite(f"{p}.radius", r.radius)
-    if not r.radius > 0:
-        _fail(f"{p}.radius", r.radius, "must be positive")
-    _check_range(f"{p}.v_range", r.v_range, "v")
-    _check_range(f"{p}.omega_range", r.omega_range, "omega")
+    _check_positive(f"{p}.radius", r.radius)
+    _check_range(f"{p}.v_range", r.v_range)
+    _check_range(f"{p}.omega_range", r.omega_range)
     _check_region(f"{p}.goal", r.goal, workspace)
-    x, y = r.start[0], r.start[1]
+    rad = r.radius
     (x0, x1), (y0, y1) = s.bounds
-    if not (x0 + r.radius <= x <= x1 - r.radius and y0 + r.radius <= y <= y1 - r.radius):
-        _fail(f"{p}.start", r.start, f"puts the robot (radius {r.radius}) outside the workspace")
-    disk = Point(x, y).buffer(r.radius, quad_segs=16)
-    if not obstacles.is_empty and disk.intersects(obstacles):
-        _fail(f"{p}.start", r.start, f"puts the robot (radius {r.radius}) inside an obstacle")
-    for k, obs in enumerate(s.obstacles):
-        inter = r.goal.polygon.intersection(obs.polygon)
-        if inter.area > 1e-12:
+    if not (x0 + rad <= x <= x1 - rad and y0 + rad <= y <= y1 - rad):
+        _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) outside the workspace")
+    # Exact distance (a buffered disk is a polygon inside the circle): touching is allowed,
+    # as it is for the walls and between robots; overlapping is not.
+    if not obstacles.is_empty and obstacles.distance(Point(x, y)) < rad:
+        _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) inside an obstacle")
+    goal = r.goal.polygon
+    for k in sorted(tree.query(goal, predicate="intersects").tolist()):
+        if goal.intersection(s.obstacles[k].polygon).area > 1e-12:
             _fail(f"{p}.goal", r.goal.to_toml_value(), f"overlaps obstacles[{k}]")
 
 
 def _validate_start_overlaps(s: Scenario) -> None:
-    for i, a in enumerate(s.robots):
-        for j in range(i):
-            b = s.robots[j]
-            d = math.hypot(a.start[0] - b.start[0], a.start[1] - b.start[1])
-            if d < a.radius + b.radius:
-                _fail(
-                    f"robots[{i}].start",
-                    a.start,
-                    f"overlaps robots[{j}].start {b.start} (distance {d:.3g} m "
-                    f"< radii {a.radius + b.radius:.3g} m)",
-                )
+    xy = np.array([r.start[:2] for r in s.robots])  # (n, 2) [m]
+    rad = np.array([r.radius for r in s.robots])  # (n,) [m]
+    dist = np.linalg.norm(xy[:, None] - xy[None], axis=2)
+    clash_mask = np.tril(dist < rad[:, None] + rad[None], k=-1)
+    if clash_mask.any():
+        i, j = (int(v) for v in np.argwhere(clash_mask)[0])
+        a, b = s.robots[i], s.robots[j]
+        _fail(
+            f"robots[{i}].start",
+            a.start,
+            f"overlaps robots[{j}].start {b.start} (distance {dist[i, j]:.3g} m "
+            f"< radii {a.radius + b.radius:.3g} m)",
+        )
 
 
 def _validate_connectivity(s: Scenario) -> None:
-    cache: dict[float, BaseGeometry] = {}
+    components: dict[float, list[BaseGeometry]] = {}
     for i, r in enumerate(s.robots):
-        free = cache.get(r.radius)
-        if free is None:
-            free = cache[r.radius] = s.free_space(r.radius)
+        parts = components.get(r.radius)
+        if parts is None:
+            parts = components[r.radius] = list(shapely.get_parts(s.free_space(r.radius)))
         start = Point(r.start[0], r.start[1])
-        parts = shapely.get_parts(free)
-        comp = next((g for g in parts if g.buffer(1e-9).covers(start)), None)
+        comp = next((g for g in parts if g.distance(start) <= 1e-9), None)
         if comp is None or not comp.intersects(r.goal.polygon):
             _fail(
                 f"robots[{i}].goal",
@@ -623,6 +745,15 @@ def to_dict(s: Scenario) -> dict[str, Any]:
     return out
 
 
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
+
+def _toml_char(ch: str) -> str:
+    """A character of a TOML basic string: control characters (but tab) as ``\\uXXXX``."""
+    code = ord(ch)
+    return f"\\u{code:04X}" if code < 0x20 or code == 0x7F else ch
+
+
 def _toml_scalar(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -631,10 +762,7 @@ def _toml_scalar(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
     if isinstance(v, str):
-        escaped = (
-            v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t")
-        )
-        return f'"{escaped}"'
+        return '"' + "".join(_TOML_ESCAPES.get(ch) or _toml_char(ch) for ch in v) + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_scalar(x) for x in v) + "]"
     if isinstance(v, dict):
@@ -665,7 +793,7 @@ def dump(s: Scenario, path: str | os.PathLike[str]) -> Path:
     """Write the scenario to a TOML file, atomically. Returns the path."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(dumps(s))
+    tmp.write_text(dumps(s), encoding="utf-8")
     os.replace(tmp, path)
     return path
 
@@ -688,8 +816,7 @@ def available() -> list[str]:
 
 
 def _ensure_generators() -> None:
-    if not _GENERATORS:
-        import zonoenv.scenarios  # noqa: F401  (registers the generators)
+    import zonoenv.scenarios  # noqa: F401  (registers the shipped generators once)
 
 
 def _parse_params(text: str) -> dict[str, Any]:
@@ -728,7 +855,7 @@ def load(name_or_path: str | os.PathLike[str] | Scenario, **params: Any) -> Scen
         if params:
             raise ScenarioError("<params>", params, "scenario files take no parameters")
         try:
-            content = path.read_text()
+            content = path.read_text(encoding="utf-8")
         except OSError as err:
             raise ScenarioError("<file>", text, f"cannot be read ({err.strerror})") from None
         return loads(content, source=text)
@@ -738,7 +865,9 @@ def load(name_or_path: str | os.PathLike[str] | Scenario, **params: Any) -> Scen
     if name in _GENERATORS:
         try:
             return _GENERATORS[name](**params)
-        except TypeError as err:
+        except ScenarioError:
+            raise
+        except (TypeError, ValueError) as err:
             raise ScenarioError(
                 "<params>", params, f"bad parameters for {name!r} ({err})"
             ) from None
@@ -746,7 +875,7 @@ def load(name_or_path: str | os.PathLike[str] | Scenario, **params: Any) -> Scen
     if file.is_file():
         if params:
             raise ScenarioError("<params>", params, f"scenario {name!r} takes no parameters")
-        return loads(file.read_text(), source=str(file))
+        return loads(file.read_text(encoding="utf-8"), source=str(file))
     raise ScenarioError("<name>", text, f"unknown scenario (available: {available()})")
 
 

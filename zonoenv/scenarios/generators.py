@@ -7,14 +7,44 @@ are loadable by name: ``load("circle_swap", n=4)``, ``load("random:n_robots=10,s
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
 
+from zonoenv.geometry import convex_pieces
 from zonoenv.scenario import AbstractionParams, Region, RobotDefaults, RobotSpec, Scenario
 
-_DEFAULTS = RobotDefaults(radius=0.1, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))
+_RADIUS = 0.1  # [m] every generated robot's radius
+_DEFAULTS = RobotDefaults(radius=_RADIUS, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))
+_QUAD_SEGS = 16
+# A buffer is a polygon whose vertices lie on the circle, so it falls short of the
+# true distance between its vertices; growing the radius by this factor makes the
+# polygon enclose the circle, and "outside the buffer" then means "at least that far".
+_CIRCUMSCRIBE = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
+
+
+def _check_int(fn: str, name: str, value: object, least: int) -> int:
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or value < least
+    ):
+        raise ValueError(f"{fn}: {name} must be an integer >= {least}, got {value!r}")
+    return int(value)
+
+
+def _check_real(fn: str, name: str, value: object, least: float, strict: bool = True) -> float:
+    ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    if ok:
+        v = float(value)  # type: ignore[arg-type]
+        ok = math.isfinite(v) and (v > least if strict else v >= least)
+    if not ok:
+        bound = f"> {least:g}" if strict else f">= {least:g}"
+        raise ValueError(f"{fn}: {name} must be a finite number {bound}, got {value!r}")
+    return float(value)  # type: ignore[arg-type]
 
 
 def circle_swap(
@@ -29,17 +59,31 @@ def circle_swap(
     Every route passes the centre, so this is the densest conflict there is.
 
     Args:
-        n: number of robots (``>= 2``).
+        n: number of robots (``>= 2``, and few enough that neighbouring robots
+            do not overlap: at most 125 at the default radius).
         radius: circle radius [m]; the workspace is a square with 1.5 m of margin.
-        goal_size: side of each square goal region [m].
+        goal_size: side of each square goal region [m] (``<= 3``).
         sensing_radius: R [m].
         max_time: episode limit [s].
+
+    Raises:
+        ValueError: for a bad argument; the message names it.
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-        raise ValueError(f"circle_swap: n must be an integer >= 2, got {n!r}")
-    if not radius > 0 or not goal_size > 0:
+    n = _check_int("circle_swap", "n", n, 2)
+    radius = _check_real("circle_swap", "radius", radius, 0.0)
+    goal_size = _check_real("circle_swap", "goal_size", goal_size, 0.0)
+    sensing_radius = _check_real("circle_swap", "sensing_radius", sensing_radius, 0.0)
+    max_time = _check_real("circle_swap", "max_time", max_time, 0.0)
+    if goal_size > 3.0:  # the goal must fit in the 1.5 m margin around the circle
+        raise ValueError(f"circle_swap: goal_size must be <= 3 m, got {goal_size!r}")
+    need = 2.0 * _RADIUS + 1e-5  # [m] between neighbouring starts (6-decimal rounding)
+    if 2.0 * radius < need:
+        raise ValueError(f"circle_swap: radius must be >= {need / 2:g} m, got {radius!r}")
+    n_max = math.floor(math.pi / math.asin(need / (2.0 * radius)))
+    if n > n_max:
         raise ValueError(
-            f"circle_swap: radius and goal_size must be positive, got {radius}, {goal_size}"
+            f"circle_swap: n must be at most {n_max} on a circle of radius {radius:g} m "
+            f"(neighbouring robots would overlap), got {n!r}"
         )
     half = radius + 1.5
     c = half
@@ -98,23 +142,24 @@ def random_scenario(
         n_robots: number of robots (``>= 1``).
         n_obstacles: number of obstacles (``>= 0``).
         size: side of the square workspace [m]; default ``max(10, 4 sqrt(n_robots))``.
-        seed: random seed; the same arguments always give the same scenario.
-        clearance: [m] distance kept between starts/goals and obstacles or walls.
+        seed: random seed (``>= 0``); the same arguments always give the same scenario.
+        clearance: [m] distance kept between starts/goals and obstacles or walls
+            (``>= 0.1``, the robots' radius). A goal region keeps it with all its points.
         goal_size: side of the square goal regions [m].
 
     Raises:
         ValueError: for bad arguments, or if the robots cannot be placed
             (too many for the size); the message says which.
     """
-    if isinstance(n_robots, bool) or not isinstance(n_robots, int) or n_robots < 1:
-        raise ValueError(f"random_scenario: n_robots must be an integer >= 1, got {n_robots!r}")
-    if isinstance(n_obstacles, bool) or not isinstance(n_obstacles, int) or n_obstacles < 0:
-        raise ValueError(
-            f"random_scenario: n_obstacles must be an integer >= 0, got {n_obstacles!r}"
-        )
-    size = float(size) if size is not None else round(max(10.0, 4.0 * math.sqrt(n_robots)), 1)
-    if not size >= 4.0:
-        raise ValueError(f"random_scenario: size must be >= 4 m, got {size}")
+    fn = "random_scenario"
+    n_robots = _check_int(fn, "n_robots", n_robots, 1)
+    n_obstacles = _check_int(fn, "n_obstacles", n_obstacles, 0)
+    if size is None:
+        size = round(max(10.0, 4.0 * math.sqrt(n_robots)), 1)
+    size = _check_real(fn, "size", size, 4.0, strict=False)
+    seed = _check_int(fn, "seed", seed, 0)
+    clearance = _check_real(fn, "clearance", clearance, _RADIUS, strict=False)
+    goal_size = _check_real(fn, "goal_size", goal_size, 0.0)
     rng = np.random.default_rng(seed)
     workspace = shapely.box(0.0, 0.0, size, size)
     for _ in range(50):
@@ -122,11 +167,12 @@ def random_scenario(
         union = shapely.union_all([o.polygon for o in obstacles]) if obstacles else None
         free = workspace.buffer(-clearance, join_style="mitre")
         if union is not None:
-            free = free.difference(union.buffer(clearance))
+            free = free.difference(union.buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS))
         parts = sorted(shapely.get_parts(free), key=lambda g: -g.area)
         if parts and parts[0].area >= 0.5 * size * size:
             comp = parts[0]
-            robots = _place_robots(rng, comp, n_robots, size, goal_size)
+            goal_area = comp.intersection(_goal_centres(obstacles, size, clearance, goal_size / 2))
+            robots = _place_robots(rng, comp, goal_area, n_robots, size, goal_size)
             if robots is not None:
                 break
     else:
@@ -180,11 +226,38 @@ def _random_obstacles(rng: np.random.Generator, n: int, size: float) -> list[Reg
     return out
 
 
+def _goal_centres(obstacles: list[Region], size: float, clearance: float, h: float) -> BaseGeometry:
+    """Centres of the squares of half-side ``h`` at ``clearance`` from every obstacle and wall.
+
+    That is the workspace shrunk by ``clearance + h`` minus each obstacle grown by
+    the square (the convex hull of each convex piece moved to the square's
+    corners: an exact Minkowski sum) and then by the clearance disk.
+    """
+    lo, hi = clearance + h, size - clearance - h
+    if not lo < hi:
+        return shapely.GeometryCollection()
+    area = shapely.box(lo, lo, hi, hi)
+    if not obstacles:
+        return area
+    corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
+    grown = [
+        shapely.convex_hull(shapely.MultiPoint((piece[:, None] + corners[None]).reshape(-1, 2)))
+        for o in obstacles
+        for piece in convex_pieces(o.polygon)
+    ]
+    blocked = shapely.union_all(grown).buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS)
+    return area.difference(blocked)
+
+
 def _place_robots(
-    rng: np.random.Generator, comp: Polygon, n: int, size: float, goal_size: float
+    rng: np.random.Generator,
+    comp: Polygon,
+    goal_area: BaseGeometry,
+    n: int,
+    size: float,
+    goal_size: float,
 ) -> list[RobotSpec] | None:
     h = goal_size / 2
-    goal_area = comp.buffer(-h, join_style="mitre")
     if goal_area.is_empty:
         return None
     starts: list[tuple[float, float]] = []

@@ -1,0 +1,238 @@
+"""The shapely helpers: zonotopes as polygons, convex pieces, polygon checks, free space."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+from shapely import affinity
+from shapely.geometry import MultiPolygon, Point, Polygon
+
+from zonoenv.geometry import (
+    box_polygon,
+    convex_pieces,
+    free_space,
+    polygon_edges,
+    polygon_problem,
+    zonotope_polygon,
+)
+
+L_SHAPE = Polygon([(0, 0), (3, 0), (3, 1), (1, 1), (1, 3), (0, 3)])
+
+coord = st.floats(-10, 10, allow_nan=False)
+centres = st.tuples(coord, coord)
+
+
+def _det(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+@st.composite
+def generator_matrices(draw: st.DrawFn, k_min: int = 1, k_max: int = 6) -> np.ndarray:
+    """A ``(2, k)`` matrix of generators that span the plane (area well away from 0)."""
+    k = draw(st.integers(max(2, k_min), k_max))
+    angles = draw(
+        st.lists(st.floats(0, math.pi), min_size=k, max_size=k).filter(
+            lambda a: max(a) - min(a) > 0.2 and max(a) - min(a) < math.pi - 0.2
+        )
+    )
+    lengths = draw(st.lists(st.floats(0.1, 5), min_size=k, max_size=k))
+    signs = draw(st.lists(st.sampled_from([-1.0, 1.0]), min_size=k, max_size=k))
+    return np.array(
+        [
+            [s * r * math.cos(a) for a, r, s in zip(angles, lengths, signs, strict=True)],
+            [s * r * math.sin(a) for a, r, s in zip(angles, lengths, signs, strict=True)],
+        ]
+    )
+
+
+@st.composite
+def star_polygons(draw: st.DrawFn) -> Polygon:
+    """A simple polygon, star-shaped about its centre, usually concave."""
+    k = draw(st.integers(3, 12))
+    cx, cy = draw(centres)
+    jitter = draw(st.lists(st.floats(0, 0.8), min_size=k, max_size=k))
+    radii = draw(st.lists(st.floats(0.3, 3), min_size=k, max_size=k))
+    angles = [2 * math.pi * (j + jitter[j]) / k for j in range(k)]
+    return Polygon(
+        [(cx + r * math.cos(a), cy + r * math.sin(a)) for a, r in zip(angles, radii, strict=True)]
+    )
+
+
+# --------------------------------------------------------------------------- zonotopes
+
+
+@given(centres, generator_matrices(k_min=2, k_max=2))
+def test_zonotope_of_two_generators_has_area_4_det_and_corners_c_pm_g1_pm_g2(c, g):
+    """{c + G xi : |xi|_inf <= 1} of a 2x2 G is a parallelogram of area 4 |det G|."""
+    z = zonotope_polygon(c, g)
+    assert isinstance(z, Polygon) and z.is_valid
+    assert z.area == pytest.approx(4 * abs(np.linalg.det(g)), rel=1e-9)
+    grown = z.buffer(1e-9)
+    for s1 in (-1, 1):
+        for s2 in (-1, 1):
+            corner = np.asarray(c) + s1 * g[:, 0] + s2 * g[:, 1]
+            assert grown.covers(Point(corner))
+    assert len(z.exterior.coords) - 1 == 4
+    assert z.centroid.x == pytest.approx(c[0], abs=1e-9)
+    assert z.centroid.y == pytest.approx(c[1], abs=1e-9)
+
+
+@given(centres, generator_matrices(), st.integers(0, 2**32 - 1))
+def test_zonotope_support_function_and_area(c, g, seed):
+    """Exact description: h(d) = d.c + sum_i |d.g_i|, area = 4 sum_{i<j} |det(g_i, g_j)|."""
+    z = zonotope_polygon(c, g)
+    k = g.shape[1]
+    area = 4 * sum(abs(_det(g[:, i], g[:, j])) for i in range(k) for j in range(i + 1, k))
+    assert z.area == pytest.approx(area, rel=1e-9)
+    assert len(z.exterior.coords) - 1 <= 2 * k
+    verts = np.asarray(z.exterior.coords)[:-1]
+    rng = np.random.default_rng(seed)
+    for d in rng.normal(size=(8, 2)):
+        support = float(d @ np.asarray(c) + np.abs(d @ g).sum())
+        assert float(np.max(verts @ d)) == pytest.approx(support, rel=1e-9, abs=1e-9)
+    # Points c + G xi with |xi|_inf <= 1 lie inside; the zonotope is symmetric about c.
+    xi = rng.uniform(-1, 1, size=(32, k))
+    pts = np.asarray(c) + xi @ g.T
+    assert shapely.covers(z.buffer(1e-9), shapely.points(pts)).all()
+    mirrored = affinity.scale(z, -1, -1, origin=tuple(c))
+    assert mirrored.symmetric_difference(z).area == pytest.approx(0, abs=1e-9 * z.area)
+
+
+def test_zonotope_unit_square():
+    """The identity generators give the square [-1, 1]^2 around c (not [-0.5, 0.5]^2)."""
+    z = zonotope_polygon([2.0, 3.0], np.eye(2))
+    assert z.bounds == pytest.approx((1.0, 2.0, 3.0, 4.0))
+    assert z.area == pytest.approx(4.0)
+
+
+# --------------------------------------------------------------------------- convex pieces
+
+
+def _union_of(pieces: list[np.ndarray]) -> Polygon:
+    return shapely.union_all([Polygon(p) for p in pieces])
+
+
+def _assert_pieces(geom, pieces: list[np.ndarray]) -> None:
+    for p in pieces:
+        poly = Polygon(p)
+        assert poly.is_valid
+        assert poly.area == pytest.approx(poly.convex_hull.area, rel=1e-9)  # convex
+        ring = shapely.LinearRing(p)
+        assert ring.is_ccw  # counter-clockwise
+    # The pieces tile the polygon: same union, disjoint interiors (areas add up).
+    assert _union_of(pieces).symmetric_difference(geom).area == pytest.approx(0, abs=1e-9)
+    assert sum(Polygon(p).area for p in pieces) == pytest.approx(geom.area, rel=1e-9)
+
+
+def test_convex_pieces_split_an_l_shape():
+    pieces = convex_pieces(L_SHAPE)
+    assert len(pieces) >= 2
+    _assert_pieces(L_SHAPE, pieces)
+
+
+def test_convex_pieces_keep_a_convex_polygon_whole():
+    hexagon = zonotope_polygon([0, 0], [[1, 0, 0.5], [0, 1, 0.5]])
+    pieces = convex_pieces(hexagon)
+    assert len(pieces) == 1
+    _assert_pieces(hexagon, pieces)
+    # A box with a redundant collinear vertex comes back as four corners.
+    box = Polygon([(0, 0), (1, 0), (2, 0), (2, 1), (0, 1)])
+    (piece,) = convex_pieces(box)
+    assert len(piece) == 4
+
+
+def test_convex_pieces_of_multipolygons_and_holes():
+    two = MultiPolygon([L_SHAPE, box_polygon((5, 6, 5, 6))])
+    _assert_pieces(two, convex_pieces(two))
+    ring = box_polygon((0, 4, 0, 4)).difference(box_polygon((1, 3, 1, 3)))
+    pieces = convex_pieces(ring)
+    assert len(pieces) >= 4
+    _assert_pieces(ring, pieces)
+    assert convex_pieces(shapely.GeometryCollection()) == []
+
+
+@given(star_polygons())
+def test_convex_pieces_of_random_simple_polygons(poly):
+    assert polygon_problem(np.asarray(poly.exterior.coords)[:-1]) is None
+    _assert_pieces(poly, convex_pieces(poly))
+
+
+# --------------------------------------------------------------------------- polygon checks
+
+
+@pytest.mark.parametrize(
+    "vertices, words",
+    [
+        ([[0, 0], [1, 0]], "at least 3"),
+        ([[0, 0], [1, 1], [2, 2]], "degenerate"),
+        ([[0, 0], [1, 1], [2, 2], [3, 3]], "degenerate"),
+        ([[0, 0], [0, 0], [0, 0]], "degenerate"),
+        ([[0, 0], [2, 2], [2, 0], [0, 2]], "self-intersecting"),  # bow-tie
+        ([[0, 0], [2, 0], [1, 0], [1, 1]], "self-intersecting"),  # spike back along an edge
+        ([[0, 0], [1, 0], [float("nan"), 1]], "finite"),
+        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "[x, y]"),
+        ([0, 1, 2], "[x, y]"),
+    ],
+)
+def test_polygon_problem_names_the_problem(vertices, words):
+    problem = polygon_problem(vertices)
+    assert problem is not None and words in problem
+
+
+@pytest.mark.parametrize(
+    "vertices",
+    [
+        [[0, 0], [1, 0], [0, 1]],
+        [[0, 0], [0, 1], [1, 0]],  # clockwise is fine
+        list(L_SHAPE.exterior.coords)[:-1],
+    ],
+)
+def test_polygon_problem_accepts_simple_polygons(vertices):
+    assert polygon_problem(vertices) is None
+
+
+# --------------------------------------------------------------------------- boxes, free space
+
+
+def test_box_polygon_uses_the_scenario_order():
+    assert box_polygon((1, 2, 3, 5)).bounds == (1, 3, 2, 5)  # shapely: xmin, ymin, xmax, ymax
+
+
+def test_free_space_of_an_empty_workspace_is_the_shrunk_rectangle():
+    ws = box_polygon((0, 10, 0, 6))
+    free = free_space(ws, shapely.GeometryCollection(), 1.0)
+    assert free.symmetric_difference(box_polygon((1, 9, 1, 5))).area == pytest.approx(0)
+    assert free_space(ws, shapely.GeometryCollection(), 0.0).equals(ws)
+
+
+def test_free_space_keeps_the_margin_from_obstacles_and_walls():
+    ws = box_polygon((0, 10, 0, 10))
+    obstacle = box_polygon((4, 6, 4, 6))
+    free = free_space(ws, obstacle, 0.5)
+    grown = 4 + 4 * 2 * 0.5 + math.pi * 0.25  # box plus its 0.5 m rim
+    assert free.area == pytest.approx(81 - grown, rel=1e-3)
+    assert free.covers(Point(5, 6.6)) and not free.covers(Point(5, 6.4))
+    assert free.covers(Point(0.6, 5)) and not free.covers(Point(0.4, 5))
+    # The rim is round at a corner: (6.4, 6.4) is 0.57 m from it, (6.3, 6.3) only 0.42 m.
+    assert free.covers(Point(6.4, 6.4)) and not free.covers(Point(6.3, 6.3))
+
+
+def test_free_space_splits_at_a_gap_narrower_than_twice_the_margin():
+    ws = box_polygon((0, 10, 0, 4))
+    wall = shapely.union_all([box_polygon((5, 5.2, 0, 1.9)), box_polygon((5, 5.2, 2.1, 4))])
+    assert len(shapely.get_parts(free_space(ws, wall, 0.11))) == 2  # gap 0.2 < 0.22
+    assert len(shapely.get_parts(free_space(ws, wall, 0.09))) == 1  # gap 0.2 > 0.18
+
+
+def test_polygon_edges_of_a_box_and_a_hole():
+    ring = box_polygon((0, 4, 0, 4)).difference(box_polygon((1, 3, 1, 3)))
+    edges = polygon_edges(ring)
+    assert edges.shape == (8, 2, 2)
+    lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
+    assert sorted(lengths) == pytest.approx([2] * 4 + [4] * 4)
+    assert polygon_edges(shapely.GeometryCollection()).shape == (0, 2, 2)
