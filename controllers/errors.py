@@ -48,3 +48,22 @@ class StaleControllerError(ControllerFileError):
 
 class NotWinningError(ControllerError, ValueError):
     """``get_control`` was asked for a state outside the winning domain."""
+
+
+class RealisabilityError(ControllerError, ValueError):
+    """A robot's task fails Lemma 1 of the paper: no admissible route exists.
+
+    Attributes:
+        robot: index of the robot in ``scenario.robots``.
+        cell: id of the covering cell where the route fails, or ``None`` when the
+            failure is not at one cell (the start or the goal lies in no free cell,
+            or no path joins them in the graph).
+        reason: what fails there, in words.
+    """
+
+    def __init__(self, robot: int, cell: int | None, reason: str):
+        self.robot = robot
+        self.cell = cell
+        self.reason = reason
+        where = f" at cell {cell}" if cell is not None else ""
+        super().__init__(f"robot {robot}: task not realisable{where}: {reason}")
