@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from shapely.geometry import Point
+from shapely.geometry import LineString, Point
 
 from zonoenv.scenario import SCENARIO_DIR, AbstractionParams, Region, available, load, loads
 
@@ -96,12 +96,20 @@ def test_corridor_swap():
     s = load("corridor_swap")
     a, b = s.robots
     assert a.goal.contains(*b.start[:2]) and b.goal.contains(*a.start[:2])  # they swap ends
-    # One passing bay in the middle, and none elsewhere: above the corridor is wall.
+    # One passing bay, off the middle (so that the robots meet in the corridor),
+    # and none elsewhere: above the corridor is wall.
     free = s.free_space(a.radius)
     (x0, x1), (_, _) = s.bounds
     mid = (x0 + x1) / 2
-    assert free.covers(Point(mid, 2.0))
+    assert free.covers(Point(4.5, 2.0))
+    assert not free.covers(Point(mid, 2.0))
     assert not free.covers(Point(x0 + 2, 2.0)) and not free.covers(Point(x1 - 2, 2.0))
+    # The corridor is one lane for a controller keeping radius + eps from the walls:
+    # its free band is narrower than two eps-boxes (2 * 2 * eps).
+    eps = s.abstraction.eps
+    (_, _), (y0, y1) = s.bounds
+    section = s.free_space(a.radius + eps).intersection(LineString([(mid, y0), (mid, y1)]))
+    assert 0 < section.length < 2 * (2 * eps)
 
 
 def test_crossing():

@@ -1,0 +1,84 @@
+"""``OfflineController``: every robot follows its offline controller and ignores the others.
+
+This is the paper's dotted curves of Fig. 1 (b): each robot's route and chained
+local reach-avoid controllers (:mod:`controllers.abstraction.planner`) drive it
+to its goal without obstacle contact, and robots whose routes cross collide,
+which the online half (``AbstractionController``) fixes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from controllers.abstraction.planner import OfflinePlanner, RobotPlan
+from controllers.abstraction.store import ControllerCache
+from zonoenv.scenario import AbstractionParams, Scenario
+
+
+class OfflineController:
+    """A :class:`~controllers.base.Policy` driving every robot by its offline controller.
+
+    Args:
+        params: abstraction parameters (default: the scenario's ``[abstraction]`` table).
+        cache: controller cache (default: the user cache directory).
+        progress: show synthesis progress (None: follow ``ZONOENV_PROGRESS``).
+
+    Attributes:
+        planner: the offline stage of the current scenario (built at ``reset``;
+            reused while the scenario does not change).
+        plans: one :class:`RobotPlan` per robot.
+        off_plan: per robot, the number of steps it spent outside every
+            remaining winning domain (it then stands still).
+    """
+
+    def __init__(
+        self,
+        params: AbstractionParams | None = None,
+        cache: ControllerCache | None = None,
+        progress: bool | None = None,
+    ):
+        self.params = params
+        self.cache = cache
+        self.progress = progress
+        self.planner: OfflinePlanner | None = None
+        self.plans: list[RobotPlan] = []
+        self._key: tuple | None = None
+        self._names: list[str] = []
+        self._index: dict[str, int] = {}
+        self._stage: list[int] = []
+        self.off_plan: list[int] = []
+
+    def planner_for(self, scenario: Scenario) -> OfflinePlanner:
+        """The offline stage for ``scenario`` (cached across episodes of the same scenario)."""
+        key = (scenario.fingerprint(), self.params)
+        if self.planner is None or key != self._key:
+            self.planner = OfflinePlanner(
+                scenario, params=self.params, cache=self.cache, progress=self.progress
+            )
+            self.plans = self.planner.plan_all()
+            self._key = key
+        return self.planner
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Build (or reuse) the offline controllers of ``env.scenario``."""
+        self.planner_for(env.scenario)
+        self._names = list(env.possible_agents)
+        self._index = {a: i for i, a in enumerate(self._names)}
+        self._stage = [0] * len(self._names)
+        self.off_plan = [0] * len(self._names)
+
+    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        """Offline inputs for every live agent (zero for inactive or off-plan robots)."""
+        actions = {}
+        for agent in observations:
+            i = self._index[agent]
+            info = infos[agent]
+            u = None
+            if info.get("active", True):
+                u, self._stage[i] = self.plans[i].control(info["pose"], self._stage[i])
+                if u is None:
+                    self.off_plan[i] += 1
+            actions[agent] = np.zeros(2) if u is None else np.asarray(u, dtype=np.float64)
+        return actions

@@ -1,0 +1,444 @@
+"""The paper's offline stage: local abstractions and reach-avoid controllers along each route.
+
+For every robot (Section III-D, eqs. (7)-(8)):
+
+1. the covering (Alg. 1) and the route graph (Alg. 2, Lemma 1) give the route
+   ``Z_1 ... Z_n`` and its overlaps;
+2. every route cell ``Z_k`` gets a local symbolic model on a window of ONE
+   common grid over the whole workspace (same eta, tau, inputs for every robot
+   and cell, so that all robots share one abstract workspace): the state space
+   ``A(Z_k x Gamma, lambda)`` is the cells whose centre lies in ``Z_k``; the
+   avoid set is every cell touching an obstacle or the boundary grown by the
+   robot's radius plus eps (OUTER);
+3. the reach-avoid target of ``Z_k`` is the exit overlap ``Z_k ∩ Z_{k+1}``
+   (INNER), intersected with the winning domain of ``Z_{k+1}``'s controller,
+   and the last cell's target is the goal region (INNER): the controllers are
+   synthesised backward from the goal, so that reaching a target always lands
+   in the next controller's domain (the chaining is sound by construction);
+4. the cost is the minimal worst-case number of steps (eq. (8) with time as J).
+
+The robot's start must lie in the first cell's winning domain (checked, with
+a :class:`~controllers.errors.RealisabilityError` naming the robot and cell).
+
+Every local controller is cached on disk by a hash of exactly what determines
+it (grid window, inputs, tau, the target and avoid cells, the code version), so
+a second run of a scenario loads instead of recomputing, and re-routes that
+reuse a cell reuse its controller.
+
+Precision requirements (checked by :func:`check_precision`): eps >= v_max tau / 2
+makes inter-sample safety follow from the sampled one (a point of the step's
+arc is within v tau / 2 of an end point, whose cell keeps radius + eps from
+every obstacle), and eps >= radius + eta / 2 + sagitta makes the eps-boxes of
+the online collision check contain the robot's swept disk.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.abstraction.controller import StaticController
+from controllers.abstraction.covering import Covering, cover_scenario
+from controllers.abstraction.graph import Route, RouteGraph
+from controllers.abstraction.grid import UniformGrid, input_grid, state_grid
+from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
+from controllers.abstraction.regions import avoid_mask, centres_in, inner, lift
+from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.synthesis import solve_reach_avoid
+from controllers.errors import RealisabilityError
+from zonoenv.dynamics import arc_sagitta
+from zonoenv.errors import ScenarioError
+from zonoenv.progress import Progress
+from zonoenv.scenario import AbstractionParams, Region, RobotSpec, Scenario
+
+
+def check_precision(params: AbstractionParams, robot: RobotSpec, tau: float) -> list[str]:
+    """The precision conditions the offline and online guarantees rely on; problems found.
+
+    Returns:
+        Human-readable violations (empty when eps is large enough).
+    """
+    v_max = max(abs(robot.v_range[0]), abs(robot.v_range[1]))
+    w_max = max(abs(robot.omega_range[0]), abs(robot.omega_range[1]))
+    eta = max(params.state_eta[0], params.state_eta[1])
+    out = []
+    if params.eps < v_max * tau / 2:
+        out.append(
+            f"eps {params.eps} < v_max tau / 2 = {v_max * tau / 2:.3g} (inter-sample safety)"
+        )
+    need = robot.radius + eta / 2 + float(arc_sagitta(v_max, w_max, tau))
+    if params.eps < need:
+        out.append(f"eps {params.eps} < radius + eta/2 + sagitta = {need:.3g} (online cells)")
+    return out
+
+
+@dataclass(eq=False)
+class Stage:
+    """One route cell's local controller.
+
+    Attributes:
+        cell: covering cell id.
+        offset: ``(i0, j0)`` index of the local window's first cell in the common grid.
+        controller: the local reach-avoid controller (on the window's grid).
+        worst_exit: worst-case steps left after this stage's target is reached
+            (sum over the later stages), used to compare costs across stages.
+    """
+
+    cell: int
+    offset: tuple[int, int]
+    controller: StaticController
+    worst_exit: int = 0
+
+
+@dataclass(eq=False)
+class RobotPlan:
+    """A robot's offline controller: its route and one local controller per route cell.
+
+    :meth:`control` follows the stages in order; a state that reaches the target
+    of stage ``s`` (value 0) moves on to stage ``s + 1``, and a state already
+    inside a later stage's winning domain jumps ahead.
+    """
+
+    robot: int
+    route: Route
+    stages: list[Stage]
+    grid: UniformGrid
+
+    def stage_of(self, x: ArrayLike, current: int = 0, lookahead: int = 2) -> int | None:
+        """The stage that drives state ``x`` from stage ``current`` on, None if none wins.
+
+        Takes the last stage in ``current .. current + lookahead`` whose winning
+        domain contains ``x`` and that is not already finished (value 0 before
+        the last stage). One step moves a robot by at most ``v_max tau``, far
+        less than a cell, so looking two stages ahead is enough.
+        """
+        found = None
+        last = len(self.stages) - 1
+        for s in range(min(last, current + lookahead), current - 1, -1):
+            v = self.stages[s].controller.value_at(x)
+            if v > 0 or (v == 0 and s == last):
+                return s
+            if v == 0 and found is None:
+                found = s + 1
+        return found
+
+    def control(self, x: ArrayLike, current: int = 0) -> tuple[NDArray[np.float64] | None, int]:
+        """The offline input at ``x`` and the stage it belongs to.
+
+        Returns:
+            ``(u, stage)``; ``u`` is None when ``x`` is outside every remaining
+            stage's winning domain (the robot has been pushed off its plan).
+        """
+        s = self.stage_of(x, current)
+        if s is None:
+            return None, current
+        return self.stages[s].controller.peek_control(x), s
+
+    def cost_to_go(self, x: ArrayLike, current: int = 0) -> int | None:
+        """Upper bound on the steps to the goal from ``x`` (None outside the plan)."""
+        s = self.stage_of(x, current)
+        if s is None:
+            return None
+        v = self.stages[s].controller.value_at(x)
+        return v + self.stages[s].worst_exit if v >= 0 else None
+
+    def at_goal(self, x: ArrayLike) -> bool:
+        """Whether ``x`` lies in the last stage's target cells."""
+        return self.stages[-1].controller.value_at(x) == 0
+
+
+@dataclass(eq=False)
+class OfflinePlanner:
+    """Everything of the offline stage for one scenario: covering, graph, common grid, plans.
+
+    Args:
+        scenario: the scenario.
+        params: abstraction parameters (default: the scenario's ``[abstraction]``
+            table, or :class:`AbstractionParams` defaults).
+        cache: controller cache (default: the user cache directory).
+        progress: show progress (None: follow ``ZONOENV_PROGRESS``).
+    """
+
+    scenario: Scenario
+    params: AbstractionParams | None = None
+    cache: ControllerCache | None = None
+    progress: bool | None = None
+    covering: Covering = field(init=False)
+    graph: RouteGraph = field(init=False)
+    grid: UniformGrid = field(init=False)
+    _posts: dict[tuple, UnicyclePosts] = field(default_factory=dict, init=False, repr=False)
+    _stages: dict[tuple, Stage] = field(default_factory=dict, init=False, repr=False)
+    _plans: dict[tuple, RobotPlan] = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.params is None:
+            self.params = self.scenario.abstraction or AbstractionParams()
+        if self.cache is None:
+            self.cache = ControllerCache()
+        p = self.params
+        (x0, x1), (y0, y1) = self.scenario.bounds
+        self.grid = state_grid(
+            (x0, y0, -math.pi), (x1, y1, math.pi), p.state_eta, periodic_theta=True
+        )
+        scenario = self.scenario
+        if scenario.abstraction != p:
+            scenario = scenario.replace(abstraction=p)
+        self.covering = cover_scenario(scenario)
+        self.graph = RouteGraph(scenario, self.covering)
+
+    # -- building blocks ------------------------------------------------------------------
+
+    def margin(self, robot: int) -> float:
+        """Obstacle growth [m] for robot ``robot``: its radius plus eps."""
+        return self.scenario.robots[robot].radius + self.params.eps
+
+    def posts_for(self, robot: int) -> UnicyclePosts:
+        """The common grid's posts for the robot's input set (shared by robots with equal U)."""
+        r = self.scenario.robots[robot]
+        key = (r.v_range, r.omega_range)
+        posts = self._posts.get(key)
+        if posts is None:
+            inputs = input_grid(
+                (r.v_range[0], r.omega_range[0]),
+                (r.v_range[1], r.omega_range[1]),
+                self.params.input_eta,
+            )
+            posts = self._posts[key] = unicycle_posts(self.grid, inputs, self.scenario.tau)
+        return posts
+
+    def window(self, cell: int) -> tuple[UniformGrid, tuple[int, int]]:
+        """The common grid's window over a cell's bounding box: ``(grid, (i0, j0))``."""
+        poly = self.covering.polygons[cell]
+        xmin, ymin, xmax, ymax = poly.bounds
+        g = self.grid
+        nx, ny, _ = g.shape
+        i0 = max(0, math.floor((xmin - g.first[0]) / g.step[0]))
+        i1 = min(nx - 1, math.ceil((xmax - g.first[0]) / g.step[0]))
+        j0 = max(0, math.floor((ymin - g.first[1]) / g.step[1]))
+        j1 = min(ny - 1, math.ceil((ymax - g.first[1]) / g.step[1]))
+        lower = (g.first[0] + i0 * g.step[0], g.first[1] + j0 * g.step[1], g.lower[2])
+        upper = (g.first[0] + i1 * g.step[0], g.first[1] + j1 * g.step[1], g.upper[2])
+        sub = UniformGrid(lower, upper, tuple(g.eta), g.periodic)
+        if sub.shape != (i1 - i0 + 1, j1 - j0 + 1, g.shape[2]):  # pragma: no cover - guard
+            raise RuntimeError(f"OfflinePlanner: window of cell {cell} misaligned: {sub.shape}")
+        return sub, (i0, j0)
+
+    def _stage(
+        self, robot: int, cell: int, region: Any, exit_region: Any, nxt: Stage | None
+    ) -> Stage:
+        sub, (i0, j0) = self.window(cell)
+        nt = sub.shape[2]
+        scenario = self.scenario
+        avoid2 = avoid_mask(sub, scenario.obstacle_union, scenario.workspace, self.margin(robot))
+        avoid2 |= ~centres_in(sub, self.covering.polygons[cell])
+        target3 = lift(inner(sub, exit_region) & ~avoid2, nt)
+        if nxt is not None:
+            target3 &= _winning_in_window(nxt, sub.shape, (i0, j0))
+        avoid3 = lift(avoid2, nt)
+        posts = replace(self.posts_for(robot), grid=sub)
+        producer = {
+            "kind": "local reach-avoid",
+            "grid": sub.to_dict(),
+            "inputs": posts.inputs.to_dict(),
+            "tau": posts.tau,
+            "target": _mask_digest(target3),
+            "avoid": _mask_digest(avoid3),
+        }
+
+        def build() -> StaticController:
+            result = solve_reach_avoid(posts, target3, avoid3)
+            meta = {"cell": cell, "levels": result.levels, "seconds": round(result.seconds, 4)}
+            return StaticController(posts=posts, value_tyx=result.value_tyx, meta=meta)
+
+        key = (
+            producer["target"],
+            producer["avoid"],
+            producer["grid"]["lower"][0],
+            producer["grid"]["lower"][1],
+            posts.inputs.lower,
+            posts.inputs.upper,
+        )
+        stage = self._stages.get(key)
+        if stage is None:
+            ctrl = self.cache.get_or_build(producer, build)
+            ctrl = StaticController(posts=posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
+            stage = self._stages[key] = Stage(cell=cell, offset=(i0, j0), controller=ctrl)
+        if nxt is not None:
+            stage = Stage(
+                cell=cell,
+                offset=stage.offset,
+                controller=stage.controller,
+                worst_exit=nxt.worst_exit + _worst_entry(stage, nxt),
+            )
+        return stage
+
+    # -- plans ----------------------------------------------------------------------------
+
+    def plan(
+        self, robot: int, exclude: Iterable[int] = (), start: ArrayLike | None = None
+    ) -> RobotPlan:
+        """The offline controller of robot ``robot``.
+
+        Args:
+            robot: robot index.
+            exclude: covering cells the route must not use (re-routing).
+            start: ``(3,)`` pose to start from instead of the scenario's start.
+
+        Raises:
+            RealisabilityError: no admissible route, an empty local winning domain,
+                or a start outside the first controller's winning domain.
+        """
+        exclude = tuple(sorted(set(int(c) for c in exclude)))
+        pose = np.asarray(
+            self.scenario.robots[robot].start if start is None else start, dtype=np.float64
+        )
+        key = (robot, exclude, None if start is None else tuple(pose))
+        if key in self._plans:
+            return self._plans[key]
+        route = self.graph.route(robot, exclude=exclude, start=None if start is None else pose[:2])
+        plan = self._plan_route(robot, route, pose)
+        self._plans[key] = plan
+        return plan
+
+    def plan_refuge(
+        self,
+        robot: int,
+        start: ArrayLike,
+        avoid_cells: Iterable[int],
+        exclude: Iterable[int] = (),
+        tries: int = 6,
+        check_start: bool = True,
+    ) -> RobotPlan:
+        """A plan from ``start`` to the nearest free cell not in ``avoid_cells`` (a refuge).
+
+        The refuge's target is a square of about 0.6 m inside the cell's free part
+        (the plan's last stage reaches it and the robot waits there). The way there
+        may cross ``avoid_cells`` but not ``exclude`` (the cells holding the blocker).
+        With ``check_start=False`` the start may lie outside the first controller's
+        winning domain (the online local search then steers the robot into it).
+
+        Raises:
+            RealisabilityError: no refuge is reachable.
+        """
+        pose = np.asarray(start, dtype=np.float64)
+        avoid = set(int(c) for c in avoid_cells)
+        blocked = sorted(set(int(c) for c in exclude))
+        graph_nodes = set(self.graph.graph.nodes)
+        centres = self.covering.centers
+        order = np.argsort(np.linalg.norm(centres - pose[:2], axis=1), kind="stable")
+        last_err: Exception | None = None
+        tried = 0
+        for c in order:
+            c = int(c)
+            if c in avoid or c in blocked or c not in graph_nodes:
+                continue
+            parts = self.graph.free_parts(c, robot)
+            if not parts:
+                continue
+            region = max(parts, key=lambda g: g.area)
+            core = region.buffer(-0.3)
+            if core.is_empty:
+                continue
+            p = core.representative_point()
+            goal = Region.box(p.x - 0.3, p.x + 0.3, p.y - 0.3, p.y + 0.3)
+            robots = list(self.scenario.robots)
+            robots[robot] = replace(robots[robot], goal=goal)
+            try:
+                scenario = self.scenario.replace(robots=tuple(robots))
+                graph = RouteGraph(scenario, self.covering)
+                route = graph.route(robot, exclude=blocked, start=pose[:2])
+                return self._plan_route(robot, route, pose, check_start=check_start)
+            except (RealisabilityError, ScenarioError) as err:
+                last_err = err
+            tried += 1
+            if tried >= tries:
+                break
+        raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
+
+    def _plan_route(
+        self, robot: int, route: Route, pose: NDArray[np.float64], check_start: bool = True
+    ) -> RobotPlan:
+        stages: list[Stage] = []
+        nxt = None
+        for k in range(len(route.cells) - 1, -1, -1):
+            stage = self._stage(robot, route.cells[k], route.regions[k], route.exits[k], nxt)
+            if stage.controller.n_winning == 0:
+                raise RealisabilityError(
+                    robot, route.cells[k], "the local controller's winning domain is empty"
+                )
+            stages.append(stage)
+            nxt = stage
+        stages.reverse()
+        plan = RobotPlan(robot=robot, route=route, stages=stages, grid=self.grid)
+        if check_start and plan.stage_of(pose, 0, lookahead=len(stages)) is None:
+            raise RealisabilityError(
+                robot,
+                route.cells[0],
+                f"the start pose {tuple(np.round(pose, 4))} is outside the winning domain of "
+                f"the first cell's controller (too close to an obstacle or the boundary for "
+                f"radius + eps = {self.margin(robot):.3g} m?)",
+            )
+        return plan
+
+    def plan_all(self) -> list[RobotPlan]:
+        """Plans of every robot, with a progress line per robot."""
+        bar = Progress(
+            self.scenario.n_robots, desc="offline controllers", unit="robots", enabled=self.progress
+        )
+        plans = []
+        for i in range(self.scenario.n_robots):
+            plans.append(self.plan(i))
+            bar.update(1, postfix=f"{len(plans[-1].stages)} cells")
+        bar.close()
+        return plans
+
+
+def _mask_digest(mask: NDArray[np.bool_]) -> str:
+    return hashlib.sha256(np.packbits(mask).tobytes() + str(mask.shape).encode()).hexdigest()
+
+
+def _winning_in_window(stage: Stage, shape: tuple[int, int, int], offset: tuple[int, int]):
+    """``shape`` bool: which cells of a window at ``offset`` lie in ``stage``'s winning domain."""
+    out = np.zeros(shape, dtype=bool)
+    win = stage.controller.winning  # (nx', ny', nt)
+    a0, b0 = offset
+    c0, d0 = stage.offset
+    nx, ny, _ = shape
+    mx, my, _ = win.shape
+    x_lo, x_hi = max(a0, c0), min(a0 + nx, c0 + mx)
+    y_lo, y_hi = max(b0, d0), min(b0 + ny, d0 + my)
+    if x_lo < x_hi and y_lo < y_hi:
+        out[x_lo - a0 : x_hi - a0, y_lo - b0 : y_hi - b0] = win[
+            x_lo - c0 : x_hi - c0, y_lo - d0 : y_hi - d0
+        ]
+    return out
+
+
+def _worst_entry(stage: Stage, nxt: Stage) -> int:
+    """Worst value of ``nxt`` over ``stage``'s target cells (steps left after the stage)."""
+    ctrl = stage.controller
+    target = ctrl.value == 0
+    if not target.any():
+        return 0
+    vals = np.zeros(ctrl.value.shape, dtype=np.int64)
+    a0, b0 = stage.offset
+    c0, d0 = nxt.offset
+    nv = nxt.controller.value
+    nx, ny, _ = vals.shape
+    mx, my, _ = nv.shape
+    x_lo, x_hi = max(a0, c0), min(a0 + nx, c0 + mx)
+    y_lo, y_hi = max(b0, d0), min(b0 + ny, d0 + my)
+    if x_lo < x_hi and y_lo < y_hi:
+        vals[x_lo - a0 : x_hi - a0, y_lo - b0 : y_hi - b0] = nv[
+            x_lo - c0 : x_hi - c0, y_lo - d0 : y_hi - d0
+        ]
+    return int(vals[target].max())
+
+
+__all__ = ["OfflinePlanner", "RobotPlan", "Stage", "check_precision"]

@@ -1,0 +1,382 @@
+"""One robot's online controller: REG / DET modes (Alg. 4), detection (Alg. 3), problem (11).
+
+Each step a robot
+
+1. predicts its next N steps exactly (``prediction``) and broadcasts the
+   abstract positions to the robots within R;
+2. decides, after the robots of higher priority within R have announced their
+   decisions for this step (messages are delivered in priority order within a
+   control period; every robot still uses only its neighbours' messages):
+
+   * Detection (Alg. 3, condition (9)): for neighbours whose routes share a
+     cell with its own (joint vertices; zonotopes that overlap count as shared,
+     because after the eps expansion of (6) neighbouring cells overlap and
+     robots on different but overlapping cells can meet), a conflict exists if
+     for some h the swept eps-boxes of steps ``h -> h + 1`` meet.
+   * Constraints its motion must respect this step (that is what keeps every
+     robot collision-free, detected or not): the final plans of higher-priority
+     neighbours (all steps), the current cell of lower-priority neighbours
+     (step 0 only: whatever else they do, they can always stop, and they plan
+     around us), and the cells of robots that no longer act (all steps).
+   * REG if its prediction meets the constraints; otherwise DET: the local
+     search of problem (11); if it finds a plan, the robot follows it and its
+     mode returns to REG when the plan is used up; if it finds none, the robot
+     stops (v = 0, omega = 0 keeps it exactly in place) and is a static
+     obstacle for the others, and it retries the next step.
+
+**Priority (who yields).** The robot with the smaller key
+``(stop_rank, index)`` goes first; ``stop_rank`` is 0 for every robot unless a
+deadlock re-route raised it, so by default the lower robot index has priority.
+Both robots of a conflict hold both keys (they are in the messages), so they
+agree who yields without another exchange.
+
+**Why stopping is always safe.** By induction over steps: every robot's step
+avoids the current cells of the lower-priority robots and the whole plans of
+the higher-priority ones, so a robot that stops is avoided by everyone.
+
+**Close range.** When two robots first sense each other their eps-boxes may
+already overlap (possible when R < 2 sqrt(2) eps + 2 v_max tau); the cell test
+would then forbid every motion of both, stopping them for good. For such a
+pair only, the constraint is the exact one: the two step chords as capsules
+(radius + sagitta) must not meet.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controllers.abstraction.planner import RobotPlan
+from controllers.coordination.cells import boxes_meet, point_boxes, swept_boxes
+from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.prediction import Prediction, predict, shift
+from controllers.coordination.search import Capsules, Constraints, LocalSearch
+from zonoenv.dynamics import arc_sagitta
+
+
+@dataclass
+class Neighbour:
+    """What a robot knows of one neighbour this step."""
+
+    name: str
+    message: Message | None  # None: a robot that no longer acts (only its pose is sensed)
+    pose: NDArray[np.float64]
+    radius: float
+    higher: bool  # decides before us (its message is final)
+
+
+@dataclass(eq=False)
+class CoordinationAgent:
+    """The REG/DET controller of one robot.
+
+    Args:
+        name: agent name.
+        index: robot index.
+        plan: its offline controller.
+        search: its local search (problem (11)).
+        horizon: N.
+        tau: step [s].
+        half: eps in grid units.
+        radius: disk radius [m].
+        start_step: first step at which the robot may move.
+        route_overlap: ``(M, M)`` bool, which covering cells overlap.
+    """
+
+    name: str
+    index: int
+    plan: RobotPlan
+    search: LocalSearch
+    horizon: int
+    tau: float
+    half: tuple[float, float]
+    radius: float
+    start_step: int
+    route_overlap: NDArray[np.bool_]
+    v_max: float = 1.0
+    w_max: float = 1.5
+    stop_rank: int = 0
+    mode: str = "REG"
+    stage: int = 0
+    local: NDArray[np.float64] | None = None  # rest of a DET plan
+    stationary_steps: int = 0
+    blocked_by: set[str] = field(default_factory=set)
+    best_cost: int | None = None
+    no_progress: int = 0
+    _pred: Prediction | None = None
+    _pose: NDArray[np.float64] | None = None
+
+    @property
+    def sagitta(self) -> float:
+        """Bound on this robot's arc-to-chord distance in one step [m]."""
+        return float(arc_sagitta(self.v_max, self.w_max, self.tau))
+
+    @property
+    def priority(self) -> tuple:
+        """Priority key: smaller decides first (see the module docstring)."""
+        return (self.stop_rank, self.index)
+
+    def route_cells(self) -> frozenset[int]:
+        """Covering cells of the remaining route."""
+        return frozenset(st.cell for st in self.plan.stages[self.stage :])
+
+    def replace_plan(self, plan: RobotPlan, pose: NDArray[np.float64] | None = None) -> None:
+        """Switch to a new offline controller (after a re-route), from ``pose`` on."""
+        self.plan = plan
+        self.search.plan = plan
+        pose = self._pose if pose is None else pose
+        found = plan.stage_of(pose, 0, lookahead=len(plan.stages)) if pose is not None else None
+        self.stage = found or 0
+        self.local = None
+        self._pred = None
+        self.best_cost = None
+        self.no_progress = 0
+        self.blocked_by = set()
+
+    # -- step 1: intention ------------------------------------------------------------
+
+    def intend(self, pose: NDArray[np.float64], step: int) -> Message:
+        """Predict the next N steps from the current intention and broadcast it."""
+        pose = np.asarray(pose, dtype=np.float64)
+        wait = max(0, self.start_step - step)
+        moved = self._pose is None or not np.array_equal(self._pose[:2], pose[:2])
+        if (
+            wait == 0
+            and self.mode == "REG"
+            and self.local is None
+            and self._pred is not None
+            and np.array_equal(self._pred.states[1], pose)
+        ):
+            pred = shift(self._pred, self.plan, self.tau)  # REG went as predicted
+            self.stage = int(pred.stages[0])
+        else:
+            s = self.plan.stage_of(pose, self.stage)
+            self.stage = self.stage if s is None else s
+            pred = predict(
+                self.plan,
+                pose,
+                self.stage,
+                self.horizon,
+                self.tau,
+                prefix=self.local,
+                wait=wait,
+                hold_after_prefix=True,
+            )
+        self.stationary_steps = 0 if moved else self.stationary_steps + 1
+        self._pose = pose
+        self._pred = pred
+        return self._message(pred, final=False)
+
+    def _message(self, pred: Prediction, final: bool) -> Message:
+        stationary = bool(np.all(pred.cells == pred.cells[0]))
+        return Message(
+            sender=self.name,
+            priority=self.priority,
+            cells=pred.cells,
+            states=pred.states,
+            route_cells=self.route_cells(),
+            final=final,
+            radius=self.radius,
+            sagitta=self.sagitta,
+            stationary=stationary,
+            standing=self.mode in ("STOP", "WAIT", "IDLE") or self.stationary_steps >= 1,
+        )
+
+    # -- step 2: decision -------------------------------------------------------------
+
+    def constraints(self, neighbours: list[Neighbour]) -> Constraints:
+        """What this step's motion must avoid, from the neighbours' messages."""
+        n = self.horizon
+        boxes: list[list[NDArray[np.float64]]] = [[] for _ in range(n)]
+        segs: list[NDArray[np.float64]] = []
+        radii: list[float] = []
+        mine0 = point_boxes(self._pred.cells[0], self.half)
+        for nb in neighbours:
+            msg = nb.message
+            if msg is None or not nb.higher:
+                # A robot that no longer acts, or a lower-priority one: its current
+                # cell, over the whole horizon if it stands still (a static obstacle),
+                # else at step 0 only (it will move on, or yield to us).
+                q0 = msg.cells[0] if msg is not None else self._cell(nb.pose)
+                p0 = msg.states[0, :2] if msg is not None else nb.pose[:2]
+                static = msg is None or msg.standing
+                steps = range(n) if static else range(1)
+                if boxes_meet(mine0, point_boxes(q0, self.half)):
+                    seg = np.zeros((n, 2, 2))
+                    seg[:] = p0
+                    if not static:
+                        seg[1:] = np.nan  # constrains step 0 only
+                    segs.append(seg)
+                    radii.append(nb.radius + 1e-6)
+                else:
+                    box = point_boxes(q0, self.half)
+                    for h in steps:
+                        boxes[h].append(box)
+            else:
+                if boxes_meet(mine0, point_boxes(msg.cells[0], self.half)):
+                    seg = np.stack([msg.states[:-1, :2], msg.states[1:, :2]], axis=1)
+                    segs.append(seg)
+                    radii.append(msg.radius + msg.sagitta + 1e-6)
+                else:
+                    sw = swept_boxes(msg.cells, self.half)
+                    for h in range(n):
+                        boxes[h].append(sw[h])
+        out = [np.asarray(b).reshape(-1, 4) for b in boxes]
+        caps = None
+        if segs:
+            caps = Capsules(segments=np.stack(segs, axis=1), radius=np.asarray(radii))
+        return Constraints(boxes=out, capsules=caps, own_radius=self.radius + self.sagitta)
+
+    def _cell(self, pose: NDArray[np.float64]) -> NDArray[np.int64]:
+        g = self.plan.grid
+        return np.floor((pose[:2] - g.first[:2]) / g.step[:2] + 0.5).astype(np.int64)
+
+    def _ok(self, pred: Prediction, cons: Constraints) -> bool:
+        bad = False
+        for h in range(self.horizon):
+            bad |= bool(
+                cons.violated(
+                    h,
+                    pred.states[h][None],
+                    pred.states[h + 1][None],
+                    pred.cells[h][None],
+                    pred.cells[h + 1][None],
+                    self.half,
+                )[0]
+            )
+            if bad:
+                return False
+        return True
+
+    def detect(self, neighbours: list[Neighbour]) -> list[str]:
+        """Alg. 3: neighbours on joint cells whose predictions meet ours (condition (9))."""
+        mine = swept_boxes(self._pred.cells, self.half)
+        near = [st.cell for st in self.plan.stages[self.stage : self.stage + 3]]
+        out = []
+        for nb in neighbours:
+            msg = nb.message
+            if msg is None:
+                theirs = np.repeat(
+                    point_boxes(self._cell(nb.pose), self.half)[None], self.horizon, 0
+                )
+                joint = True
+            else:
+                theirs = swept_boxes(msg.cells, self.half)
+                joint = (
+                    bool(self.route_overlap[np.ix_(near, sorted(msg.route_cells))].any())
+                    if msg.route_cells
+                    else True
+                )
+            if joint and boxes_meet(mine, theirs).any():
+                out.append(nb.name)
+        return out
+
+    def decide(
+        self, neighbours: list[Neighbour], step: int, now: float, log: EventLog
+    ) -> tuple[NDArray[np.float64], Message]:
+        """Alg. 4 for this step: the action and the final broadcast."""
+        t0 = time.perf_counter()
+        pred = self._pred
+        conflicts = self.detect(neighbours) if neighbours else []
+        cons = self.constraints(neighbours) if neighbours else None
+        searched = False
+        if step < self.start_step:
+            self.mode = "IDLE"
+            action = np.zeros(2)
+        elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode == "STOP"):
+            if self.mode == "STOP" and not conflicts:
+                log.event(now, self.name, "resume")
+            self.mode = "DET" if self.local is not None else "REG"
+            action = pred.inputs[0]
+            self._advance_local()
+        else:
+            searched = True
+            if not pred.on_plan and self.mode not in ("DET", "STOP", "WAIT"):
+                log.event(now, self.name, "off_plan")
+            elif self.mode not in ("DET", "STOP", "WAIT"):
+                for j in conflicts or [nb.name for nb in neighbours]:
+                    log.event(now, self.name, "detect", j)
+            # Right of way: blocked only by robots that yield to us and stand still,
+            # waiting would never end, so prefer plans that move (around them).
+            blockers = [nb for nb in neighbours if nb.name in conflicts] or neighbours
+            right_of_way = all(
+                nb.message is None or (nb.message.standing and not nb.higher) for nb in blockers
+            )
+            found = self.search.solve(pred.states[0], self.stage, cons, prefer_motion=right_of_way)
+            if found is not None:
+                moving = bool(np.any(found.inputs[:, 0] > 0))
+                self.local = found.inputs
+                pred = predict(
+                    self.plan, pred.states[0], self.stage, self.horizon, self.tau, prefix=self.local
+                )
+                self._pred = pred
+                action = pred.inputs[0]
+                self._advance_local()
+                new_mode = "DET" if moving else "WAIT"
+                if new_mode != self.mode:
+                    kind = "resolve" if moving else "stop"
+                    log.event(
+                        now,
+                        self.name,
+                        kind,
+                        ",".join(conflicts) or None,
+                        cost=found.cost,
+                        expanded=found.expanded,
+                    )
+                self.mode = new_mode
+            else:
+                if self.mode != "STOP":
+                    log.event(now, self.name, "stop", ",".join(conflicts) or None)
+                self.mode = "STOP"
+                self.local = None
+                pred = predict(
+                    self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
+                )
+                self._pred = pred
+                action = np.zeros(2)
+        self._track_progress(conflicts, step)
+        dt = time.perf_counter() - t0
+        bucket = log.decision_seconds.setdefault(self.name, {"REG": [], "DET": []})
+        bucket["DET" if searched else "REG"].append(dt)
+        return np.asarray(action, dtype=np.float64), self._message(pred, final=True)
+
+    def _track_progress(self, conflicts: list[str], step: int) -> None:
+        """Count steps without progress (the cost to go not improving) while blocked."""
+        if step < self.start_step:
+            return
+        cost = self.plan.cost_to_go(self._pose, self.stage)
+        if cost is not None and (self.best_cost is None or cost < self.best_cost):
+            self.best_cost = cost
+            self.no_progress = 0
+            self.blocked_by = set()
+        else:
+            self.no_progress += 1
+            if conflicts:
+                self.blocked_by = set(conflicts)
+
+    def _advance_local(self) -> None:
+        if self.local is not None:
+            self.local = self.local[1:] if len(self.local) > 1 else None
+
+
+def route_overlaps(polygons) -> NDArray[np.bool_]:
+    """``(M, M)`` which covering cells overlap (their polygons intersect)."""
+    import shapely
+
+    tree = shapely.STRtree(polygons)
+    a, b = tree.query(polygons, predicate="intersects")
+    m = len(polygons)
+    out = np.zeros((m, m), dtype=bool)
+    out[a, b] = True
+    return out
+
+
+def cells_half(eps: float, eta: NDArray[np.float64]) -> tuple[float, float]:
+    """eps in grid units (x, y)."""
+    return (float(eps / eta[0]), float(eps / eta[1]))
+
+
+__all__ = ["CoordinationAgent", "Neighbour", "cells_half", "math", "route_overlaps"]

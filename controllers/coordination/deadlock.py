@@ -1,0 +1,228 @@
+"""Deadlock detection and resolution by graph-level re-routing (beyond the paper).
+
+A *deadlock* is a robot that has made no progress (its cost to go has not
+improved) for ``steps`` steps while blocked by a neighbour (condition (9)) that
+makes no progress either, or that no longer acts; this also catches livelocks,
+where two robots keep stepping back and forth in front of each other. The
+robot that gives way is the lower-priority one of the pair, or the blocked one
+if its blocker no longer acts. It removes the covering
+cells that hold the blocker from its graph, plans a new route from where it
+stands (local controllers for new cells are synthesised on demand and
+cached), and drives on. If no route avoids those cells it takes refuge: it
+plans to the nearest cell off the blocker's remaining route, waits there until
+the blocker has moved on (out of its sensing radius, or off the cells it
+needs), and re-plans to its goal. Every deadlock gets a ``deadlock`` event and
+one of ``reroute`` / ``refuge`` / ``unresolved`` events, and an ``ended``
+event when both robots move again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+
+from controllers.abstraction.planner import OfflinePlanner
+from controllers.coordination.messages import EventLog
+from controllers.errors import ControllerError
+
+
+@dataclass
+class _Refuge:
+    blocker: str
+    since: float
+
+
+@dataclass(eq=False)
+class DeadlockResolver:
+    """Watches the agents after each step and resolves deadlocks."""
+
+    planner: OfflinePlanner
+    agents: dict
+    log: EventLog
+    steps: int = 10
+    _tau: float = 0.3
+    active: dict[tuple[str, str], dict] = field(default_factory=dict)
+    refuges: dict[str, _Refuge] = field(default_factory=dict)
+
+    def _stands(self, name: str, live: set[str]) -> bool:
+        if name not in live:
+            return True
+        ag = self.agents[name]
+        return ag.no_progress >= max(1, self.steps // 2) or ag.mode == "IDLE"
+
+    def update(self, now: float, live: list[str], infos: dict) -> None:
+        """Check for deadlocks after this step's decisions and act on them."""
+        live_set = set(live)
+        self._end_finished(now, live_set)
+        self._leave_refuges(now, live_set, infos)
+        self._recover(now, live)
+        for a in live:
+            ag = self.agents[a]
+            if ag.no_progress < self.steps or not ag.blocked_by or a in self.refuges:
+                continue
+            for b in sorted(ag.blocked_by):
+                if not self._stands(b, live_set):
+                    continue
+                pair = tuple(sorted((a, b)))
+                state = self.active.get(pair)
+                if state is not None and (state["how"] != "unresolved" or now < state["retry"]):
+                    continue
+                # the lower-priority robot gives way first; if it cannot, the other tries
+                order = [a]
+                if b in live_set:
+                    order = sorted((a, b), key=lambda n: self.agents[n].priority, reverse=True)
+                if state is None:
+                    self.log.event(
+                        now,
+                        order[0],
+                        "deadlock",
+                        order[-1] if len(order) > 1 else b,
+                        stuck_steps=int(ag.no_progress),
+                    )
+                how, who = "unresolved", order[0]
+                for loser in order:
+                    other = b if loser == a else a
+                    how = self._reroute(now, loser, other, infos)
+                    if how != "unresolved":
+                        who = loser
+                        break
+                for loser in order if how == "unresolved" else ():
+                    other = b if loser == a else a
+                    if self._take_refuge(now, loser, other, infos):
+                        how, who = "refuge", loser
+                        break
+                if how == "unresolved":
+                    self.log.event(now, who, "unresolved", b if who == a else a)
+                since = state["since"] if state is not None else now
+                retry = now + self.steps * self._tau
+                self.active[pair] = {"since": since, "how": how, "loser": who, "retry": retry}
+                break
+
+    def _pose_of(self, name: str, viewer: str, infos: dict) -> np.ndarray:
+        info = infos.get(viewer, {})
+        for k, b in enumerate(info.get("neighbors", ())):
+            if b == name:
+                return np.asarray(info["neighbor_poses"][k])
+        return np.asarray(infos[name]["pose"]) if name in infos else np.full(3, np.nan)
+
+    def _blocked_cells(self, loser: str, pose: np.ndarray) -> list[int]:
+        """Cells of ``loser``'s remaining route that hold the blocker (its eps-box)
+        but not ``loser`` itself."""
+        ag = self.agents[loser]
+        polys = self.planner.covering.polygons
+        eps = self.planner.params.eps
+        box = shapely.box(pose[0] - eps, pose[1] - eps, pose[0] + eps, pose[1] + eps)
+        me = shapely.Point(ag._pose[0], ag._pose[1])
+        cells = {st.cell for st in ag.plan.stages[ag.stage :]}
+        return sorted(c for c in cells if polys[c].intersects(box) and not polys[c].covers(me))
+
+    def _reroute(self, now: float, loser: str, other: str, infos: dict) -> str:
+        ag = self.agents[loser]
+        blocker = self._pose_of(other, loser, infos)
+        exclude = self._blocked_cells(loser, blocker)
+        if not exclude:
+            return "unresolved"
+        try:
+            plan = self.planner.plan(ag.index, exclude=exclude, start=_next_pose(ag))
+        except ControllerError:
+            return "unresolved"
+        ag.replace_plan(plan, _next_pose(ag))
+        self.log.event(now, loser, "reroute", other, excluded=exclude, cells=list(plan.route.cells))
+        return "reroute"
+
+    def _take_refuge(self, now: float, loser: str, other: str, infos: dict) -> bool:
+        if loser not in self.agents:
+            return False
+        ag = self.agents[loser]
+        their = set()
+        if other in self.agents:
+            oa = self.agents[other]
+            their = {st.cell for st in oa.plan.stages[oa.stage :]}
+        holding = set(self._blocked_cells(loser, self._pose_of(other, loser, infos)))
+        their |= holding
+        try:
+            plan = self.planner.plan_refuge(
+                ag.index, _next_pose(ag), avoid_cells=their, exclude=holding, check_start=False
+            )
+        except ControllerError:
+            return False
+        ag.replace_plan(plan, _next_pose(ag))
+        self.refuges[loser] = _Refuge(blocker=other, since=now)
+        self.log.event(now, loser, "refuge", other, cells=list(plan.route.cells))
+        return True
+
+    def _leave_refuges(self, now: float, live: set[str], infos: dict) -> None:
+        for name, ref in list(self.refuges.items()):
+            if name not in live:
+                del self.refuges[name]
+                continue
+            ag = self.agents[name]
+            if not ag.plan.at_goal(ag._pose):
+                continue  # still on the way to the refuge
+            info = infos[name]
+            near = ref.blocker in info.get("neighbors", ())
+            blocker_live = ref.blocker in live
+            if near and blocker_live:
+                oa = self.agents[ref.blocker]
+                mine = {st.cell for st in ag.plan.stages}
+                theirs = {st.cell for st in oa.plan.stages[oa.stage :]}
+                if mine & theirs or oa.mode != "REG":
+                    continue
+            plan = self._plan_home(ag)
+            if plan is None:
+                continue
+            ag.replace_plan(plan, _next_pose(ag))
+            del self.refuges[name]
+            self.log.event(now, name, "resume", ref.blocker, detail="left the refuge")
+
+    def _recover(self, now: float, live: list[str]) -> None:
+        """A robot whose next pose lies outside every remaining winning domain re-plans."""
+        for name in live:
+            ag = self.agents[name]
+            if ag._pred is None or name in self.refuges:
+                continue
+            pose = _next_pose(ag)
+            if ag.plan.stage_of(pose, ag.stage) is not None:
+                continue
+            plan = self._plan_home(ag)
+            if plan is not None:
+                ag.replace_plan(plan, pose)
+                self.log.event(now, name, "recover", None, cells=list(plan.route.cells))
+
+    def _plan_home(self, ag):
+        """A plan to the robot's own goal from where it stands: its first plan if that
+        still wins from here, else a new route."""
+        pose = _next_pose(ag)
+        first = self.planner.plan(ag.index)
+        if first.stage_of(pose, 0, lookahead=len(first.stages)) is not None:
+            return first
+        try:
+            return self.planner.plan(ag.index, start=pose)
+        except ControllerError:
+            return None
+
+    def _end_finished(self, now: float, live: set[str]) -> None:
+        for pair, info in list(self.active.items()):
+            a, b = pair
+            moving = [n in live and self.agents[n].no_progress == 0 for n in pair]
+            gone = [n not in live for n in pair]
+            if any(m or g for m, g in zip(moving, gone, strict=True)):
+                how = "waited it out" if info["how"] == "unresolved" else info["how"]
+                self.log.event(
+                    now,
+                    info["loser"],
+                    "ended",
+                    b if info["loser"] == a else a,
+                    how=how,
+                    lasted=round(now - info["since"], 3),
+                )
+                del self.active[pair]
+
+
+def _next_pose(ag) -> np.ndarray:
+    """The pose the robot will have after this step's (already decided) action."""
+    if ag._pred is not None:
+        return ag._pred.states[1]
+    return ag._pose

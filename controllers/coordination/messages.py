@@ -1,0 +1,90 @@
+"""What robots tell each other, and the event log of the online controller.
+
+A robot only ever learns about another through a :class:`Message` delivered
+because the two are within the sensing radius R at that step (the env's
+``infos[agent]["neighbors"]``), or through its own sensing of a robot that
+no longer acts (parked at its goal, crashed): a pose and nothing else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class Message:
+    """One robot's broadcast for one step.
+
+    Attributes:
+        sender: agent name.
+        priority: the sender's priority key (smaller goes first); both robots of
+            a conflict compare the same two keys, so they agree who yields.
+        cells: ``(N + 1, 2)`` predicted abstract positions ``q(k, h)``.
+        states: ``(N + 1, 3)`` the exact predicted poses behind them (used only
+            for the close-range fallback, see ``agent``).
+        route_cells: the covering cells of the sender's remaining route.
+        final: True if this is the sender's decision for this step (it will do
+            exactly this); False for its first broadcast (its intention).
+        radius: the sender's disk radius [m].
+        sagitta: bound on the sender's arc-to-chord distance per step [m].
+        stationary: the sender will not move in position over the horizon.
+        standing: the sender stood still last step (stopped as a static obstacle,
+            or waiting): until it decides otherwise, others treat it as static.
+    """
+
+    sender: str
+    priority: tuple
+    cells: NDArray[np.int64]
+    states: NDArray[np.float64]
+    route_cells: frozenset[int]
+    final: bool
+    radius: float
+    sagitta: float
+    stationary: bool = False
+    standing: bool = False
+
+
+@dataclass
+class EventLog:
+    """Every robot's mode per step and every event, for plots and benchmarks.
+
+    Attributes:
+        modes: per step, ``{agent: "REG" | "DET" | "STOP" | "WAIT" | "IDLE"}``.
+        times: the env time [s] of each entry of ``modes``.
+        events: dicts with ``time``, ``robot``, ``kind`` (``detect``, ``resolve``,
+            ``stop``, ``deadlock``, ``reroute``, ``refuge``, ``resume``,
+            ``unresolved``), ``neighbour`` and free-form ``detail``.
+        decision_seconds: per agent name, ``{"REG": [...], "DET": [...]}`` the
+            wall time of each decision [s].
+    """
+
+    modes: list[dict[str, str]] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    decision_seconds: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+
+    def event(
+        self, time: float, robot: str, kind: str, neighbour: str | None = None, **detail
+    ) -> None:
+        """Record one event."""
+        self.events.append(
+            {
+                "time": round(float(time), 6),
+                "robot": robot,
+                "kind": kind,
+                "neighbour": neighbour,
+                **detail,
+            }
+        )
+
+    def count(self, kind: str) -> int:
+        """Number of events of a kind."""
+        return sum(1 for e in self.events if e["kind"] == kind)
+
+    def timing(self, mode: str) -> NDArray[np.float64]:
+        """All decision times [s] of a mode ("REG" or "DET"), over all robots."""
+        vals = [t for d in self.decision_seconds.values() for t in d.get(mode, [])]
+        return np.asarray(vals, dtype=np.float64)

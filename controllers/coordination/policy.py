@@ -1,0 +1,178 @@
+"""``AbstractionController``: the paper's distributed REG/DET coordination as one fleet policy.
+
+The policy owns one :class:`~controllers.coordination.agent.CoordinationAgent`
+per robot and plays the network: each step it collects every agent's
+broadcast and delivers a message only between robots that the env reports
+within the sensing radius R of each other (``infos[agent]["neighbors"]``).
+Agents decide in priority order, so an agent receives its higher-priority
+neighbours' final decisions of this step; nothing else crosses between agents.
+
+Deadlock (beyond the paper): when a robot has stood still for
+``deadlock_steps`` steps, blocked by neighbours that stand still as well
+(stopped robots, or robots that no longer act), the lower-priority robot of
+the pair (or the blocked one, if the blocker no longer acts) re-routes at
+the graph level: the covering cells holding the blocker are removed from its
+graph, a new route is planned from where it stands, and the local controllers
+of new cells are synthesised on demand (and cached). If no route avoids
+them, it retreats to the nearest free cell off the blocker's remaining route
+(a refuge), waits there until the blocker has gone by, and re-plans to its
+goal. Each deadlock and how it ended is in the event log.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from controllers.abstraction.offline_policy import OfflineController
+from controllers.abstraction.planner import OfflinePlanner, check_precision
+from controllers.abstraction.regions import avoid_mask
+from controllers.abstraction.store import ControllerCache
+from controllers.coordination.agent import CoordinationAgent, Neighbour, cells_half, route_overlaps
+from controllers.coordination.deadlock import DeadlockResolver
+from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.search import LocalSearch
+from controllers.errors import ControllerError
+from zonoenv.scenario import AbstractionParams
+
+
+class AbstractionController:
+    """The abstraction-based REG/DET motion coordination controller, as a Policy.
+
+    Args:
+        params: abstraction parameters (default: the scenario's ``[abstraction]``).
+        cache: controller cache (default: the user cache directory).
+        progress: show offline synthesis progress.
+        beam: cells kept per depth of the local search.
+        deadlock_steps: steps of mutual standstill that count as a deadlock.
+        strict: raise if eps is too small for the guarantees (else only warn in the log).
+
+    Attributes:
+        log: the :class:`EventLog` of the current episode.
+        planner: the offline stage (shared across episodes of one scenario).
+    """
+
+    def __init__(
+        self,
+        params: AbstractionParams | None = None,
+        cache: ControllerCache | None = None,
+        progress: bool | None = None,
+        beam: int = 192,
+        deadlock_steps: int = 10,
+        strict: bool = True,
+    ):
+        self._offline = OfflineController(params=params, cache=cache, progress=progress)
+        self.beam = beam
+        self.deadlock_steps = deadlock_steps
+        self.strict = strict
+        self.log = EventLog()
+        self.agents: dict[str, CoordinationAgent] = {}
+        self._safe: dict[float, np.ndarray] = {}
+
+    @property
+    def planner(self) -> OfflinePlanner | None:
+        """The offline stage of the current scenario."""
+        return self._offline.planner
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Build (or reuse) the offline stage and fresh agents for a new episode."""
+        scenario = env.scenario
+        planner = self._offline.planner_for(scenario)
+        params = planner.params
+        problems = [
+            f"robot {i}: {p}"
+            for i, r in enumerate(scenario.robots)
+            for p in check_precision(params, r, scenario.tau)
+        ]
+        if problems and self.strict:
+            raise ControllerError(
+                "AbstractionController: the precision eps is too small for the guarantees: "
+                + "; ".join(problems)
+            )
+        self.log = EventLog()
+        if problems:
+            self.log.event(0.0, "-", "warning", detail="; ".join(problems))
+        grid = planner.grid
+        half = cells_half(params.eps, grid.step)
+        overlap = route_overlaps(planner.covering.polygons)
+        self.agents = {}
+        self._tau = scenario.tau
+        for i, name in enumerate(env.possible_agents):
+            r = scenario.robots[i]
+            margin = planner.margin(i)
+            safe = self._safe.get(margin)
+            if safe is None or safe.shape != grid.shape[:2]:
+                safe = self._safe[margin] = ~avoid_mask(
+                    grid, scenario.obstacle_union, scenario.workspace, margin
+                )
+            plan = self._offline.plans[i]
+            search = LocalSearch(
+                plan=plan,
+                grid=grid,
+                safe=safe,
+                inputs=planner.posts_for(i).u,
+                tau=scenario.tau,
+                horizon=params.horizon,
+                half=half,
+                beam=self.beam,
+            )
+            self.agents[name] = CoordinationAgent(
+                name=name,
+                index=i,
+                plan=plan,
+                search=search,
+                horizon=params.horizon,
+                tau=scenario.tau,
+                half=half,
+                radius=r.radius,
+                start_step=math.ceil(r.start_time / scenario.tau - 1e-9),
+                route_overlap=overlap,
+                v_max=max(abs(r.v_range[0]), abs(r.v_range[1])),
+                w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
+            )
+        self._resolver = DeadlockResolver(
+            planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau
+        )
+        self._step = 0
+
+    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        """One control period of the whole fleet (see the module docstring)."""
+        live = [a for a in observations if a in self.agents]
+        if not live:
+            return {}
+        step = self._step
+        now = float(infos[live[0]].get("time", step * self._tau))
+        first: dict[str, Message] = {}
+        for a in live:
+            first[a] = self.agents[a].intend(np.asarray(infos[a]["pose"]), step)
+        order = sorted(live, key=lambda a: self.agents[a].priority)
+        final: dict[str, Message] = {}
+        actions: dict[str, np.ndarray] = {}
+        modes: dict[str, str] = {}
+        live_set = set(live)
+        for a in order:
+            agent = self.agents[a]
+            info = infos[a]
+            neighbours = []
+            poses = np.asarray(info.get("neighbor_poses", np.zeros((0, 3))))
+            for k, b in enumerate(info.get("neighbors", ())):
+                if b in live_set:
+                    msg = final.get(b, first[b])
+                    nb_agent = self.agents[b]
+                    neighbours.append(
+                        Neighbour(b, msg, poses[k], nb_agent.radius, higher=b in final)
+                    )
+                else:  # no longer acts: a static obstacle, sensed
+                    r = self._offline.planner.scenario.robots[int(b.rsplit("_", 1)[1])].radius
+                    neighbours.append(Neighbour(b, None, poses[k], r, higher=True))
+            u, msg = agent.decide(neighbours, step, now, self.log)
+            final[a] = msg
+            actions[a] = u
+            modes[a] = agent.mode
+        self._resolver.update(now, live, infos)
+        self.log.modes.append(modes)
+        self.log.times.append(now)
+        self._step += 1
+        return actions
