@@ -2,8 +2,9 @@
 
 A policy sees the world only through what the env returns (observations and
 infos) and what the scenario declares (``env.scenario``). Actions are a dict
-``{agent: np.ndarray (2,) float32 [v m/s, omega rad/s]}`` with an entry for
-every live agent (``env.agents``).
+``{agent: np.ndarray (2,) [v m/s, omega rad/s]}`` with an entry for every live
+agent, ``env.agents``: PettingZoo returns observations also for agents that
+terminated at the last step, and those take no action.
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ def run_episode(
 
     Returns:
         A dict with ``"poses"`` ``(T + 1, n, 3)``, ``"actions"`` ``(T, n, 2)``
-        (NaN where a robot was not live), ``"infos"`` (the last infos) and
+        (NaN where a robot was not live), ``"final"`` (per agent, the last info
+        the env gave for it: ``reached``, ``collided``, ``time``...),
+        ``"collisions"`` (every collision event, with ``"agent"`` added), and
         ``"steps"`` (T).
     """
     observations, infos = env.reset(seed=seed)
@@ -47,6 +50,8 @@ def run_episode(
     index = {a: i for i, a in enumerate(names)}
     poses = [env.poses.copy()]
     actions = []
+    final = {a: dict(i) for a, i in infos.items()}
+    collisions: list[dict] = []
     steps = 0
     while env.agents and (max_steps is None or steps < max_steps):
         act = policy.act(observations, infos)
@@ -54,12 +59,16 @@ def run_episode(
         for a, u in act.items():
             row[index[a]] = u
         observations, _, _, _, infos = env.step(act)
+        for a, info in infos.items():
+            final[a] = info
+            collisions.extend({"agent": a, **c} for c in info.get("collisions", ()))
         poses.append(env.poses.copy())
         actions.append(row)
         steps += 1
     return {
         "poses": np.asarray(poses),
         "actions": np.asarray(actions).reshape(-1, len(names), 2),
-        "infos": infos,
+        "final": final,
+        "collisions": collisions,
         "steps": steps,
     }

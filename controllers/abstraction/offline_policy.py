@@ -45,6 +45,7 @@ class OfflineController:
         self.planner: OfflinePlanner | None = None
         self.plans: list[RobotPlan] = []
         self._key: tuple | None = None
+        self._env: Any = None
         self._names: list[str] = []
         self._index: dict[str, int] = {}
         self._stage: list[int] = []
@@ -64,6 +65,7 @@ class OfflineController:
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline controllers of ``env.scenario``."""
         self.planner_for(env.scenario)
+        self._env = env
         self._names = list(env.possible_agents)
         self._index = {a: i for i, a in enumerate(self._names)}
         self._stage = [0] * len(self._names)
@@ -72,7 +74,10 @@ class OfflineController:
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         """Offline inputs for every live agent (zero for inactive or off-plan robots)."""
         actions = {}
+        alive = set(getattr(self._env, "agents", observations))
         for agent in observations:
+            if agent not in alive:
+                continue  # terminated at the last step: no action
             i = self._index[agent]
             info = infos[agent]
             u = None

@@ -113,7 +113,9 @@ def unicycle_posts(
         raise ValueError(f"unicycle_posts: x and y cannot be periodic, got {grid.periodic}")
     if not (np.isfinite(tau) and tau > 0):
         raise ValueError(f"unicycle_posts: tau must be positive, got {tau}")
-    u = inputs.points()  # (n_u, 2)
+    # Inputs are rounded to 12 decimals so that e.g. 15 * 0.1 is exactly the bound 1.5
+    # that the environment checks actions against.
+    u = np.round(inputs.points(), 12)  # (n_u, 2)
     theta = grid.axis(2)  # (n_t,)
     eta = grid.step
     r0 = eta / 2.0 + eta * MARGIN

@@ -181,8 +181,8 @@ class DeadlockResolver:
         """A robot whose next pose lies outside every remaining winning domain re-plans."""
         for name in live:
             ag = self.agents[name]
-            if ag._pred is None or name in self.refuges:
-                continue
+            if ag._pred is None or name in self.refuges or ag.local is not None:
+                continue  # mid local plan, the robot may be between winning domains
             pose = _next_pose(ag)
             if ag.plan.stage_of(pose, ag.stage) is not None:
                 continue

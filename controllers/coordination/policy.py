@@ -132,6 +132,7 @@ class AbstractionController:
                 v_max=max(abs(r.v_range[0]), abs(r.v_range[1])),
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
             )
+        self._env = env
         self._resolver = DeadlockResolver(
             planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau
         )
@@ -139,7 +140,8 @@ class AbstractionController:
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         """One control period of the whole fleet (see the module docstring)."""
-        live = [a for a in observations if a in self.agents]
+        alive = set(getattr(self._env, "agents", observations))
+        live = [a for a in observations if a in self.agents and a in alive]
         if not live:
             return {}
         step = self._step

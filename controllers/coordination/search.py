@@ -33,7 +33,6 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
-from controllers.coordination.cells import boxes_meet
 from zonoenv.dynamics import flow, wrap_angle
 
 BIG = 2**30
@@ -83,18 +82,12 @@ class Constraints:
         out = np.zeros(cc.shape[:-1], dtype=bool)
         b = self.boxes[h] if h < len(self.boxes) else None
         if b is not None and len(b):
-            lo = np.minimum(pc, cc).astype(np.float64)
-            hi = np.maximum(pc, cc).astype(np.float64)
-            mine = np.stack(
-                [
-                    lo[..., 0] - half[0],
-                    hi[..., 0] + half[0],
-                    lo[..., 1] - half[1],
-                    hi[..., 1] + half[1],
-                ],
-                axis=-1,
-            )
-            out |= boxes_meet(mine[..., None, :], b).any(axis=-1)
+            x_lo = np.minimum(pc[..., 0], cc[..., 0]) - half[0]
+            x_hi = np.maximum(pc[..., 0], cc[..., 0]) + half[0]
+            y_lo = np.minimum(pc[..., 1], cc[..., 1]) - half[1]
+            y_hi = np.maximum(pc[..., 1], cc[..., 1]) + half[1]
+            for bx0, bx1, by0, by1 in b:
+                out |= (x_lo <= bx1) & (bx0 <= x_hi) & (y_lo <= by1) & (by0 <= y_hi)
         cap = self.capsules
         if cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1]:
             p0 = np.broadcast_to(parent[..., :2], child[..., :2].shape)
@@ -175,6 +168,8 @@ class LocalSearch:
     half: tuple[float, float]
     beam: int = 192
     lookahead: int = 2
+    _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
+    _seen: NDArray[np.int32] = field(init=False, repr=False)
     _a: NDArray[np.float64] = field(init=False, repr=False)
     _b: NDArray[np.float64] = field(init=False, repr=False)
     _dth: NDArray[np.float64] = field(init=False, repr=False)
@@ -188,16 +183,38 @@ class LocalSearch:
         self._a = np.where(straight, 0.0, ratio * (np.cos(wt) - 1.0))
         self._b = np.where(straight, v * self.tau, ratio * np.sin(wt))
         self._dth = wt
+        self._safe_pad = np.pad(self.safe, 1, constant_values=False)
+        self._seen = np.full(self.grid.size, -1, dtype=np.int32)
 
     def cost_to_go(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
         """``(...)`` upper bound on steps to the goal, ``BIG`` outside the winning domains."""
-        best = np.full(states.shape[:-1], BIG, dtype=np.int64)
+        flat = states.reshape(-1, 3)
+        xy = self._cells(flat)
+        return self._cost(xy[:, 0], xy[:, 1], self._theta_cells(flat[:, 2]), stage).reshape(
+            states.shape[:-1]
+        )
+
+    def _theta_cells(self, theta: NDArray[np.float64]) -> NDArray[np.int64]:
+        g = self.grid
+        k = np.floor((theta - g.first[2]) / g.step[2] + 0.5).astype(np.int64)
+        return k % g.shape[2]
+
+    def _cost(
+        self, ci: NDArray[np.int64], cj: NDArray[np.int64], ck: NDArray[np.int64], stage: int
+    ) -> NDArray[np.int64]:
+        """Cost to go of common-grid cells: every stage is a window of the common grid,
+        so a cell's local index is an integer offset away (no float work per stage)."""
+        best = np.full(ci.shape, BIG, dtype=np.int64)
         last = min(len(self.plan.stages), stage + 1 + self.lookahead)
         for s in range(stage, last):
             st = self.plan.stages[s]
-            v = st.controller.values_at(states.reshape(-1, 3)).reshape(states.shape[:-1])
-            cost = np.where(v >= 0, v.astype(np.int64) + st.worst_exit, BIG)
-            np.minimum(best, cost, out=best)
+            value = st.controller.value_tyx  # (nt, ny_local, nx_local)
+            li = ci - st.offset[0]
+            lj = cj - st.offset[1]
+            inside = (li >= 0) & (li < value.shape[2]) & (lj >= 0) & (lj < value.shape[1])
+            v = np.full(ci.shape, -1, dtype=np.int64)
+            v[inside] = value[ck[inside], lj[inside], li[inside]]
+            np.minimum(best, np.where(v >= 0, v + st.worst_exit, BIG), out=best)
         return best
 
     def _cells(self, states: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -236,9 +253,9 @@ class LocalSearch:
             kids = self._children(states)  # (n, U, 3)
             expanded += kids.shape[0] * kids.shape[1]
             kc = self._cells(kids)  # (n, U, 2)
-            inside = (kc[..., 0] >= 0) & (kc[..., 0] < nx) & (kc[..., 1] >= 0) & (kc[..., 1] < ny)
-            ok = inside.copy()
-            ok[inside] = self.safe[kc[..., 0][inside], kc[..., 1][inside]]
+            ok = self._safe_pad[
+                np.clip(kc[..., 0] + 1, 0, nx + 1), np.clip(kc[..., 1] + 1, 0, ny + 1)
+            ]
             ok &= ~cons.violated(h, states[:, None, :], kids, cells[:, None, :], kc, self.half)
             if not ok.any():
                 return None
@@ -246,7 +263,8 @@ class LocalSearch:
             kids_ok = kids[par, inp]
             kc_ok = kc[par, inp]
             kid_moved = moved[par] | (self.inputs[inp, 0] > 0)
-            cost = self.cost_to_go(kids_ok, stage)
+            kt = self._theta_cells(kids_ok[:, 2])
+            cost = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
             rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
             if h == self.horizon - 1:
                 win = cost < BIG
@@ -260,24 +278,26 @@ class LocalSearch:
                         return LocalPlan(found[0], found[1], int(cost[pick]), expanded)
                 return None
             # one state per cell (i, j, k): the domination cut
-            kt = (
-                np.floor((wrap_angle(kids_ok[:, 2]) - g.first[2]) / g.step[2] + 0.5).astype(
-                    np.int64
-                )
-                % nt
-            )
             key = (kc_ok[:, 0] * ny + kc_ok[:, 1]) * nt + kt
-            _, first = np.unique(key, return_index=True)
+            first = self._first_per_key(key)
             if len(first) > self.beam:
-                first = first[np.argsort(rank[first], kind="stable")[: self.beam]]
-            else:
-                first = np.sort(first)
+                keep = np.argpartition(rank[first], self.beam - 1)[: self.beam]
+                first = np.sort(first[keep])
             history.append((par[first], inp[first]))
             moved = kid_moved[first]
             states = kids_ok[first]
             cells = kc_ok[first]
             layers.append(states)
         return None  # pragma: no cover - horizon >= 1 returns above
+
+    def _first_per_key(self, key: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Indices of the first occurrence of each key, ascending (O(n), no sort)."""
+        idx = np.arange(len(key), dtype=np.int32)
+        seen = self._seen
+        seen[key[::-1]] = idx[::-1]  # the last write wins: the first occurrence
+        first = np.flatnonzero(seen[key] == idx)
+        seen[key] = -1
+        return first
 
     def _rebuild(self, history, parent: int, inp: int, layers, x0) -> tuple | None:
         seq = [inp]
