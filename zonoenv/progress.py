@@ -46,6 +46,7 @@ class Progress:
         self.postfix = ""
         self.start = time.perf_counter()
         self._last = 0.0
+        self._drawn = -1
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
 
     def update(self, n: int = 1, postfix: str | None = None) -> None:
@@ -78,7 +79,10 @@ class Progress:
         now = time.perf_counter()
         if not force and now - self._last < (0.1 if self._tty else self.interval):
             return
+        if force and self._drawn == self.n:
+            return
         self._last = now
+        self._drawn = self.n
         elapsed = now - self.start
         rate = self.n / elapsed if elapsed > 0 else 0.0
         if self.total:
