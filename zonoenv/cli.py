@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("controllers.demo", "run the paper's example and write its figure (Fig. 1)"),
+    "demo": ("controllers.paper_demo", "run the paper's example and write its figure (Fig. 1)"),
     "show": ("zonoenv.show", "draw a scenario's map, obstacles, starts and goals to a PNG"),
     "scenarios": ("zonoenv.show", "list the scenarios that load by name"),
     "synth": ("controllers.abstraction.synth_cli", "synthesise a reach-avoid controller"),

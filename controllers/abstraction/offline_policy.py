@@ -24,6 +24,8 @@ class OfflineController:
         params: abstraction parameters (default: the scenario's ``[abstraction]`` table).
         cache: controller cache (default: the user cache directory).
         progress: show synthesis progress (None: follow ``ZONOENV_PROGRESS``).
+        strict: raise if a robot's task is not realisable; by default such a
+            robot stands still and is reported in :attr:`unplanned`.
 
     Attributes:
         planner: the offline stage of the current scenario (built at ``reset``;
@@ -38,8 +40,10 @@ class OfflineController:
         params: AbstractionParams | None = None,
         cache: ControllerCache | None = None,
         progress: bool | None = None,
+        strict: bool = False,
     ):
         self.params = params
+        self.strict = strict
         self.cache = cache
         self.progress = progress
         self.planner: OfflinePlanner | None = None
@@ -58,9 +62,15 @@ class OfflineController:
             self.planner = OfflinePlanner(
                 scenario, params=self.params, cache=self.cache, progress=self.progress
             )
-            self.plans = self.planner.plan_all()
+            self.plans = self.planner.plan_all(strict=self.strict)
             self._key = key
         return self.planner
+
+    @property
+    def unplanned(self) -> dict[int, str]:
+        """Robots whose task is not realisable (they stand still), with the reason."""
+        errors = getattr(self.planner, "errors", {}) if self.planner is not None else {}
+        return {i: str(e) for i, e in errors.items()}
 
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline controllers of ``env.scenario``."""
@@ -82,7 +92,11 @@ class OfflineController:
             info = infos[agent]
             u = None
             if info.get("active", True):
-                u, self._stage[i] = self.plans[i].control(info["pose"], self._stage[i])
+                plan = self.plans[i]
+                if plan is None:
+                    actions[agent] = np.zeros(2)
+                    continue
+                u, self._stage[i] = plan.control(info["pose"], self._stage[i])
                 if u is None:
                     self.off_plan[i] += 1
             actions[agent] = np.zeros(2) if u is None else np.asarray(u, dtype=np.float64)

@@ -190,7 +190,20 @@ class OfflinePlanner:
         if scenario.abstraction != p:
             scenario = scenario.replace(abstraction=p)
         self.covering = cover_scenario(scenario)
-        self.graph = RouteGraph(scenario, self.covering)
+        self.graph = RouteGraph(scenario, self.covering, min_width=self._min_width())
+
+    def _min_width(self) -> float:
+        """Narrowest overlap [m] the routes may use as a target.
+
+        Targets are rounded inward and must hold a post, which spans at least two
+        cells in x and y, so three grid steps are asked for; but neighbouring
+        cells overlap only by ``eps * |g|`` after the expansion (6), so never
+        more than three quarters of the narrowest overlap (and never less than
+        the graph's default of two grid steps).
+        """
+        eta = max(self.params.state_eta[0], self.params.state_eta[1])
+        side = min(float(np.linalg.norm(g, axis=0).min()) for g in self.covering.generators)
+        return float(np.clip(0.75 * self.params.eps * side, 2 * eta, 3 * eta))
 
     # -- building blocks ------------------------------------------------------------------
 
@@ -209,7 +222,9 @@ class OfflinePlanner:
                 (r.v_range[1], r.omega_range[1]),
                 self.params.input_eta,
             )
-            posts = self._posts[key] = unicycle_posts(self.grid, inputs, self.scenario.tau)
+            posts = self._posts[key] = unicycle_posts(
+                self.grid, inputs, self.scenario.tau, exact_rest=True
+            )
         return posts
 
     def window(self, cell: int) -> tuple[UniformGrid, tuple[int, int]]:
@@ -247,6 +262,7 @@ class OfflinePlanner:
             "grid": sub.to_dict(),
             "inputs": posts.inputs.to_dict(),
             "tau": posts.tau,
+            "exact_rest": posts.exact_rest,
             "target": _mask_digest(target3),
             "avoid": _mask_digest(avoid3),
         }
@@ -301,8 +317,25 @@ class OfflinePlanner:
         key = (robot, exclude, None if start is None else tuple(pose))
         if key in self._plans:
             return self._plans[key]
-        route = self.graph.route(robot, exclude=exclude, start=None if start is None else pose[:2])
-        plan = self._plan_route(robot, route, pose)
+        plan = None
+        avoid = set(exclude)
+        for _attempt in range(4):
+            route = self.graph.route(
+                robot, exclude=sorted(avoid), start=None if start is None else pose[:2]
+            )
+            try:
+                plan = self._plan_route(robot, route, pose)
+                break
+            except RealisabilityError as err:
+                # A cell whose local controller fails (empty winning domain, or a
+                # start it cannot win from): try the next route without it.
+                if err.cell is None or err.cell in avoid or _attempt == 3:
+                    raise
+                avoid.add(err.cell)
+                k = route.cells.index(err.cell)
+                if k + 1 < len(route.cells) and route.cells[k + 1] not in route.cells[: k + 1]:
+                    # an empty domain may come from the next cell's small winning domain
+                    avoid.add(route.cells[k + 1])
         self._plans[key] = plan
         return plan
 
@@ -351,7 +384,7 @@ class OfflinePlanner:
             robots[robot] = replace(robots[robot], goal=goal)
             try:
                 scenario = self.scenario.replace(robots=tuple(robots))
-                graph = RouteGraph(scenario, self.covering)
+                graph = RouteGraph(scenario, self.covering, min_width=self.graph.min_width)
                 route = graph.route(robot, exclude=blocked, start=pose[:2])
                 return self._plan_route(robot, route, pose, check_start=check_start)
             except (RealisabilityError, ScenarioError) as err:
@@ -386,15 +419,30 @@ class OfflinePlanner:
             )
         return plan
 
-    def plan_all(self) -> list[RobotPlan]:
-        """Plans of every robot, with a progress line per robot."""
+    def plan_all(self, strict: bool = True) -> list[RobotPlan | None]:
+        """Plans of every robot, with a progress line per robot.
+
+        Args:
+            strict: raise the first :class:`RealisabilityError`; with ``False`` a
+                robot whose task is not realisable gets ``None`` and its error is
+                kept in :attr:`errors`.
+        """
         bar = Progress(
             self.scenario.n_robots, desc="offline controllers", unit="robots", enabled=self.progress
         )
-        plans = []
+        plans: list[RobotPlan | None] = []
+        self.errors: dict[int, RealisabilityError] = {}
         for i in range(self.scenario.n_robots):
-            plans.append(self.plan(i))
-            bar.update(1, postfix=f"{len(plans[-1].stages)} cells")
+            try:
+                plans.append(self.plan(i))
+                bar.update(1, postfix=f"{len(plans[-1].stages)} cells")
+            except RealisabilityError as err:
+                if strict:
+                    bar.close()
+                    raise
+                self.errors[i] = err
+                plans.append(None)
+                bar.update(1, postfix=f"robot {i} not realisable")
         bar.close()
         return plans
 

@@ -68,6 +68,7 @@ class UnicyclePosts:
     u: NDArray[np.float64]
     center: NDArray[np.float64]
     radius: NDArray[np.float64]
+    exact_rest: bool = False
 
     @property
     def n_inputs(self) -> int:
@@ -86,12 +87,17 @@ class UnicyclePosts:
             "inputs": self.inputs.to_dict(),
             "tau": self.tau,
             "growth": self.growth,
+            "exact_rest": self.exact_rest,
             "model": "unicycle",
         }
 
 
 def unicycle_posts(
-    grid: UniformGrid, inputs: UniformGrid, tau: float, growth: float = 1.0
+    grid: UniformGrid,
+    inputs: UniformGrid,
+    tau: float,
+    growth: float = 1.0,
+    exact_rest: bool = False,
 ) -> UnicyclePosts:
     """Compute the offset boxes of the unicycle's posts on ``grid`` under ``inputs``.
 
@@ -100,6 +106,15 @@ def unicycle_posts(
         inputs: 2-D input grid (v, omega).
         tau: sampling time [s], positive.
         growth: growth-bound factor; keep 1.0 (see :class:`UnicyclePosts`).
+        exact_rest: use the exact post for inputs with ``v = 0`` (the controllers'
+            mode; off in the SCOTS-compatible mode). With ``v = 0`` the position
+            does not move at all (the flow gives exactly 0 in floating point), so
+            the x and y offsets are 0 instead of the growth bound's -1..1, and the
+            orientation cell ``[th_k - eta/2, th_k + eta/2)`` shifted by ``w tau``
+            meets cells ``floor(a) .. ceil(a)`` with ``a = w tau / eta`` (widened
+            by one cell when ``a`` is within 1e-6 of an integer but not 0). It
+            lets a robot turn in place next to an avoided cell, which the
+            growth-bound post (which touches all eight neighbours) never does.
 
     Returns:
         The posts; computing them costs ``n_theta * n_u`` flows.
@@ -143,6 +158,23 @@ def unicycle_posts(
         lo[..., 2] = np.floor((left - first + eta[2] / 2) / eta[2])
         hi[..., 2] = np.floor((right - first + eta[2] / 2) / eta[2])
         theta_ok = (left > first - eta[2] / 2) & (right < grid.last[2] + eta[2] / 2)
+    if exact_rest:
+        rest = np.abs(v) == 0.0  # (n_u,)
+        lo[:, rest, 0:2] = 0
+        hi[:, rest, 0:2] = 0
+        a = w[rest] * tau / eta[2]
+        near = np.abs(a - np.round(a)) < 1e-6
+        zero = a == 0.0
+        lo_t = np.where(near & ~zero, np.floor(a - 1e-6), np.floor(a))
+        hi_t = np.where(near & ~zero, np.floor(a + 1e-6) + 1, np.ceil(a))
+        if grid.periodic[2]:
+            lo[:, rest, 2] = lo_t
+            hi[:, rest, 2] = hi_t
+        else:
+            k = np.arange(len(theta))[:, None]
+            lo[:, rest, 2] = k + lo_t
+            hi[:, rest, 2] = k + hi_t
+            theta_ok[:, rest] = (lo[:, rest, 2] >= 0) & (hi[:, rest, 2] <= nt - 1)
     center = np.stack([dx, dy, dth], axis=-1)
     return UnicyclePosts(
         grid=grid,
@@ -155,4 +187,5 @@ def unicycle_posts(
         u=u,
         center=center,
         radius=radius,
+        exact_rest=bool(exact_rest),
     )

@@ -103,6 +103,7 @@ def save(
         "inputs": posts.inputs.to_dict(),
         "tau": posts.tau,
         "growth": posts.growth,
+        "exact_rest": posts.exact_rest,
         "shape": list(value.shape),
         "meta": controller.meta,
     }
@@ -186,7 +187,13 @@ def load(path: str | os.PathLike[str], expected_hash: str | None = None) -> Stat
         inputs = UniformGrid(
             tuple(i["lower"]), tuple(i["upper"]), tuple(i["eta"]), tuple(i["periodic"])
         )
-        posts = unicycle_posts(grid, inputs, float(header["tau"]), growth=float(header["growth"]))
+        posts = unicycle_posts(
+            grid,
+            inputs,
+            float(header["tau"]),
+            growth=float(header["growth"]),
+            exact_rest=bool(header.get("exact_rest", False)),
+        )
     except (KeyError, ValueError, TypeError, OSError) as err:
         raise CorruptControllerError(f"{path}: malformed content ({err})") from None
     if list(value.shape) != list(header["shape"]) or value.shape != (

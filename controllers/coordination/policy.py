@@ -48,6 +48,8 @@ class AbstractionController:
         beam: cells kept per depth of the local search.
         deadlock_steps: steps of mutual standstill that count as a deadlock.
         strict: raise if eps is too small for the guarantees (else only warn in the log).
+        offline: an :class:`OfflineController` whose offline stage to share (e.g. one
+            that just drove the same scenario); default: a new one.
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -62,8 +64,9 @@ class AbstractionController:
         beam: int = 192,
         deadlock_steps: int = 10,
         strict: bool = True,
+        offline: OfflineController | None = None,
     ):
-        self._offline = OfflineController(params=params, cache=cache, progress=progress)
+        self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
         self.beam = beam
         self.deadlock_steps = deadlock_steps
         self.strict = strict
@@ -79,8 +82,7 @@ class AbstractionController:
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline stage and fresh agents for a new episode."""
         scenario = env.scenario
-        planner = self._offline.planner_for(scenario)
-        params = planner.params
+        params = self._offline.params or scenario.abstraction or AbstractionParams()
         problems = [
             f"robot {i}: {p}"
             for i, r in enumerate(scenario.robots)
@@ -91,6 +93,7 @@ class AbstractionController:
                 "AbstractionController: the precision eps is too small for the guarantees: "
                 + "; ".join(problems)
             )
+        planner = self._offline.planner_for(scenario)
         self.log = EventLog()
         if problems:
             self.log.event(0.0, "-", "warning", detail="; ".join(problems))
@@ -108,6 +111,9 @@ class AbstractionController:
                     grid, scenario.obstacle_union, scenario.workspace, margin
                 )
             plan = self._offline.plans[i]
+            if plan is None:  # not realisable: the robot stands still (see unplanned)
+                self.log.event(0.0, name, "unrealisable", detail=self._offline.unplanned.get(i))
+                continue
             search = LocalSearch(
                 plan=plan,
                 grid=grid,
@@ -142,8 +148,9 @@ class AbstractionController:
         """One control period of the whole fleet (see the module docstring)."""
         alive = set(getattr(self._env, "agents", observations))
         live = [a for a in observations if a in self.agents and a in alive]
+        idle = {a: np.zeros(2) for a in observations if a in alive and a not in self.agents}
         if not live:
-            return {}
+            return idle
         step = self._step
         now = float(infos[live[0]].get("time", step * self._tau))
         first: dict[str, Message] = {}
@@ -153,14 +160,13 @@ class AbstractionController:
         final: dict[str, Message] = {}
         actions: dict[str, np.ndarray] = {}
         modes: dict[str, str] = {}
-        live_set = set(live)
         for a in order:
             agent = self.agents[a]
             info = infos[a]
             neighbours = []
             poses = np.asarray(info.get("neighbor_poses", np.zeros((0, 3))))
             for k, b in enumerate(info.get("neighbors", ())):
-                if b in live_set:
+                if b in first:
                     msg = final.get(b, first[b])
                     nb_agent = self.agents[b]
                     neighbours.append(
@@ -174,7 +180,31 @@ class AbstractionController:
             actions[a] = u
             modes[a] = agent.mode
         self._resolver.update(now, live, infos)
+        modes.update({a: "NOPLAN" for a in idle})
         self.log.modes.append(modes)
         self.log.times.append(now)
         self._step += 1
+        actions.update(idle)
         return actions
+
+    def outcomes(self, final_infos: dict[str, dict]) -> dict[str, str]:
+        """How each robot's episode ended: ``reached``, ``collided``, ``unrealisable``
+        (no admissible route or plan), ``deadlocked`` (blocked without progress at
+        the end), or ``timeout``.
+
+        Args:
+            final_infos: per agent, the last info the env gave (``run_episode``'s ``final``).
+        """
+        out = {}
+        for name, info in final_infos.items():
+            if info.get("reached"):
+                out[name] = "reached"
+            elif info.get("collided"):
+                out[name] = "collided"
+            elif name not in self.agents:
+                out[name] = "unrealisable"
+            elif self.agents[name].no_progress >= self.deadlock_steps:
+                out[name] = "deadlocked"
+            else:
+                out[name] = "timeout"
+        return out

@@ -37,10 +37,10 @@ OBSTACLE = shapely.Polygon([(0.9, 0.0), (1.2, 0.0), (1.2, 0.9), (1.05, 1.1), (0.
 TARGET = shapely.box(1.5, 0.25, 1.85, 0.6)
 
 
-def build(growth: float) -> StaticController:
+def build(growth: float, exact_rest: bool = False) -> StaticController:
     grid = state_grid((0.0, 0.0, -math.pi), (2.0, 2.0, math.pi), (0.05, 0.05, 0.05))
     inputs = input_grid((0.0, -1.5), (1.0, 1.5), (0.1, 0.1))
-    posts = unicycle_posts(grid, inputs, TAU, growth=growth)
+    posts = unicycle_posts(grid, inputs, TAU, growth=growth, exact_rest=exact_rest)
     avoid = avoid_mask(grid, OBSTACLE, WORKSPACE, RADIUS + EPS)
     target = inner(grid, TARGET) & ~avoid
     n_t = grid.shape[2]
@@ -49,6 +49,7 @@ def build(growth: float) -> StaticController:
 
 
 SOUND = build(growth=1.0)
+SOUND_EXACT_REST = build(growth=1.0, exact_rest=True)  # the controllers' mode
 
 
 def closed_loop_violations(ctrl: StaticController, x0: np.ndarray) -> list[str]:
@@ -114,10 +115,22 @@ def test_problem_is_non_trivial():
 
 
 @settings(max_examples=60)
-@given(seed=st.integers(0, 2**32 - 1))
-def test_closed_loop_from_random_winning_states_is_sound(seed):
-    x0 = winning_states(SOUND, 1, seed)[0]
-    assert closed_loop_violations(SOUND, x0) == []
+@given(seed=st.integers(0, 2**32 - 1), exact_rest=st.booleans())
+def test_closed_loop_from_random_winning_states_is_sound(seed, exact_rest):
+    ctrl = SOUND_EXACT_REST if exact_rest else SOUND
+    x0 = winning_states(ctrl, 1, seed)[0]
+    assert closed_loop_violations(ctrl, x0) == []
+
+
+def test_exact_rest_posts_win_more_and_contain_the_sound_domain():
+    """The exact post of v = 0 only removes spurious successors: the winning domain grows."""
+    assert SOUND_EXACT_REST.n_winning > SOUND.n_winning
+    assert np.all(SOUND_EXACT_REST.value[SOUND.winning] >= 0)
+
+
+def test_exact_rest_closed_loop_deterministic_sample():
+    for x0 in winning_states(SOUND_EXACT_REST, 300, seed=11)[:120]:
+        assert closed_loop_violations(SOUND_EXACT_REST, x0) == []
 
 
 def test_weakened_growth_bound_is_caught():
