@@ -13,6 +13,8 @@ other.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -72,6 +74,21 @@ def displacement(
     return dx, dy, np.broadcast_to(dth, dx.shape).copy()
 
 
+def flow_one(
+    x: float, y: float, theta: float, v: float, omega: float, t: float
+) -> tuple[float, float, float]:
+    """:func:`flow` for one state, in scalar arithmetic (for per-robot hot paths).
+
+    The same closed form as :func:`displacement`; results agree with the
+    vectorised version to rounding (libm and numpy may differ in the last bit).
+    """
+    th1 = theta + omega * t
+    if abs(omega) < OMEGA_EPS:
+        return x + v * t * math.cos(theta), y + v * t * math.sin(theta), th1
+    r = v / omega
+    return x + r * (math.sin(th1) - math.sin(theta)), y - r * (math.cos(th1) - math.cos(theta)), th1
+
+
 def sample_motion(state: ArrayLike, u: ArrayLike, tau: float, n: int) -> NDArray[np.float64]:
     """States at ``n + 1`` equally spaced times ``0, tau/n, ..., tau`` along a step.
 
@@ -100,6 +117,11 @@ def arc_sagitta(v: ArrayLike, omega: ArrayLike, tau: float) -> NDArray[np.float6
     return np.abs(np.asarray(v, dtype=np.float64) * np.asarray(omega, dtype=np.float64)) * (
         tau * tau / 8.0
     )
+
+
+def wrap_one(theta: float) -> float:
+    """:func:`wrap_angle` for one angle."""
+    return (theta + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def wrap_angle(theta: ArrayLike) -> NDArray[np.float64]:

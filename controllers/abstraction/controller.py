@@ -16,6 +16,7 @@ any state of a winning cell the value drops by at least one per step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,6 +57,11 @@ class StaticController:
         self._vpad = np.pad(vinf, ((0, 0), (pad, pad), (pad, pad)), constant_values=_BIG)
         self._vflat = self._vpad.ravel()
         self._offsets_cache: dict[int, tuple[NDArray[np.int64], NDArray[np.bool_]]] = {}
+        g = self.posts.grid
+        self._first = tuple(float(v) for v in g.first)
+        self._step = tuple(float(v) for v in g.step)
+        self._shape = g.shape
+        self._periodic = bool(g.periodic[2])
         ext = hi - lo
         self._m = tuple(int(e) + 1 for e in ext.max(axis=(0, 1)))
 
@@ -76,12 +82,23 @@ class StaticController:
         """``(n_x, n_y, n_theta)`` the winning domain."""
         return self.value >= 0
 
-    def cell(self, x: ArrayLike) -> NDArray[np.int64] | None:
-        """``F(x)``: the index ``(i, j, k)`` of the cell containing state ``x``, or None outside."""
-        idx = self.grid.index(np.asarray(x, dtype=np.float64)[:3])
-        if not self.grid.contains_index(idx):
-            return None
-        return idx
+    def cell(self, x: ArrayLike) -> tuple[int, int, int] | None:
+        """``F(x)``: the index ``(i, j, k)`` of the cell containing state ``x``, or None outside.
+
+        Scalar arithmetic (this is on the per-step path of every robot); the same
+        rounding as :meth:`UniformGrid.index`.
+        """
+        f0, f1, f2 = self._first
+        s0, s1, s2 = self._step
+        i = math.floor((float(x[0]) - f0) / s0 + 0.5)
+        j = math.floor((float(x[1]) - f1) / s1 + 0.5)
+        k = math.floor((float(x[2]) - f2) / s2 + 0.5)
+        nx, ny, nt = self._shape
+        if self._periodic:
+            k %= nt
+        if 0 <= i < nx and 0 <= j < ny and 0 <= k < nt:
+            return i, j, k
+        return None
 
     def value_at(self, x: ArrayLike) -> int:
         """The value of the cell containing ``x`` (-1 if losing or outside the grid)."""

@@ -44,7 +44,6 @@ pair only, the constraint is the exact one: the two step chords as capsules
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -100,6 +99,7 @@ class CoordinationAgent:
     w_max: float = 1.5
     stop_rank: int = 0
     mode: str = "REG"
+    searched: bool = False  # whether the last decision ran the local search
     stage: int = 0
     local: NDArray[np.float64] | None = None  # rest of a DET plan
     stationary_steps: int = 0
@@ -108,11 +108,16 @@ class CoordinationAgent:
     no_progress: int = 0
     _pred: Prediction | None = None
     _pose: NDArray[np.float64] | None = None
+    _sagitta: float | None = None
+    _route_key: tuple | None = None
+    _route_cells: frozenset[int] = frozenset()
 
     @property
     def sagitta(self) -> float:
         """Bound on this robot's arc-to-chord distance in one step [m]."""
-        return float(arc_sagitta(self.v_max, self.w_max, self.tau))
+        if self._sagitta is None:
+            self._sagitta = float(arc_sagitta(self.v_max, self.w_max, self.tau))
+        return self._sagitta
 
     @property
     def priority(self) -> tuple:
@@ -121,7 +126,11 @@ class CoordinationAgent:
 
     def route_cells(self) -> frozenset[int]:
         """Covering cells of the remaining route."""
-        return frozenset(st.cell for st in self.plan.stages[self.stage :])
+        key = (id(self.plan), self.stage)
+        if self._route_key != key:
+            self._route_key = key
+            self._route_cells = frozenset(st.cell for st in self.plan.stages[self.stage :])
+        return self._route_cells
 
     def replace_plan(self, plan: RobotPlan, pose: NDArray[np.float64] | None = None) -> None:
         """Switch to a new offline controller (after a re-route), from ``pose`` on."""
@@ -138,8 +147,8 @@ class CoordinationAgent:
 
     # -- step 1: intention ------------------------------------------------------------
 
-    def intend(self, pose: NDArray[np.float64], step: int) -> Message:
-        """Predict the next N steps from the current intention and broadcast it."""
+    def intend(self, pose: NDArray[np.float64], step: int) -> None:
+        """Predict the next N steps from the current intention (see :meth:`message`)."""
         pose = np.asarray(pose, dtype=np.float64)
         wait = max(0, self.start_step - step)
         moved = self._pose is None or not np.array_equal(self._pose[:2], pose[:2])
@@ -148,9 +157,12 @@ class CoordinationAgent:
             and self.mode == "REG"
             and self.local is None
             and self._pred is not None
-            and np.array_equal(self._pred.states[1], pose)
+            and _close(self._pred.states[1], pose)
         ):
-            pred = shift(self._pred, self.plan, self.tau)  # REG went as predicted
+            # REG went as predicted (the env integrates the same exact flow; the two
+            # agree to ~1e-15 m): reuse the prediction and add one step
+            pred = shift(self._pred, self.plan, self.tau)
+            pred.states[0] = pose
             self.stage = int(pred.stages[0])
         else:
             s = self.plan.stage_of(pose, self.stage)
@@ -168,9 +180,11 @@ class CoordinationAgent:
         self.stationary_steps = 0 if moved else self.stationary_steps + 1
         self._pose = pose
         self._pred = pred
-        return self._message(pred, final=False)
 
-    def _message(self, pred: Prediction, final: bool) -> Message:
+    def message(self, final: bool) -> Message:
+        """This robot's broadcast of its current prediction (its intention before
+        :meth:`decide`, its decision after it)."""
+        pred = self._pred
         stationary = bool(np.all(pred.cells == pred.cells[0]))
         return Message(
             sender=self.name,
@@ -276,9 +290,8 @@ class CoordinationAgent:
 
     def decide(
         self, neighbours: list[Neighbour], step: int, now: float, log: EventLog
-    ) -> tuple[NDArray[np.float64], Message]:
-        """Alg. 4 for this step: the action and the final broadcast."""
-        t0 = time.perf_counter()
+    ) -> NDArray[np.float64]:
+        """Alg. 4 for this step: the action (the final broadcast is :meth:`message`)."""
         pred = self._pred
         conflicts = self.detect(neighbours) if neighbours else []
         cons = self.constraints(neighbours) if neighbours else None
@@ -338,10 +351,8 @@ class CoordinationAgent:
                 self._pred = pred
                 action = np.zeros(2)
         self._track_progress(conflicts, step)
-        dt = time.perf_counter() - t0
-        bucket = log.decision_seconds.setdefault(self.name, {"REG": [], "DET": []})
-        bucket["DET" if searched else "REG"].append(dt)
-        return np.asarray(action, dtype=np.float64), self._message(pred, final=True)
+        self.searched = searched
+        return np.asarray(action, dtype=np.float64)
 
     def _track_progress(self, conflicts: list[str], step: int) -> None:
         """Count steps without progress (the cost to go not improving) while blocked."""
@@ -360,6 +371,11 @@ class CoordinationAgent:
     def _advance_local(self) -> None:
         if self.local is not None:
             self.local = self.local[1:] if len(self.local) > 1 else None
+
+
+def _close(a: NDArray[np.float64], b: NDArray[np.float64], tol: float = 1e-9) -> bool:
+    """Whether two poses agree to ``tol`` (scalar arithmetic: 3 numbers)."""
+    return abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol and abs(a[2] - b[2]) <= tol
 
 
 def route_overlaps(polygons) -> NDArray[np.bool_]:

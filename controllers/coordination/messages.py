@@ -58,7 +58,8 @@ class EventLog:
             ``stop``, ``deadlock``, ``reroute``, ``refuge``, ``resume``,
             ``unresolved``), ``neighbour`` and free-form ``detail``.
         decision_seconds: per agent name, ``{"REG": [...], "DET": [...]}`` the
-            wall time of each decision [s].
+            wall time [s] of each step's decision (prediction, messages, detection
+            and, in "DET", the local search), by whether the search ran.
     """
 
     modes: list[dict[str, str]] = field(default_factory=list)

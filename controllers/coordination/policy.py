@@ -22,6 +22,7 @@ goal. Each deadlock and how it ended is in the event log.
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -154,8 +155,13 @@ class AbstractionController:
         step = self._step
         now = float(infos[live[0]].get("time", step * self._tau))
         first: dict[str, Message] = {}
+        spent: dict[str, float] = {}
         for a in live:
-            first[a] = self.agents[a].intend(np.asarray(infos[a]["pose"]), step)
+            t0 = time.perf_counter()
+            self.agents[a].intend(np.asarray(infos[a]["pose"]), step)
+            if infos[a].get("neighbors"):  # only robots within R of someone are heard
+                first[a] = self.agents[a].message(final=False)
+            spent[a] = time.perf_counter() - t0
         order = sorted(live, key=lambda a: self.agents[a].priority)
         final: dict[str, Message] = {}
         actions: dict[str, np.ndarray] = {}
@@ -175,8 +181,13 @@ class AbstractionController:
                 else:  # no longer acts: a static obstacle, sensed
                     r = self._offline.planner.scenario.robots[int(b.rsplit("_", 1)[1])].radius
                     neighbours.append(Neighbour(b, None, poses[k], r, higher=True))
-            u, msg = agent.decide(neighbours, step, now, self.log)
-            final[a] = msg
+            t0 = time.perf_counter()
+            u = agent.decide(neighbours, step, now, self.log)
+            if a in first:
+                final[a] = agent.message(final=True)
+            spent[a] += time.perf_counter() - t0
+            bucket = self.log.decision_seconds.setdefault(a, {"REG": [], "DET": []})
+            bucket["DET" if agent.searched else "REG"].append(spent[a])
             actions[a] = u
             modes[a] = agent.mode
         self._resolver.update(now, live, infos)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
-from zonoenv.dynamics import flow, wrap_angle
+from zonoenv.dynamics import flow_one, wrap_one
 
 
 @dataclass(frozen=True)
@@ -102,9 +102,8 @@ def predict(
                 on_plan = False
                 u = np.zeros(2)
         inputs[h] = u
-        nxt = flow(states[h], u, tau)
-        nxt[2] = wrap_angle(nxt[2])
-        states[h + 1] = nxt
+        x, y, th = flow_one(*states[h], u[0], u[1], tau)
+        states[h + 1] = (x, y, wrap_one(th))
         stages[h + 1] = s
     return Prediction(
         states=states,
@@ -126,13 +125,18 @@ def shift(pred: Prediction, plan: RobotPlan, tau: float) -> Prediction:
     u, s = plan.control(last, s) if pred.on_plan else (None, s)
     on_plan = pred.on_plan and u is not None
     u = np.zeros(2) if u is None else u
-    nxt = flow(last, u, tau)
-    nxt[2] = wrap_angle(nxt[2])
-    states = np.vstack([pred.states[1:], nxt[None]])
-    return Prediction(
-        states=states,
-        inputs=np.vstack([pred.inputs[1:], u[None]]),
-        stages=np.append(pred.stages[1:], s),
-        cells=np.vstack([pred.cells[1:], cells_of(plan.grid, nxt[None])]),
-        on_plan=on_plan,
-    )
+    x, y, th = flow_one(*last, u[0], u[1], tau)
+    nxt = np.array([x, y, wrap_one(th)])
+    states = np.empty_like(pred.states)
+    states[:-1] = pred.states[1:]
+    states[-1] = nxt
+    inputs = np.empty_like(pred.inputs)
+    inputs[:-1] = pred.inputs[1:]
+    inputs[-1] = u
+    cells = np.empty_like(pred.cells)
+    cells[:-1] = pred.cells[1:]
+    cells[-1] = cells_of(plan.grid, nxt)
+    stages = np.empty_like(pred.stages)
+    stages[:-1] = pred.stages[1:]
+    stages[-1] = s
+    return Prediction(states=states, inputs=inputs, stages=stages, cells=cells, on_plan=on_plan)

@@ -132,6 +132,18 @@ def segment_distance(
     return np.linalg.norm(pa - pb, axis=-1)
 
 
+_SCRATCH: dict[int, NDArray[np.int32]] = {}
+
+
+def _scratch(size: int) -> NDArray[np.int32]:
+    """One ``(size,)`` array of -1 per grid size, shared by every search (it is
+    restored to -1 after each use, and searches run one at a time)."""
+    arr = _SCRATCH.get(size)
+    if arr is None:
+        arr = _SCRATCH[size] = np.full(size, -1, dtype=np.int32)
+    return arr
+
+
 @dataclass(frozen=True)
 class LocalPlan:
     """A found local plan: ``N`` inputs, the states they produce and the final cost to go."""
@@ -184,7 +196,7 @@ class LocalSearch:
         self._b = np.where(straight, v * self.tau, ratio * np.sin(wt))
         self._dth = wt
         self._safe_pad = np.pad(self.safe, 1, constant_values=False)
-        self._seen = np.full(self.grid.size, -1, dtype=np.int32)
+        self._seen = _scratch(self.grid.size)
 
     def cost_to_go(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
         """``(...)`` upper bound on steps to the goal, ``BIG`` outside the winning domains."""
