@@ -1,0 +1,54 @@
+"""examples/train_ppo.py end to end, as a subprocess with a tiny budget."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import zonoenv
+from controllers.baselines import PPOPolicy
+
+ROOT = Path(__file__).resolve().parents[3]
+SCRIPT = ROOT / "examples" / "train_ppo.py"
+
+
+def test_tiny_training_run_writes_checkpoint_curve_and_record(tmp_path: Path) -> None:
+    cmd = [
+        sys.executable,
+        str(SCRIPT),
+        "--total-timesteps", "2000",
+        "--n-steps", "32",
+        "--batch-size", "128",
+        "--seed", "7",
+        "--scenarios", "crossing", "circle_swap:n=3", "random:n_robots=3",
+        "--max-cycles", "40",
+        "--out-dir", str(tmp_path),
+    ]  # fmt: skip
+    env = {**os.environ, "ZONOENV_PROGRESS": "1"}
+    done = subprocess.run(
+        cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "train_ppo [" in done.stderr  # the progress bar
+    stem = tmp_path / "ppo_zonoenv"
+    for suffix in (".zip", ".npz", ".json", "_curve.png", "_curve.csv"):
+        assert Path(str(stem) + suffix).is_file(), suffix
+    assert Path(str(stem) + "_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    record = json.loads(Path(str(stem) + ".json").read_text())
+    assert record["seed"] == 7 and record["timesteps"] >= 2000 and record["wall_time_s"] > 0
+    assert "--total-timesteps 2000" in record["command"]
+    assert record["args"]["scenarios"] == ["crossing", "circle_swap:n=3", "random:n_robots=3"]
+    assert record["num_slots"] == 4 + 3 + 3
+    curve = np.loadtxt(Path(str(stem) + "_curve.csv"), delimiter=",", ndmin=2)
+    assert curve.shape[1] == 3 and len(curve) >= 1
+    policy = PPOPolicy(Path(str(stem) + ".npz"))
+    env_ = zonoenv.parallel_env("crossing")
+    observations, infos = env_.reset(seed=0)
+    policy.reset(env_, 0)
+    act = policy.act(observations, infos)
+    assert set(act) == set(env_.agents)
