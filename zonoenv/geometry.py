@@ -58,9 +58,15 @@ def zonotope_polygon(center: ArrayLike, generators: ArrayLike) -> Polygon:
 
     Returns:
         The zonotope, a centrally symmetric convex polygon with up to ``2k`` vertices.
+
+    Raises:
+        ValueError: the generators do not span the plane (the zonotope would be a
+            segment or a point, which is not a usable cell; eq. (4) asks for full rank).
     """
     c = np.asarray(center, dtype=np.float64).reshape(2)
     g = np.asarray(generators, dtype=np.float64).reshape(2, -1)
+    if g.shape[1] == 0 or np.linalg.matrix_rank(g) < 2:
+        raise ValueError(f"zonotope_polygon: generators must have full rank 2, got {g.tolist()}")
     # Orient every generator into the upper half plane and sort by angle: the
     # boundary walks the generators once forward and once backward.
     g = np.where((g[1] < 0) | ((g[1] == 0) & (g[0] < 0)), -g, g)
