@@ -451,41 +451,40 @@ def _mask_digest(mask: NDArray[np.bool_]) -> str:
     return hashlib.sha256(np.packbits(mask).tobytes() + str(mask.shape).encode()).hexdigest()
 
 
-def _winning_in_window(stage: Stage, shape: tuple[int, int, int], offset: tuple[int, int]):
-    """``shape`` bool: which cells of a window at ``offset`` lie in ``stage``'s winning domain."""
-    out = np.zeros(shape, dtype=bool)
-    win = stage.controller.winning  # (nx', ny', nt)
+def _into_window(
+    values: NDArray,
+    values_offset: tuple[int, int],
+    shape: tuple[int, int, int],
+    offset: tuple[int, int],
+    fill: object,
+) -> NDArray:
+    """Copy ``values`` (a window of the common grid at ``values_offset``) into a new
+    array for the window of ``shape`` at ``offset``; cells outside it get ``fill``."""
+    out = np.full(shape, fill, dtype=values.dtype)
     a0, b0 = offset
-    c0, d0 = stage.offset
-    nx, ny, _ = shape
-    mx, my, _ = win.shape
-    x_lo, x_hi = max(a0, c0), min(a0 + nx, c0 + mx)
-    y_lo, y_hi = max(b0, d0), min(b0 + ny, d0 + my)
+    c0, d0 = values_offset
+    x_lo, x_hi = max(a0, c0), min(a0 + shape[0], c0 + values.shape[0])
+    y_lo, y_hi = max(b0, d0), min(b0 + shape[1], d0 + values.shape[1])
     if x_lo < x_hi and y_lo < y_hi:
-        out[x_lo - a0 : x_hi - a0, y_lo - b0 : y_hi - b0] = win[
+        out[x_lo - a0 : x_hi - a0, y_lo - b0 : y_hi - b0] = values[
             x_lo - c0 : x_hi - c0, y_lo - d0 : y_hi - d0
         ]
     return out
 
 
+def _winning_in_window(
+    stage: Stage, shape: tuple[int, int, int], offset: tuple[int, int]
+) -> NDArray[np.bool_]:
+    """``shape`` bool: which cells of a window at ``offset`` lie in ``stage``'s winning domain."""
+    return _into_window(stage.controller.winning, stage.offset, shape, offset, False)
+
+
 def _worst_entry(stage: Stage, nxt: Stage) -> int:
     """Worst value of ``nxt`` over ``stage``'s target cells (steps left after the stage)."""
-    ctrl = stage.controller
-    target = ctrl.value == 0
+    target = stage.controller.value == 0
     if not target.any():
         return 0
-    vals = np.zeros(ctrl.value.shape, dtype=np.int64)
-    a0, b0 = stage.offset
-    c0, d0 = nxt.offset
-    nv = nxt.controller.value
-    nx, ny, _ = vals.shape
-    mx, my, _ = nv.shape
-    x_lo, x_hi = max(a0, c0), min(a0 + nx, c0 + mx)
-    y_lo, y_hi = max(b0, d0), min(b0 + ny, d0 + my)
-    if x_lo < x_hi and y_lo < y_hi:
-        vals[x_lo - a0 : x_hi - a0, y_lo - b0 : y_hi - b0] = nv[
-            x_lo - c0 : x_hi - c0, y_lo - d0 : y_hi - d0
-        ]
+    vals = _into_window(nxt.controller.value, nxt.offset, target.shape, stage.offset, 0)
     return int(vals[target].max())
 
 
