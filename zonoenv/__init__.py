@@ -23,6 +23,22 @@ from zonoenv.scenarios import circle_swap, random_scenario
 
 __version__ = "0.1.0"
 
+# The environment (gymnasium, pettingzoo, pymunk) is imported on first use, so
+# that importing the package (and the CLI) stays light.
+_ENV_EXPORTS = ("ZonoEnv", "env", "parallel_env")
+
+
+def __getattr__(name: str) -> object:
+    if name in _ENV_EXPORTS:
+        import importlib
+
+        module = importlib.import_module("zonoenv.env")
+        value = getattr(module, name)
+        globals()[name] = value  # also replaces the submodule attribute ``env`` by the function
+        return value
+    raise AttributeError(f"module 'zonoenv' has no attribute {name!r}")
+
+
 __all__ = [
     "ActionError",
     "DependencyNotInstalled",
@@ -30,10 +46,13 @@ __all__ = [
     "RobotSpec",
     "Scenario",
     "ScenarioError",
+    "ZonoEnv",
     "ZonoEnvError",
     "__version__",
     "circle_swap",
     "dump",
+    "env",
     "load",
+    "parallel_env",
     "random_scenario",
 ]

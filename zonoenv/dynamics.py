@@ -5,10 +5,20 @@ State ``(x, y, theta)`` in ``[m, m, rad]``, input ``(v, omega)`` in
 
     dx/dt = v cos(theta),  dy/dt = v sin(theta),  dtheta/dt = omega
 
-Inputs are held constant over a step, and the flow is the exact closed form
-(a straight line where ``|omega| < OMEGA_EPS``). Every function is vectorised:
-states have shape ``(..., 3)``, inputs ``(..., 2)``, and broadcast against each
-other.
+Inputs are held constant over a step, and the flow is the exact closed form,
+written in its well-conditioned way::
+
+    c(t) = c + v t sinc(omega t / 2) (cos, sin)(theta + omega t / 2),
+    theta(t) = theta + omega t,          sinc(x) = sin(x) / x, sinc(0) = 1
+
+which equals ``(v / omega) (sin theta(t) - sin theta, cos theta - cos theta(t))``
+but without that form's cancellation for small ``omega`` (an error growing like
+``1e-16 |v / omega|`` m), and covers straight motion (``omega = 0``) with no
+special case. Every function here is that one formula: :func:`flow` and
+:func:`displacement` on ``(..., 3)`` states and ``(..., 2)`` inputs that
+broadcast, :func:`flow_arrays` on separate arrays and :func:`flow_complex` on
+complex positions ``x + i y`` (the environment's fast path), :func:`flow_one`
+on floats (the controllers' per-robot path). They agree to rounding.
 """
 
 from __future__ import annotations
@@ -18,7 +28,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-OMEGA_EPS = 1e-12  # [rad/s] below this |omega| the flow is a straight line
+OMEGA_EPS = 0.0  # kept for compatibility: the sinc form needs no straight-line case
 
 
 def flow(state: ArrayLike, u: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
@@ -62,16 +72,64 @@ def displacement(
     v = np.asarray(v, dtype=np.float64)
     omega = np.asarray(omega, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
-    straight = np.abs(omega) < OMEGA_EPS
-    dth = omega * t
-    th1 = theta + dth
-    with np.errstate(divide="ignore", invalid="ignore"):
-        safe_w = np.where(straight, 1.0, omega)
-        dx_arc = v / safe_w * (np.sin(th1) - np.sin(theta))
-        dy_arc = -v / safe_w * (np.cos(th1) - np.cos(theta))
-    dx = np.where(straight, v * t * np.cos(theta), dx_arc)
-    dy = np.where(straight, v * t * np.sin(theta), dy_arc)
-    return dx, dy, np.broadcast_to(dth, dx.shape).copy()
+    half = omega * (0.5 * t)
+    d = (v * t) * _sinc(half)
+    mid = theta + half
+    dx, dy, dth = np.broadcast_arrays(d * np.cos(mid), d * np.sin(mid), omega * t)
+    return dx.copy(), dy.copy(), dth.copy()
+
+
+def _sinc(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    x = np.asarray(x, dtype=np.float64)
+    return np.divide(np.sin(x), x, out=np.ones_like(x), where=x != 0.0)
+
+
+def flow_arrays(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    th: NDArray[np.float64],
+    v: NDArray[np.float64],
+    w: NDArray[np.float64],
+    t: NDArray[np.float64] | float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`flow` on separate arrays.
+
+    Args:
+        x, y, th: ``(m,)`` start poses [m, m, rad].
+        v, w: ``(m,)`` inputs [m/s, rad/s].
+        t: elapsed time(s) [s], scalar or ``(m,)``.
+
+    Returns:
+        ``(x1, y1, th1)``, each ``(m,)``; ``th1`` is not wrapped.
+    """
+    half = w * (0.5 * t)
+    d = (v * t) * _sinc(half)
+    mid = th + half
+    return x + d * np.cos(mid), y + d * np.sin(mid), th + w * t
+
+
+def flow_complex(
+    z: NDArray[np.complex128],
+    theta: NDArray[np.float64],
+    v: NDArray[np.float64],
+    w: NDArray[np.float64],
+    t: NDArray[np.float64] | float,
+) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.complex128]]:
+    """:func:`flow` with complex positions ``z = x + i y`` (the environment's step).
+
+    Args:
+        z: ``(m,)`` positions [m].
+        theta: ``(m,)`` headings [rad].
+        v, w: ``(m,)`` inputs [m/s, rad/s].
+        t: elapsed time(s) [s], scalar or ``(m,)``.
+
+    Returns:
+        ``(z1, theta1, exp(i theta1))``; ``theta1`` is not wrapped.
+    """
+    half = w * (0.5 * t)
+    th1 = theta + w * t
+    dz = np.exp(1j * (theta + half)) * ((v * t) * _sinc(half))
+    return z + dz, th1, np.exp(1j * th1)
 
 
 def flow_one(
@@ -79,14 +137,13 @@ def flow_one(
 ) -> tuple[float, float, float]:
     """:func:`flow` for one state, in scalar arithmetic (for per-robot hot paths).
 
-    The same closed form as :func:`displacement`; results agree with the
-    vectorised version to rounding (libm and numpy may differ in the last bit).
+    The same closed form; results agree with the vectorised versions to rounding
+    (libm and numpy may differ in the last bit).
     """
-    th1 = theta + omega * t
-    if abs(omega) < OMEGA_EPS:
-        return x + v * t * math.cos(theta), y + v * t * math.sin(theta), th1
-    r = v / omega
-    return x + r * (math.sin(th1) - math.sin(theta)), y - r * (math.cos(th1) - math.cos(theta)), th1
+    half = 0.5 * omega * t
+    d = v * t * (math.sin(half) / half if half != 0.0 else 1.0)
+    mid = theta + half
+    return x + d * math.cos(mid), y + d * math.sin(mid), theta + omega * t
 
 
 def sample_motion(state: ArrayLike, u: ArrayLike, tau: float, n: int) -> NDArray[np.float64]:

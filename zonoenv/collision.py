@@ -1,0 +1,630 @@
+"""Swept collision checks: robot disks against obstacles, the boundary and each other.
+
+Every robot is a disk whose centre follows the exact unicycle flow over a step
+of length ``tau`` with its input held. :class:`CollisionWorld` finds, for every
+robot, the first time in the step at which its disk's *interior* meets an
+obstacle (``dist(centre, obstacle) < r``), leaves the workspace
+(``x - r < xmin`` and so on), or meets another robot's disk
+(``|c_i - c_j| < r_i + r_j``), the other robot moving or not.
+
+How (and what is exact):
+
+* **Certified advancement.** Time is only ever advanced over an interval on
+  which the clearance is *proven* positive: over ``[t, t + s]`` the arc
+  differs from its tangent line by at most ``|v omega| s^2 / 2`` (the centre's
+  acceleration is ``|v omega|``), so the clearance is bounded below by that of
+  the straight tangent motion minus this remainder. The straight-motion first
+  contact with the remainder added is solved in closed form (robots, walls) or
+  by a pymunk swept-capsule query (``Space.segment_query_first`` of a
+  ``radius`` segment against the obstacles, split into convex pieces). Near a
+  contact the remainder shrinks quadratically, so a handful of iterations
+  reach the contact; straight motions (``omega = 0``) are solved in one.
+* **Tolerance.** A contact is reported once the clearance drops below
+  :data:`TOL` (``1e-9`` m). Hence no contact is ever missed (no tunnelling, at
+  any speed), the reported time is never later than the true first contact,
+  the disk at the reported time is not overlapping (clearance in
+  ``[0, TOL)``, up to floating-point rounding of about 1e-14 m), and a
+  motion that only grazes within ``TOL`` counts as a contact. Positions come
+  from the well-conditioned closed form (:func:`zonoenv.dynamics.flow_arrays`), accurate to
+  rounding for every ``omega`` including tiny ones. Should an interval
+  search not converge in :data:`MAX_ITER` iterations (pathological grazing),
+  the contact is reported at the current certified time: conservative, never
+  a miss; ``CollisionWorld.stalls`` counts such cases (none in the tests).
+* **Walls** are lines: the same certified advancement in scalar arithmetic
+  (exact geometry, no pymunk). **Robot pairs** (both moving, or one standing)
+  are vectorised over the pairs in numpy.
+* **Broad phase.** The env (:meth:`zonoenv.env.ZonoEnv._collide`) calls
+  :meth:`CollisionWorld.sweep` only for robots whose swept capsule may reach
+  something, and the obstacle search starts with one pymunk capsule query of
+  the whole step (chord, radius ``r`` + sagitta bound).
+
+The pymunk space (a fresh ``pymunk.Space(threaded=False)`` per :meth:`reset`)
+holds the obstacles as static convex polygons; the robots' kinematic disks are
+added and moved on demand (:meth:`CollisionWorld.sync_robots`) for disk
+queries such as :meth:`CollisionWorld.disk_is_free`, not on every step (robot
+pairs are checked in numpy, moving or not).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+from numpy.typing import ArrayLike, NDArray
+
+from zonoenv.dynamics import flow_arrays, flow_one
+from zonoenv.geometry import convex_pieces, polygon_edges
+from zonoenv.scenario import Scenario
+
+TOL = 1e-9  # [m] clearance below which a contact is reported
+MAX_ITER = 200  # iterations of one certified search before the conservative fallback
+_MIN_QUERY_LENGTH = 1e-2  # [m] shortest pymunk segment query (see _segment_first_hit)
+
+OBSTACLE = -1  # ``other`` of a contact with an obstacle
+BOUNDARY = -2  # ``other`` of a contact with the workspace boundary
+
+_OBSTACLE_CAT = 0b01
+_ROBOT_CAT = 0b10
+_OBSTACLE_FILTER = pymunk.ShapeFilter(mask=_OBSTACLE_CAT)
+_ROBOT_FILTER = pymunk.ShapeFilter(mask=_ROBOT_CAT)
+
+_WALL_NX = np.array([1.0, -1.0, 0.0, 0.0])
+_WALL_NY = np.array([0.0, 0.0, 1.0, -1.0])
+
+
+# --------------------------------------------------------------------------- motion
+
+
+_scalar_state = flow_one  # centre and heading after t, for one robot, in floats
+
+
+def _first_root(c: NDArray, beta: NDArray, alpha: NDArray) -> NDArray:
+    """Smallest positive root of ``alpha s^2 + 2 beta s + c`` where ``c > 0``, else inf."""
+    disc = beta * beta - alpha * c
+    ok = disc >= 0.0
+    den = -beta + np.sqrt(np.where(ok, disc, 0.0))
+    ok &= den > 0.0
+    return np.where(ok, c / np.where(ok, den, 1.0), np.inf)
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A first contact within one step.
+
+    Attributes:
+        robot: index of the robot.
+        other: index of the other robot, or :data:`OBSTACLE` / :data:`BOUNDARY`.
+        time: ``[s]`` since the start of the step.
+    """
+
+    robot: int
+    other: int
+    time: float
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """What :meth:`CollisionWorld.sweep` found for one step.
+
+    Attributes:
+        stop_time: ``(n,)`` [s] how long each robot moves in the step (``tau``, or the
+            first contact time where collisions stop robots).
+        contacts: first contacts, each listed once per robot involved (a
+            robot-robot contact appears for both robots).
+        obstacle_mask: ``(n,)`` whether the robot touched an obstacle in the step.
+        boundary_mask: ``(n,)`` whether the robot touched the boundary in the step.
+    """
+
+    stop_time: NDArray[np.float64]
+    contacts: tuple[Contact, ...]
+    obstacle_mask: NDArray[np.bool_]
+    boundary_mask: NDArray[np.bool_]
+
+
+# --------------------------------------------------------------------------- world
+
+
+class CollisionWorld:
+    """The scenario's static geometry in a pymunk space, and the swept checks of a step.
+
+    Args:
+        scenario: the scenario; obstacles are split into convex pieces.
+
+    Attributes:
+        radii: ``(n,)`` robot radii [m].
+        edges: ``(e, 2, 2)`` obstacle boundary segments (of the obstacles' union) [m].
+        stalls: number of searches that hit :data:`MAX_ITER` (see module docstring).
+    """
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        (self.xmin, self.xmax), (self.ymin, self.ymax) = scenario.bounds
+        self.radii = np.array([r.radius for r in scenario.robots], dtype=np.float64)
+        self.pieces: list[NDArray[np.float64]] = []
+        self.piece_obstacle: list[int] = []
+        for k, obs in enumerate(scenario.obstacles):
+            for piece in convex_pieces(obs.polygon):
+                self.pieces.append(piece)
+                self.piece_obstacle.append(k)
+        if scenario.obstacles:
+            self.edges = polygon_edges(scenario.obstacle_union)
+        else:
+            self.edges = np.zeros((0, 2, 2))
+        self.stalls = 0
+        self.space: pymunk.Space | None = None
+        self._robot_bodies: list[pymunk.Body] = []
+        self._robot_shapes: dict = {}
+
+    # -- pymunk space ----------------------------------------------------------------
+
+    def reset(self, poses: ArrayLike | None = None) -> None:
+        """Build a fresh pymunk space with the obstacles (and the robot disks at ``poses``).
+
+        Args:
+            poses: ``(n, 3)`` robot poses; ``None`` leaves the robot disks out until
+                the first :meth:`sync_robots` (the swept checks do not need them).
+        """
+        space = pymunk.Space(threaded=False)
+        obstacle_filter = pymunk.ShapeFilter(categories=_OBSTACLE_CAT)
+        shapes = []
+        for piece in self.pieces:
+            shape = pymunk.Poly(space.static_body, [tuple(p) for p in piece.tolist()])
+            shape.filter = obstacle_filter
+            shapes.append(shape)
+        if shapes:
+            space.add(*shapes)
+        self.space = space
+        self._robot_bodies = []
+        self._robot_shapes: dict[pymunk.Shape, int] = {}
+        if poses is not None:
+            self.sync_robots(poses)
+
+    def sync_robots(self, poses: ArrayLike) -> None:
+        """Move the robots' pymunk disks to ``poses`` ``(n, 3)`` (adding them the first time)."""
+        space = self._space()
+        if not self._robot_bodies:
+            robot_filter = pymunk.ShapeFilter(categories=_ROBOT_CAT)
+            for i, r in enumerate(self.radii.tolist()):
+                body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+                shape = pymunk.Circle(body, r)
+                shape.filter = robot_filter
+                space.add(body, shape)
+                self._robot_bodies.append(body)
+                self._robot_shapes[shape] = i
+        for body, (x, y, th) in zip(
+            self._robot_bodies, np.asarray(poses, dtype=float).tolist(), strict=True
+        ):
+            body.position = (x, y)
+            body.angle = th
+            space.reindex_shapes_for_body(body)
+
+    def _space(self) -> pymunk.Space:
+        if self.space is None:
+            raise RuntimeError("CollisionWorld: call reset() before querying the space")
+        return self.space
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        poses = None
+        if self._robot_bodies:
+            poses = np.array([[*b.position, b.angle] for b in self._robot_bodies])
+        state["_rebuild"] = (self.space is not None, poses)
+        state["space"] = None
+        state["_robot_bodies"] = []
+        state["_robot_shapes"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        built, poses = state.pop("_rebuild")
+        self.__dict__.update(state)
+        if built:
+            self.reset(poses)
+
+    # -- static queries ------------------------------------------------------------------
+
+    def obstacle_distance(self, x: float, y: float, max_distance: float = math.inf) -> float:
+        """Distance [m] from ``(x, y)`` to the nearest obstacle (negative inside one).
+
+        Returns ``inf`` if no obstacle lies within ``max_distance``.
+        """
+        space = self._space()
+        reach = max_distance if math.isfinite(max_distance) else self._diagonal()
+        info = space.point_query_nearest((x, y), reach, _OBSTACLE_FILTER)
+        return math.inf if info is None else float(info.distance)
+
+    def disk_is_free(
+        self, x: float, y: float, radius: float, ignore_robot: int | None = None
+    ) -> bool:
+        """Whether a disk is inside the workspace and meets no obstacle and no robot disk.
+
+        Robot disks are those of the last :meth:`sync_robots` (none before it).
+        Touching (distance exactly ``radius``) counts as free.
+        """
+        if not (
+            self.xmin + radius <= x <= self.xmax - radius
+            and self.ymin + radius <= y <= self.ymax - radius
+        ):
+            return False
+        space = self._space()
+        info = space.point_query_nearest((x, y), radius, _OBSTACLE_FILTER)
+        if info is not None and info.distance < radius:
+            return False
+        for info in space.point_query((x, y), radius, _ROBOT_FILTER):
+            if self._robot_shapes.get(info.shape) != ignore_robot and info.distance < radius:
+                return False
+        return True
+
+    def _diagonal(self) -> float:
+        return math.hypot(self.xmax - self.xmin, self.ymax - self.ymin)
+
+    # -- the swept check of one step ---------------------------------------------------
+
+    def sweep(
+        self,
+        poses: NDArray[np.float64],
+        u: NDArray[np.float64],
+        tau: float,
+        *,
+        near_wall: NDArray[np.bool_],
+        near_obstacle: NDArray[np.bool_],
+        centre_distance: NDArray[np.float64],
+        check_mask: NDArray[np.bool_],
+        stop_on_contact: bool,
+        pairs_possible: bool = True,
+    ) -> Sweep:
+        """First contacts of every robot's disk over one step, moving by the exact flow.
+
+        Args:
+            poses: ``(n, 3)`` poses at the start of the step.
+            u: ``(n, 2)`` inputs held over the step (zero for robots standing still).
+            tau: step length [s].
+            near_wall: ``(n,)`` robots to check against the boundary (the caller's
+                broad phase: those whose path ``|v| tau`` may reach it, or that touch it).
+            near_obstacle: ``(n,)`` robots to check against the obstacles (likewise).
+            centre_distance: ``(n, n)`` centre distances [m] at the start of the step,
+                ``inf`` on the diagonal; pairs that cannot meet are skipped.
+            check_mask: ``(n,)`` robots whose contacts matter (the live ones);
+                the others are obstacles only.
+            stop_on_contact: whether a robot stops at its first contact (and stays
+                there as an obstacle for the rest of the step) or moves on.
+            pairs_possible: ``False`` when the caller has shown that no two robots
+                can meet if every robot moves for the whole step; pairs are then
+                checked only for robots that stop early.
+
+        Returns:
+            The stop times and contacts (see :class:`Sweep`).
+        """
+        n = len(poses)
+        radii = self.radii
+        stop = np.full(n, float(tau))
+        t_wall: dict[int, float] = {}  # robot -> first boundary contact [s]
+        t_obs: dict[int, float] = {}  # robot -> first obstacle contact [s]
+        idx = np.flatnonzero(near_wall & check_mask)
+        if len(idx):
+            walls = self._wall_contacts(poses[idx], u[idx], tau, radii[idx])
+            for i, t in zip(idx.tolist(), walls.tolist(), strict=True):
+                if t < math.inf:
+                    t_wall[i] = t
+        for i in np.flatnonzero(near_obstacle & check_mask).tolist():
+            (x, y, th), (v, w) = poses[i].tolist(), u[i].tolist()
+            t = self._obstacle_contact(x, y, th, v, w, tau, float(radii[i]))
+            if t < math.inf:
+                t_obs[i] = t
+        if stop_on_contact:
+            for i, t in (*t_wall.items(), *t_obs.items()):
+                stop[i] = min(stop[i], t)
+
+        contacts: list[Contact] = []
+        early = stop_on_contact and (t_wall or t_obs)  # some robots stop early
+        if pairs_possible or early:
+            loose = self._loose_pairs(centre_distance, np.abs(u[:, 0]) * tau, check_mask)
+            if stop_on_contact:
+                self._resolve_in_time_order(poses, u, tau, stop, loose, pairs_possible, contacts)
+            else:
+                pair_i, pair_j = np.nonzero(loose)
+                t_pair = self._pair_contacts(poses, u, stop, pair_i, pair_j)
+                for k in np.flatnonzero(np.isfinite(t_pair)).tolist():
+                    i, j, t = int(pair_i[k]), int(pair_j[k]), float(t_pair[k])
+                    contacts.append(Contact(i, j, t))
+                    contacts.append(Contact(j, i, t))
+
+        obstacle_mask = np.zeros(n, dtype=bool)
+        boundary_mask = np.zeros(n, dtype=bool)
+        for i, t in t_wall.items():
+            if not stop_on_contact or t <= stop[i]:
+                contacts.append(Contact(i, BOUNDARY, t))
+                boundary_mask[i] = True
+        for i, t in t_obs.items():
+            if not stop_on_contact or t <= stop[i]:
+                contacts.append(Contact(i, OBSTACLE, t))
+                obstacle_mask[i] = True
+        contacts.sort(key=lambda c: (c.time, c.robot))
+        return Sweep(stop, tuple(contacts), obstacle_mask, boundary_mask)
+
+    # -- walls -------------------------------------------------------------------------------
+
+    def _wall_contacts(
+        self, poses: NDArray, u: NDArray, tau: float, radii: NDArray
+    ) -> NDArray[np.float64]:
+        """First time [s] each robot's disk crosses the boundary (inf if never), ``(m,)``."""
+        out = [math.inf] * len(poses)
+        walls = (
+            (1.0, 0.0, self.xmin),
+            (-1.0, 0.0, -self.xmax),
+            (0.0, 1.0, self.ymin),
+            (0.0, -1.0, -self.ymax),
+        )
+        for k, ((x, y, th), (v, w), r) in enumerate(
+            zip(poses.tolist(), u.tolist(), radii.tolist(), strict=True)
+        ):
+            reach = abs(v) * tau + TOL
+            for nx, ny, b in walls:
+                if nx * x + ny * y - b - r < reach:
+                    t, converged = _line_contact(x, y, th, v, w, tau, nx, ny, b + r)
+                    self.stalls += not converged
+                    out[k] = min(out[k], t)
+        return np.array(out)
+
+    # -- obstacles -------------------------------------------------------------------------
+
+    def _obstacle_contact(
+        self, x: float, y: float, th: float, v: float, w: float, tau: float, r: float
+    ) -> float:
+        """First time [s] the disk meets an obstacle in ``[0, tau]`` (inf if never).
+
+        Certified advancement with pymunk queries: the clearance by
+        ``point_query_nearest``, the straight-motion first contact by
+        ``segment_query_first`` of a segment of radius ``r`` (exact for a
+        capsule against a convex polygon), the arc's remainder added to the
+        radius.
+        """
+        space = self._space()
+        acc = abs(v * w)
+        speed = abs(v)
+        if speed == 0.0:
+            info = space.point_query_nearest((x, y), r + 2 * TOL, _OBSTACLE_FILTER)
+            return 0.0 if info is not None and info.distance - r < TOL else math.inf
+        # Mid phase: the swept disk lies in the capsule of the chord, radius r + sagitta.
+        x1, y1, _ = _scalar_state(x, y, th, v, w, tau)
+        phi = abs(w) * tau
+        sag = speed * tau * (phi / 8.0 if phi <= math.pi else 0.5)
+        dx, dy = x1 - x, y1 - y
+        chord = math.hypot(dx, dy)
+        if chord > 0.0:
+            scale = max(1.0, _MIN_QUERY_LENGTH / chord)
+            end = (x + dx * scale, y + dy * scale)
+            hit = space.segment_query_first((x, y), end, r + sag + TOL, _OBSTACLE_FILTER)
+            if hit is None or hit.alpha * scale > 1.0:
+                return math.inf
+        t = 0.0
+        hint = tau
+        for _ in range(MAX_ITER):
+            remaining = tau - t
+            cx, cy, ct = _scalar_state(x, y, th, v, w, t)
+            info = space.point_query_nearest(
+                (cx, cy), r + speed * remaining + 2 * TOL, _OBSTACLE_FILTER
+            )
+            if info is None:
+                return math.inf
+            g = info.distance - r
+            if g < TOL:
+                return t
+            if remaining <= 0.0 or speed == 0.0:
+                return math.inf
+            vx, vy = v * math.cos(ct), v * math.sin(ct)
+            s_lin = _segment_first_hit(space, cx, cy, vx, vy, speed, remaining, r)
+            hmax = min(remaining, 2.0 * s_lin if math.isfinite(s_lin) else hint)
+            if acc > 0.0:
+                hmax = min(hmax, math.sqrt(g / acc))  # remainder <= g / 2: start stays clear
+                slack = 0.5 * acc * hmax * hmax
+                s = _segment_first_hit(space, cx, cy, vx, vy, speed, hmax, r + slack)
+            else:
+                s = s_lin
+            if s >= hmax:
+                t = tau if hmax == remaining else t + hmax
+                hint = 2.0 * hmax
+            else:
+                t += s
+                hint = 2.0 * s
+        self.stalls += 1
+        return t
+
+    # -- robot pairs -----------------------------------------------------------------------
+
+    def _loose_pairs(self, dist: NDArray, reach: NDArray, check_mask: NDArray) -> NDArray:
+        """``(n, n)`` mask of pairs ``i < j``, one of them checked, whose disks can meet.
+
+        The centres start ``dist`` apart and each moves at most ``reach`` [m] along
+        any part of its path, so a pair is skipped when
+        ``dist >= r_i + r_j + reach_i + reach_j + TOL``.
+        """
+        span = reach + self.radii
+        near = dist < (span[:, None] + span[None, :] + TOL)
+        near &= check_mask[:, None] | check_mask[None, :]
+        return np.triu(near, 1)
+
+    def _pair_contacts(
+        self, poses: NDArray, u: NDArray, stop: NDArray, pi: NDArray, pj: NDArray
+    ) -> NDArray[np.float64]:
+        """First contact time [s] of each robot pair ``(pi, pj)``, ``(p,)``, inf if none.
+
+        Robot ``i`` moves by the exact flow until ``stop[i]`` and stands still
+        after. Certified advancement, vectorised over the pairs: with relative
+        position ``p``, velocity ``q`` and acceleration bound ``A = |v_i w_i| +
+        |v_j w_j|``, over ``[t, t + s]``, ``s <= h`` (no robot stopping inside),
+        ``|p(t + s)| >= |p + q s| - (A h / 2) s``; time advances to the first
+        root of ``|p + q s| = r_i + r_j + (A h / 2) s`` (a quadratic), with ``h``
+        twice the straight-motion contact time (or doubled after a full step).
+        """
+        radii = self.radii
+        x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
+        v, w = u[:, 0], u[:, 1]
+        acc_all = np.abs(v * w)
+        m = len(pi)
+        rsum_all = radii[pi] + radii[pj]
+        total = np.maximum(stop[pi], stop[pj])
+        t = np.zeros(m)
+        hint = total.copy()
+        result = np.full(m, np.inf)
+        active = np.ones(m, dtype=bool)
+        for _ in range(MAX_ITER):
+            idx = np.flatnonzero(active)
+            if len(idx) == 0:
+                return result
+            ti, i, j = t[idx], pi[idx], pj[idx]
+            si, sj = stop[i], stop[j]
+            mi, mj = ti < si, ti < sj  # still moving
+            xi, yi, ci = flow_arrays(x[i], y[i], th[i], v[i], w[i], np.minimum(ti, si))
+            xj, yj, cj = flow_arrays(x[j], y[j], th[j], v[j], w[j], np.minimum(ti, sj))
+            vi, vj = np.where(mi, v[i], 0.0), np.where(mj, v[j], 0.0)
+            px, py = xi - xj, yi - yj
+            qx, qy = vi * np.cos(ci) - vj * np.cos(cj), vi * np.sin(ci) - vj * np.sin(cj)
+            rsum = rsum_all[idx]
+            pp = px * px + py * py
+            hit = np.sqrt(pp) - rsum < TOL
+            result[idx[hit]] = ti[hit]
+            end = np.minimum(
+                total[idx], np.minimum(np.where(mi, si, np.inf), np.where(mj, sj, np.inf))
+            )
+            remaining = end - ti
+            active[idx[hit | (remaining <= 0.0)]] = False
+            go = ~hit & (remaining > 0.0)
+            if not go.any():
+                continue
+            idx, ti, end, remaining = idx[go], ti[go], end[go], remaining[go]
+            pp, rsum = pp[go], rsum[go]
+            pv = (px * qx + py * qy)[go]
+            vv = (qx * qx + qy * qy)[go]
+            a = (np.where(mi, acc_all[i], 0.0) + np.where(mj, acc_all[j], 0.0))[go]
+            c0 = pp - rsum * rsum
+            s_lin = _first_root(c0, pv, vv)
+            hmax = np.minimum(remaining, np.where(np.isfinite(s_lin), 2.0 * s_lin, hint[idx]))
+            k = 0.5 * a * hmax
+            s = _first_root(c0, pv - rsum * k, vv - k * k)
+            full = s >= hmax
+            adv = np.where(full, hmax, s)
+            t[idx] = np.where(full & (hmax == remaining), end, ti + adv)
+            hint[idx] = 2.0 * adv
+        idx = np.flatnonzero(active)  # conservative fallback: a contact where not converged
+        self.stalls += len(idx)
+        result[idx] = t[idx]
+        return result
+
+    def _resolve_in_time_order(
+        self,
+        poses: NDArray,
+        u: NDArray,
+        tau: float,
+        stop: NDArray,
+        loose: NDArray,
+        pairs_possible: bool,
+        contacts: list[Contact],
+    ) -> None:
+        """Robot contacts, earliest first; each stops both robots (updates ``stop``).
+
+        The pairs searched are the ``loose`` ones (all of them if
+        ``pairs_possible``, else those of robots that stop early); a robot that
+        stops brings in its pairs, since others may now run into it.
+        """
+        included = loose.copy() if pairs_possible else np.zeros_like(loose)
+        if not pairs_possible:
+            early = stop < tau
+            included = loose & (early[:, None] | early[None, :])
+        pi, pj = np.nonzero(included)
+        t_pair = self._pair_contacts(poses, u, stop, pi, pj) if len(pi) else np.zeros(0)
+        done = np.zeros(len(pi), dtype=bool)
+        while len(pi):
+            pending = np.where(done, np.inf, t_pair)
+            k = int(np.argmin(pending))
+            te = float(pending[k])
+            if not math.isfinite(te):
+                return
+            done[k] = True
+            i, j = int(pi[k]), int(pj[k])
+            contacts.append(Contact(i, j, te))
+            contacts.append(Contact(j, i, te))
+            changed = [r for r in (i, j) if stop[r] > te]
+            if not changed:
+                continue
+            stop[changed] = te
+            hit = np.zeros(len(stop), dtype=bool)
+            hit[changed] = True
+            redo = np.flatnonzero(~done & (hit[pi] | hit[pj]))
+            if len(redo):
+                t_pair[redo] = self._pair_contacts(poses, u, stop, pi[redo], pj[redo])
+            new = loose & ~included & (hit[:, None] | hit[None, :])
+            if np.count_nonzero(new):
+                included |= new
+                ni, nj = np.nonzero(new)
+                pi, pj = np.concatenate([pi, ni]), np.concatenate([pj, nj])
+                t_pair = np.concatenate([t_pair, self._pair_contacts(poses, u, stop, ni, nj)])
+                done = np.concatenate([done, np.zeros(len(ni), dtype=bool)])
+
+
+def _segment_first_hit(
+    space: pymunk.Space,
+    cx: float,
+    cy: float,
+    vx: float,
+    vy: float,
+    speed: float,
+    h: float,
+    radius: float,
+) -> float:
+    """First time in ``[0, h]`` at which a disk of ``radius`` moving straight from
+    ``(cx, cy)`` at velocity ``(vx, vy)`` meets an obstacle (inf if it does not).
+
+    pymunk's swept query misses hits on segments shorter than about 1e-4 m, so
+    the query segment is at least :data:`_MIN_QUERY_LENGTH` long (the same
+    line, extended) and hits beyond ``h`` are discarded.
+    """
+    length = speed * h
+    reach = h if length >= _MIN_QUERY_LENGTH else h * (_MIN_QUERY_LENGTH / length)
+    q = space.segment_query_first(
+        (cx, cy), (cx + vx * reach, cy + vy * reach), radius, _OBSTACLE_FILTER
+    )
+    if q is None:
+        return math.inf
+    s = q.alpha * reach
+    return s if s <= h else math.inf
+
+
+def _line_contact(
+    x: float, y: float, th: float, v: float, w: float, tau: float, nx: float, ny: float, b: float
+) -> tuple[float, bool]:
+    """First time [s] in ``[0, tau]`` at which ``n . c(t) - b`` drops below :data:`TOL`.
+
+    Certified advancement in scalar arithmetic: over ``[t, t + s]``, ``s <= h``,
+    the clearance is at least ``g + g1 s - (|v w| h / 2) s``.
+
+    Returns:
+        ``(time, converged)``: time is inf without contact; without convergence
+        it is the last certified time (a conservative contact).
+    """
+    acc = abs(v * w)
+    t = 0.0
+    hint = tau
+    for _ in range(MAX_ITER):
+        cx, cy, ct = _scalar_state(x, y, th, v, w, t)
+        g = nx * cx + ny * cy - b
+        if g < TOL:
+            return t, True
+        remaining = tau - t
+        if remaining <= 0.0:
+            return math.inf, True
+        g1 = v * (nx * math.cos(ct) + ny * math.sin(ct))
+        hmax = min(remaining, 2.0 * g / -g1 if g1 < 0.0 else hint)
+        closing = 0.5 * acc * hmax - g1
+        s = g / closing if closing > 0.0 else math.inf
+        if s >= hmax:
+            t = tau if hmax == remaining else t + hmax
+            hint = 2.0 * hmax
+        else:
+            t += s
+            hint = 2.0 * s
+    return t, False

@@ -1,0 +1,940 @@
+"""The zonoenv PettingZoo environment: a fleet of unicycles with reach-avoid tasks.
+
+:class:`ZonoEnv` is a :class:`pettingzoo.ParallelEnv`; :func:`parallel_env`
+makes one and :func:`env` wraps it as an AEC env with PettingZoo's own
+conversion. The class docstring is the manual.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import types
+from typing import Any, NamedTuple
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from numpy.typing import NDArray
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from zonoenv.collision import BOUNDARY, OBSTACLE, TOL, CollisionWorld
+from zonoenv.dynamics import flow_complex
+from zonoenv.errors import ActionError, EnvStateError
+from zonoenv.scenario import Scenario, load
+from zonoenv.sensors import Goals, Neighbours, StaticScene, disk_ray_ranges
+
+_TWO_PI = 2.0 * math.pi
+_EMPTY_POSES = np.zeros((0, 3))
+_EMPTY_POSES.flags.writeable = False
+_EMPTY_BOOL = np.zeros(0, dtype=bool)
+_EMPTY_BOOL.flags.writeable = False
+_START_EPS = 1e-9  # [s] a robot starts at step k iff k tau >= start_time - _START_EPS
+_TOL = TOL  # [m] contact tolerance of zonoenv.collision
+_OTHER = {OBSTACLE: "obstacle", BOUNDARY: "boundary"}
+_MAX_START_TRIES = 100  # rounds of start-noise resampling before falling back to nominal starts
+_SMALL = 8  # up to this many live robots, some checks run in plain Python
+
+
+class _Geometry(NamedTuple):
+    """Distances at one set of poses (see :meth:`ZonoEnv._geometry`)."""
+
+    dist: NDArray  # (n, n) centre distances [m], inf on the diagonal
+    gap: NDArray  # (n, n) dist - r_i - r_j [m]
+    dl: NDArray  # (e, m) line offsets of the rows to the edges (StaticScene.prelude)
+    du: NDArray  # (e, m) centred tangent coordinates
+    free_obstacle: NDArray  # (m,) clearance to obstacles minus the radius [m]
+    free_wall: NDArray  # (m,) clearance to the walls minus the radius [m]
+
+
+def _wrap(theta: NDArray) -> NDArray:
+    """Wrap to ``[-pi, pi)``, leaving angles already there bit-for-bit unchanged."""
+    out_mask = np.abs(theta) >= math.pi  # (-pi itself maps to itself)
+    if np.count_nonzero(out_mask):
+        theta = np.where(out_mask, (theta + math.pi) % _TWO_PI - math.pi, theta)
+    return theta
+
+
+class ZonoEnv(ParallelEnv):
+    """A fleet of unicycle robots, each with a reach-avoid task, in a shared 2-D workspace.
+
+    ## Description
+
+    Robots are disks of radius ``r`` whose centres move by the unicycle
+    ``dx/dt = v cos(theta), dy/dt = v sin(theta), dtheta/dt = omega`` in a
+    rectangular workspace with polygon obstacles (concave allowed). Each robot
+    has a start pose, a start time and a goal region, all from the
+    :class:`~zonoenv.scenario.Scenario`. One ``step`` is one control period
+    ``tau``: step ``k`` covers ``[k tau, (k+1) tau]`` and every robot's input
+    is held over it; the motion is the exact flow of :mod:`zonoenv.dynamics`
+    (:mod:`zonoenv.dynamics`, the one model shared with the controllers).
+    Collisions are found *along* the motion (swept, see
+    :mod:`zonoenv.collision`: no tunnelling at any speed; a contact is
+    reported once the clearance falls below 1e-9 m, never after the true first
+    contact): robot-robot (``|c_i - c_j| < r_i + r_j``), robot-obstacle
+    (the disk's interior meets the obstacle) and robot-boundary.
+
+    Agents are ``robot_0 ... robot_{n-1}`` in scenario order.
+
+    ## Action Space
+
+    ``Box(low=[v_min, omega_min], high=[v_max, omega_max], dtype=float32)`` per
+    robot, its ``v_range`` [m/s] and ``omega_range`` [rad/s]. float32 or
+    float64 arrays, lists and tuples of two finite numbers are accepted (values
+    within float32 rounding of a bound count as the bound). Every live agent
+    needs an action; bad input raises :class:`~zonoenv.errors.ActionError`
+    (naming agent, field and value) and leaves the env unchanged: NaN or inf,
+    wrong shape or type, out of bounds (unless ``clip_actions=True``, which
+    clips and sets ``infos[agent]["clipped"]``), unknown agent, finished
+    agent, missing live agent. A robot whose start time has not come stays
+    still; its action is checked, then ignored.
+
+    ## Observation Space
+
+    ``Box(float32)`` of size ``5 + 4 K + L`` with finite bounds, per robot:
+
+    ======================  ==========================================================
+    index                   content
+    ======================  ==========================================================
+    ``0, 1, 2``             own pose ``x, y`` [m], ``theta`` [rad] in ``[-pi, pi)``
+    ``3, 4``                goal target point in the robot frame [m] (x forward, y left);
+                            the target is the goal box's centre (a polygon's centroid,
+                            or a point inside a concave goal)
+    ``5 + 4k .. 8 + 4k``    neighbour ``k`` (``k < K``, nearest first) within the sensing
+                            radius R: ``dx, dy`` [m] in the robot frame, ``dtheta`` [rad]
+                            in ``[-pi, pi)``, mask 1; all zero past the last neighbour
+    ``5 + 4K + l``          lidar ray ``l`` (``l < L``) at ``theta + 2 pi l / L``: range
+                            [m] from the centre to the first obstacle, wall or other
+                            robot, capped at ``lidar_range`` (0 on every ray while the
+                            centre is outside the workspace)
+    ======================  ==========================================================
+
+    Pose bounds are the workspace (with ``terminate_on_collision=False`` robots
+    may pass the boundary, so the bounds grow by each robot's ``v_max *
+    max_time``). ``state()`` is the global state, ``(8 n,)`` float32: per robot
+    ``x, y, theta, goal_x, goal_y, active, reached, collided``.
+
+    ``infos[agent]`` (live agents) carries what model-based policies use:
+    ``"pose"`` ``(3,)`` float64 exact pose; ``"time"`` [s]; ``"active"`` (its
+    next action will be applied); ``"reached"``; ``"collided"`` (in any step so
+    far); ``"neighbors"`` (tuple of agent names within R, centre distance
+    ``<= R``, any robot present, parked ones included, nearest first);
+    ``"neighbor_poses"`` ``(k, 3)`` float64 and ``"neighbor_finished"``
+    ``(k,)`` bool aligned with it; ``"collisions"`` (list of this step's
+    contacts, ``{"other": agent name | "obstacle" | "boundary", "time": [s]}``);
+    ``"clipped"`` (whether the action was clipped).
+
+    ## Rewards
+
+    Per step, for a robot that has started: ``progress_reward * (d_before -
+    d_after)`` where ``d`` is the centre's distance to the goal region [m];
+    ``+ goal_reward`` when it reaches the goal; ``- collision_penalty`` in a
+    step with a contact; ``- time_penalty``. A robot not yet started gets 0.
+
+    ## Starting State
+
+    The scenario's start poses and start times, optionally perturbed at reset
+    from the seed: ``start_noise`` (std of Gaussian noise on ``x, y, theta``;
+    a noisy start that overlaps an obstacle, the boundary or another robot is
+    redrawn, and after 100 rounds the nominal starts are used) and
+    ``start_time_jitter`` (each start time moves by a uniform draw in
+    ``[-J, J]``, clipped at 0). A robot is active at step ``k`` iff
+    ``k tau >= start_time - 1e-9``.
+
+    ## Episode End
+
+    A robot *terminates* when its centre is in its goal region (closed) at the
+    end of a step (it then stays parked there as an obstacle), or at its first
+    contact (it stays at the pose of first contact as an obstacle), unless
+    ``terminate_on_collision=False``, which keeps it running and only reports
+    contacts (every step it is in contact). Both robots of a robot-robot
+    contact collide, a robot that has not started yet included; a finished
+    robot is an obstacle and gets no event. All live robots are *truncated*
+    when the time reaches the scenario's ``max_time`` or after ``max_cycles``
+    steps. Finished robots leave ``env.agents`` and are never revived.
+
+    ## Arguments
+
+    ``zonoenv.parallel_env(scenario="paper", render_mode=None, **options)``:
+
+    * ``scenario``: a name (``zonoenv.scenario.available()``, generators with
+      inline parameters such as ``"circle_swap:n=6"``), a path, or a Scenario.
+    * ``render_mode``: ``None``, ``"human"`` (pygame window) or ``"rgb_array"``.
+    * ``max_cycles`` (int or None): truncate after this many steps.
+    * ``clip_actions`` (False): clip out-of-bound actions instead of raising.
+    * ``terminate_on_collision`` (True): a contact terminates the robot.
+    * ``n_lidar`` (16) L, ``lidar_range`` (3.0 m), ``k_neighbors`` (4) K.
+    * ``progress_reward`` (1.0), ``goal_reward`` (10.0),
+      ``collision_penalty`` (10.0), ``time_penalty`` (0.01).
+    * ``start_noise`` (0.0: a number or ``[std_x, std_y, std_theta]``),
+      ``start_time_jitter`` (0.0 s).
+
+    Unknown options raise ``TypeError``; bad values ``ValueError`` naming the option.
+    ``reset(options=...)`` accepts a dict for API compatibility and ignores it.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata: dict[str, Any] = {  # noqa: RUF012 (PettingZoo's convention)
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "name": "zonoenv_v0",
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "paper",
+        render_mode: str | None = None,
+        *,
+        max_cycles: int | None = None,
+        clip_actions: bool = False,
+        terminate_on_collision: bool = True,
+        n_lidar: int = 16,
+        lidar_range: float = 3.0,
+        k_neighbors: int = 4,
+        progress_reward: float = 1.0,
+        goal_reward: float = 10.0,
+        collision_penalty: float = 10.0,
+        time_penalty: float = 0.01,
+        start_noise: float | tuple[float, float, float] = 0.0,
+        start_time_jitter: float = 0.0,
+    ) -> None:
+        self.scenario: Scenario = load(scenario)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"ZonoEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.max_cycles = _check_int("max_cycles", max_cycles, 1, allow_none=True)
+        self.clip_actions = _check_bool("clip_actions", clip_actions)
+        self.terminate_on_collision = _check_bool("terminate_on_collision", terminate_on_collision)
+        self.n_lidar = _check_int("n_lidar", n_lidar, 0)
+        self.lidar_range = _check_float("lidar_range", lidar_range, positive=True)
+        self.k_neighbors = _check_int("k_neighbors", k_neighbors, 0)
+        self.progress_reward = _check_float("progress_reward", progress_reward)
+        self.goal_reward = _check_float("goal_reward", goal_reward)
+        self.collision_penalty = _check_float("collision_penalty", collision_penalty)
+        self.time_penalty = _check_float("time_penalty", time_penalty)
+        self.start_noise = _check_noise(start_noise)
+        self.start_time_jitter = _check_float("start_time_jitter", start_time_jitter, nonneg=True)
+
+        s = self.scenario
+        n = s.n_robots
+        self.tau = float(s.tau)
+        self.possible_agents = [f"robot_{i}" for i in range(n)]
+        self.agent_name_mapping = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agents: list[str] = []
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.tau}
+        self._max_steps = max(1, math.ceil(s.max_time / self.tau - 1e-9))
+        self._nominal_starts = np.array([r.start for r in s.robots], dtype=np.float64)
+        self._nominal_starts[:, 2] = _wrap(self._nominal_starts[:, 2])
+        self._nominal_start_times = np.array([r.start_time for r in s.robots], dtype=np.float64)
+        self._u_low = np.array([[r.v_range[0], r.omega_range[0]] for r in s.robots])
+        self._u_high = np.array([[r.v_range[1], r.omega_range[1]] for r in s.robots])
+        low32 = self._u_low.astype(np.float32).astype(np.float64)
+        high32 = self._u_high.astype(np.float32).astype(np.float64)
+        self._u_check_low = np.minimum(self._u_low, low32)
+        self._u_check_high = np.maximum(self._u_high, high32)
+
+        self._world = CollisionWorld(s)
+        self._radii = self._world.radii
+        self._rsum = self._radii[:, None] + self._radii[None, :]
+        self._diag_inf = np.zeros((n, n))
+        np.fill_diagonal(self._diag_inf, np.inf)
+        self._goals = Goals(s.robots)
+        self._scene = StaticScene(self._world.edges, s.bounds)
+        self._see = max(s.sensing_radius, self.lidar_range + float(self._world.radii.max()))
+        self._small_turns = all(
+            max(abs(r.omega_range[0]), abs(r.omega_range[1])) * self.tau <= math.pi
+            for r in s.robots
+        )
+        self._ray_dirs = np.exp(1j * 2.0 * np.pi * np.arange(self.n_lidar) / max(self.n_lidar, 1))
+        self._obs_dim = 5 + 4 * self.k_neighbors + self.n_lidar
+        self._action_spaces = {
+            a: spaces.Box(
+                low=self._u_low[i].astype(np.float32),
+                high=self._u_high[i].astype(np.float32),
+                dtype=np.float32,
+            )
+            for i, a in enumerate(self.possible_agents)
+        }
+        self._observation_spaces = {
+            a: self._make_observation_space(i) for i, a in enumerate(self.possible_agents)
+        }
+        self.state_space = self._make_state_space()
+        self.np_random: np.random.Generator | None = None
+        self.np_random_seed: int | None = None
+        self._renderer = None
+        self._poses: NDArray[np.float64] | None = None
+        self.step_count = 0
+
+    # ------------------------------------------------------------------ spaces
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        """The agent's observation space (the same object on every call)."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        """The agent's action space (the same object on every call)."""
+        return self._action_spaces[agent]
+
+    def _pose_box(self, i: int) -> tuple[float, float, float, float]:
+        (x0, x1), (y0, y1) = self.scenario.bounds
+        if not self.terminate_on_collision:
+            r = self.scenario.robots[i]
+            m = max(abs(r.v_range[0]), abs(r.v_range[1])) * self.scenario.max_time
+            x0, x1, y0, y1 = x0 - m, x1 + m, y0 - m, y1 + m
+        return x0, x1, y0, y1
+
+    def _make_observation_space(self, i: int) -> spaces.Box:
+        x0, x1, y0, y1 = self._pose_box(i)
+        diag = math.hypot(x1 - x0, y1 - y0) * (1.0 + 1e-6) + 1e-6
+        big_r = self.scenario.sensing_radius * (1.0 + 1e-6) + 1e-6
+        low = [x0, y0, -math.pi, -diag, -diag]
+        high = [x1, y1, math.pi, diag, diag]
+        low += [-big_r, -big_r, -math.pi, 0.0] * self.k_neighbors
+        high += [big_r, big_r, math.pi, 1.0] * self.k_neighbors
+        low += [0.0] * self.n_lidar
+        high += [self.lidar_range] * self.n_lidar
+        return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
+
+    def _make_state_space(self) -> spaces.Box:
+        low, high = [], []
+        (gx0, gx1), (gy0, gy1) = self.scenario.bounds
+        for i in range(self.scenario.n_robots):
+            x0, x1, y0, y1 = self._pose_box(i)
+            low += [x0, y0, -math.pi, gx0, gy0, 0.0, 0.0, 0.0]
+            high += [x1, y1, math.pi, gx1, gy1, 1.0, 1.0, 1.0]
+        return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
+
+    # ------------------------------------------------------------------ read-only views
+
+    @property
+    def poses(self) -> NDArray[np.float64]:
+        """``(n, 3)`` exact poses ``(x, y, theta)`` of every robot, like ``possible_agents``.
+
+        A read-only array; each step makes a new one, so a reference kept by the
+        caller is a snapshot.
+        """
+        self._require_reset("poses")
+        return self._poses  # type: ignore[return-value]
+
+    @property
+    def time(self) -> float:
+        """Current time [s]: ``step_count * tau``."""
+        return self.step_count * self.tau
+
+    @property
+    def start_times(self) -> NDArray[np.float64]:
+        """``(n,)`` this episode's start times [s] (after ``start_time_jitter``)."""
+        self._require_reset("start_times")
+        return self._start_times.copy()
+
+    def _require_reset(self, what: str) -> None:
+        if self._poses is None:
+            raise EnvStateError(f"ZonoEnv: {what} needs reset() first")
+
+    # ------------------------------------------------------------------ reset
+
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, dict]]:
+        """Start an episode.
+
+        Args:
+            seed: seeds ``self.np_random`` (the only source of randomness, used by
+                ``start_noise`` and ``start_time_jitter``); ``None`` continues the
+                current stream (or seeds from entropy on the first reset).
+            options: accepted for API compatibility and ignored.
+
+        Returns:
+            ``(observations, infos)`` for every agent.
+        """
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"ZonoEnv.reset: options must be a dict or None, got {options!r}")
+        if seed is not None or self.np_random is None:
+            self.np_random, self.np_random_seed = seeding.np_random(seed)
+        n = self.scenario.n_robots
+        self._world.reset()
+        poses = self._nominal_starts.copy()
+        if self.start_noise.any():
+            poses = self._noisy_starts()
+        start_times = self._nominal_start_times.copy()
+        if self.start_time_jitter > 0.0:
+            jitter = self.np_random.uniform(-self.start_time_jitter, self.start_time_jitter, n)
+            start_times = np.maximum(start_times + jitter, 0.0)
+        self._start_times = start_times
+        self._start_step = np.maximum(np.ceil((start_times - _START_EPS) / self.tau), 0.0).astype(
+            np.int64
+        )
+        self._last_start = int(self._start_step.max())
+        self._active_list = None
+        self._set_poses(poses, np.exp(1j * poses[:, 2]))
+        self.step_count = 0
+        self._finished = np.zeros(n, dtype=bool)
+        self._reached = np.zeros(n, dtype=bool)
+        self._collided = np.zeros(n, dtype=bool)
+        self._touch_obstacle = np.zeros(n, dtype=bool)
+        self._touch_boundary = np.zeros(n, dtype=bool)
+        self._free_obstacle = np.full(n, np.inf)
+        self._free_wall = np.full(n, np.inf)
+        self._set_live(np.arange(n))
+        self._goal_dist = self._goals.distance(self._z)
+        self._install_geometry(self._rows, self._geometry(self._rows, self._z))
+        obs = self._sense(self._rows)
+        infos = self._infos(self._rows, None, {})
+        observations = dict(zip(self._row_names, obs, strict=True))
+        if self.render_mode == "human":
+            self.render()
+        return observations, infos
+
+    def _set_poses(self, poses: NDArray[np.float64], heading: NDArray[np.complex128]) -> None:
+        """Install a new ``(n, 3)`` pose array (read-only from now on)."""
+        poses.flags.writeable = False
+        self._poses = poses
+        self._z = poses[:, :2].view(np.complex128)[:, 0]  # x + i y, a view into poses
+        self._heading = heading
+
+    def _set_live(self, rows: NDArray[np.intp]) -> None:
+        """Cache what depends on the set of live robots."""
+        n = self.scenario.n_robots
+        self._rows = rows
+        self._all_live = len(rows) == n
+        self._live_mask = np.zeros(n, dtype=bool)
+        self._live_mask[rows] = True
+        names = self.possible_agents
+        self._row_names = [names[i] for i in rows.tolist()]
+        self.agents = list(self._row_names)
+        self._agent_set = set(self.agents)
+        self._lo, self._hi = self._u_low[rows], self._u_high[rows]
+        self._lo_list, self._hi_list = self._lo.ravel().tolist(), self._hi.ravel().tolist()
+        self._check_lo, self._check_hi = self._u_check_low[rows], self._u_check_high[rows]
+
+    def _noisy_starts(self) -> NDArray[np.float64]:
+        """Nominal starts plus Gaussian noise, redrawn where invalid (see Starting State)."""
+        rng = self.np_random
+        nominal = self._nominal_starts
+        n = len(nominal)
+        poses = nominal.copy()
+        redraw = np.ones(n, dtype=bool)
+        radii = self._radii
+        (x0, x1), (y0, y1) = self.scenario.bounds
+        for _ in range(_MAX_START_TRIES):
+            k = np.flatnonzero(redraw)
+            poses[k] = nominal[k] + rng.normal(size=(len(k), 3)) * self.start_noise
+            poses[k, 2] = _wrap(poses[k, 2])
+            x, y = poses[:, 0], poses[:, 1]
+            bad = (x - radii < x0) | (x + radii > x1) | (y - radii < y0) | (y + radii > y1)
+            for i in k.tolist():
+                if not bad[i]:
+                    d = self._world.obstacle_distance(float(x[i]), float(y[i]), float(radii[i]))
+                    bad[i] = d < radii[i]
+            dist = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
+            overlap = np.triu(dist < radii[:, None] + radii[None, :], 1)
+            bad[np.nonzero(overlap)[1]] = True
+            if not bad.any():
+                return poses
+            redraw = bad
+        return nominal.copy()
+
+    # ------------------------------------------------------------------ step
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        """Advance every robot by one control period ``tau``.
+
+        Args:
+            actions: ``{agent: (v, omega)}`` for every live agent.
+
+        Returns:
+            ``(observations, rewards, terminations, truncations, infos)``, keyed by
+            the agents that were live before the step.
+
+        Raises:
+            EnvStateError: before ``reset`` or after every agent is done.
+            ActionError: bad actions (the env is left unchanged).
+        """
+        if self._poses is None:
+            raise EnvStateError("ZonoEnv: step() called before reset()")
+        if not self.agents:
+            raise EnvStateError("ZonoEnv: step() called with no live agents; call reset()")
+        u, clipped = self._parse_actions(actions)
+        # ---- nothing above this line changes the env
+        k = self.step_count
+        rows = self._rows
+        n = self.scenario.n_robots
+        started_rows = None
+        if k < self._last_start:  # some robots wait for their start time
+            started_rows = self._start_step[rows] <= k
+            u[~started_rows] = 0.0
+        if self._all_live:
+            big_u = u
+        else:
+            big_u = np.zeros((n, 2))
+            big_u[rows] = u
+        v, w = big_u[:, 0], big_u[:, 1]
+        z1, th1, heading1 = flow_complex(self._z, self._poses[:, 2], v, w, self.tau)
+        geometry = self._geometry(rows, z1)
+        stop, contacts, touch_obs, touch_wall = self._collide(big_u, z1, geometry)
+        if not self.terminate_on_collision:  # robots in contact are checked next step too
+            no = np.zeros(n, dtype=bool)
+            self._touch_obstacle = touch_obs if touch_obs is not None else no
+            self._touch_boundary = touch_wall if touch_wall is not None else no
+        if contacts and self.terminate_on_collision:  # some robots stopped early
+            z1, th1, heading1 = flow_complex(self._z, self._poses[:, 2], v, w, stop)
+            geometry = self._geometry(rows, z1)
+        poses = np.empty((n, 3))
+        poses[:, :2].view(np.complex128)[:, 0] = z1
+        poses[:, 2] = _wrap(th1)
+        self._set_poses(poses, heading1)
+        self._install_geometry(rows, geometry)
+        self.step_count = k + 1
+
+        events: dict[int, list[dict]] = {}
+        collided = None
+        if contacts:
+            collided = np.zeros(n, dtype=bool)
+            names = self.possible_agents
+            t0 = k * self.tau
+            live = self._live_mask
+            for c in contacts:
+                if live[c.robot]:
+                    other = names[c.other] if c.other >= 0 else _OTHER[c.other]
+                    events.setdefault(c.robot, []).append({"other": other, "time": t0 + c.time})
+                    collided[c.robot] = True
+            self._collided |= collided
+            collided = collided[rows]
+
+        # Rewards and terminations, over the rows (agents live before the step).
+        d_new = self._goals.distance_xy(poses if self._all_live else poses[rows], rows)
+        reached = d_new == 0.0
+        reward = self.progress_reward * (self._goal_dist[rows] - d_new) - self.time_penalty
+        if started_rows is not None:
+            reached &= started_rows
+            reward *= started_rows
+        if collided is not None:
+            if self.terminate_on_collision:
+                reached &= ~collided
+            reward -= self.collision_penalty * collided
+        if np.count_nonzero(reached):
+            reward += self.goal_reward * reached
+            self._reached[rows[reached]] = True
+        terminated = reached
+        if collided is not None and self.terminate_on_collision:
+            terminated = reached | collided
+        self._goal_dist[rows] = d_new
+        truncate = self.step_count >= self._max_steps or (
+            self.max_cycles is not None and self.step_count >= self.max_cycles
+        )
+        n_done = np.count_nonzero(terminated)
+        if n_done:
+            self._finished[rows[terminated]] = True
+
+        obs = self._sense(rows)
+        infos = self._infos(rows, clipped, events)
+        names = self._row_names
+        observations = dict(zip(names, obs, strict=True))
+        rewards = dict(zip(names, reward.tolist(), strict=True))
+        terminations = dict(zip(names, terminated.tolist(), strict=True))
+        truncations = dict.fromkeys(names, truncate)
+        if truncate:
+            self._set_live(rows[:0])
+        elif n_done:
+            self._set_live(rows[~terminated])
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _collide(
+        self, u: NDArray, z1: NDArray[np.complex128], geometry: _Geometry
+    ) -> tuple[NDArray | float, tuple, NDArray | None, NDArray | None]:
+        """Swept contacts of the step: a numpy broad phase, the narrow phase only if needed.
+
+        Every robot's swept disk lies in the capsule of its chord ``z0 z1`` with
+        radius ``r + sagitta``. Walls: the capsule's distance to a wall line is
+        the smaller of its endpoints'. Obstacles: a chord point is at least
+        ``(c0 + c1 - |z1 - z0|) / 2`` from them (``c`` the clearances at the
+        ends). Pairs: the centre distance is at least ``(D0 + D1 - s_i - s_j) / 2``
+        (``s`` the path lengths). Robots that fail a test go to
+        :meth:`CollisionWorld.sweep`.
+        """
+        tau = self.tau
+        rows = self._rows
+        v, w = u[:, 0], u[:, 1]
+        reach = np.abs(v) * tau  # [m] path length
+        if self._small_turns:
+            sag = reach * np.abs(w) * (tau / 8.0)
+        else:
+            phi = np.abs(w) * tau
+            sag = reach * np.where(phi <= math.pi, phi / 8.0, 0.5)
+        if not self._all_live:
+            reach_r, sag_r, z0_r, z1_r = reach[rows], sag[rows], self._z[rows], z1[rows]
+        else:
+            reach_r, sag_r, z0_r, z1_r = reach, sag, self._z, z1
+        free0_obs = self._free_obstacle if self._all_live else self._free_obstacle[rows]
+        free0_wall = self._free_wall if self._all_live else self._free_wall[rows]
+        limit = sag_r + _TOL
+        near_wall = np.minimum(free0_wall, geometry.free_wall) < limit
+        chord = np.abs(z1_r - z0_r)
+        near_obs = free0_obs + geometry.free_obstacle - chord < 2.0 * limit
+        n_near = np.count_nonzero(near_wall) + np.count_nonzero(near_obs)
+        pairs = False
+        if self._gap_min < 2.0 * reach_r.max() + _TOL:
+            # (D0 + D1 - s_i - s_j) / 2 < r_i + r_j for some pair with a live robot?
+            spread = reach[:, None] + reach[None, :]
+            close = (self._gap + geometry.gap - spread)[rows] < 2.0 * _TOL
+            pairs = bool(np.count_nonzero(close))
+        if not (n_near or pairs):
+            return tau, (), None, None
+        n = len(u)
+        wall_mask = np.zeros(n, dtype=bool)
+        obs_mask = np.zeros(n, dtype=bool)
+        wall_mask[rows] = near_wall
+        obs_mask[rows] = near_obs
+        sweep = self._world.sweep(
+            self._poses,
+            u,
+            tau,
+            near_wall=wall_mask,
+            near_obstacle=obs_mask,
+            centre_distance=self._dist,
+            check_mask=self._live_mask,
+            stop_on_contact=self.terminate_on_collision,
+            pairs_possible=pairs,
+        )
+        return sweep.stop_time, sweep.contacts, sweep.obstacle_mask, sweep.boundary_mask
+
+    def _parse_actions(self, actions: Any) -> tuple[NDArray[np.float64], NDArray[np.bool_] | None]:
+        """Check the actions; return them ``(m, 2)`` in live order and the clipped mask."""
+        if not isinstance(actions, dict):
+            raise ActionError(
+                f"ZonoEnv.step: actions must be a dict {{agent: (v, omega)}}, "
+                f"got {type(actions).__name__}"
+            )
+        if actions.keys() != self._agent_set:
+            self._explain_keys(actions)
+        agents = self.agents
+        values = [actions[a] for a in agents]
+        for a, val in zip(agents, values, strict=True):
+            if type(val) is not np.ndarray or val.shape != (2,) or val.dtype.kind not in "fiu":
+                _check_action_value(a, val)
+        u = np.array(values, dtype=np.float64)
+        lo, hi = self._lo, self._hi
+        if len(values) <= _SMALL:  # a few robots: Python compares faster than numpy calls
+            flat, lo_list, hi_list = u.ravel().tolist(), self._lo_list, self._hi_list
+            if all(
+                a <= x <= b for x, a, b in zip(flat, lo_list, hi_list, strict=True)
+            ):  # NaN fails
+                return u, None
+        elif np.count_nonzero((u >= lo) & (u <= hi)) == u.size:  # also rejects NaN
+            return u, None
+        finite = np.isfinite(u)
+        if not finite.all():
+            bad, col = (int(q[0]) for q in np.nonzero(~finite))
+            raise ActionError(
+                f"{agents[bad]}: action[{col}] ({_FIELD[col]}) must be finite, got {u[bad, col]!r}"
+            )
+        outside = (u < self._check_lo) | (u > self._check_hi)
+        clipped = None
+        if outside.any():
+            if not self.clip_actions:
+                bad, col = (int(q[0]) for q in np.nonzero(outside))
+                raise ActionError(
+                    f"{agents[bad]}: action[{col}] ({_FIELD[col]}) = {u[bad, col]!r} is outside "
+                    f"[{lo[bad, col]!r}, {hi[bad, col]!r}] {_UNIT[col]} "
+                    "(make the env with clip_actions=True to clip)"
+                )
+            clipped = outside.any(axis=1)
+        np.minimum(np.maximum(u, lo, out=u), hi, out=u)
+        return u, clipped
+
+    def _explain_keys(self, actions: dict) -> None:
+        for a in actions:
+            if a not in self.agent_name_mapping:
+                raise ActionError(f"ZonoEnv.step: unknown agent {a!r} (agents: {self.agents})")
+            if a not in self._agent_set:
+                raise ActionError(f"ZonoEnv.step: agent {a!r} is finished and takes no action")
+        missing = [a for a in self.agents if a not in actions]
+        raise ActionError(f"ZonoEnv.step: missing action for live agent(s) {missing}")
+
+    # ------------------------------------------------------------------ sensing
+
+    def _geometry(self, rows: NDArray[np.intp], z: NDArray[np.complex128]) -> _Geometry:
+        """Distances at positions ``z`` ``(n,)``: centre pairs; edges for the robots ``rows``."""
+        dist = np.abs(z[:, None] - z[None, :])
+        dist += self._diag_inf
+        zr = z if self._all_live else z[rows]
+        dl, du = self._scene.prelude(zr)
+        free_obs, free_wall = self._scene.clearance(dl, du)
+        radii = self._radii if self._all_live else self._radii[rows]
+        return _Geometry(dist, dist - self._rsum, dl, du, free_obs - radii, free_wall - radii)
+
+    def _install_geometry(self, rows: NDArray[np.intp], geometry: _Geometry) -> None:
+        """Keep the geometry of the new poses for the observations and the next step.
+
+        Clearances are kept for the rows (only live robots' are read later).
+        """
+        self._dist = geometry.dist
+        self._gap = geometry.gap
+        self._dl, self._du = geometry.dl, geometry.du
+        if self._all_live:
+            self._free_obstacle = geometry.free_obstacle
+            self._free_wall = geometry.free_wall
+        else:
+            self._free_obstacle[rows] = geometry.free_obstacle
+            self._free_wall[rows] = geometry.free_wall
+        if not self.terminate_on_collision:
+            self._free_obstacle[self._touch_obstacle] = -np.inf
+            self._free_wall[self._touch_boundary] = -np.inf
+
+    def _sense(self, rows: NDArray[np.intp]) -> NDArray[np.float32]:
+        """Observations of ``rows`` at the current poses (geometry already installed)."""
+        z, th = self._z, self._poses[:, 2]
+        dist = self._dist
+        if self._all_live and not np.count_nonzero(self._finished):
+            gaps = self._gap
+        else:
+            gaps = self._gap[~self._finished]
+        self._gap_min = float(gaps.min()) if gaps.size else np.inf
+        all_rows = self._all_live
+        zr = z if all_rows else z[rows]
+        head = self._heading if all_rows else self._heading[rows]
+        thr = th if all_rows else th[rows]
+        dist_r = dist if all_rows else dist[rows]
+        dl, du = self._dl, self._du
+
+        m = len(rows)
+        obs = np.zeros((m, self._obs_dim), dtype=np.float32)
+        obs[:, :3] = self._poses if all_rows else self._poses[rows]
+        back = np.conj(head)  # rotation into the robot frame
+        g = ((self._goals.target if all_rows else self._goals.target[rows]) - zr) * back
+        obs[:, 3:5] = g.view(np.float64).reshape(m, 2)
+        near = dist_r <= self._see  # within R or the lidar range of some robot
+        any_near = bool(np.count_nonzero(near))
+        if any_near and np.count_nonzero(dist_r <= self.scenario.sensing_radius):
+            nb = Neighbours(dist_r, self.scenario.sensing_radius)
+            self._neighbours = nb
+            if self.k_neighbors:
+                sel = nb.rank < self.k_neighbors
+                own, j, base = nb.owner[sel], nb.cols[sel], 5 + 4 * nb.rank[sel]
+                rel = (z[j] - zr[own]) * back[own]
+                obs[own, base] = rel.real
+                obs[own, base + 1] = rel.imag
+                obs[own, base + 2] = _wrap(th[j] - thr[own])
+                obs[own, base + 3] = 1.0
+        else:
+            self._neighbours = None
+        if self.n_lidar:
+            dirs = head[:, None] * self._ray_dirs
+            ranges = self._scene.ray_ranges(dirs, dl, du, self.lidar_range)
+            if any_near and np.count_nonzero(seen := dist_r <= self.lidar_range + self._radii):
+                mi, j = np.nonzero(seen)
+                disk_ray_ranges(ranges, zr, dirs, mi, z[j], self._radii[j])
+            if not self.terminate_on_collision:
+                (x0, x1), (y0, y1) = self.scenario.bounds
+                x, y = zr.real, zr.imag
+                ranges[(x < x0) | (x > x1) | (y < y0) | (y > y1)] = 0.0
+            obs[:, 5 + 4 * self.k_neighbors :] = ranges
+        return obs
+
+    def _infos(
+        self,
+        rows: NDArray[np.intp],
+        clipped: NDArray[np.bool_] | None,
+        events: dict[int, list[dict]],
+    ) -> dict[str, dict]:
+        names = self.possible_agents
+        view = self._poses
+        now = self.time
+        if self.step_count <= self._last_start or self._active_list is None:
+            self._active_list = (self._start_step <= self.step_count).tolist()
+        active = self._active_list
+        reached = self._reached.tolist()
+        collided = self._collided.tolist()
+        clip = [False] * len(rows) if clipped is None else clipped.tolist()
+        nb = self._neighbours
+        if nb is not None:
+            starts = nb.starts.tolist()
+            cols = nb.cols
+            cols_list = cols.tolist()
+            finished = self._finished
+        infos: dict[str, dict] = {}
+        for a, i in enumerate(rows.tolist()):
+            if nb is None or starts[a] == starts[a + 1]:
+                nb_names: tuple[str, ...] = ()
+                nb_poses, nb_done = _EMPTY_POSES, _EMPTY_BOOL
+            else:
+                s0, s1 = starts[a], starts[a + 1]
+                sel = cols[s0:s1]
+                nb_names = tuple([names[j] for j in cols_list[s0:s1]])
+                nb_poses, nb_done = view[sel], finished[sel]
+            infos[names[i]] = {
+                "pose": view[i],
+                "time": now,
+                "active": active[i],
+                "reached": reached[i],
+                "collided": collided[i],
+                "neighbors": nb_names,
+                "neighbor_poses": nb_poses,
+                "neighbor_finished": nb_done,
+                "collisions": events.get(i, []),
+                "clipped": clip[a],
+            }
+        return infos
+
+    # ------------------------------------------------------------------ state, render, close
+
+    def state(self) -> NDArray[np.float32]:
+        """The global state ``(8 n,)`` float32: per robot ``x, y, theta, goal_x, goal_y,
+        active, reached, collided``."""
+        self._require_reset("state()")
+        p = self._poses
+        n = len(p)
+        out = np.empty((n, 8), dtype=np.float32)
+        out[:, :3] = p
+        out[:, 3] = self._goals.target.real
+        out[:, 4] = self._goals.target.imag
+        out[:, 5] = self._start_step <= self.step_count
+        out[:, 6] = self._reached
+        out[:, 7] = self._collided
+        return out.reshape(-1)
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """Draw the current state: an ``(H, W, 3)`` uint8 image, or ``None`` in human mode."""
+        if self.render_mode is None:
+            import gymnasium
+
+            gymnasium.logger.warn(
+                "ZonoEnv.render() called without a render_mode; "
+                'make the env with render_mode="rgb_array" or "human"'
+            )
+            return None
+        self._require_reset("render()")
+        if self._renderer is None:
+            from zonoenv.render import Renderer
+
+            self._renderer = Renderer(
+                self.scenario, self.render_mode, fps=self.metadata["render_fps"]
+            )
+        return self._renderer.draw(
+            self._poses, finished=self._finished, collided=self._collided, time=self.time
+        )
+
+    def close(self) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+
+# ---------------------------------------------------------------------- option checks
+
+_FIELD = ("v", "omega")
+_UNIT = ("m/s", "rad/s")
+
+
+def _check_action_value(agent: str, value: Any) -> None:
+    """Raise ActionError unless ``value`` is a numeric array/list/tuple of shape (2,)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "fiu":
+            raise ActionError(f"{agent}: action must be numeric, got dtype {value.dtype}")
+        if value.shape != (2,):
+            raise ActionError(f"{agent}: action must have shape (2,) (v, omega), got {value.shape}")
+        return
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ActionError(
+                f"{agent}: action must have 2 entries (v, omega), got {len(value)}: {value!r}"
+            )
+        for k, x in enumerate(value):
+            if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+                raise ActionError(f"{agent}: action[{k}] ({_FIELD[k]}) must be a number, got {x!r}")
+        return
+    raise ActionError(
+        f"{agent}: action must be an array or a list (v, omega), got {type(value).__name__} "
+        f"{value!r}"
+    )
+
+
+def _check_bool(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"ZonoEnv: {name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _check_int(name: str, value: Any, least: int, allow_none: bool = False) -> int | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        what = f"an integer >= {least}" + (" or None" if allow_none else "")
+        raise ValueError(f"ZonoEnv: {name} must be {what}, got {value!r}")
+    return int(value)
+
+
+def _check_float(name: str, value: Any, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"ZonoEnv: {name} must be a number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"ZonoEnv: {name} must be finite, got {value!r}")
+    if positive and not out > 0:
+        raise ValueError(f"ZonoEnv: {name} must be positive, got {value!r}")
+    if nonneg and not out >= 0:
+        raise ValueError(f"ZonoEnv: {name} must be >= 0, got {value!r}")
+    return out
+
+
+def _check_noise(value: Any) -> NDArray[np.float64]:
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"ZonoEnv: start_noise must be a number or [std_x, std_y, std_theta], got {value!r}"
+        ) from None
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"ZonoEnv: start_noise must be finite and >= 0, got {value!r}")
+    return arr
+
+
+# ---------------------------------------------------------------------- constructors
+
+
+def parallel_env(
+    scenario: str | Scenario = "paper", render_mode: str | None = None, **options: Any
+) -> ZonoEnv:
+    """The environment as a PettingZoo ParallelEnv (see :class:`ZonoEnv` for the options)."""
+    return ZonoEnv(scenario, render_mode, **options)
+
+
+def env(
+    scenario: str | Scenario = "paper", render_mode: str | None = None, **options: Any
+) -> AECEnv:
+    """The environment as a PettingZoo AEC env: ``parallel_to_aec`` of :class:`ZonoEnv`."""
+    return parallel_to_aec(ZonoEnv(scenario, render_mode, **options))
+
+
+__all__ = ["ZonoEnv", "env", "parallel_env"]
+
+
+class _CallableModule(types.ModuleType):
+    """``zonoenv.env`` names both this module and :func:`env`; importing the
+    submodule binds the module to the package attribute, so the module itself
+    forwards calls to :func:`env` and ``zonoenv.env(...)`` works either way."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> AECEnv:
+        return env(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

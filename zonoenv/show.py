@@ -1,0 +1,80 @@
+"""The ``zonoenv show`` and ``zonoenv scenarios`` subcommands.
+
+``zonoenv show SCENARIO --out FILE.png`` draws a scenario's map (workspace,
+obstacles, starts, goals) with matplotlib and prints the file's path.
+``zonoenv scenarios`` lists the names that load without a path.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from zonoenv.errors import ZonoEnvError
+from zonoenv.scenario import Scenario, available, load
+
+
+def build_parser(prog: str) -> argparse.ArgumentParser:
+    """The parser of ``zonoenv show`` (or of ``zonoenv scenarios`` when ``prog`` ends so)."""
+    if prog.endswith("scenarios"):
+        parser = argparse.ArgumentParser(
+            prog=prog, description="List the scenarios that load by name."
+        )
+        return parser
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description="Draw a scenario's map, obstacles, starts and goals to a PNG.",
+    )
+    parser.add_argument(
+        "scenario",
+        help="a name (see 'zonoenv scenarios'; generators take inline parameters, "
+        "e.g. circle_swap:n=6) or a path to a .toml file",
+    )
+    parser.add_argument("--out", type=Path, default=None, help="output PNG (default out/NAME.png)")
+    parser.add_argument("--dpi", type=int, default=150, help="resolution (default 150)")
+    parser.add_argument("--no-labels", action="store_true", help="omit robot and obstacle labels")
+    return parser
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``show`` or ``scenarios`` (``args.command``); returns the exit status."""
+    if getattr(args, "command", "show") == "scenarios":
+        return _list()
+    try:
+        scenario = load(args.scenario)
+    except ZonoEnvError as err:
+        print(f"zonoenv show: {err}")
+        return 2
+    out = args.out or Path("out") / f"{scenario.name}.png"
+    path = save_map(scenario, out, dpi=args.dpi, labels=not args.no_labels)
+    print(path)
+    return 0
+
+
+def save_map(scenario: Scenario, out: Path, *, dpi: int = 150, labels: bool = True) -> Path:
+    """Draw ``scenario`` to the PNG ``out`` (parent folders are made); returns the path."""
+    from zonoenv.plotting import draw_scenario, new_figure
+
+    fig, ax = new_figure(scenario)
+    draw_scenario(ax, scenario, labels=labels)
+    ax.set_title(f"{scenario.name}: {scenario.n_robots} robot(s)")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    return out
+
+
+def _list() -> int:
+    for name in available():
+        try:
+            s = load(name)
+        except ZonoEnvError as err:  # pragma: no cover - shipped scenarios are valid
+            print(f"{name:<16} (invalid: {err})")
+            continue
+        first = s.description.split(". ")[0].strip().rstrip(".")
+        print(f"{name:<16} {s.n_robots:>3} robot(s)  {first[:70]}")
+    return 0
+
+
+__all__ = ["build_parser", "main", "save_map"]
