@@ -17,7 +17,8 @@ on the steps to the goal). Brute force is ``O(N sum |U|^N)`` sequences (about
   ``N * beam * |U|`` flows;
 * the exact flow of all children of a depth is one outer product: with the
   input held, ``dx = A_u sin(th) + B_u cos(th)``, ``dy = B_u sin(th) - A_u cos(th)``
-  with per-input constants ``A_u, B_u``, so no trigonometry per child.
+  with per-input constants ``A_u, B_u`` (from :mod:`zonoenv.dynamics`' closed
+  form), so only one sine and cosine per parent state.
 
 Candidates are exact (concrete) states, so the plan found is exactly what the
 robot will do; it is re-checked with :func:`zonoenv.dynamics.flow`, the
@@ -188,13 +189,14 @@ class LocalSearch:
 
     def __post_init__(self) -> None:
         v, w = self.inputs[:, 0], self.inputs[:, 1]
-        straight = np.abs(w) < 1e-12
-        wt = w * self.tau
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(straight, 0.0, v / np.where(straight, 1.0, w))
-        self._a = np.where(straight, 0.0, ratio * (np.cos(wt) - 1.0))
-        self._b = np.where(straight, v * self.tau, ratio * np.sin(wt))
-        self._dth = wt
+        # zonoenv.dynamics' sinc form: the displacement is d (cos, sin)(th + h) with
+        # h = w tau / 2 and d = v tau sinc(h), i.e. dx = A sin(th) + B cos(th) and
+        # dy = B sin(th) - A cos(th) with A = -d sin(h), B = d cos(h).
+        half = w * (0.5 * self.tau)
+        d = v * self.tau * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0)
+        self._a = -d * np.sin(half)
+        self._b = d * np.cos(half)
+        self._dth = w * self.tau
         self._safe_pad = np.pad(self.safe, 1, constant_values=False)
         self._seen = _scratch(self.grid.size)
 
