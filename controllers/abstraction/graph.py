@@ -727,7 +727,26 @@ def _open(geoms: NDArray[np.object_], r: float) -> NDArray[np.object_]:
         return geoms
     d = r - _SLACK
     opened = shapely.buffer(shapely.buffer(geoms, -d, join_style="mitre"), d, join_style="mitre")
-    return shapely.intersection(opened, geoms)
+    try:
+        return shapely.intersection(opened, geoms)
+    except shapely.errors.GEOSException:
+        # GEOS's floating overlay can fail on nearly coincident edges ("unable to
+        # determine overlay result geometry dimension"): redo it element by element
+        # on the polygonal parts only (an opening's collapsed slivers are lines and
+        # points), snapped to a 1e-9 m grid, far below any length that matters here.
+        out = np.empty(len(geoms), dtype=object)
+        for k, (a, b) in enumerate(zip(opened, geoms, strict=True)):
+            try:
+                out[k] = shapely.intersection(a, b)
+            except shapely.errors.GEOSException:
+                out[k] = shapely.intersection(_polygonal(a), _polygonal(b), grid_size=1e-9)
+        return out
+
+
+def _polygonal(geom: BaseGeometry) -> BaseGeometry:
+    """The union of the polygons of a geometry (lines and points dropped)."""
+    parts = [g for g in shapely.get_parts(geom) if g.geom_type in ("Polygon", "MultiPolygon")]
+    return shapely.union_all(parts) if parts else shapely.Polygon()
 
 
 def _thick_array(geoms: NDArray[np.object_], r: float) -> NDArray[np.bool_]:

@@ -318,6 +318,8 @@ class CoordinationAgent:
             right_of_way = all(
                 nb.message is None or (nb.message.standing and not nb.higher) for nb in blockers
             )
+            if cons is None:  # off plan with nobody near: only the map constrains the search
+                cons = Constraints(boxes=[np.zeros((0, 4))] * self.horizon)
             found = self.search.solve(pred.states[0], self.stage, cons, prefer_motion=right_of_way)
             if found is not None:
                 moving = bool(np.any(found.inputs[:, 0] > 0))

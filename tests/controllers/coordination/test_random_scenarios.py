@@ -23,7 +23,9 @@ def cache(tmp_path_factory):
 
 
 @pytest.mark.slow
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(
     seed=st.integers(0, 100_000),
     n_robots=st.integers(2, 5),
@@ -46,5 +48,18 @@ def test_random_scenario_smoke(cache):
     scenario = zonoenv.random_scenario(3, 3, size=8.0, seed=11)
     policy = AbstractionController(cache=cache, progress=False)
     rec = run_episode(zonoenv.parallel_env(scenario), policy, seed=0)
+    assert rec["collisions"] == []
+    assert set(policy.outcomes(rec["final"]).values()) <= OUTCOMES
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [585775147, 1612216367])
+def test_regression_layouts_that_once_crashed(seed, cache):
+    """585775147: a GEOS overlay failure in the route graph's opening; 1612216367: an
+    off-plan robot with nobody near searched without a constraint object."""
+    scenario = zonoenv.random_scenario(10, seed=seed)
+    env = zonoenv.parallel_env(scenario, start_noise=(0.02, 0.02, 0.02), start_time_jitter=0.5)
+    policy = AbstractionController(cache=cache, progress=False)
+    rec = run_episode(env, policy, seed=seed)
     assert rec["collisions"] == []
     assert set(policy.outcomes(rec["final"]).values()) <= OUTCOMES
