@@ -109,6 +109,7 @@ class CoordinationAgent:
     _pred: Prediction | None = None
     _pose: NDArray[np.float64] | None = None
     _sagitta: float | None = None
+    _active: bool | None = None
     _route_key: tuple | None = None
     _route_cells: frozenset[int] = frozenset()
 
@@ -147,10 +148,20 @@ class CoordinationAgent:
 
     # -- step 1: intention ------------------------------------------------------------
 
-    def intend(self, pose: NDArray[np.float64], step: int) -> None:
-        """Predict the next N steps from the current intention (see :meth:`message`)."""
+    def intend(self, pose: NDArray[np.float64], step: int, active: bool | None = None) -> None:
+        """Predict the next N steps from the current intention (see :meth:`message`).
+
+        Args:
+            pose: ``(3,)`` exact pose.
+            step: the env step.
+            active: whether the env applies this step's action (``infos["active"]``);
+                None: from the robot's start time.
+        """
         pose = np.asarray(pose, dtype=np.float64)
         wait = max(0, self.start_step - step)
+        if active is not None:
+            wait = 0 if active else max(1, wait)
+            self._active = bool(active)
         moved = self._pose is None or not np.array_equal(self._pose[:2], pose[:2])
         if (
             wait == 0
@@ -296,7 +307,8 @@ class CoordinationAgent:
         conflicts = self.detect(neighbours) if neighbours else []
         cons = self.constraints(neighbours) if neighbours else None
         searched = False
-        if step < self.start_step:
+        idle = (not self._active) if self._active is not None else step < self.start_step
+        if idle:
             self.mode = "IDLE"
             action = np.zeros(2)
         elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode == "STOP"):
@@ -358,7 +370,7 @@ class CoordinationAgent:
 
     def _track_progress(self, conflicts: list[str], step: int) -> None:
         """Count steps without progress (the cost to go not improving) while blocked."""
-        if step < self.start_step:
+        if self.mode == "IDLE":
             return
         cost = self.plan.cost_to_go(self._pose, self.stage)
         if cost is not None and (self.best_cost is None or cost < self.best_cost):

@@ -73,7 +73,7 @@ class AbstractionController:
         self.strict = strict
         self.log = EventLog()
         self.agents: dict[str, CoordinationAgent] = {}
-        self._safe: dict[float, np.ndarray] = {}
+        self._safe: dict[tuple[str, float], np.ndarray] = {}
 
     @property
     def planner(self) -> OfflinePlanner | None:
@@ -103,12 +103,19 @@ class AbstractionController:
         overlap = route_overlaps(planner.covering.polygons)
         self.agents = {}
         self._tau = scenario.tau
+        # the env may jitter start times at reset: each robot knows its own
+        start_times = np.asarray(
+            getattr(env, "start_times", [r.start_time for r in scenario.robots]), dtype=float
+        )
         for i, name in enumerate(env.possible_agents):
             r = scenario.robots[i]
             margin = planner.margin(i)
-            safe = self._safe.get(margin)
-            if safe is None or safe.shape != grid.shape[:2]:
-                safe = self._safe[margin] = ~avoid_mask(
+            key = (scenario.fingerprint(), margin)  # one mask per map and robot margin
+            safe = self._safe.get(key)
+            if safe is None:
+                if len(self._safe) > 8:
+                    self._safe.clear()
+                safe = self._safe[key] = ~avoid_mask(
                     grid, scenario.obstacle_union, scenario.workspace, margin
                 )
             plan = self._offline.plans[i]
@@ -134,7 +141,7 @@ class AbstractionController:
                 tau=scenario.tau,
                 half=half,
                 radius=r.radius,
-                start_step=math.ceil(r.start_time / scenario.tau - 1e-9),
+                start_step=math.ceil(float(start_times[i]) / scenario.tau - 1e-9),
                 route_overlap=overlap,
                 v_max=max(abs(r.v_range[0]), abs(r.v_range[1])),
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
@@ -158,7 +165,7 @@ class AbstractionController:
         spent: dict[str, float] = {}
         for a in live:
             t0 = time.perf_counter()
-            self.agents[a].intend(np.asarray(infos[a]["pose"]), step)
+            self.agents[a].intend(np.asarray(infos[a]["pose"]), step, infos[a].get("active"))
             if infos[a].get("neighbors"):  # only robots within R of someone are heard
                 first[a] = self.agents[a].message(final=False)
             spent[a] = time.perf_counter() - t0

@@ -1,0 +1,209 @@
+"""The sweep's summary: mean and 95 % interval per scenario and policy, as Markdown.
+
+Rates of episodes (success) get Wilson intervals, everything else a t
+interval over episodes (:mod:`controllers.evaluation.stats`). Makespan and
+flowtime are averaged over the successful episodes only, and their cell
+says over how many when that is fewer than all. Failed episodes (errors) are
+left out of every metric, counted in the ``errors`` column and listed at the
+end with their messages.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from controllers.evaluation.stats import Estimate, mean_interval, wilson_interval
+
+# (column, heading) of the three tables; each column is an episode metric or timing.
+OUTCOMES = (
+    ("success", "success"),
+    ("robot_success", "robot success"),
+    ("robot_collisions", "robot-robot coll."),
+    ("obstacle_collisions", "robot-obstacle coll."),
+    ("timeouts", "timeouts"),
+    ("stalled", "deadlocked robots"),
+)
+QUALITY = (
+    ("makespan", "makespan [s]"),
+    ("flowtime", "flowtime [s]"),
+    ("path_length", "path length [m]"),
+    ("effort", "effort"),
+    ("min_separation", "min separation [m]"),
+)
+COST = (
+    ("act_ms_median", "act median [ms]"),
+    ("act_ms_p99", "act p99 [ms]"),
+    ("reset_s", "reset [s]"),
+    ("ev_detect", "DET events"),
+    ("ev_stop", "stops"),
+    ("ev_deadlock", "deadlock events"),
+)
+_SUCCESS_ONLY = {"makespan", "flowtime"}
+_UNIT_RANGE = {"robot_success"}  # in [0, 1]
+_SIGNED = {"min_separation"}  # may be negative (overlaps with --collisions continue)
+
+
+@dataclass
+class GroupSummary:
+    """The summary of one ``(scenario, policy)``.
+
+    Attributes:
+        scenario: scenario label.
+        policy: policy name.
+        episodes: episodes that ran to the end.
+        errors: episodes that failed.
+        estimates: metric -> :class:`Estimate`.
+    """
+
+    scenario: str
+    policy: str
+    episodes: int
+    errors: int
+    estimates: dict[str, Estimate] = field(default_factory=dict)
+
+
+def _value(record: dict[str, Any], key: str) -> Any:
+    if key in (record.get("episode") or {}):
+        return record["episode"][key]
+    return (record.get("timing") or {}).get(key)
+
+
+def summarize(
+    records: Sequence[dict[str, Any]], scenarios: Sequence[str], policies: Sequence[str]
+) -> list[GroupSummary]:
+    """One :class:`GroupSummary` per scenario and policy, in the given order."""
+    groups = []
+    metrics = [k for k, _ in OUTCOMES + QUALITY + COST if k != "success"]
+    for scenario in scenarios:
+        for policy in policies:
+            mine = [r for r in records if r["scenario"] == scenario and r["policy"] == policy]
+            ok = [r for r in mine if r.get("status") == "ok"]
+            g = GroupSummary(scenario, policy, len(ok), len(mine) - len(ok))
+            g.estimates["success"] = wilson_interval(
+                sum(bool(_value(r, "success")) for r in ok), len(ok)
+            )
+            for key in metrics:
+                g.estimates[key] = _clip(key, mean_interval(_value(r, key) for r in ok))
+            groups.append(g)
+    return groups
+
+
+def _clip(key: str, e: Estimate) -> Estimate:
+    """Clip a t interval to the metric's range (counts, times, lengths are >= 0)."""
+    if e.low is None or e.high is None or key in _SIGNED:
+        return e
+    top = 1.0 if key in _UNIT_RANGE else math.inf
+    return Estimate(e.mean, max(0.0, e.low), min(top, e.high), e.n)
+
+
+def _num(x: float) -> str:
+    a = abs(x)
+    if x == 0:
+        return "0"
+    if a >= 100:
+        return f"{x:.0f}"
+    if a >= 10:
+        return f"{x:.1f}"
+    if a >= 0.01:
+        return f"{x:.2f}"
+    return f"{x:.3f}" if a >= 5e-4 else "0.000"
+
+
+def format_estimate(e: Estimate, of: int | None = None) -> str:
+    """``mean [low, high]``, ``mean`` alone for one value, ``-`` for none; ``(n)`` if n < of."""
+    if e.mean is None:
+        return "-"
+    text = _num(e.mean)
+    if e.low is not None and e.high is not None:
+        text += f" [{_num(e.low)}, {_num(e.high)}]"
+    if of is not None and e.n < of:
+        text += f" (n={e.n})"
+    return text
+
+
+def _table(
+    groups: Sequence[GroupSummary], cols: Sequence[tuple[str, str]], extra: bool
+) -> list[str]:
+    head = ["scenario", "policy", *(["episodes"] if extra else []), *(h for _, h in cols)]
+    if extra:
+        head.append("errors")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for g in groups:
+        cells = [f"`{g.scenario}`", g.policy]
+        if extra:
+            cells.append(str(g.episodes))
+        for key, _ in cols:
+            of = g.episodes if key in _SUCCESS_ONLY else None
+            cells.append(format_estimate(g.estimates[key], of))
+        if extra:
+            cells.append(str(g.errors) if g.errors else "0")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def error_lines(records: Sequence[dict[str, Any]], limit: int = 50) -> list[str]:
+    """One Markdown bullet per failed episode (at most ``limit``)."""
+    failed = [r for r in records if r.get("status") != "ok"]
+    lines = [
+        f"- `{r['scenario']}` / {r['policy']} / episode {r['index']} (seed {r['seed']}): "
+        f"{r.get('error') or 'unknown error'}"
+        for r in failed[:limit]
+    ]
+    if len(failed) > limit:
+        lines.append(f"- ... and {len(failed) - limit} more (see the episode files)")
+    return lines
+
+
+def markdown(
+    groups: Sequence[GroupSummary], records: Sequence[dict[str, Any]], meta: dict[str, Any]
+) -> str:
+    """The summary as a Markdown document (``summary.md``)."""
+    lines = ["# zonoenv bench: summary", ""]
+    for key, value in meta.items():
+        lines.append(f"- {key}: {value}")
+    lines += [
+        "",
+        "Mean and 95 % interval over episodes (success: Wilson interval; others: t interval, "
+        "clipped to the metric's range). "
+        "Collisions, timeouts and deadlocked robots (timed out, standing still for their last "
+        "steps: the same test for every policy) are per episode; makespan and flowtime over the "
+        "successful episodes; DET, stop and deadlock events are the policy's own log "
+        "(AbstractionController). Definitions: `controllers/evaluation/metrics.py`.",
+        "",
+        "## Outcomes",
+        "",
+        *_table(groups, OUTCOMES, extra=True),
+        "",
+        "## Quality",
+        "",
+        *_table(groups, QUALITY, extra=False),
+        "",
+        "## Compute and controller events",
+        "",
+        *_table(groups, COST, extra=False),
+        "",
+    ]
+    errors = error_lines(records)
+    if errors:
+        lines += [f"## Errors ({sum(r.get('status') != 'ok' for r in records)})", "", *errors, ""]
+    return "\n".join(lines)
+
+
+def summary_json(groups: Sequence[GroupSummary], meta: dict[str, Any]) -> str:
+    """The summary as JSON (``summary.json``), for scripts."""
+    data = {"meta": meta, "groups": [asdict(g) for g in groups]}
+    return json.dumps(data, indent=2, allow_nan=False) + "\n"
+
+
+__all__ = [
+    "GroupSummary",
+    "error_lines",
+    "format_estimate",
+    "markdown",
+    "summarize",
+    "summary_json",
+]
