@@ -6,12 +6,33 @@ Every policy implements :class:`controllers.base.Policy`:
   top of the offline controllers (Sections III and IV);
 * :class:`OfflineController` — the offline controllers alone (the paper's dotted curves);
 * baselines in :mod:`controllers.baselines`.
+
+Names are imported on first use, so that ``zonoenv synth`` and other light
+commands do not pay for the whole package.
 """
 
 from __future__ import annotations
 
-from controllers.abstraction.offline_policy import OfflineController
-from controllers.base import Policy, run_episode
-from controllers.coordination.policy import AbstractionController
+import importlib
+from typing import Any
 
-__all__ = ["AbstractionController", "OfflineController", "Policy", "run_episode"]
+_EXPORTS = {
+    "AbstractionController": "controllers.coordination.policy",
+    "OfflineController": "controllers.abstraction.offline_policy",
+    "Policy": "controllers.base",
+    "run_episode": "controllers.base",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'controllers' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -8,36 +8,43 @@ Reading order, as in SCOTS: :mod:`grid` (UniformGrid) -> :mod:`posts`
 
 from __future__ import annotations
 
-from controllers.abstraction.controller import StaticController
-from controllers.abstraction.covering import Covering, cover, cover_scenario
-from controllers.abstraction.graph import Route, RouteGraph
-from controllers.abstraction.grid import UniformGrid, input_grid, state_grid
-from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
-from controllers.abstraction.problem import Problem, load_problem, problem_from_dict, synthesize
-from controllers.abstraction.store import ControllerCache, load, save
-from controllers.abstraction.synthesis import ReachAvoidResult, solve_reach_avoid
-from controllers.errors import RealisabilityError
+import importlib
+from typing import Any
 
-__all__ = [
-    "ControllerCache",
-    "Covering",
-    "Problem",
-    "ReachAvoidResult",
-    "RealisabilityError",
-    "Route",
-    "RouteGraph",
-    "StaticController",
-    "UnicyclePosts",
-    "UniformGrid",
-    "cover",
-    "cover_scenario",
-    "input_grid",
-    "load",
-    "load_problem",
-    "problem_from_dict",
-    "save",
-    "solve_reach_avoid",
-    "state_grid",
-    "synthesize",
-    "unicycle_posts",
-]
+_EXPORTS = {
+    "ControllerCache": "controllers.abstraction.store",
+    "Covering": "controllers.abstraction.covering",
+    "Problem": "controllers.abstraction.problem",
+    "ReachAvoidResult": "controllers.abstraction.synthesis",
+    "RealisabilityError": "controllers.errors",
+    "Route": "controllers.abstraction.graph",
+    "RouteGraph": "controllers.abstraction.graph",
+    "StaticController": "controllers.abstraction.controller",
+    "UniformGrid": "controllers.abstraction.grid",
+    "UnicyclePosts": "controllers.abstraction.posts",
+    "cover": "controllers.abstraction.covering",
+    "cover_scenario": "controllers.abstraction.covering",
+    "input_grid": "controllers.abstraction.grid",
+    "load": "controllers.abstraction.store",
+    "load_problem": "controllers.abstraction.problem",
+    "problem_from_dict": "controllers.abstraction.problem",
+    "save": "controllers.abstraction.store",
+    "solve_reach_avoid": "controllers.abstraction.synthesis",
+    "state_grid": "controllers.abstraction.grid",
+    "synthesize": "controllers.abstraction.problem",
+    "unicycle_posts": "controllers.abstraction.posts",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'controllers.abstraction' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

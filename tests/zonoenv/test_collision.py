@@ -258,10 +258,9 @@ def test_fast_flows_are_the_exact_flow(x, y, th, v, w, t):
     z1, th1, h1 = flow_complex(a[0] + 1j * a[1], a[2], a[3], a[4], t)
     np.testing.assert_allclose([z1[0].real, z1[0].imag, th1[0]], ref, rtol=0, atol=1e-13)
     np.testing.assert_allclose(h1[0], np.exp(1j * ref[2]), atol=1e-13)
-    # zonoenv.dynamics evaluates (v / w)(sin th1 - sin th): the same flow, up to its
-    # cancellation error of about 1e-16 |v / w| for small |w|
-    cancel = 1e-15 * abs(v) / abs(w) if w else 0.0
-    np.testing.assert_allclose(dynamics.flow([x, y, th], [v, w], t), ref, atol=1e-12 + cancel)
+    # the controllers' entry points are the same well-conditioned closed form
+    np.testing.assert_allclose(dynamics.flow([x, y, th], [v, w], t), ref, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(dynamics.flow_one(x, y, th, v, w, t), ref, rtol=0, atol=1e-13)
 
 
 def test_world_pickles_and_rebuilds_its_space():

@@ -20,7 +20,9 @@ def cache(tmp_path_factory):
 def test_each_paper_robot_alone_reaches_its_goal_without_contact(robot, cache):
     paper = zonoenv.load("paper")
     alone = paper.replace(robots=(paper.robots[robot],))
-    rec = run_episode(zonoenv.parallel_env(alone), OfflineController(cache=cache, progress=False), seed=0)
+    rec = run_episode(
+        zonoenv.parallel_env(alone), OfflineController(cache=cache, progress=False), seed=0
+    )
     (final,) = rec["final"].values()
     assert final["reached"] and not final["collided"]
     assert rec["collisions"] == []
@@ -56,7 +58,9 @@ def test_second_run_loads_from_the_cache(tmp_path):
 @pytest.mark.slow
 def test_scots_vehicle_maze_reaches_the_goal(cache):
     rec = run_episode(
-        zonoenv.parallel_env("scots_vehicle"), OfflineController(cache=cache, progress=False), seed=0
+        zonoenv.parallel_env("scots_vehicle"),
+        OfflineController(cache=cache, progress=False),
+        seed=0,
     )
     (final,) = rec["final"].values()
     assert final["reached"] and rec["collisions"] == []
