@@ -27,6 +27,11 @@ from controllers.errors import NotWinningError
 
 _BIG = np.int32(2**30)
 
+# Gather tables of (posts, orientation, padded window shape): the same for every
+# stage controller whose window has the same size (posts' offset arrays are shared
+# between windows of the common grid), so they are shared, not rebuilt per controller.
+_OFFSETS: dict[tuple, tuple[NDArray[np.int64], tuple[NDArray[np.int32], NDArray[np.bool_]]]] = {}
+
 
 @dataclass(eq=False)
 class StaticController:
@@ -56,7 +61,6 @@ class StaticController:
         vinf = np.where(self.value_tyx < 0, _BIG, self.value_tyx).astype(np.int32)
         self._vpad = np.pad(vinf, ((0, 0), (pad, pad), (pad, pad)), constant_values=_BIG)
         self._vflat = self._vpad.ravel()
-        self._offsets_cache: dict[int, tuple[NDArray[np.int64], NDArray[np.bool_]]] = {}
         g = self.posts.grid
         self._first = tuple(float(v) for v in g.first)
         self._step = tuple(float(v) for v in g.step)
@@ -124,9 +128,11 @@ class StaticController:
     def _offsets(self, k: int) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
         """Flat offsets ``(U, M)`` of orientation ``k``'s posts into the padded values, and
         a mask that counts every cell once (offsets are padded by repetition)."""
-        hit = self._offsets_cache.get(k)
-        if hit is not None:
-            return hit
+        _, nyp, nxp = self._vpad.shape
+        key = (id(self.posts.lo), self.posts.lo.shape, k, nyp, nxp, self._periodic)
+        hit = _OFFSETS.get(key)
+        if hit is not None and hit[0] is self.posts.lo:
+            return hit[1]
         lo, hi = self.posts.lo[k], self.posts.hi[k]  # (U, 3)
         mx, my, mt = self._m
         ax = np.arange(mx)
@@ -139,15 +145,16 @@ class StaticController:
         if self.grid.periodic[2]:
             ts = (k + ts) % nt
         ts = np.clip(ts, 0, nt - 1)
-        _, nyp, nxp = self._vpad.shape
         flat = (ts[:, :, None, None] * nyp + ys[:, None, :, None]) * nxp + xs[:, None, None, :]
         once = (
             (at[None, :, None, None] <= (hi[:, 2] - lo[:, 2])[:, None, None, None])
             & (ay[None, None, :, None] <= (hi[:, 1] - lo[:, 1])[:, None, None, None])
             & (ax[None, None, None, :] <= (hi[:, 0] - lo[:, 0])[:, None, None, None])
         )
-        out = (flat.reshape(len(lo), -1), once.reshape(len(lo), -1))
-        self._offsets_cache[k] = out
+        out = (flat.reshape(len(lo), -1).astype(np.int32), once.reshape(len(lo), -1))
+        if len(_OFFSETS) > 4096:
+            _OFFSETS.clear()
+        _OFFSETS[key] = (self.posts.lo, out)  # holding lo keeps its id from being reused
         return out
 
     def post_values(self, idx: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -157,15 +164,21 @@ class StaticController:
             ``(worst, total)``, each ``(n_u,)``; ``worst >= 2**30`` marks inputs
             that are not allowed or whose post meets a losing cell.
         """
-        i, j, k = (int(v) for v in idx)
-        flat, once = self._offsets(k)
-        _, _nyp, nxp = self._vpad.shape
-        base = (j + self._pad) * nxp + (i + self._pad)  # theta is inside the offsets
-        vals = self._vflat[base + flat]  # (U, M)
+        vals, k = self._post_gather(idx)
         worst = vals.max(axis=1).astype(np.int64)
+        _, once = self._offsets(k)
         total = np.where(once, vals, 0).sum(axis=1, dtype=np.int64)
-        worst[~self.posts.theta_ok[k]] = int(_BIG)
+        if not self._periodic:
+            worst[~self.posts.theta_ok[k]] = int(_BIG)
         return worst, total
+
+    def _post_gather(self, idx: ArrayLike) -> tuple[NDArray[np.int32], int]:
+        """Values ``(U, M)`` over every input's post of cell ``idx`` (padded by repetition)."""
+        i, j, k = (int(v) for v in idx)
+        flat, _ = self._offsets(k)
+        nxp = self._vpad.shape[2]
+        base = (j + self._pad) * nxp + (i + self._pad)  # theta is inside the offsets
+        return self._vflat[base + flat], k
 
     def input_index(self, idx: ArrayLike) -> int | None:
         """Index (into ``posts.u``) of the input chosen at cell ``idx``, None if losing."""
@@ -181,12 +194,19 @@ class StaticController:
         if v == 0:
             choice = -1  # target reached: no input needed
         else:
-            worst, total = self.post_values((i, j, k))
+            vals, _ = self._post_gather((i, j, k))
+            worst = vals.max(axis=1)
+            if not self._periodic:
+                worst[~self.posts.theta_ok[k]] = _BIG
             best = worst.min()
             if best >= _BIG or best > v - 1:  # pragma: no cover - would mean an unsound value
                 raise RuntimeError(f"StaticController: no input realises V={v} at cell {idx}")
             cand = np.flatnonzero(worst == best)
-            choice = int(cand[np.argmin(total[cand])])
+            if len(cand) > 1:  # tie-break: the post deepest in the lower levels
+                once = self._offsets(k)[1][cand]
+                total = np.where(once, vals[cand], 0).sum(axis=1, dtype=np.int64)
+                cand = cand[np.argmin(total) : np.argmin(total) + 1]
+            choice = int(cand[0])
         self._cache[flat] = choice
         return choice
 

@@ -208,6 +208,8 @@ class CoordinationAgent:
             sagitta=self.sagitta,
             stationary=stationary,
             standing=self.mode in ("STOP", "WAIT", "IDLE") or self.stationary_steps >= 1,
+            swept=swept_boxes(pred.cells, self.half),
+            box0=point_boxes(pred.cells[0], self.half),
         )
 
     # -- step 2: decision -------------------------------------------------------------
@@ -218,18 +220,17 @@ class CoordinationAgent:
         boxes: list[list[NDArray[np.float64]]] = [[] for _ in range(n)]
         segs: list[NDArray[np.float64]] = []
         radii: list[float] = []
-        mine0 = point_boxes(self._pred.cells[0], self.half)
+        mine0 = self._box0()
         for nb in neighbours:
             msg = nb.message
             if msg is None or not nb.higher:
                 # A robot that no longer acts, or a lower-priority one: its current
                 # cell, over the whole horizon if it stands still (a static obstacle),
                 # else at step 0 only (it will move on, or yield to us).
-                q0 = msg.cells[0] if msg is not None else self._cell(nb.pose)
+                box = msg.box0 if msg is not None else point_boxes(self._cell(nb.pose), self.half)
                 p0 = msg.states[0, :2] if msg is not None else nb.pose[:2]
                 static = msg is None or msg.standing
-                steps = range(n) if static else range(1)
-                if boxes_meet(mine0, point_boxes(q0, self.half)):
+                if _meet(mine0, box):
                     seg = np.zeros((n, 2, 2))
                     seg[:] = p0
                     if not static:
@@ -237,49 +238,58 @@ class CoordinationAgent:
                     segs.append(seg)
                     radii.append(nb.radius + 1e-6)
                 else:
-                    box = point_boxes(q0, self.half)
-                    for h in steps:
+                    for h in range(n) if static else range(1):
                         boxes[h].append(box)
+            elif _meet(mine0, msg.box0):
+                seg = np.stack([msg.states[:-1, :2], msg.states[1:, :2]], axis=1)
+                segs.append(seg)
+                radii.append(msg.radius + msg.sagitta + 1e-6)
             else:
-                if boxes_meet(mine0, point_boxes(msg.cells[0], self.half)):
-                    seg = np.stack([msg.states[:-1, :2], msg.states[1:, :2]], axis=1)
-                    segs.append(seg)
-                    radii.append(msg.radius + msg.sagitta + 1e-6)
-                else:
-                    sw = swept_boxes(msg.cells, self.half)
-                    for h in range(n):
-                        boxes[h].append(sw[h])
+                for h in range(n):
+                    boxes[h].append(msg.swept[h])
         out = [np.asarray(b).reshape(-1, 4) for b in boxes]
         caps = None
         if segs:
             caps = Capsules(segments=np.stack(segs, axis=1), radius=np.asarray(radii))
         return Constraints(boxes=out, capsules=caps, own_radius=self.radius + self.sagitta)
 
+    def _box0(self) -> NDArray[np.float64]:
+        return point_boxes(self._pred.cells[0], self.half)
+
     def _cell(self, pose: NDArray[np.float64]) -> NDArray[np.int64]:
         g = self.plan.grid
         return np.floor((pose[:2] - g.first[:2]) / g.step[:2] + 0.5).astype(np.int64)
 
     def _ok(self, pred: Prediction, cons: Constraints) -> bool:
-        bad = False
+        """Whether this one predicted path meets every constraint (scalar arithmetic)."""
+        hx, hy = self.half
+        c = pred.cells.tolist()
         for h in range(self.horizon):
-            bad |= bool(
-                cons.violated(
+            (i0, j0), (i1, j1) = c[h], c[h + 1]
+            x_lo, x_hi = min(i0, i1) - hx, max(i0, i1) + hx
+            y_lo, y_hi = min(j0, j1) - hy, max(j0, j1) + hy
+            for bx0, bx1, by0, by1 in cons.boxes[h].tolist():
+                if x_lo <= bx1 and bx0 <= x_hi and y_lo <= by1 and by0 <= y_hi:
+                    return False
+        if cons.capsules is not None:
+            for h in range(self.horizon):
+                hit = cons.violated(
                     h,
                     pred.states[h][None],
                     pred.states[h + 1][None],
                     pred.cells[h][None],
                     pred.cells[h + 1][None],
                     self.half,
-                )[0]
-            )
-            if bad:
-                return False
+                )
+                if hit[0]:
+                    return False
         return True
 
     def detect(self, neighbours: list[Neighbour]) -> list[str]:
         """Alg. 3: neighbours on joint cells whose predictions meet ours (condition (9))."""
         mine = swept_boxes(self._pred.cells, self.half)
         near = [st.cell for st in self.plan.stages[self.stage : self.stage + 3]]
+        shared = self.route_overlap[near].any(axis=0)  # (M,) cells overlapping our next ones
         out = []
         for nb in neighbours:
             msg = nb.message
@@ -289,12 +299,8 @@ class CoordinationAgent:
                 )
                 joint = True
             else:
-                theirs = swept_boxes(msg.cells, self.half)
-                joint = (
-                    bool(self.route_overlap[np.ix_(near, sorted(msg.route_cells))].any())
-                    if msg.route_cells
-                    else True
-                )
+                theirs = msg.swept
+                joint = not msg.route_cells or any(shared[c] for c in msg.route_cells)
             if joint and boxes_meet(mine, theirs).any():
                 out.append(nb.name)
         return out
@@ -385,6 +391,11 @@ class CoordinationAgent:
     def _advance_local(self) -> None:
         if self.local is not None:
             self.local = self.local[1:] if len(self.local) > 1 else None
+
+
+def _meet(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    """Whether two closed boxes ``(4,)`` meet (scalar arithmetic)."""
+    return bool(a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3])
 
 
 def _close(a: NDArray[np.float64], b: NDArray[np.float64], tol: float = 1e-9) -> bool:

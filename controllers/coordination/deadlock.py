@@ -32,6 +32,7 @@ from controllers.errors import ControllerError
 class _Refuge:
     blocker: str
     since: float
+    cells: tuple[int, ...] = ()
 
 
 @dataclass(eq=False)
@@ -45,6 +46,7 @@ class DeadlockResolver:
     _tau: float = 0.3
     active: dict[tuple[str, str], dict] = field(default_factory=dict)
     refuges: dict[str, _Refuge] = field(default_factory=dict)
+    attempts: dict[tuple[str, str], int] = field(default_factory=dict)
 
     def _stands(self, name: str, live: set[str]) -> bool:
         if name not in live:
@@ -67,38 +69,54 @@ class DeadlockResolver:
                     continue
                 pair = tuple(sorted((a, b)))
                 state = self.active.get(pair)
-                if state is not None and (state["how"] != "unresolved" or now < state["retry"]):
+                if state is not None and now < state["retry"]:
                     continue
-                # the lower-priority robot gives way first; if it cannot, the other tries
-                order = [a]
-                if b in live_set:
-                    order = sorted((a, b), key=lambda n: self.agents[n].priority, reverse=True)
-                if state is None:
-                    self.log.event(
-                        now,
-                        order[0],
-                        "deadlock",
-                        order[-1] if len(order) > 1 else b,
-                        stuck_steps=int(ag.no_progress),
-                    )
-                how, who = "unresolved", order[0]
-                for loser in order:
-                    other = b if loser == a else a
-                    how = self._reroute(now, loser, other, infos)
-                    if how != "unresolved":
-                        who = loser
-                        break
-                for loser in order if how == "unresolved" else ():
-                    other = b if loser == a else a
-                    if self._take_refuge(now, loser, other, infos):
-                        how, who = "refuge", loser
-                        break
-                if how == "unresolved":
-                    self.log.event(now, who, "unresolved", b if who == a else a)
-                since = state["since"] if state is not None else now
-                retry = now + self.steps * self._tau
-                self.active[pair] = {"since": since, "how": how, "loser": who, "retry": retry}
+                if self._resolve(now, pair, a, b, live_set, infos, state):
+                    break
+
+    def _resolve(
+        self, now: float, pair: tuple, a: str, b: str, live: set[str], infos: dict, state
+    ) -> bool:
+        """Try the next way out for this pair; returns True if something was done.
+
+        The ways, in order, cycling when the same two robots deadlock again (the
+        attempt count survives the deadlock "ending"): re-route the lower-priority
+        robot, re-route the other, send the lower-priority one to a refuge, send
+        the other. A robot that no longer acts is never asked to move.
+        """
+        order = [a]
+        if b in live:
+            order = sorted((a, b), key=lambda n: self.agents[n].priority, reverse=True)
+        other_of = {a: b, b: a}
+        ways = [("reroute", n) for n in order] + [("refuge", n) for n in order]
+        tried = self.attempts.get(pair, 0)
+        if state is None:
+            self.log.event(
+                now,
+                order[0],
+                "deadlock",
+                other_of[order[0]],
+                stuck_steps=int(self.agents[a].no_progress),
+                attempt=tried + 1,
+            )
+        how, who = "unresolved", order[0]
+        for k in range(len(ways)):
+            kind, robot = ways[(tried + k) % len(ways)]
+            done = (
+                self._reroute(now, robot, other_of[robot], infos) != "unresolved"
+                if kind == "reroute"
+                else self._take_refuge(now, robot, other_of[robot], infos)
+            )
+            if done:
+                how, who = kind, robot
+                self.attempts[pair] = tried + k + 1
                 break
+        else:
+            self.log.event(now, who, "unresolved", other_of[who])
+        since = state["since"] if state is not None else now
+        retry = now + self.steps * self._tau
+        self.active[pair] = {"since": since, "how": how, "loser": who, "retry": retry}
+        return True
 
     def _pose_of(self, name: str, viewer: str, infos: dict) -> np.ndarray:
         info = infos.get(viewer, {})
@@ -142,6 +160,15 @@ class DeadlockResolver:
             their = {st.cell for st in oa.plan.stages[oa.stage :]}
         holding = set(self._blocked_cells(loser, self._pose_of(other, loser, infos)))
         their |= holding
+        # nor where the blocker stands, nor where another robot already shelters
+        polys = self.planner.covering.polygons
+        blocker = self._pose_of(other, loser, infos)
+        if np.all(np.isfinite(blocker)):
+            spot = shapely.Point(blocker[0], blocker[1])
+            their |= {c for c, poly in enumerate(polys) if poly.covers(spot)}
+        for name, ref in self.refuges.items():
+            if name != loser:
+                their |= set(ref.cells)
         try:
             plan = self.planner.plan_refuge(
                 ag.index, _next_pose(ag), avoid_cells=their, exclude=holding, check_start=False
@@ -149,7 +176,7 @@ class DeadlockResolver:
         except ControllerError:
             return False
         ag.replace_plan(plan, _next_pose(ag))
-        self.refuges[loser] = _Refuge(blocker=other, since=now)
+        self.refuges[loser] = _Refuge(blocker=other, since=now, cells=(plan.route.cells[-1],))
         self.log.event(now, loser, "refuge", other, cells=list(plan.route.cells))
         return True
 
@@ -163,16 +190,21 @@ class DeadlockResolver:
                 continue  # still on the way to the refuge
             info = infos[name]
             near = ref.blocker in info.get("neighbors", ())
-            blocker_live = ref.blocker in live
-            if near and blocker_live:
-                oa = self.agents[ref.blocker]
-                mine = {st.cell for st in ag.plan.stages}
-                theirs = {st.cell for st in oa.plan.stages[oa.stage :]}
-                if mine & theirs or oa.mode != "REG":
-                    continue
             plan = self._plan_home(ag)
             if plan is None:
                 continue
+            if near and ref.blocker in live:
+                oa = self.agents[ref.blocker]
+                other_ref = self.refuges.get(ref.blocker)
+                if other_ref is not None:
+                    # both shelter: the higher-priority one goes first
+                    if ag.priority > oa.priority:
+                        continue
+                else:
+                    mine = {st.cell for st in plan.stages}
+                    theirs = {st.cell for st in oa.plan.stages[oa.stage :]}
+                    if mine & theirs:
+                        continue  # the blocker still needs cells of our way home
             ag.replace_plan(plan, _next_pose(ag))
             del self.refuges[name]
             self.log.event(now, name, "resume", ref.blocker, detail="left the refuge")
@@ -206,9 +238,14 @@ class DeadlockResolver:
     def _end_finished(self, now: float, live: set[str]) -> None:
         for pair, info in list(self.active.items()):
             a, b = pair
-            moving = [n in live and self.agents[n].no_progress == 0 for n in pair]
-            gone = [n not in live for n in pair]
-            if any(m or g for m, g in zip(moving, gone, strict=True)):
+            gone = any(n not in live for n in pair)
+            loser = info["loser"]
+            moving = loser in live and self.agents[loser].no_progress == 0
+            if moving:
+                info["moving"] = info.get("moving", 0) + 1
+            else:
+                info["moving"] = 0
+            if gone or info["moving"] >= max(2, self.steps // 2):
                 how = "waited it out" if info["how"] == "unresolved" else info["how"]
                 self.log.event(
                     now,

@@ -33,6 +33,8 @@ class Message:
         stationary: the sender will not move in position over the horizon.
         standing: the sender stood still last step (stopped as a static obstacle,
             or waiting): until it decides otherwise, others treat it as static.
+        swept, box0: the eps-boxes of ``cells``, computed once by the sender (every
+            receiver would compute the same).
     """
 
     sender: str
@@ -45,6 +47,8 @@ class Message:
     sagitta: float
     stationary: bool = False
     standing: bool = False
+    swept: NDArray[np.float64] | None = None  # (N, 4) swept eps-boxes of cells (grid units)
+    box0: NDArray[np.float64] | None = None  # (4,) the eps-box of cells[0]
 
 
 @dataclass

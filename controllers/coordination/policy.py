@@ -62,7 +62,7 @@ class AbstractionController:
         params: AbstractionParams | None = None,
         cache: ControllerCache | None = None,
         progress: bool | None = None,
-        beam: int = 192,
+        beam: int = 96,
         deadlock_steps: int = 10,
         strict: bool = True,
         offline: OfflineController | None = None,

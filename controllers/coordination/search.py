@@ -179,7 +179,7 @@ class LocalSearch:
     tau: float
     horizon: int
     half: tuple[float, float]
-    beam: int = 192
+    beam: int = 96
     lookahead: int = 2
     _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
     _seen: NDArray[np.int32] = field(init=False, repr=False)
