@@ -27,10 +27,10 @@ from controllers.errors import NotWinningError
 
 _BIG = np.int32(2**30)
 
-# Gather tables of (posts, orientation, padded window shape): the same for every
-# stage controller whose window has the same size (posts' offset arrays are shared
-# between windows of the common grid), so they are shared, not rebuilt per controller.
-_OFFSETS: dict[tuple, tuple[NDArray[np.int64], tuple[NDArray[np.int32], NDArray[np.bool_]]]] = {}
+# Relative gather tables of (posts, orientation): every stage controller of a plan is
+# a window of the common grid on the same posts, so they share these instead of each
+# building its own; each controller only applies its strides (``_offsets``).
+_OFFSETS: dict[tuple, tuple[NDArray[np.int64], tuple]] = {}
 
 
 @dataclass(eq=False)
@@ -61,6 +61,7 @@ class StaticController:
         vinf = np.where(self.value_tyx < 0, _BIG, self.value_tyx).astype(np.int32)
         self._vpad = np.pad(vinf, ((0, 0), (pad, pad), (pad, pad)), constant_values=_BIG)
         self._vflat = self._vpad.ravel()
+        self._flat: dict[int, tuple[NDArray[np.int32], NDArray[np.bool_]]] = {}
         g = self.posts.grid
         self._first = tuple(float(v) for v in g.first)
         self._step = tuple(float(v) for v in g.step)
@@ -125,37 +126,51 @@ class StaticController:
 
     # -- control ------------------------------------------------------------------------
 
-    def _offsets(self, k: int) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-        """Flat offsets ``(U, M)`` of orientation ``k``'s posts into the padded values, and
-        a mask that counts every cell once (offsets are padded by repetition)."""
+    def _offsets(self, k: int) -> tuple[NDArray[np.int32], NDArray[np.bool_]]:
+        """Flat offsets ``(U, M)`` of orientation ``k``'s posts into this controller's
+        padded values, and a mask that counts every cell once (offsets are padded by
+        repetition)."""
+        cached = self._flat.get(k)
+        if cached is not None:
+            return cached
+        t, y, x, once = self._relative(k)
         _, nyp, nxp = self._vpad.shape
-        key = (id(self.posts.lo), self.posts.lo.shape, k, nyp, nxp, self._periodic)
+        flat = ((t * nyp + y) * nxp + x).astype(np.int32)
+        self._flat[k] = (flat, once)
+        return flat, once
+
+    def _relative(self, k: int) -> tuple[NDArray, NDArray, NDArray, NDArray[np.bool_]]:
+        """Per-input ``(t, y, x)`` cell offsets ``(U, M)`` of orientation ``k``'s posts
+        (t absolute), shared by every controller on the same posts (windows of the
+        common grid differ only in their strides)."""
+        key = (id(self.posts.lo), k, self._periodic)
         hit = _OFFSETS.get(key)
         if hit is not None and hit[0] is self.posts.lo:
             return hit[1]
         lo, hi = self.posts.lo[k], self.posts.hi[k]  # (U, 3)
         mx, my, mt = self._m
-        ax = np.arange(mx)
-        ay = np.arange(my)
-        at = np.arange(mt)
+        ax, ay, at = np.arange(mx), np.arange(my), np.arange(mt)
         xs = np.minimum(lo[:, 0:1] + ax, hi[:, 0:1])  # (U, mx) relative
         ys = np.minimum(lo[:, 1:2] + ay, hi[:, 1:2])
-        nt = self.grid.shape[2]
         ts = np.minimum(lo[:, 2:3] + at, hi[:, 2:3])
-        if self.grid.periodic[2]:
+        nt = self.grid.shape[2]
+        if self._periodic:
             ts = (k + ts) % nt
         ts = np.clip(ts, 0, nt - 1)
-        flat = (ts[:, :, None, None] * nyp + ys[:, None, :, None]) * nxp + xs[:, None, None, :]
+        u = len(lo)
+        shape = (u, mt, my, mx)
+        t = np.broadcast_to(ts[:, :, None, None], shape).reshape(u, -1).astype(np.int32)
+        y = np.broadcast_to(ys[:, None, :, None], shape).reshape(u, -1).astype(np.int32)
+        x = np.broadcast_to(xs[:, None, None, :], shape).reshape(u, -1).astype(np.int32)
         once = (
             (at[None, :, None, None] <= (hi[:, 2] - lo[:, 2])[:, None, None, None])
             & (ay[None, None, :, None] <= (hi[:, 1] - lo[:, 1])[:, None, None, None])
             & (ax[None, None, None, :] <= (hi[:, 0] - lo[:, 0])[:, None, None, None])
-        )
-        out = (flat.reshape(len(lo), -1).astype(np.int32), once.reshape(len(lo), -1))
+        ).reshape(u, -1)
         if len(_OFFSETS) > 4096:
             _OFFSETS.clear()
-        _OFFSETS[key] = (self.posts.lo, out)  # holding lo keeps its id from being reused
-        return out
+        _OFFSETS[key] = (self.posts.lo, (t, y, x, once))  # holding lo keeps its id unique
+        return t, y, x, once
 
     def post_values(self, idx: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Worst and summed value over the post of cell ``idx`` for every input.

@@ -10,6 +10,7 @@ the common grid that contain the predicted states.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,7 +136,9 @@ def shift(pred: Prediction, plan: RobotPlan, tau: float) -> Prediction:
     inputs[-1] = u
     cells = np.empty_like(pred.cells)
     cells[:-1] = pred.cells[1:]
-    cells[-1] = cells_of(plan.grid, nxt)
+    g = plan.grid
+    cells[-1, 0] = math.floor((x - g.first[0]) / g.step[0] + 0.5)  # cells_of, in scalars
+    cells[-1, 1] = math.floor((y - g.first[1]) / g.step[1] + 0.5)
     stages = np.empty_like(pred.stages)
     stages[:-1] = pred.stages[1:]
     stages[-1] = s

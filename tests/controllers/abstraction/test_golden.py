@@ -10,10 +10,10 @@ import pytest
 from controllers.abstraction import load_problem, synthesize
 
 ROOT = Path(__file__).resolve().parents[3]
-REFERENCE = ROOT.parent / "shared" / "reference" / "scots_unicycle_1x1.npz"
+# A copy of shared/reference (the SCOTS v0.2 result, 8 KB) lives in the repo so that
+# the golden comparison runs on every clone, CI included.
+REFERENCE = ROOT / "tests" / "data" / "reference" / "scots_unicycle_1x1.npz"
 PROBLEM = ROOT / "examples" / "problems" / "scots_unicycle_1x1.toml"
-
-pytestmark = pytest.mark.skipif(not REFERENCE.is_file(), reason="shared/reference not present")
 
 
 @pytest.fixture(scope="module")

@@ -66,10 +66,15 @@ class Crashing(GoStraight):
 
 
 class Slow(GoStraight):
-    """GoStraight taking 20 ms per step (for interrupting a sweep mid-run)."""
+    """GoStraight taking 0.1 s per step (for interrupting a sweep mid-run).
+
+    On ``circle_swap:n=2`` its robots meet head-on after about 13 steps, so an
+    episode lasts about 1.3 s: six of them on two workers cannot all finish
+    between the first episode file appearing and the interrupting signal.
+    """
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
-        time.sleep(0.02)
+        time.sleep(0.1)
         return super().act(observations, infos)
 
 

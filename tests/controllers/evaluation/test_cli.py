@@ -96,7 +96,7 @@ def test_tiny_sweep_end_to_end(tmp_path):
 
 
 def test_resume_after_interruption_gives_exactly_k_episodes(tmp_path):
-    slow = f"{HELPERS}:Slow"  # about 1 s per episode
+    slow = f"{HELPERS}:Slow"  # about 1.3 s per episode
     args = ("--scenarios", "circle_swap:n=2", "--policies", slow, "-w", "2", "--no-plots")
     args = (*args, "--max-cycles", "50", "--start-time-jitter", "0", "--out", str(tmp_path))
 
