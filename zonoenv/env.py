@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import sys
 import types
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -20,10 +20,10 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from zonoenv.collision import BOUNDARY, OBSTACLE, TOL, CollisionWorld
-from zonoenv.dynamics import flow_complex
 from zonoenv.errors import ActionError, EnvStateError
+from zonoenv.kernels import FLAG_NEAR, FLAG_PAIRS, FLAG_REACHED, advance, in_bounds, sense
 from zonoenv.scenario import Scenario, load
-from zonoenv.sensors import Goals, Neighbours, StaticScene, disk_ray_ranges
+from zonoenv.sensors import Goals, StaticScene
 
 _TWO_PI = 2.0 * math.pi
 _EMPTY_POSES = np.zeros((0, 3))
@@ -34,18 +34,6 @@ _START_EPS = 1e-9  # [s] a robot starts at step k iff k tau >= start_time - _STA
 _TOL = TOL  # [m] contact tolerance of zonoenv.collision
 _OTHER = {OBSTACLE: "obstacle", BOUNDARY: "boundary"}
 _MAX_START_TRIES = 100  # rounds of start-noise resampling before falling back to nominal starts
-_SMALL = 8  # up to this many live robots, some checks run in plain Python
-
-
-class _Geometry(NamedTuple):
-    """Distances at one set of poses (see :meth:`ZonoEnv._geometry`)."""
-
-    dist: NDArray  # (n, n) centre distances [m], inf on the diagonal
-    gap: NDArray  # (n, n) dist - r_i - r_j [m]
-    dl: NDArray  # (e, m) line offsets of the rows to the edges (StaticScene.prelude)
-    du: NDArray  # (e, m) centred tangent coordinates
-    free_obstacle: NDArray  # (m,) clearance to obstacles minus the radius [m]
-    free_wall: NDArray  # (m,) clearance to the walls minus the radius [m]
 
 
 def _wrap(theta: NDArray) -> NDArray:
@@ -230,6 +218,7 @@ class ZonoEnv(ParallelEnv):
         self.agent_name_mapping = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.tau}
+        self._n = n
         self._max_steps = max(1, math.ceil(s.max_time / self.tau - 1e-9))
         self._nominal_starts = np.array([r.start for r in s.robots], dtype=np.float64)
         self._nominal_starts[:, 2] = _wrap(self._nominal_starts[:, 2])
@@ -243,17 +232,38 @@ class ZonoEnv(ParallelEnv):
 
         self._world = CollisionWorld(s)
         self._radii = self._world.radii
-        self._rsum = self._radii[:, None] + self._radii[None, :]
-        self._diag_inf = np.zeros((n, n))
-        np.fill_diagonal(self._diag_inf, np.inf)
         self._goals = Goals(s.robots)
-        self._scene = StaticScene(self._world.edges, s.bounds)
-        self._see = max(s.sensing_radius, self.lidar_range + float(self._world.radii.max()))
+        scene = StaticScene(self._world.edges, s.bounds)
+        self._edges = np.ascontiguousarray(  # (5, e) normal form, see zonoenv.kernels
+            np.stack(
+                [
+                    scene.conj_normal.real,
+                    scene.conj_normal.imag,
+                    scene.offset,
+                    scene.mid,
+                    scene.half,
+                ]
+            ),
+            dtype=np.float64,
+        )
+        self._n_obs_edges = scene.n_obstacle_edges
+        g = self._goals
+        self._goal_box = np.ascontiguousarray(np.stack([g.xlo, g.xhi, g.ylo, g.yhi], axis=1))
+        self._target_xy = np.ascontiguousarray(np.stack([g.target.real, g.target.imag], axis=1))
+        self._bounds4 = np.array(s.bounds, dtype=np.float64).reshape(4)
         self._small_turns = all(
             max(abs(r.omega_range[0]), abs(r.omega_range[1])) * self.tau <= math.pi
             for r in s.robots
         )
-        self._ray_dirs = np.exp(1j * 2.0 * np.pi * np.arange(self.n_lidar) / max(self.n_lidar, 1))
+        ray_angles = 2.0 * np.pi * np.arange(self.n_lidar) / max(self.n_lidar, 1)
+        self._ray_c, self._ray_s = np.cos(ray_angles), np.sin(ray_angles)
+        self._t_full = np.full(n, self.tau)
+        self._params = np.array(
+            [self.tau, _TOL, self.progress_reward, self.time_penalty, self.goal_reward]
+        )
+        self._t_zero = np.zeros(n)
+        self._no_touch = np.zeros(n, dtype=bool)
+        self._no_touch.flags.writeable = False
         self._obs_dim = 5 + 4 * self.k_neighbors + self.n_lidar
         self._action_spaces = {
             a: spaces.Box(
@@ -374,18 +384,22 @@ class ZonoEnv(ParallelEnv):
         )
         self._last_start = int(self._start_step.max())
         self._active_list = None
-        self._set_poses(poses, np.exp(1j * poses[:, 2]))
         self.step_count = 0
         self._finished = np.zeros(n, dtype=bool)
         self._reached = np.zeros(n, dtype=bool)
         self._collided = np.zeros(n, dtype=bool)
         self._touch_obstacle = np.zeros(n, dtype=bool)
         self._touch_boundary = np.zeros(n, dtype=bool)
+        self._set_live(np.arange(n))
+        self._poses = poses  # the geometry below starts from here
         self._free_obstacle = np.full(n, np.inf)
         self._free_wall = np.full(n, np.inf)
-        self._set_live(np.arange(n))
-        self._goal_dist = self._goals.distance(self._z)
-        self._install_geometry(self._rows, self._geometry(self._rows, self._z))
+        self._dist = np.full((n, n), np.inf)
+        self._goal_dist = np.zeros(n)
+        zero_u = np.zeros((n, 2))
+        poses, self._goal_dist = self._advance(zero_u, self._t_zero, check=False)[:2]
+        self._set_poses(poses)
+        self._install_geometry()
         obs = self._sense(self._rows)
         infos = self._infos(self._rows, None, {})
         observations = dict(zip(self._row_names, obs, strict=True))
@@ -393,12 +407,10 @@ class ZonoEnv(ParallelEnv):
             self.render()
         return observations, infos
 
-    def _set_poses(self, poses: NDArray[np.float64], heading: NDArray[np.complex128]) -> None:
+    def _set_poses(self, poses: NDArray[np.float64]) -> None:
         """Install a new ``(n, 3)`` pose array (read-only from now on)."""
         poses.flags.writeable = False
         self._poses = poses
-        self._z = poses[:, :2].view(np.complex128)[:, 0]  # x + i y, a view into poses
-        self._heading = heading
 
     def _set_live(self, rows: NDArray[np.intp]) -> None:
         """Cache what depends on the set of live robots."""
@@ -412,7 +424,6 @@ class ZonoEnv(ParallelEnv):
         self.agents = list(self._row_names)
         self._agent_set = set(self.agents)
         self._lo, self._hi = self._u_low[rows], self._u_high[rows]
-        self._lo_list, self._hi_list = self._lo.ravel().tolist(), self._hi.ravel().tolist()
         self._check_lo, self._check_hi = self._u_check_low[rows], self._u_check_high[rows]
 
     def _noisy_starts(self) -> NDArray[np.float64]:
@@ -466,36 +477,40 @@ class ZonoEnv(ParallelEnv):
         # ---- nothing above this line changes the env
         k = self.step_count
         rows = self._rows
-        n = self.scenario.n_robots
-        started_rows = None
-        if k < self._last_start:  # some robots wait for their start time
-            started_rows = self._start_step[rows] <= k
-            u[~started_rows] = 0.0
-        if self._all_live:
-            big_u = u
-        else:
-            big_u = np.zeros((n, 2))
-            big_u[rows] = u
-        v, w = big_u[:, 0], big_u[:, 1]
-        z1, th1, heading1 = flow_complex(self._z, self._poses[:, 2], v, w, self.tau)
-        geometry = self._geometry(rows, z1)
-        stop, contacts, touch_obs, touch_wall = self._collide(big_u, z1, geometry)
-        if not self.terminate_on_collision:  # robots in contact are checked next step too
-            no = np.zeros(n, dtype=bool)
-            self._touch_obstacle = touch_obs if touch_obs is not None else no
-            self._touch_boundary = touch_wall if touch_wall is not None else no
-        if contacts and self.terminate_on_collision:  # some robots stopped early
-            z1, th1, heading1 = flow_complex(self._z, self._poses[:, 2], v, w, stop)
-            geometry = self._geometry(rows, z1)
-        poses = np.empty((n, 3))
-        poses[:, :2].view(np.complex128)[:, 0] = z1
-        poses[:, 2] = _wrap(th1)
-        self._set_poses(poses, heading1)
-        self._install_geometry(rows, geometry)
+        n = self._n
+        out = self._advance(u, self._t_full, check=True)
+        poses, d_goal, flags, big_u, near_wall, near_obs, reward, reached = out
+        contacts: tuple = ()
+        if flags & (FLAG_NEAR | FLAG_PAIRS):
+            sweep = self._world.sweep(
+                self._poses,
+                big_u,
+                self.tau,
+                near_wall=near_wall,
+                near_obstacle=near_obs,
+                centre_distance=self._dist,
+                check_mask=self._live_mask,
+                stop_on_contact=self.terminate_on_collision,
+                pairs_possible=bool(flags & FLAG_PAIRS),
+            )
+            contacts = sweep.contacts
+            if not self.terminate_on_collision:  # robots in contact are checked next step too
+                self._touch_obstacle = sweep.obstacle_mask
+                self._touch_boundary = sweep.boundary_mask
+            elif contacts:  # some robots stopped early
+                stop = np.ascontiguousarray(np.broadcast_to(sweep.stop_time, (n,)), dtype=float)
+                out = self._advance(u, stop, check=False)
+                poses, d_goal, flags, reward, reached = out[0], out[1], out[2], out[6], out[7]
+        elif not self.terminate_on_collision:
+            self._touch_obstacle = self._touch_boundary = self._no_touch
+        self._set_poses(poses)
+        self._install_geometry()
+        self._goal_dist = d_goal
         self.step_count = k + 1
 
+        terminated = reached
+        n_done = 1 if flags & FLAG_REACHED else 0
         events: dict[int, list[dict]] = {}
-        collided = None
         if contacts:
             collided = np.zeros(n, dtype=bool)
             names = self.possible_agents
@@ -508,31 +523,18 @@ class ZonoEnv(ParallelEnv):
                     collided[c.robot] = True
             self._collided |= collided
             collided = collided[rows]
-
-        # Rewards and terminations, over the rows (agents live before the step).
-        d_new = self._goals.distance_xy(poses if self._all_live else poses[rows], rows)
-        reached = d_new == 0.0
-        reward = self.progress_reward * (self._goal_dist[rows] - d_new) - self.time_penalty
-        if started_rows is not None:
-            reached &= started_rows
-            reward *= started_rows
-        if collided is not None:
-            if self.terminate_on_collision:
-                reached &= ~collided
             reward -= self.collision_penalty * collided
-        if np.count_nonzero(reached):
-            reward += self.goal_reward * reached
+            if self.terminate_on_collision:
+                reward -= self.goal_reward * (reached & collided)  # no goal after a contact
+                reached &= ~collided
+                terminated = reached | collided
+            n_done = np.count_nonzero(terminated)
+        if n_done:
             self._reached[rows[reached]] = True
-        terminated = reached
-        if collided is not None and self.terminate_on_collision:
-            terminated = reached | collided
-        self._goal_dist[rows] = d_new
+            self._finished[rows[terminated]] = True
         truncate = self.step_count >= self._max_steps or (
             self.max_cycles is not None and self.step_count >= self.max_cycles
         )
-        n_done = np.count_nonzero(terminated)
-        if n_done:
-            self._finished[rows[terminated]] = True
 
         obs = self._sense(rows)
         infos = self._infos(rows, clipped, events)
@@ -548,65 +550,6 @@ class ZonoEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
-
-    def _collide(
-        self, u: NDArray, z1: NDArray[np.complex128], geometry: _Geometry
-    ) -> tuple[NDArray | float, tuple, NDArray | None, NDArray | None]:
-        """Swept contacts of the step: a numpy broad phase, the narrow phase only if needed.
-
-        Every robot's swept disk lies in the capsule of its chord ``z0 z1`` with
-        radius ``r + sagitta``. Walls: the capsule's distance to a wall line is
-        the smaller of its endpoints'. Obstacles: a chord point is at least
-        ``(c0 + c1 - |z1 - z0|) / 2`` from them (``c`` the clearances at the
-        ends). Pairs: the centre distance is at least ``(D0 + D1 - s_i - s_j) / 2``
-        (``s`` the path lengths). Robots that fail a test go to
-        :meth:`CollisionWorld.sweep`.
-        """
-        tau = self.tau
-        rows = self._rows
-        v, w = u[:, 0], u[:, 1]
-        reach = np.abs(v) * tau  # [m] path length
-        if self._small_turns:
-            sag = reach * np.abs(w) * (tau / 8.0)
-        else:
-            phi = np.abs(w) * tau
-            sag = reach * np.where(phi <= math.pi, phi / 8.0, 0.5)
-        if not self._all_live:
-            reach_r, sag_r, z0_r, z1_r = reach[rows], sag[rows], self._z[rows], z1[rows]
-        else:
-            reach_r, sag_r, z0_r, z1_r = reach, sag, self._z, z1
-        free0_obs = self._free_obstacle if self._all_live else self._free_obstacle[rows]
-        free0_wall = self._free_wall if self._all_live else self._free_wall[rows]
-        limit = sag_r + _TOL
-        near_wall = np.minimum(free0_wall, geometry.free_wall) < limit
-        chord = np.abs(z1_r - z0_r)
-        near_obs = free0_obs + geometry.free_obstacle - chord < 2.0 * limit
-        n_near = np.count_nonzero(near_wall) + np.count_nonzero(near_obs)
-        pairs = False
-        if self._gap_min < 2.0 * reach_r.max() + _TOL:
-            # (D0 + D1 - s_i - s_j) / 2 < r_i + r_j for some pair with a live robot?
-            spread = reach[:, None] + reach[None, :]
-            close = (self._gap + geometry.gap - spread)[rows] < 2.0 * _TOL
-            pairs = bool(np.count_nonzero(close))
-        if not (n_near or pairs):
-            return tau, (), None, None
-        n = len(u)
-        wall_mask = np.zeros(n, dtype=bool)
-        obs_mask = np.zeros(n, dtype=bool)
-        wall_mask[rows] = near_wall
-        obs_mask[rows] = near_obs
-        sweep = self._world.sweep(
-            self._poses,
-            u,
-            tau,
-            near_wall=wall_mask,
-            near_obstacle=obs_mask,
-            centre_distance=self._dist,
-            check_mask=self._live_mask,
-            stop_on_contact=self.terminate_on_collision,
-            pairs_possible=pairs,
-        )
-        return sweep.stop_time, sweep.contacts, sweep.obstacle_mask, sweep.boundary_mask
 
     def _parse_actions(self, actions: Any) -> tuple[NDArray[np.float64], NDArray[np.bool_] | None]:
         """Check the actions; return them ``(m, 2)`` in live order and the clipped mask."""
@@ -624,13 +567,7 @@ class ZonoEnv(ParallelEnv):
                 _check_action_value(a, val)
         u = np.array(values, dtype=np.float64)
         lo, hi = self._lo, self._hi
-        if len(values) <= _SMALL:  # a few robots: Python compares faster than numpy calls
-            flat, lo_list, hi_list = u.ravel().tolist(), self._lo_list, self._hi_list
-            if all(
-                a <= x <= b for x, a, b in zip(flat, lo_list, hi_list, strict=True)
-            ):  # NaN fails
-                return u, None
-        elif np.count_nonzero((u >= lo) & (u <= hi)) == u.size:  # also rejects NaN
+        if in_bounds(u, lo, hi):  # also rejects NaN
             return u, None
         finite = np.isfinite(u)
         if not finite.all():
@@ -663,82 +600,123 @@ class ZonoEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ sensing
 
-    def _geometry(self, rows: NDArray[np.intp], z: NDArray[np.complex128]) -> _Geometry:
-        """Distances at positions ``z`` ``(n,)``: centre pairs; edges for the robots ``rows``."""
-        dist = np.abs(z[:, None] - z[None, :])
-        dist += self._diag_inf
-        zr = z if self._all_live else z[rows]
-        dl, du = self._scene.prelude(zr)
-        free_obs, free_wall = self._scene.clearance(dl, du)
-        radii = self._radii if self._all_live else self._radii[rows]
-        return _Geometry(dist, dist - self._rsum, dl, du, free_obs - radii, free_wall - radii)
+    def _advance(
+        self, u: NDArray[np.float64], t: NDArray[np.float64], *, check: bool
+    ) -> tuple[NDArray, NDArray, int, NDArray, NDArray, NDArray, NDArray, NDArray]:
+        """Move the live robots from the current poses by ``u`` for ``t`` (see :func:`advance`).
 
-    def _install_geometry(self, rows: NDArray[np.intp], geometry: _Geometry) -> None:
-        """Keep the geometry of the new poses for the observations and the next step.
+        Keeps the new centre distances and clearances in ``self._next`` for
+        :meth:`_install_geometry`; changes nothing else.
 
-        Clearances are kept for the rows (only live robots' are read later).
+        Args:
+            u: ``(m, 2)`` inputs of the live robots (``self._rows``); robots not
+                started yet stand still.
+            t: ``(n,)`` how long each robot moves [s].
+            check: run the broad phase of the swept collision test.
+
+        Returns:
+            ``(poses, goal_distance, flags, u_all, near_wall, near_obstacle, reward,
+            reached)``: the new ``(n, 3)`` poses, ``(n,)`` distances to the goals
+            [m], the kernel's flags (``FLAG_NEAR | FLAG_PAIRS``: run the narrow phase;
+            the masks say for which robots), the ``(n, 2)`` inputs applied, and per
+            row the reward before collision terms and whether it is in its goal.
         """
-        self._dist = geometry.dist
-        self._gap = geometry.gap
-        self._dl, self._du = geometry.dl, geometry.du
-        if self._all_live:
-            self._free_obstacle = geometry.free_obstacle
-            self._free_wall = geometry.free_wall
-        else:
-            self._free_obstacle[rows] = geometry.free_obstacle
-            self._free_wall[rows] = geometry.free_wall
+        n, m = self._n, len(u)
+        poses = np.empty((n, 3))
+        dist = np.empty((n, n))
+        free_obs, free_wall, d_goal = np.empty(n), np.empty(n), np.empty(n)
+        u_all = np.empty((n, 2))
+        near_wall, near_obs = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        reward, reached = np.empty(m), np.empty(m, dtype=bool)
+        flags = advance(
+            self._poses,
+            u,
+            self._rows,
+            t,
+            self._live_mask,
+            self._start_step,
+            self.step_count,
+            self._radii,
+            self._edges,
+            self._n_obs_edges,
+            self._goal_box,
+            self._goal_dist,
+            self._free_obstacle,
+            self._free_wall,
+            self._dist,
+            self._params,
+            self._small_turns,
+            check,
+            u_all,
+            poses,
+            dist,
+            free_obs,
+            free_wall,
+            d_goal,
+            near_wall,
+            near_obs,
+            reward,
+            reached,
+        )
+        if self._goals.poly_idx.size:
+            flags = self._polygon_goals(poses, d_goal, reward, reached, flags)
+        self._next = (dist, free_obs, free_wall)
+        return poses, d_goal, flags, u_all, near_wall, near_obs, reward, reached
+
+    def _polygon_goals(
+        self, poses: NDArray, d_goal: NDArray, reward: NDArray, reached: NDArray, flags: int
+    ) -> int:
+        """Exact distances (shapely) and rewards for robots with polygon goals, in place."""
+        idx = self._goals.poly_idx
+        d_goal[idx] = self._goals.distance(poses[idx, :2].view(np.complex128)[:, 0], idx)
+        rows = self._rows
+        pos = np.flatnonzero(np.isin(rows, idx))
+        if not len(pos):
+            return flags
+        i = rows[pos]
+        active = self._start_step[i] <= self.step_count
+        hit = (d_goal[i] == 0.0) & active
+        gain = self.progress_reward * (self._goal_dist[i] - d_goal[i]) - self.time_penalty
+        reward[pos] = np.where(active, gain + self.goal_reward * hit, 0.0)
+        reached[pos] = hit
+        reached_any = bool(np.count_nonzero(reached))
+        return (flags & ~FLAG_REACHED) | (FLAG_REACHED if reached_any else 0)
+
+    def _install_geometry(self) -> None:
+        """Keep the geometry of the new poses for the observations and the next step."""
+        self._dist, self._free_obstacle, self._free_wall = self._next
         if not self.terminate_on_collision:
             self._free_obstacle[self._touch_obstacle] = -np.inf
             self._free_wall[self._touch_boundary] = -np.inf
 
     def _sense(self, rows: NDArray[np.intp]) -> NDArray[np.float32]:
-        """Observations of ``rows`` at the current poses (geometry already installed)."""
-        z, th = self._z, self._poses[:, 2]
-        dist = self._dist
-        if self._all_live and not np.count_nonzero(self._finished):
-            gaps = self._gap
-        else:
-            gaps = self._gap[~self._finished]
-        self._gap_min = float(gaps.min()) if gaps.size else np.inf
-        all_rows = self._all_live
-        zr = z if all_rows else z[rows]
-        head = self._heading if all_rows else self._heading[rows]
-        thr = th if all_rows else th[rows]
-        dist_r = dist if all_rows else dist[rows]
-        dl, du = self._dl, self._du
+        """Observations of ``rows`` at the current poses (geometry already installed).
 
-        m = len(rows)
+        Also keeps the neighbour lists for :meth:`_infos`.
+        """
+        m, n = len(rows), self._n
         obs = np.zeros((m, self._obs_dim), dtype=np.float32)
-        obs[:, :3] = self._poses if all_rows else self._poses[rows]
-        back = np.conj(head)  # rotation into the robot frame
-        g = ((self._goals.target if all_rows else self._goals.target[rows]) - zr) * back
-        obs[:, 3:5] = g.view(np.float64).reshape(m, 2)
-        near = dist_r <= self._see  # within R or the lidar range of some robot
-        any_near = bool(np.count_nonzero(near))
-        if any_near and np.count_nonzero(dist_r <= self.scenario.sensing_radius):
-            nb = Neighbours(dist_r, self.scenario.sensing_radius)
-            self._neighbours = nb
-            if self.k_neighbors:
-                sel = nb.rank < self.k_neighbors
-                own, j, base = nb.owner[sel], nb.cols[sel], 5 + 4 * nb.rank[sel]
-                rel = (z[j] - zr[own]) * back[own]
-                obs[own, base] = rel.real
-                obs[own, base + 1] = rel.imag
-                obs[own, base + 2] = _wrap(th[j] - thr[own])
-                obs[own, base + 3] = 1.0
-        else:
-            self._neighbours = None
-        if self.n_lidar:
-            dirs = head[:, None] * self._ray_dirs
-            ranges = self._scene.ray_ranges(dirs, dl, du, self.lidar_range)
-            if any_near and np.count_nonzero(seen := dist_r <= self.lidar_range + self._radii):
-                mi, j = np.nonzero(seen)
-                disk_ray_ranges(ranges, zr, dirs, mi, z[j], self._radii[j])
-            if not self.terminate_on_collision:
-                (x0, x1), (y0, y1) = self.scenario.bounds
-                x, y = zr.real, zr.imag
-                ranges[(x < x0) | (x > x1) | (y < y0) | (y > y1)] = 0.0
-            obs[:, 5 + 4 * self.k_neighbors :] = ranges
+        count = np.empty(m, dtype=np.intp)
+        index = np.empty((m, n), dtype=np.intp)
+        total = sense(
+            self._poses,
+            rows,
+            self._dist,
+            self._radii,
+            self._target_xy,
+            self._edges,
+            self._ray_c,
+            self._ray_s,
+            self.scenario.sensing_radius,
+            self.lidar_range,
+            self.k_neighbors,
+            not self.terminate_on_collision,
+            self._bounds4,
+            obs,
+            count,
+            index,
+        )
+        self._neighbours = (count.tolist(), index) if total else None
         return obs
 
     def _infos(
@@ -749,7 +727,7 @@ class ZonoEnv(ParallelEnv):
     ) -> dict[str, dict]:
         names = self.possible_agents
         view = self._poses
-        now = self.time
+        now = self.step_count * self.tau
         if self.step_count <= self._last_start or self._active_list is None:
             self._active_list = (self._start_step <= self.step_count).tolist()
         active = self._active_list
@@ -758,19 +736,16 @@ class ZonoEnv(ParallelEnv):
         clip = [False] * len(rows) if clipped is None else clipped.tolist()
         nb = self._neighbours
         if nb is not None:
-            starts = nb.starts.tolist()
-            cols = nb.cols
-            cols_list = cols.tolist()
+            count, index = nb
             finished = self._finished
         infos: dict[str, dict] = {}
         for a, i in enumerate(rows.tolist()):
-            if nb is None or starts[a] == starts[a + 1]:
+            if nb is None or not count[a]:
                 nb_names: tuple[str, ...] = ()
                 nb_poses, nb_done = _EMPTY_POSES, _EMPTY_BOOL
             else:
-                s0, s1 = starts[a], starts[a + 1]
-                sel = cols[s0:s1]
-                nb_names = tuple([names[j] for j in cols_list[s0:s1]])
+                sel = index[a, : count[a]]
+                nb_names = tuple([names[j] for j in sel.tolist()])
                 nb_poses, nb_done = view[sel], finished[sel]
             infos[names[i]] = {
                 "pose": view[i],

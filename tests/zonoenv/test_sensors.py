@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import zonoenv
 from zonoenv import sensors
 from zonoenv.scenario import Region, RobotSpec
-from zonoenv.sensors import Goals, Neighbours, StaticScene
+from zonoenv.sensors import Goals, Neighbours, StaticScene, disk_ray_ranges
 
 from .env_helpers import box_scenario, random_actions
 
@@ -49,19 +49,33 @@ def lidar_reference(scenario, poses, i, n_rays, cap):
     return np.array(out)
 
 
-@pytest.mark.parametrize("dense_limit", [10**9, 0])  # the dense and the pruned lidar
+@pytest.mark.parametrize("dense_limit", [10**9, 0])  # the dense and the pruned numpy lidar
 def test_lidar_matches_shapely(dense_limit, monkeypatch):
+    """The env's (compiled) lidar and the numpy reference, both against shapely."""
     monkeypatch.setattr(sensors, "_DENSE_LIMIT", dense_limit)
     s = zonoenv.random_scenario(8, 10, seed=4)
     env = zonoenv.parallel_env(s, n_lidar=24, lidar_range=4.0, k_neighbors=0)
+    scene = StaticScene(zonoenv.collision.CollisionWorld(s).edges, s.bounds)
+    radii = np.array([r.radius for r in s.robots])
+    rays = np.exp(2j * np.pi * np.arange(24) / 24)
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     checked = 0
     for _ in range(12):
+        p = env.poses
+        z = p[:, 0] + 1j * p[:, 1]
+        dirs = np.exp(1j * p[:, 2])[:, None] * rays
+        numpy_ranges = scene.ray_ranges(dirs, *scene.prelude(z), 4.0)
+        for i in range(len(z)):
+            others = np.delete(np.arange(len(z)), i)
+            row = slice(i, i + 1)
+            zero = np.zeros(len(others), dtype=np.intp)
+            disk_ray_ranges(numpy_ranges[row], z[row], dirs[row], zero, z[others], radii[others])
         for a, o in obs.items():
             i = env.agent_name_mapping[a]
             ref = lidar_reference(s, env.poses, i, 24, 4.0)
             np.testing.assert_allclose(o[5:], ref, rtol=1e-6, atol=1e-5)
+            np.testing.assert_allclose(numpy_ranges[i], ref, rtol=1e-6, atol=1e-5)
             checked += 1
         if not env.agents:
             break

@@ -41,6 +41,8 @@ def _popen(*args: str) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,  # its own process group: the signal reaches the workers too
+        # a test run in the background inherits SIGINT ignored; the command must see it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 

@@ -1,0 +1,192 @@
+"""The compiled step kernels against the numpy reference implementations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import zonoenv
+from zonoenv import kernels
+from zonoenv.collision import TOL, CollisionWorld
+from zonoenv.dynamics import flow_arrays, wrap_angle
+from zonoenv.sensors import Goals, Neighbours, StaticScene, disk_ray_ranges
+
+SCENARIO = zonoenv.random_scenario(6, 8, seed=3)
+WORLD = CollisionWorld(SCENARIO)
+SCENE = StaticScene(WORLD.edges, SCENARIO.bounds)
+EDGES = np.ascontiguousarray(
+    np.stack([SCENE.conj_normal.real, SCENE.conj_normal.imag, SCENE.offset, SCENE.mid, SCENE.half])
+)
+GOALS = Goals(SCENARIO.robots)
+N = SCENARIO.n_robots
+RADII = WORLD.radii
+
+poses_st = st.lists(
+    st.tuples(st.floats(0.0, 10.0), st.floats(0.0, 10.0), st.floats(-math.pi, math.pi - 1e-9)),
+    min_size=N,
+    max_size=N,
+)
+inputs_st = st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-4.0, 4.0)), min_size=N, max_size=N)
+
+
+def _distances(p: np.ndarray) -> np.ndarray:
+    d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+    np.fill_diagonal(d, np.inf)
+    return d
+
+
+def _run_advance(p0, u, live, t, check=True):
+    n = len(p0)
+    out = {
+        "u": np.empty((n, 2)),
+        "poses": np.empty((n, 3)),
+        "dist": np.empty((n, n)),
+        "free_obs": np.empty(n),
+        "free_wall": np.empty(n),
+        "goal": np.empty(n),
+        "near_wall": np.empty(n, dtype=bool),
+        "near_obs": np.empty(n, dtype=bool),
+    }
+    rows = np.flatnonzero(live)
+    reward, reached = np.empty(len(rows)), np.empty(len(rows), dtype=bool)
+    goal_box = np.ascontiguousarray(np.stack([GOALS.xlo, GOALS.xhi, GOALS.ylo, GOALS.yhi], 1))
+    params = np.array([0.3, TOL, 1.0, 0.01, 10.0])
+    flags = kernels.advance(
+        p0, np.ascontiguousarray(u[rows]), rows, t, live, np.zeros(n, dtype=np.int64), 0,
+        RADII, EDGES, SCENE.n_obstacle_edges, goal_box, np.zeros(n), np.full(n, np.inf),
+        np.full(n, np.inf), _distances(p0), params, False, check, out["u"], out["poses"],
+        out["dist"], out["free_obs"], out["free_wall"], out["goal"], out["near_wall"],
+        out["near_obs"], reward, reached,
+    )  # fmt: skip
+    return flags, out, reward, reached
+
+
+@settings(max_examples=80)
+@given(poses_st, inputs_st, st.lists(st.booleans(), min_size=N, max_size=N))
+def test_advance_matches_numpy(poses, inputs, live):
+    p0 = np.array(poses)
+    u = np.array(inputs)
+    live = np.array(live)
+    t = np.full(N, 0.3)
+    flags, out, reward, reached = _run_advance(p0, u, live, t)
+    gd = out["goal"][live]
+    np.testing.assert_allclose(reward, -gd - 0.01 + 10.0 * (gd == 0.0), atol=1e-12)
+    u_applied = np.where(live[:, None], u, 0.0)
+    np.testing.assert_array_equal(out["u"], u_applied)
+    x, y, th = flow_arrays(p0[:, 0], p0[:, 1], p0[:, 2], u_applied[:, 0], u_applied[:, 1], t)
+    np.testing.assert_allclose(out["poses"][:, 0], x, atol=1e-12)
+    np.testing.assert_allclose(out["poses"][:, 1], y, atol=1e-12)
+    np.testing.assert_allclose(np.cos(out["poses"][:, 2] - wrap_angle(th)), 1.0, atol=1e-12)
+    assert np.all((out["poses"][:, 2] >= -math.pi) & (out["poses"][:, 2] < math.pi))
+    p1 = out["poses"]
+    np.testing.assert_allclose(out["dist"], _distances(p1), atol=1e-12)
+    z1 = p1[:, 0] + 1j * p1[:, 1]
+    dl, du = SCENE.prelude(z1)
+    c_obs, c_wall = SCENE.clearance(dl, du)
+    np.testing.assert_allclose(out["free_obs"][live], (c_obs - RADII)[live], atol=1e-12)
+    np.testing.assert_allclose(out["free_wall"][live], (c_wall - RADII)[live], atol=1e-12)
+    assert np.all(np.isinf(out["free_obs"][~live]))  # copied from the inputs
+    np.testing.assert_allclose(out["goal"], GOALS.distance(z1), atol=1e-12)
+    np.testing.assert_array_equal(reached, out["goal"][live] == 0.0)
+    # broad phase: with infinite clearances before the step, only the new ones count
+    assert not np.any(out["near_wall"][~live]) and not np.any(out["near_obs"][~live])
+    assert bool(flags & kernels.FLAG_NEAR) == bool(out["near_wall"].any() | out["near_obs"].any())
+
+
+@settings(max_examples=80)
+@given(poses_st, inputs_st)
+def test_advance_broad_phase_never_misses_a_contact(poses, inputs):
+    """If the narrow phase finds a contact, the broad phase must have asked for it."""
+    p0 = np.array(poses)
+    u = np.array(inputs)
+    live = np.ones(N, dtype=bool)
+    n = N
+    dl, du = SCENE.prelude(p0[:, 0] + 1j * p0[:, 1])
+    c_obs, c_wall = SCENE.clearance(dl, du)
+    if np.any(c_obs - RADII <= 0) or np.any(c_wall - RADII <= 0):
+        return  # the robots must start free
+    if np.any(np.triu(_distances(p0) < RADII[:, None] + RADII[None, :], 1)):
+        return
+    rows = np.arange(n)
+    res = [np.empty((n, 2)), np.empty((n, 3)), np.empty((n, n)), np.empty(n), np.empty(n),
+           np.empty(n), np.empty(n, dtype=bool), np.empty(n, dtype=bool)]  # fmt: skip
+    goal_box = np.ascontiguousarray(np.stack([GOALS.xlo, GOALS.xhi, GOALS.ylo, GOALS.yhi], 1))
+    flags = kernels.advance(
+        p0, u, rows, np.full(n, 0.3), live, np.zeros(n, dtype=np.int64), 0, RADII, EDGES,
+        SCENE.n_obstacle_edges, goal_box, np.zeros(n), c_obs - RADII, c_wall - RADII,
+        _distances(p0), np.array([0.3, TOL, 1.0, 0.01, 10.0]), False, True, *res,
+        np.empty(n), np.empty(n, dtype=bool),
+    )  # fmt: skip
+    WORLD.reset()
+    sweep = WORLD.sweep(
+        p0,
+        u,
+        0.3,
+        near_wall=np.ones(n, dtype=bool),
+        near_obstacle=np.ones(n, dtype=bool),
+        centre_distance=_distances(p0),
+        check_mask=live,
+        stop_on_contact=True,
+    )
+    for c in sweep.contacts:
+        if c.other >= 0:
+            assert flags & kernels.FLAG_PAIRS
+        elif c.other == zonoenv.collision.BOUNDARY:
+            assert res[6][c.robot]
+        else:
+            assert res[7][c.robot]
+
+
+@settings(max_examples=80)
+@given(poses_st, st.integers(0, 24), st.integers(0, 5), st.booleans())
+def test_sense_matches_numpy(poses, n_rays, k_neighbors, inside_only):
+    p = np.array(poses)
+    rows = np.arange(N)
+    dist = _distances(p)
+    radius, cap = 2.5, 3.0
+    angles = 2.0 * np.pi * np.arange(n_rays) / max(n_rays, 1)
+    obs = np.zeros((N, 5 + 4 * k_neighbors + n_rays), dtype=np.float32)
+    count, index = np.empty(N, dtype=np.intp), np.empty((N, N), dtype=np.intp)
+    target = np.ascontiguousarray(np.stack([GOALS.target.real, GOALS.target.imag], 1))
+    bounds = np.array(SCENARIO.bounds, dtype=float).reshape(4)
+    total = kernels.sense(
+        p, rows, dist, RADII, target, EDGES, np.cos(angles), np.sin(angles), radius, cap,
+        k_neighbors, inside_only, bounds, obs, count, index,
+    )  # fmt: skip
+    nb = Neighbours(dist, radius)
+    assert total == len(nb.cols)
+    z = p[:, 0] + 1j * p[:, 1]
+    head = np.exp(1j * p[:, 2])
+    for a in range(N):
+        assert index[a, : count[a]].tolist() == nb.cols[nb.starts[a] : nb.starts[a + 1]].tolist()
+    np.testing.assert_allclose(obs[:, :3], p.astype(np.float32), atol=1e-6)
+    g = (GOALS.target - z) * np.conj(head)
+    np.testing.assert_allclose(obs[:, 3], g.real, atol=1e-5)
+    np.testing.assert_allclose(obs[:, 4], g.imag, atol=1e-5)
+    for a in range(N):
+        for k, j in enumerate(nb.cols[nb.starts[a] : nb.starts[a + 1]][:k_neighbors]):
+            rel = (z[j] - z[a]) * np.conj(head[a])
+            want = [rel.real, rel.imag, wrap_angle(p[j, 2] - p[a, 2]), 1.0]
+            np.testing.assert_allclose(obs[a, 5 + 4 * k : 9 + 4 * k], want, atol=1e-5)
+        assert not obs[a, 5 + 4 * min(count[a], k_neighbors) : 5 + 4 * k_neighbors].any()
+    if n_rays:
+        dirs = head[:, None] * np.exp(1j * angles)[None, :]
+        dl, du = SCENE.prelude(z)
+        ref = SCENE.ray_ranges(dirs, dl, du, cap)
+        mi, j = np.nonzero(dist <= cap + RADII[None, :])
+        disk_ray_ranges(ref, z, dirs, mi, z[j], RADII[j])
+        (x0, x1), (y0, y1) = SCENARIO.bounds
+        if inside_only:
+            ref[(z.real < x0) | (z.real > x1) | (z.imag < y0) | (z.imag > y1)] = 0.0
+        np.testing.assert_allclose(obs[:, 5 + 4 * k_neighbors :], ref, rtol=1e-6, atol=1e-6)
+
+
+def test_in_bounds_rejects_nan_and_out_of_range():
+    lo, hi = np.zeros((2, 2)), np.ones((2, 2))
+    assert kernels.in_bounds(np.full((2, 2), 0.5), lo, hi)
+    assert kernels.in_bounds(np.ones((2, 2)), lo, hi)  # closed
+    assert not kernels.in_bounds(np.array([[0.5, np.nan], [0.5, 0.5]]), lo, hi)
+    assert not kernels.in_bounds(np.array([[0.5, 0.5], [1.0 + 1e-12, 0.5]]), lo, hi)
