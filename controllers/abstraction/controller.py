@@ -67,6 +67,7 @@ class StaticController:
         self._step = tuple(float(v) for v in g.step)
         self._shape = g.shape
         self._periodic = bool(g.periodic[2])
+        self._all_allowed = np.ones(len(self.posts.u), dtype=bool)
         ext = hi - lo
         self._m = tuple(int(e) + 1 for e in ext.max(axis=(0, 1)))
 
@@ -209,19 +210,14 @@ class StaticController:
         if v == 0:
             choice = -1  # target reached: no input needed
         else:
-            vals, _ = self._post_gather((i, j, k))
-            worst = vals.max(axis=1)
-            if not self._periodic:
-                worst[~self.posts.theta_ok[k]] = _BIG
-            best = worst.min()
-            if best >= _BIG or best > v - 1:  # pragma: no cover - would mean an unsound value
+            from controllers.abstraction.choice import choose_input  # numba: load when used
+
+            flat_k, once = self._offsets(k)
+            base = (j + self._pad) * self._vpad.shape[2] + (i + self._pad)
+            allowed = self._all_allowed if self._periodic else self.posts.theta_ok[k]
+            choice, best = choose_input(self._vflat, base, flat_k, once, allowed, int(_BIG))
+            if choice < 0 or best > v - 1:  # pragma: no cover - would mean an unsound value
                 raise RuntimeError(f"StaticController: no input realises V={v} at cell {idx}")
-            cand = np.flatnonzero(worst == best)
-            if len(cand) > 1:  # tie-break: the post deepest in the lower levels
-                once = self._offsets(k)[1][cand]
-                total = np.where(once, vals[cand], 0).sum(axis=1, dtype=np.int64)
-                cand = cand[np.argmin(total) : np.argmin(total) + 1]
-            choice = int(cand[0])
         self._cache[flat] = choice
         return choice
 

@@ -43,6 +43,7 @@ pair only, the constraint is the exact one: the two step chords as capsules
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -50,7 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.abstraction.planner import RobotPlan
-from controllers.coordination.cells import boxes_meet, point_boxes, swept_boxes
+from controllers.coordination.cells import boxes_meet, point_boxes
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.prediction import Prediction, predict, shift
 from controllers.coordination.search import Capsules, Constraints, LocalSearch
@@ -112,6 +113,8 @@ class CoordinationAgent:
     _active: bool | None = None
     _route_key: tuple | None = None
     _route_cells: frozenset[int] = frozenset()
+    _boxes_of: Prediction | None = None
+    _boxes_val: tuple = ()
 
     @property
     def sagitta(self) -> float:
@@ -192,11 +195,36 @@ class CoordinationAgent:
         self._pose = pose
         self._pred = pred
 
+    def _boxes(self) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+        """Swept eps-boxes ``(N, 4)`` and current box ``(4,)`` of the prediction, and
+        whether it stays in one cell; computed once per prediction (scalar arithmetic,
+        the same values as :func:`swept_boxes` and :func:`point_boxes`)."""
+        pred = self._pred
+        if self._boxes_of is not pred:
+            hx, hy = self.half
+            c = pred.cells.tolist()
+            swept = np.array(
+                [
+                    (
+                        min(a[0], b[0]) - hx,
+                        max(a[0], b[0]) + hx,
+                        min(a[1], b[1]) - hy,
+                        max(a[1], b[1]) + hy,
+                    )
+                    for a, b in itertools.pairwise(c)
+                ],
+                dtype=np.float64,
+            ).reshape(-1, 4)
+            box0 = np.array([c[0][0] - hx, c[0][0] + hx, c[0][1] - hy, c[0][1] + hy])
+            self._boxes_val = (swept, box0, all(q == c[0] for q in c))
+            self._boxes_of = pred
+        return self._boxes_val
+
     def message(self, final: bool) -> Message:
         """This robot's broadcast of its current prediction (its intention before
         :meth:`decide`, its decision after it)."""
         pred = self._pred
-        stationary = bool(np.all(pred.cells == pred.cells[0]))
+        swept, box0, stationary = self._boxes()
         return Message(
             sender=self.name,
             priority=self.priority,
@@ -208,8 +236,8 @@ class CoordinationAgent:
             sagitta=self.sagitta,
             stationary=stationary,
             standing=self.mode in ("STOP", "WAIT", "IDLE") or self.stationary_steps >= 1,
-            swept=swept_boxes(pred.cells, self.half),
-            box0=point_boxes(pred.cells[0], self.half),
+            swept=swept,
+            box0=box0,
         )
 
     # -- step 2: decision -------------------------------------------------------------
@@ -254,7 +282,7 @@ class CoordinationAgent:
         return Constraints(boxes=out, capsules=caps, own_radius=self.radius + self.sagitta)
 
     def _box0(self) -> NDArray[np.float64]:
-        return point_boxes(self._pred.cells[0], self.half)
+        return self._boxes()[1]
 
     def _cell(self, pose: NDArray[np.float64]) -> NDArray[np.int64]:
         g = self.plan.grid
@@ -287,7 +315,7 @@ class CoordinationAgent:
 
     def detect(self, neighbours: list[Neighbour]) -> list[str]:
         """Alg. 3: neighbours on joint cells whose predictions meet ours (condition (9))."""
-        mine = swept_boxes(self._pred.cells, self.half)
+        mine = self._boxes()[0]
         near = [st.cell for st in self.plan.stages[self.stage : self.stage + 3]]
         shared = self.route_overlap[near].any(axis=0)  # (M,) cells overlapping our next ones
         out = []

@@ -158,3 +158,20 @@ def test_get_control_raises_and_peek_returns_none_outside():
     with pytest.raises(NotWinningError, match="outside the winning domain"):
         SOUND.get_control(inside_obstacle)
     assert SOUND.peek_control(np.array([5.0, 5.0, 0.0])) is None  # outside the grid
+
+
+@pytest.mark.parametrize("exact_rest", [False, True])
+def test_compiled_choice_matches_the_numpy_rule(exact_rest):
+    """The pruned compiled choice equals argmin of (worst, sum, index) over full posts."""
+    ctrl = build(1.0, exact_rest)
+    rng = np.random.default_rng(1)
+    winning = np.argwhere(ctrl.value_tyx > 0)  # (k, j, i)
+    checked = 0
+    for k, j, i in winning[rng.choice(len(winning), size=min(300, len(winning)), replace=False)]:
+        worst, total = ctrl.post_values((i, j, k))
+        order = np.lexsort((np.arange(len(worst)), total, worst))
+        want = int(order[0])
+        assert worst[want] <= ctrl.value_tyx[k, j, i] - 1  # the value drops
+        assert ctrl.input_index((i, j, k)) == want
+        checked += 1
+    assert checked >= 100

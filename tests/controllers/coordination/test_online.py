@@ -77,6 +77,27 @@ def test_messages_only_between_robots_within_R(cache, monkeypatch):
     assert np.all(d <= env.scenario.sensing_radius + 1e-9)
 
 
+def test_broadcast_boxes_are_the_eps_boxes_of_the_prediction(cache, monkeypatch):
+    """The sender's (scalar, cached) boxes equal swept_boxes / point_boxes of its cells."""
+    from controllers.coordination.cells import point_boxes, swept_boxes
+
+    sent = []
+    original = agent_module.CoordinationAgent.message
+
+    def spy(self, final):
+        msg = original(self, final)
+        sent.append((msg, self.half))
+        return msg
+
+    monkeypatch.setattr(agent_module.CoordinationAgent, "message", spy)
+    run_episode(zonoenv.parallel_env("crossing"), AbstractionController(cache=cache), seed=0)
+    assert len(sent) > 50
+    for msg, half in sent:
+        np.testing.assert_array_equal(msg.swept, swept_boxes(msg.cells, half))
+        np.testing.assert_array_equal(msg.box0, point_boxes(msg.cells[0], half))
+        assert msg.stationary == bool(np.all(msg.cells == msg.cells[0]))
+
+
 def test_deterministic_over_whole_episodes(cache):
     recs = [
         run_episode(
