@@ -1,5 +1,9 @@
 """Sensors, vectorised with numpy: static clearance, lidar, neighbours, goal geometry.
 
+The environment's step uses the compiled kernels of :mod:`zonoenv.kernels`
+for the same quantities; these numpy versions are the reference they are
+tested against (and what other code may call on whole arrays).
+
 Everything works on whole fleets at once: arrays over robots, rays and edges,
 no per-ray Python loop and no per-ray pymunk query. Positions are complex
 numbers ``x + i y`` [m] and headings unit complex numbers ``exp(i theta)``:

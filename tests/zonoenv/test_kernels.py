@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -106,8 +107,9 @@ def test_advance_broad_phase_never_misses_a_contact(poses, inputs):
     n = N
     dl, du = SCENE.prelude(p0[:, 0] + 1j * p0[:, 1])
     c_obs, c_wall = SCENE.clearance(dl, du)
-    if np.any(c_obs - RADII <= 0) or np.any(c_wall - RADII <= 0):
-        return  # the robots must start free
+    inside = shapely.distance(SCENARIO.obstacle_union, shapely.points(p0[:, :2])) < RADII
+    if np.any(inside) or np.any(c_obs - RADII <= 0) or np.any(c_wall - RADII <= 0):
+        return  # the robots must start free (the edge clearance is unsigned)
     if np.any(np.triu(_distances(p0) < RADII[:, None] + RADII[None, :], 1)):
         return
     rows = np.arange(n)
