@@ -24,6 +24,15 @@ from zonoenv.errors import ActionError, EnvStateError
 from zonoenv.kernels import FLAG_NEAR, FLAG_PAIRS, FLAG_REACHED, advance, in_bounds, sense
 from zonoenv.scenario import Scenario, load
 from zonoenv.sensors import Goals, StaticScene
+from zonoenv.validation import (
+    FIELD,
+    UNIT,
+    check_action_value,
+    check_bool,
+    check_float,
+    check_int,
+    check_noise,
+)
 
 _TWO_PI = 2.0 * math.pi
 _EMPTY_POSES = np.zeros((0, 3))
@@ -198,18 +207,18 @@ class ZonoEnv(ParallelEnv):
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.max_cycles = _check_int("max_cycles", max_cycles, 1, allow_none=True)
-        self.clip_actions = _check_bool("clip_actions", clip_actions)
-        self.terminate_on_collision = _check_bool("terminate_on_collision", terminate_on_collision)
-        self.n_lidar = _check_int("n_lidar", n_lidar, 0)
-        self.lidar_range = _check_float("lidar_range", lidar_range, positive=True)
-        self.k_neighbors = _check_int("k_neighbors", k_neighbors, 0)
-        self.progress_reward = _check_float("progress_reward", progress_reward)
-        self.goal_reward = _check_float("goal_reward", goal_reward)
-        self.collision_penalty = _check_float("collision_penalty", collision_penalty)
-        self.time_penalty = _check_float("time_penalty", time_penalty)
-        self.start_noise = _check_noise(start_noise)
-        self.start_time_jitter = _check_float("start_time_jitter", start_time_jitter, nonneg=True)
+        self.max_cycles = check_int("max_cycles", max_cycles, 1, allow_none=True)
+        self.clip_actions = check_bool("clip_actions", clip_actions)
+        self.terminate_on_collision = check_bool("terminate_on_collision", terminate_on_collision)
+        self.n_lidar = check_int("n_lidar", n_lidar, 0)
+        self.lidar_range = check_float("lidar_range", lidar_range, positive=True)
+        self.k_neighbors = check_int("k_neighbors", k_neighbors, 0)
+        self.progress_reward = check_float("progress_reward", progress_reward)
+        self.goal_reward = check_float("goal_reward", goal_reward)
+        self.collision_penalty = check_float("collision_penalty", collision_penalty)
+        self.time_penalty = check_float("time_penalty", time_penalty)
+        self.start_noise = check_noise(start_noise)
+        self.start_time_jitter = check_float("start_time_jitter", start_time_jitter, nonneg=True)
 
         s = self.scenario
         n = s.n_robots
@@ -564,7 +573,7 @@ class ZonoEnv(ParallelEnv):
         values = [actions[a] for a in agents]
         for a, val in zip(agents, values, strict=True):
             if type(val) is not np.ndarray or val.shape != (2,) or val.dtype.kind not in "fiu":
-                _check_action_value(a, val)
+                check_action_value(a, val)
         u = np.array(values, dtype=np.float64)
         lo, hi = self._lo, self._hi
         if in_bounds(u, lo, hi):  # also rejects NaN
@@ -573,7 +582,7 @@ class ZonoEnv(ParallelEnv):
         if not finite.all():
             bad, col = (int(q[0]) for q in np.nonzero(~finite))
             raise ActionError(
-                f"{agents[bad]}: action[{col}] ({_FIELD[col]}) must be finite, got {u[bad, col]!r}"
+                f"{agents[bad]}: action[{col}] ({FIELD[col]}) must be finite, got {u[bad, col]!r}"
             )
         outside = (u < self._check_lo) | (u > self._check_hi)
         clipped = None
@@ -581,8 +590,8 @@ class ZonoEnv(ParallelEnv):
             if not self.clip_actions:
                 bad, col = (int(q[0]) for q in np.nonzero(outside))
                 raise ActionError(
-                    f"{agents[bad]}: action[{col}] ({_FIELD[col]}) = {u[bad, col]!r} is outside "
-                    f"[{lo[bad, col]!r}, {hi[bad, col]!r}] {_UNIT[col]} "
+                    f"{agents[bad]}: action[{col}] ({FIELD[col]}) = {u[bad, col]!r} is outside "
+                    f"[{lo[bad, col]!r}, {hi[bad, col]!r}] {UNIT[col]} "
                     "(make the env with clip_actions=True to clip)"
                 )
             clipped = outside.any(axis=1)
@@ -812,75 +821,6 @@ class ZonoEnv(ParallelEnv):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-
-
-# ---------------------------------------------------------------------- option checks
-
-_FIELD = ("v", "omega")
-_UNIT = ("m/s", "rad/s")
-
-
-def _check_action_value(agent: str, value: Any) -> None:
-    """Raise ActionError unless ``value`` is a numeric array/list/tuple of shape (2,)."""
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind not in "fiu":
-            raise ActionError(f"{agent}: action must be numeric, got dtype {value.dtype}")
-        if value.shape != (2,):
-            raise ActionError(f"{agent}: action must have shape (2,) (v, omega), got {value.shape}")
-        return
-    if isinstance(value, (list, tuple)):
-        if len(value) != 2:
-            raise ActionError(
-                f"{agent}: action must have 2 entries (v, omega), got {len(value)}: {value!r}"
-            )
-        for k, x in enumerate(value):
-            if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
-                raise ActionError(f"{agent}: action[{k}] ({_FIELD[k]}) must be a number, got {x!r}")
-        return
-    raise ActionError(
-        f"{agent}: action must be an array or a list (v, omega), got {type(value).__name__} "
-        f"{value!r}"
-    )
-
-
-def _check_bool(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"ZonoEnv: {name} must be True or False, got {value!r}")
-    return bool(value)
-
-
-def _check_int(name: str, value: Any, least: int, allow_none: bool = False) -> int | None:
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-        what = f"an integer >= {least}" + (" or None" if allow_none else "")
-        raise ValueError(f"ZonoEnv: {name} must be {what}, got {value!r}")
-    return int(value)
-
-
-def _check_float(name: str, value: Any, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"ZonoEnv: {name} must be a number, got {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"ZonoEnv: {name} must be finite, got {value!r}")
-    if positive and not out > 0:
-        raise ValueError(f"ZonoEnv: {name} must be positive, got {value!r}")
-    if nonneg and not out >= 0:
-        raise ValueError(f"ZonoEnv: {name} must be >= 0, got {value!r}")
-    return out
-
-
-def _check_noise(value: Any) -> NDArray[np.float64]:
-    try:
-        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"ZonoEnv: start_noise must be a number or [std_x, std_y, std_theta], got {value!r}"
-        ) from None
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"ZonoEnv: start_noise must be finite and >= 0, got {value!r}")
-    return arr
 
 
 # ---------------------------------------------------------------------- constructors

@@ -212,11 +212,12 @@ class StaticController:
         else:
             from controllers.abstraction.choice import choose_input  # numba: load when used
 
-            flat_k, once = self._offsets(k)
-            base = (j + self._pad) * self._vpad.shape[2] + (i + self._pad)
+            t, y, x, once = self._relative(k)  # shared by the controllers on these posts
+            _, nyp, nxp = self._vpad.shape
+            base = (j + self._pad) * nxp + (i + self._pad)
             allowed = self._all_allowed if self._periodic else self.posts.theta_ok[k]
-            choice, best = choose_input(self._vflat, base, flat_k, once, allowed, int(_BIG))
-            if choice < 0 or best > v - 1:  # pragma: no cover - would mean an unsound value
+            choice, _ = choose_input(self._vflat, base, t, y, x, nyp, nxp, once, allowed, v - 1)
+            if choice < 0:  # pragma: no cover - would mean an unsound value
                 raise RuntimeError(f"StaticController: no input realises V={v} at cell {idx}")
         self._cache[flat] = choice
         return choice

@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.abstraction.planner import RobotPlan
-from controllers.coordination.cells import boxes_meet, point_boxes
+from controllers.coordination.cells import point_boxes
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.prediction import Prediction, predict, shift
 from controllers.coordination.search import Capsules, Constraints, LocalSearch
@@ -114,6 +114,8 @@ class CoordinationAgent:
     _route_key: tuple | None = None
     _route_cells: frozenset[int] = frozenset()
     _boxes_of: Prediction | None = None
+    _shared_key: tuple | None = None
+    _shared: frozenset[int] = frozenset()
     _boxes_val: tuple = ()
 
     @property
@@ -165,7 +167,8 @@ class CoordinationAgent:
         if active is not None:
             wait = 0 if active else max(1, wait)
             self._active = bool(active)
-        moved = self._pose is None or not np.array_equal(self._pose[:2], pose[:2])
+        last = self._pose
+        moved = last is None or last[0] != pose[0] or last[1] != pose[1]
         if (
             wait == 0
             and self.mode == "REG"
@@ -315,23 +318,33 @@ class CoordinationAgent:
 
     def detect(self, neighbours: list[Neighbour]) -> list[str]:
         """Alg. 3: neighbours on joint cells whose predictions meet ours (condition (9))."""
-        mine = self._boxes()[0]
-        near = [st.cell for st in self.plan.stages[self.stage : self.stage + 3]]
-        shared = self.route_overlap[near].any(axis=0)  # (M,) cells overlapping our next ones
+        mine = self._boxes()[0].tolist()
+        shared = self._shared_cells()
         out = []
         for nb in neighbours:
             msg = nb.message
             if msg is None:
-                theirs = np.repeat(
-                    point_boxes(self._cell(nb.pose), self.half)[None], self.horizon, 0
-                )
-                joint = True
+                box = point_boxes(self._cell(nb.pose), self.half).tolist()
+                theirs = [box] * self.horizon
             else:
-                theirs = msg.swept
-                joint = not msg.route_cells or any(shared[c] for c in msg.route_cells)
-            if joint and boxes_meet(mine, theirs).any():
-                out.append(nb.name)
+                if msg.route_cells and shared.isdisjoint(msg.route_cells):
+                    continue  # no joint vertex
+                theirs = msg.swept.tolist()
+            for a, b in zip(mine, theirs, strict=True):  # condition (9), step by step
+                if a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3]:
+                    out.append(nb.name)
+                    break
         return out
+
+    def _shared_cells(self) -> frozenset[int]:
+        """Covering cells that overlap one of our next three route cells (joint vertices)."""
+        key = (id(self.plan), self.stage)
+        if self._shared_key != key:
+            near = [st.cell for st in self.plan.stages[self.stage : self.stage + 3]]
+            mask = self.route_overlap[near].any(axis=0)
+            self._shared_key = key
+            self._shared = frozenset(np.flatnonzero(mask).tolist())
+        return self._shared
 
     def decide(
         self, neighbours: list[Neighbour], step: int, now: float, log: EventLog

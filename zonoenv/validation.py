@@ -1,0 +1,93 @@
+"""Checks of the environment's options and actions, with errors that name the field.
+
+Used by :class:`zonoenv.env.ZonoEnv`: option values raise ``ValueError`` naming
+the option; actions raise :class:`~zonoenv.errors.ActionError` naming the agent,
+the field and the value.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from zonoenv.errors import ActionError
+
+FIELD = ("v", "omega")  # action components
+UNIT = ("m/s", "rad/s")
+
+
+def check_action_value(agent: str, value: Any) -> None:
+    """Raise ActionError unless ``value`` is a numeric array/list/tuple of shape (2,)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "fiu":
+            raise ActionError(f"{agent}: action must be numeric, got dtype {value.dtype}")
+        if value.shape != (2,):
+            raise ActionError(f"{agent}: action must have shape (2,) (v, omega), got {value.shape}")
+        return
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ActionError(
+                f"{agent}: action must have 2 entries (v, omega), got {len(value)}: {value!r}"
+            )
+        for k, x in enumerate(value):
+            if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+                raise ActionError(f"{agent}: action[{k}] ({FIELD[k]}) must be a number, got {x!r}")
+        return
+    raise ActionError(
+        f"{agent}: action must be an array or a list (v, omega), got {type(value).__name__} "
+        f"{value!r}"
+    )
+
+
+def check_bool(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"ZonoEnv: {name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def check_int(name: str, value: Any, least: int, allow_none: bool = False) -> int | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        what = f"an integer >= {least}" + (" or None" if allow_none else "")
+        raise ValueError(f"ZonoEnv: {name} must be {what}, got {value!r}")
+    return int(value)
+
+
+def check_float(name: str, value: Any, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"ZonoEnv: {name} must be a number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"ZonoEnv: {name} must be finite, got {value!r}")
+    if positive and not out > 0:
+        raise ValueError(f"ZonoEnv: {name} must be positive, got {value!r}")
+    if nonneg and not out >= 0:
+        raise ValueError(f"ZonoEnv: {name} must be >= 0, got {value!r}")
+    return out
+
+
+def check_noise(value: Any) -> NDArray[np.float64]:
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"ZonoEnv: start_noise must be a number or [std_x, std_y, std_theta], got {value!r}"
+        ) from None
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"ZonoEnv: start_noise must be finite and >= 0, got {value!r}")
+    return arr
+
+
+__all__ = [
+    "FIELD",
+    "UNIT",
+    "check_action_value",
+    "check_bool",
+    "check_float",
+    "check_int",
+    "check_noise",
+]
