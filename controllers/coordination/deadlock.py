@@ -10,8 +10,10 @@ cells that hold the blocker from its graph, plans a new route from where it
 stands (local controllers for new cells are synthesised on demand and
 cached), and drives on. If no route avoids those cells it takes refuge: it
 plans to the nearest cell off the blocker's remaining route, waits there until
-the blocker has moved on (out of its sensing radius, or off the cells it
-needs), and re-plans to its goal. Every deadlock gets a ``deadlock`` event and
+the blocker has moved on (out of its sensing radius, or off the cells of its
+way home from the refuge), and re-plans to its goal; a robot that makes no
+progress towards its refuge for twice ``steps`` steps gives the refuge up and
+re-plans to its goal. Every deadlock gets a ``deadlock`` event and
 one of ``reroute`` / ``refuge`` / ``unresolved`` events, and an ``ended``
 event when both robots move again.
 """
@@ -187,7 +189,14 @@ class DeadlockResolver:
                 continue
             ag = self.agents[name]
             if not ag.plan.at_goal(ag._pose):
-                continue  # still on the way to the refuge
+                if ag.no_progress < 2 * self.steps:
+                    continue  # still on the way to the refuge
+                plan = self._plan_home(ag)  # stuck on the way: give the refuge up
+                if plan is not None:
+                    ag.replace_plan(plan, _next_pose(ag))
+                    del self.refuges[name]
+                    self.log.event(now, name, "resume", ref.blocker, detail="refuge unreachable")
+                continue
             info = infos[name]
             near = ref.blocker in info.get("neighbors", ())
             plan = self._plan_home(ag)
@@ -201,7 +210,8 @@ class DeadlockResolver:
                     if ag.priority > oa.priority:
                         continue
                 else:
-                    mine = {st.cell for st in plan.stages}
+                    start = plan.stage_of(_next_pose(ag), 0, lookahead=len(plan.stages)) or 0
+                    mine = {st.cell for st in plan.stages[start:]}  # the way home from here
                     theirs = {st.cell for st in oa.plan.stages[oa.stage :]}
                     if mine & theirs:
                         continue  # the blocker still needs cells of our way home

@@ -59,6 +59,19 @@ def test_shipped_scenarios_collision_free_and_complete(name, cache):
     assert reached == env.scenario.n_robots, policy.log.events[-5:]
 
 
+@pytest.mark.parametrize("seed", [1618177527, 1368429499])
+def test_corridor_refuge_in_the_way_home_is_left(seed, cache):
+    """Regression (bench episodes with start noise): a robot waiting in a refuge once
+    compared its whole first route, not the part ahead of it, with the blocker's, and
+    waited forever next to the bay the other robot sheltered in."""
+    env = zonoenv.parallel_env("corridor_swap", start_noise=[0.02] * 3, start_time_jitter=0.5)
+    policy = AbstractionController(cache=cache, progress=False)
+    rec = run_episode(env, policy, seed=seed)
+    reached, robot_hits, other_hits = outcome(rec)
+    assert not robot_hits and not other_hits
+    assert reached == 2, policy.log.events[-5:]
+
+
 def test_messages_only_between_robots_within_R(cache, monkeypatch):
     """Every neighbour an agent hears from is within the sensing radius at that step."""
     env = zonoenv.parallel_env("circle_swap:n=4")
