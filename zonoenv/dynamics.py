@@ -17,8 +17,9 @@ but without that form's cancellation for small ``omega`` (an error growing like
 special case. Every function here is that one formula: :func:`flow` and
 :func:`displacement` on ``(..., 3)`` states and ``(..., 2)`` inputs that
 broadcast, :func:`flow_arrays` on separate arrays and :func:`flow_complex` on
-complex positions ``x + i y`` (the environment's fast path), :func:`flow_one`
-on floats (the controllers' per-robot path). They agree to rounding.
+complex positions ``x + i y``, :func:`flow_one` on floats (the controllers'
+per-robot path); ``zonoenv.kernels.advance`` compiles the same formula for the
+environment's step. They agree to rounding.
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ def flow_complex(
     w: NDArray[np.float64],
     t: NDArray[np.float64] | float,
 ) -> tuple[NDArray[np.complex128], NDArray[np.float64], NDArray[np.complex128]]:
-    """:func:`flow` with complex positions ``z = x + i y`` (the environment's step).
+    """:func:`flow` with complex positions ``z = x + i y``.
 
     Args:
         z: ``(m,)`` positions [m].

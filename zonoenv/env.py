@@ -267,9 +267,6 @@ class ZonoEnv(ParallelEnv):
         ray_angles = 2.0 * np.pi * np.arange(self.n_lidar) / max(self.n_lidar, 1)
         self._ray_c, self._ray_s = np.cos(ray_angles), np.sin(ray_angles)
         self._t_full = np.full(n, self.tau)
-        self._params = np.array(
-            [self.tau, _TOL, self.progress_reward, self.time_penalty, self.goal_reward]
-        )
         self._t_zero = np.zeros(n)
         self._no_touch = np.zeros(n, dtype=bool)
         self._no_touch.flags.writeable = False
@@ -394,6 +391,9 @@ class ZonoEnv(ParallelEnv):
         self._last_start = int(self._start_step.max())
         self._active_list = None
         self.step_count = 0
+        self._params = np.array(  # read by the step kernel; the reward weights as of reset
+            [self.tau, _TOL, self.progress_reward, self.time_penalty, self.goal_reward]
+        )
         self._finished = np.zeros(n, dtype=bool)
         self._reached = np.zeros(n, dtype=bool)
         self._collided = np.zeros(n, dtype=bool)

@@ -219,18 +219,6 @@ class Goals:
             target.append(complex(c.x, c.y))
         self.target = np.array(target, dtype=np.complex128)
 
-    def distance_xy(self, xy: NDArray, rows: NDArray[np.intp]) -> NDArray:
-        """Distance [m] from points ``xy`` ``(m, >= 2)`` to the goal regions of robots ``rows``.
-
-        The same as :meth:`distance` (boxes need four numpy calls here).
-        """
-        if len(self.poly_idx) or len(rows) != len(self.lo):
-            z = xy[:, 0] + 1j * xy[:, 1]
-            return self.distance(z, rows if len(rows) != len(self.lo) else None)
-        p = xy[:, :2]
-        e = p - np.minimum(np.maximum(p, self.lo), self.hi)
-        return np.hypot(e[:, 0], e[:, 1])
-
     def distance(self, z: NDArray[np.complex128], idx: NDArray[np.intp] | None = None) -> NDArray:
         """Distance [m] from positions ``z`` to the goal regions of robots ``idx`` (all if None)."""
         x, y = z.real, z.imag
