@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import zonoenv
@@ -144,6 +144,7 @@ def test_advance_broad_phase_never_misses_a_contact(poses, inputs):
 
 @settings(max_examples=80)
 @given(poses_st, st.integers(0, 24), st.integers(0, 5), st.booleans())
+@example([(0.0, 0.0, 0.0)] * (N - 1) + [(0.0, 0.0, -3.1415926535897927)], 0, 1, False)  # +-pi
 def test_sense_matches_numpy(poses, n_rays, k_neighbors, inside_only):
     p = np.array(poses)
     rows = np.arange(N)
@@ -171,8 +172,11 @@ def test_sense_matches_numpy(poses, n_rays, k_neighbors, inside_only):
     for a in range(N):
         for k, j in enumerate(nb.cols[nb.starts[a] : nb.starts[a + 1]][:k_neighbors]):
             rel = (z[j] - z[a]) * np.conj(head[a])
-            want = [rel.real, rel.imag, wrap_angle(p[j, 2] - p[a, 2]), 1.0]
-            np.testing.assert_allclose(obs[a, 5 + 4 * k : 9 + 4 * k], want, atol=1e-5)
+            got = obs[a, 5 + 4 * k : 9 + 4 * k].astype(np.float64)
+            np.testing.assert_allclose(got[[0, 1, 3]], [rel.real, rel.imag, 1.0], atol=1e-5)
+            turn = got[2] - (p[j, 2] - p[a, 2])  # the same angle (+-pi at either end)
+            assert abs(wrap_angle(turn)) < 1e-5
+            assert -math.pi <= got[2] <= np.float32(math.pi)
         assert not obs[a, 5 + 4 * min(count[a], k_neighbors) : 5 + 4 * k_neighbors].any()
     if n_rays:
         dirs = head[:, None] * np.exp(1j * angles)[None, :]
