@@ -13,8 +13,7 @@ commands do not pay for the whole package.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from controllers._lazy import lazy_exports
 
 _EXPORTS = {
     "AbstractionController": "controllers.coordination.policy",
@@ -26,13 +25,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'controllers' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports("controllers", _EXPORTS, globals())

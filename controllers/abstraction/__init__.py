@@ -8,8 +8,7 @@ Reading order, as in SCOTS: :mod:`grid` (UniformGrid) -> :mod:`posts`
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from controllers._lazy import lazy_exports
 
 _EXPORTS = {
     "ControllerCache": "controllers.abstraction.store",
@@ -38,13 +37,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'controllers.abstraction' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports("controllers.abstraction", _EXPORTS, globals())
