@@ -1,28 +1,47 @@
-"""A small, dependency-free progress bar for long work (synthesis, sweeps, training).
+"""Progress bars for long work (synthesis, sweeps, training), drawn by tqdm.
 
-On a terminal it redraws one line; elsewhere (CI logs, pipes) it prints a line
-at most every ``interval`` seconds, so logs stay short. ``enabled=False`` (or
-``ZONOENV_PROGRESS=0``) silences it.
+:class:`Progress` is a thin layer over ``tqdm.auto.tqdm``: a terminal gets
+tqdm's one-line bar with count, rate and ETA (``?`` until there is a rate);
+a Jupyter notebook gets its widget (when ``ipywidgets`` is installed); other
+streams (CI logs, pipes) get a refresh at most every ``interval`` seconds, so
+logs stay short. ``enabled=False`` (or ``ZONOENV_PROGRESS=0``) silences it.
+
+The class keeps the small API every caller uses (``update``, ``set``,
+``close``, a context manager, ``n``/``total``/``postfix``), so the bar's
+library stays an implementation detail.
 """
 
 from __future__ import annotations
 
 import os
 import sys
-import time
 from typing import IO
+
+from tqdm.auto import tqdm
+
+_OFF = ("0", "false", "no", "off")
+
+
+def progress_enabled(enabled: bool | None = None) -> bool:
+    """Whether a bar should draw: ``enabled`` if given, else ``ZONOENV_PROGRESS`` (default on)."""
+    if enabled is not None:
+        return bool(enabled)
+    return os.environ.get("ZONOENV_PROGRESS", "1").strip().lower() not in _OFF
 
 
 class Progress:
-    """Progress of ``total`` units of work.
+    """Progress of ``total`` units of work, as a tqdm bar.
 
     Args:
-        total: number of units (None if unknown).
+        total: number of units (None if unknown: count and rate, no ETA).
         desc: label printed before the bar.
         unit: name of one unit.
-        stream: where to write (stderr by default).
+        stream: where to write (stderr by default; ignored by the notebook widget).
         enabled: None to follow ``ZONOENV_PROGRESS`` (default on).
-        interval: [s] minimum time between lines when not on a terminal.
+        interval: [s] minimum time between refreshes when ``stream`` is not a terminal.
+
+    Raises:
+        ValueError: a negative ``total`` or a non-positive ``interval``.
     """
 
     def __init__(
@@ -34,69 +53,52 @@ class Progress:
         enabled: bool | None = None,
         interval: float = 5.0,
     ):
+        if total is not None and total < 0:
+            raise ValueError(f"Progress: total must be >= 0 or None, got {total!r}")
+        if not interval > 0:
+            raise ValueError(f"Progress: interval must be positive, got {interval!r}")
         self.total = total
         self.desc = desc
         self.unit = unit
         self.stream = stream if stream is not None else sys.stderr
-        if enabled is None:
-            enabled = os.environ.get("ZONOENV_PROGRESS", "1") not in ("0", "false", "no")
-        self.enabled = enabled
+        self.enabled = progress_enabled(enabled)
         self.interval = interval
-        self.n = 0
         self.postfix = ""
-        self.start = time.perf_counter()
-        self._last = 0.0
-        self._drawn = -1
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._bar = tqdm(
+            total=total,
+            desc=desc,
+            unit=unit,
+            file=self.stream,
+            disable=not self.enabled,
+            mininterval=0.1 if tty else interval,
+            dynamic_ncols=tty,
+            ncols=None if tty else 100,
+            leave=True,
+        )
+
+    @property
+    def n(self) -> int:
+        """Units done so far."""
+        return int(self._bar.n)
 
     def update(self, n: int = 1, postfix: str | None = None) -> None:
-        """Advance by ``n`` units and redraw if it is time."""
-        self.n += n
+        """Advance by ``n`` units (and set the text after the bar); redraws if it is time."""
         if postfix is not None:
             self.postfix = postfix
-        self._draw(force=False)
+            self._bar.set_postfix_str(postfix, refresh=False)
+        self._bar.update(n)
 
     def set(self, n: int, postfix: str | None = None) -> None:
         """Set the count to ``n``."""
         self.update(n - self.n, postfix)
 
     def close(self) -> None:
-        """Draw the final state and end the line."""
-        self._draw(force=True)
-        if self.enabled and self._tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        """Draw the final state and end the line (idempotent)."""
+        self._bar.close()
 
     def __enter__(self) -> Progress:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-    def _draw(self, force: bool) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if not force and now - self._last < (0.1 if self._tty else self.interval):
-            return
-        if force and self._drawn == self.n:
-            return
-        self._last = now
-        self._drawn = self.n
-        elapsed = now - self.start
-        rate = self.n / elapsed if elapsed > 0 else 0.0
-        if self.total:
-            frac = min(1.0, self.n / self.total)
-            bar = "#" * int(frac * 24)
-            eta = (self.total - self.n) / rate if rate > 0 else float("inf")
-            text = (
-                f"{self.desc} [{bar:<24}] {self.n}/{self.total} {self.unit} "
-                f"{elapsed:.1f}s<{eta:.0f}s {self.postfix}"
-            )
-        else:
-            text = f"{self.desc} {self.n} {self.unit} {elapsed:.1f}s {self.postfix}"
-        if self._tty:
-            self.stream.write("\r" + text.ljust(100)[:160])
-        else:
-            self.stream.write(text.rstrip() + "\n")
-        self.stream.flush()
