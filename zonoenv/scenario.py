@@ -22,15 +22,16 @@ The file schema (keys exactly these)::
     polygon = [[7.0, 1.0], [9.0, 1.0], [8.0, 3.0]]   # simple polygon, concave allowed
 
     [robot_defaults]                     # optional; every key optional
-    radius = 0.1                         # [m]
-    v_range = [0.0, 1.0]                 # [m/s]
-    omega_range = [-1.5, 1.5]            # [rad/s]
+    radius = 0.1                         # [m]          (default 0.1)
+    v_range = [0.0, 1.0]                 # [m/s]        (default [0.0, 1.0])
+    omega_range = [-1.5, 1.5]            # [rad/s]      (default [-1.5, 1.5])
 
     [[robots]]                           # one or more
     start = [1.0, 2.0, 0.0]              # x [m], y [m], theta [rad]
     goal = { box = [14.0, 15.0, 8.0, 9.0] }   # or { polygon = [...] }
     start_time = 0.0                     # [s], optional (0)
-    # radius, v_range, omega_range override the defaults
+    # radius, v_range, omega_range: optional; a robot's own value wins over
+    # [robot_defaults], which wins over the defaults above (those of RobotSpec)
 
     [abstraction]                        # optional: controller parameters
     eps = 0.2
@@ -44,6 +45,11 @@ A robot has *reached* its goal when its centre lies in the goal region.
 Validation, in the cases where a rule had to be chosen:
 
 - every number must be finite, and a bool is not a number;
+- sizes and ranges are bounded (:mod:`zonoenv.limits`, overridable): at most
+  10,000 robots and 100,000 polygon vertices, files of at most 16 MiB (regular
+  files only, UTF-8), ``tau >= 1e-6`` s, ``max_time / tau <= 1e7`` steps, workspace
+  coordinates within ``+-1e4`` m, ``sensing_radius <= 3e4`` m, speeds ``|v|``,
+  ``|omega| <= 1e3``, at most ``1e10`` abstraction grid cells;
 - a robot may *touch* an obstacle, a wall or another robot's start disk, not overlap it;
 - a goal may not overlap an obstacle at all (touching its boundary is fine), and it
   must be reachable: the start and some point of the goal lie in one component of
@@ -62,6 +68,7 @@ import hashlib
 import math
 import numbers
 import os
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -73,7 +80,9 @@ import shapely
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
+from zonoenv import limits
 from zonoenv.errors import ScenarioError
+from zonoenv.files import read_text
 from zonoenv.geometry import box_polygon, free_space, polygon_problem
 
 try:  # Python 3.11+
@@ -367,10 +376,12 @@ def _check_vector(field_: str, value: object, n: int) -> tuple[float, ...]:
     return value
 
 
-def _check_range(field_: str, rng: object) -> None:
+def _check_range(field_: str, rng: object, bound: float) -> None:
     lo, hi = _check_vector(field_, rng, 2)
     if not lo < hi:
         _fail(field_, rng, "is empty or inverted (need min < max)")
+    if not max(abs(lo), abs(hi)) <= bound:
+        _fail(field_, rng, f"must lie within [-{bound:g}, {bound:g}] (zonoenv.limits max_speed)")
 
 
 def _check_region(field_: str, region: object, workspace: Polygon) -> None:
@@ -408,6 +419,8 @@ def _validate(s: Scenario) -> None:
             _fail(key, getattr(s, key), "must be valid Unicode (no lone surrogates)")
     for key in ("tau", "max_time", "sensing_radius"):
         _check_positive(key, getattr(s, key))
+    lim = limits.current()
+    _validate_time(s.tau, s.max_time, lim)
     b = s.bounds
     if not isinstance(b, tuple) or len(b) != 2:
         _fail("workspace.bounds", b, "must be [[xmin, xmax], [ymin, ymax]]")
@@ -415,6 +428,20 @@ def _validate(s: Scenario) -> None:
         lo, hi = _check_vector(f"workspace.bounds[{k}]", b[k], 2)
         if not lo < hi:
             _fail("workspace.bounds", b, f"has crossed {axis} bounds (need {axis}min < {axis}max)")
+        if not max(abs(lo), abs(hi)) <= lim.max_extent:
+            _fail(
+                f"workspace.bounds[{k}]",
+                b[k],
+                f"must lie within [-{lim.max_extent:g}, {lim.max_extent:g}] m "
+                "(zonoenv.limits max_extent)",
+            )
+    if not s.sensing_radius <= 3 * lim.max_extent:
+        _fail(
+            "sensing_radius",
+            s.sensing_radius,
+            f"must be <= {3 * lim.max_extent:g} m (3 x zonoenv.limits max_extent)",
+        )
+    _validate_sizes(s, lim)
     workspace = s.workspace
     if not isinstance(s.obstacles, tuple):
         _fail("obstacles", s.obstacles, "must be a list of Regions")
@@ -426,23 +453,69 @@ def _validate(s: Scenario) -> None:
             _fail("robot_defaults", d, "must be a RobotDefaults or None")
         if d.radius is not None:
             _check_positive("robot_defaults.radius", d.radius)
-        if d.v_range is not None:
-            _check_range("robot_defaults.v_range", d.v_range)
-        if d.omega_range is not None:
-            _check_range("robot_defaults.omega_range", d.omega_range)
+        for key in ("v_range", "omega_range"):
+            if getattr(d, key) is not None:
+                _check_range(f"robot_defaults.{key}", getattr(d, key), lim.max_speed)
     if s.abstraction is not None:
-        _validate_abstraction(s.abstraction)
-    if not isinstance(s.robots, tuple) or not s.robots:
-        _fail("robots", s.robots, "must be a non-empty array of tables")
+        _validate_abstraction(s.abstraction, s.bounds, lim)
     obstacles = s.obstacle_union
     tree = shapely.STRtree([o.polygon for o in s.obstacles])
     for i, r in enumerate(s.robots):
-        _validate_robot(i, r, s, workspace, obstacles, tree)
+        _validate_robot(i, r, s, workspace, obstacles, tree, lim)
     _validate_start_overlaps(s)
     _validate_connectivity(s)
 
 
-def _validate_abstraction(a: object) -> None:
+def _validate_time(tau: float, max_time: float, lim: limits.Limits) -> None:
+    """``tau`` and ``max_time`` within :mod:`zonoenv.limits` (no overflow of the step count)."""
+    if not tau >= lim.min_tau:
+        _fail("tau", tau, f"must be >= {lim.min_tau:g} s (zonoenv.limits min_tau)")
+    steps = max_time / tau
+    if not steps <= lim.max_steps:
+        _fail(
+            "max_time",
+            max_time,
+            f"gives {steps:.3g} steps of tau = {tau:g} s, more than the limit of "
+            f"{lim.max_steps} steps (max_time / tau; zonoenv.limits max_steps)",
+        )
+
+
+def _validate_sizes(s: Scenario, lim: limits.Limits) -> None:
+    """Counts of robots and polygon vertices within :mod:`zonoenv.limits`, before any geometry."""
+    if not isinstance(s.robots, tuple) or not s.robots:
+        _fail("robots", s.robots, "must be a non-empty array of tables")
+    check_counts(len(s.robots), _count_vertices(s), lim)
+
+
+def check_counts(n_robots: int, n_vertices: int, lim: limits.Limits | None = None) -> None:
+    """Raise ScenarioError if ``n_robots`` or ``n_vertices`` exceed the limits."""
+    lim = lim or limits.current()
+    if n_robots > lim.max_robots:
+        _fail(
+            "robots",
+            f"<{n_robots} robots>",
+            f"has more than the limit of {lim.max_robots} robots (zonoenv.limits max_robots)",
+        )
+    if n_vertices > lim.max_vertices:
+        _fail(
+            "obstacles",
+            f"<{n_vertices} vertices>",
+            f"obstacles and goals have more than the limit of {lim.max_vertices} polygon "
+            "vertices (zonoenv.limits max_vertices)",
+        )
+
+
+def _count_vertices(s: Scenario) -> int:
+    regions = list(s.obstacles) if isinstance(s.obstacles, tuple) else []
+    regions += [getattr(r, "goal", None) for r in s.robots]
+    return sum(
+        len(g.coords)
+        for g in regions
+        if isinstance(g, Region) and g.kind == "polygon" and isinstance(g.coords, tuple)
+    )
+
+
+def _validate_abstraction(a: object, bounds: tuple, lim: limits.Limits) -> None:
     p = "abstraction"
     if not isinstance(a, AbstractionParams):
         _fail(p, a, "must be an AbstractionParams or None")
@@ -460,6 +533,16 @@ def _validate_abstraction(a: object) -> None:
         if value < least:
             why = "N >= 1" if key == "horizon" else "M > n = 2"
             _fail(f"{p}.{key}", value, f"must be an integer >= {least} ({why})")
+    (x0, x1), (y0, y1) = bounds
+    ex, ey, et = a.state_eta
+    cells = math.ceil((x1 - x0) / ex) * math.ceil((y1 - y0) / ey) * math.ceil(2 * math.pi / et)
+    if not cells <= lim.max_grid_cells:
+        _fail(
+            f"{p}.state_eta",
+            a.state_eta,
+            f"gives {cells:.3g} grid cells over the workspace, more than the limit of "
+            f"{lim.max_grid_cells:.3g} (zonoenv.limits max_grid_cells)",
+        )
 
 
 def _validate_robot(
@@ -469,6 +552,7 @@ def _validate_robot(
     workspace: Polygon,
     obstacles: BaseGeometry,
     tree: shapely.STRtree,
+    lim: limits.Limits,
 ) -> None:
     p = f"robots[{i}]"
     if not isinstance(r, RobotSpec):
@@ -478,8 +562,8 @@ def _validate_robot(
     if r.start_time < 0:
         _fail(f"{p}.start_time", r.start_time, "must be >= 0")
     _check_positive(f"{p}.radius", r.radius)
-    _check_range(f"{p}.v_range", r.v_range)
-    _check_range(f"{p}.omega_range", r.omega_range)
+    _check_range(f"{p}.v_range", r.v_range, lim.max_speed)
+    _check_range(f"{p}.omega_range", r.omega_range, lim.max_speed)
     _check_region(f"{p}.goal", r.goal, workspace)
     rad = r.radius
     (x0, x1), (y0, y1) = s.bounds
@@ -495,20 +579,41 @@ def _validate_robot(
             _fail(f"{p}.goal", r.goal.to_toml_value(), f"overlaps obstacles[{k}]")
 
 
+_PAIR_BUDGET = 1 << 21  # candidate pairs per chunk of the start-overlap query
+
+
 def _validate_start_overlaps(s: Scenario) -> None:
+    """No two start disks overlap; reports the pair ``(i, j)``, ``j < i``, of least ``i``, ``j``.
+
+    An STRtree of the start points answers "which starts lie within ``r_i +
+    r_max``" in chunks of robots, so memory stays bounded by the candidate pairs
+    of one chunk (never ``n^2``).
+    """
     xy = np.array([r.start[:2] for r in s.robots])  # (n, 2) [m]
     rad = np.array([r.radius for r in s.robots])  # (n,) [m]
-    dist = np.linalg.norm(xy[:, None] - xy[None], axis=2)
-    clash_mask = np.tril(dist < rad[:, None] + rad[None], k=-1)
-    if clash_mask.any():
-        i, j = (int(v) for v in np.argwhere(clash_mask)[0])
-        a, b = s.robots[i], s.robots[j]
-        _fail(
-            f"robots[{i}].start",
-            a.start,
-            f"overlaps robots[{j}].start {b.start} (distance {dist[i, j]:.3g} m "
-            f"< radii {a.radius + b.radius:.3g} m)",
-        )
+    n = len(xy)
+    points = shapely.points(xy)
+    tree = shapely.STRtree(points)
+    reach = rad + rad.max()  # (n,) [m] a clash partner of i lies within this
+    chunk = max(1, _PAIR_BUDGET // n)
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        q, j = tree.query(points[lo:hi], predicate="dwithin", distance=reach[lo:hi])
+        i = q + lo
+        keep = j < i
+        i, j = i[keep], j[keep]
+        d = np.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
+        clash = d < rad[i] + rad[j]
+        if clash.any():
+            order = np.lexsort((j[clash], i[clash]))[0]
+            a_idx, b_idx = int(i[clash][order]), int(j[clash][order])
+            a, b = s.robots[a_idx], s.robots[b_idx]
+            _fail(
+                f"robots[{a_idx}].start",
+                a.start,
+                f"overlaps robots[{b_idx}].start {b.start} (distance {d[clash][order]:.3g} m "
+                f"< radii {a.radius + b.radius:.3g} m)",
+            )
 
 
 def _validate_connectivity(s: Scenario) -> None:
@@ -569,6 +674,12 @@ class _Parser:
                 self.fail(f"{path}.{key}" if path else key, None, "missing required key")
         return dict(value)
 
+    def counts(self, n_robots: int, n_vertices: int) -> None:
+        try:
+            check_counts(n_robots, n_vertices)
+        except ScenarioError as err:
+            raise ScenarioError(err.field, err.value, err.reason, source=self.source) from None
+
     def number(self, path: str, value: object) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(path, value, "must be a number")
@@ -618,6 +729,7 @@ class _Parser:
         obstacles_raw = top.get("obstacles", [])
         if not isinstance(obstacles_raw, list):
             self.fail("obstacles", obstacles_raw, "must be an array of tables")
+        self.counts(0, _raw_vertices(obstacles_raw, []))  # before any polygon is built
         obstacles = tuple(self.region(f"obstacles[{i}]", o) for i, o in enumerate(obstacles_raw))
         defaults = None
         if "robot_defaults" in top:
@@ -634,6 +746,7 @@ class _Parser:
         robots_raw = top["robots"]
         if not isinstance(robots_raw, list) or not robots_raw:
             self.fail("robots", robots_raw, "must be a non-empty array of tables")
+        self.counts(len(robots_raw), _raw_vertices(obstacles_raw, robots_raw))
         robots = tuple(self.robot(i, r, defaults) for i, r in enumerate(robots_raw))
         abstraction = None
         if "abstraction" in top:
@@ -679,9 +792,21 @@ class _Parser:
                 )
             elif defaults is not None and getattr(defaults, key) is not None:
                 kwargs[key] = getattr(defaults, key)
-            else:
-                self.fail(f"{p}.{key}", None, "missing (and no [robot_defaults] value)")
+            # else: RobotSpec's documented default (radius 0.1 m, v [0, 1], omega [-1.5, 1.5])
         return RobotSpec(**kwargs)
+
+
+def _raw_vertices(obstacles: list, robots: list) -> int:
+    """Polygon vertices in a file's obstacle and robot tables (before they are parsed)."""
+    regions = list(obstacles) + [r.get("goal") if isinstance(r, Mapping) else None for r in robots]
+    total = 0
+    for g in regions:
+        if isinstance(g, Mapping) and isinstance(g.get("polygon"), list):
+            total += len(g["polygon"])
+    return total
+
+
+_ROBOT_TABLE = re.compile(r"^[ \t]*\[\[[ \t]*robots[ \t]*\]\]", re.MULTILINE)
 
 
 def from_dict(data: Mapping[str, Any], source: str | None = None) -> Scenario:
@@ -690,11 +815,35 @@ def from_dict(data: Mapping[str, Any], source: str | None = None) -> Scenario:
 
 
 def loads(text: str, source: str | None = None) -> Scenario:
-    """Parse a scenario from TOML text."""
+    """Parse a scenario from TOML text (at most ``max_file_bytes`` of :mod:`zonoenv.limits`)."""
+    lim = limits.current()
+    if not isinstance(text, str):
+        raise ScenarioError("<file>", source, f"must be text (str), got {type(text).__name__}")
+    if len(text) > lim.max_file_bytes:
+        raise ScenarioError(
+            "<file>",
+            source,
+            f"has {len(text)} characters, more than the limit of {lim.max_file_bytes} "
+            "(zonoenv.limits max_file_bytes)",
+            source,
+        )
+    # A cheap count first, so that a file of 10^5 [[robots]] fails before the TOML parse.
+    n_tables = sum(1 for _ in _ROBOT_TABLE.finditer(text))
+    if n_tables > lim.max_robots:
+        raise ScenarioError(
+            "robots",
+            f"<{n_tables} robots>",
+            f"has more than the limit of {lim.max_robots} robots (zonoenv.limits max_robots)",
+            source,
+        )
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError("<file>", source, f"is not valid TOML ({err})", source) from None
+    except RecursionError:
+        raise ScenarioError(
+            "<file>", source, "is nested too deeply (arrays or tables within each other)", source
+        ) from None
     return from_dict(data, source=source)
 
 
@@ -854,10 +1003,7 @@ def load(name_or_path: str | os.PathLike[str] | Scenario, **params: Any) -> Scen
     if path.suffix == ".toml" or os.sep in text or path.is_file():
         if params:
             raise ScenarioError("<params>", params, "scenario files take no parameters")
-        try:
-            content = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise ScenarioError("<file>", text, f"cannot be read ({err.strerror})") from None
+        content = read_text(text, limits.current().max_file_bytes)
         return loads(content, source=text)
     name, _, inline = text.partition(":")
     params = {**_parse_params(inline), **params}
@@ -875,7 +1021,7 @@ def load(name_or_path: str | os.PathLike[str] | Scenario, **params: Any) -> Scen
     if file.is_file():
         if params:
             raise ScenarioError("<params>", params, f"scenario {name!r} takes no parameters")
-        return loads(file.read_text(encoding="utf-8"), source=str(file))
+        return loads(read_text(file, limits.current().max_file_bytes), source=str(file))
     raise ScenarioError("<name>", text, f"unknown scenario (available: {available()})")
 
 

@@ -447,12 +447,7 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
     ("missing-start", _del("robots.1.start"), "robots[1].start", None),
     ("missing-goal", _del("robots.0.goal"), "robots[0].goal", None),
     ("missing-abstraction-key", _del("abstraction.horizon"), "abstraction.horizon", None),
-    (
-        "missing-radius-no-default",
-        _all(_del("robot_defaults.radius")),
-        "robots[0].radius",
-        None,
-    ),
+    # a missing radius now takes RobotSpec's documented default: test_scenario_hostile.py
     ("goal-empty", _set("robots.0.goal", {}), "robots[0].goal", "{}"),
     (
         "goal-box-and-polygon",

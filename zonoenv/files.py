@@ -1,0 +1,97 @@
+"""Reading user files safely, and naming the files we write.
+
+:func:`read_text` reads a scenario file: regular files only (a FIFO, a device
+such as ``/dev/zero`` or a folder is refused without blocking), at most
+``max_bytes``, UTF-8 only; every failure is a
+:class:`~zonoenv.errors.ScenarioError` naming the path.
+
+:func:`safe_stem` turns text from data (a scenario's ``name``) into a file
+name that cannot leave its folder: no path separators, no ``..``, no NUL or
+control characters, not empty, at most 100 characters. Output paths are built
+as ``out_dir / safe_stem(...)`` and nothing else.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import stat
+from pathlib import Path
+
+from zonoenv.errors import ScenarioError
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
+_MAX_STEM = 100
+
+
+def read_text(path: str | os.PathLike[str], max_bytes: int, field: str = "<file>") -> str:
+    """The UTF-8 text of the regular file ``path``, of at most ``max_bytes`` bytes.
+
+    Raises:
+        ScenarioError: not a regular file, unreadable, larger than ``max_bytes``,
+            or not UTF-8; the message names the path.
+    """
+    text = os.fspath(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(text, flags)  # O_NONBLOCK: opening a FIFO does not wait for a writer
+    except (OSError, ValueError) as err:  # ValueError: NUL in the path
+        reason = getattr(err, "strerror", None) or str(err)
+        raise ScenarioError(field, text, f"cannot be read ({reason})") from None
+    try:
+        info = os.fstat(fd)  # of what was opened, so no swap between a check and the open
+        if not stat.S_ISREG(info.st_mode):
+            raise ScenarioError(field, text, "is not a regular file (a FIFO, device or folder)")
+        if info.st_size > max_bytes:
+            raise ScenarioError(
+                field,
+                text,
+                f"has {info.st_size} bytes, more than the limit of {max_bytes} "
+                "(zonoenv.limits max_file_bytes)",
+            )
+        chunks, size = [], 0
+        while size <= max_bytes:  # the file may grow after fstat: never read past the cap
+            chunk = os.read(fd, min(1 << 20, max_bytes + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as err:
+        raise ScenarioError(field, text, f"cannot be read ({err.strerror})") from None
+    finally:
+        os.close(fd)
+    if size > max_bytes:
+        raise ScenarioError(
+            field, text, f"has more than {max_bytes} bytes (zonoenv.limits max_file_bytes)"
+        )
+    data = b"".join(chunks)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(
+            field,
+            text,
+            f"is not UTF-8 text (byte {err.start}: {data[err.start : err.start + 1]!r})",
+        ) from None
+
+
+def safe_stem(text: object, fallback: str = "scenario") -> str:
+    """A file name (without suffix) from ``text`` that stays in its folder.
+
+    Runs of characters other than letters, digits and ``._+=-`` become ``_``;
+    leading dots are dropped (no ``..``, no hidden files); at most 100
+    characters; ``fallback`` when nothing is left.
+    """
+    stem = _UNSAFE.sub("_", str(text)).lstrip(".")[:_MAX_STEM].strip("_")
+    return stem if stem and stem not in (".", "..") else fallback
+
+
+def output_path(out_dir: str | os.PathLike[str], stem: object, suffix: str) -> Path:
+    """``out_dir / (safe_stem(stem) + suffix)``: always a direct child of ``out_dir``."""
+    path = Path(out_dir) / f"{safe_stem(stem)}{suffix}"
+    if path.parent != Path(out_dir):  # pragma: no cover - safe_stem has no separators
+        raise ValueError(f"output_path: {stem!r} leaves {out_dir}")
+    return path
+
+
+__all__ = ["output_path", "read_text", "safe_stem"]

@@ -1,0 +1,100 @@
+"""Size and range limits on scenarios, checked before anything large is allocated.
+
+A scenario file is data from anywhere, so what it may ask for is bounded: the
+number of robots, of polygon vertices, the bytes of the file, the number of
+steps in an episode, the size of the workspace and the speeds. A scenario over
+a limit raises :class:`~zonoenv.errors.ScenarioError` naming the field, the
+value and the limit, before any array of that size exists.
+
+The defaults (:data:`DEFAULTS`) are far above every shipped scenario:
+
+==================  ============  ==================================================
+limit               default       what it bounds
+==================  ============  ==================================================
+``max_robots``      10,000        ``len(robots)``
+``max_vertices``    100,000       polygon vertices, all obstacles and goals together
+``max_file_bytes``  16 MiB        bytes read from a scenario file
+``max_steps``       10,000,000    ``ceil(max_time / tau)``: steps in one episode
+``min_tau``         1e-6 s        ``tau`` (and ``tau <= max_time``)
+``max_extent``      1e4 m         ``|coordinate|`` of the workspace bounds; also caps
+                                  ``sensing_radius``
+``max_speed``       1e3           ``|v|`` [m/s] and ``|omega|`` [rad/s] in the ranges
+``max_grid_cells``  1e10          cells of the ``[abstraction]`` grid
+                                  (workspace / state_eta, theta over 2 pi)
+``max_env_bytes``   4 GiB         the env's pairwise ``(n, n)`` arrays (about 40 n^2
+                                  bytes)
+==================  ============  ==================================================
+
+Override them for a block of code with :func:`override`, or for a process
+with environment variables ``ZONOENV_LIMIT_<NAME>`` (for example
+``ZONOENV_LIMIT_MAX_ROBOTS=50000``)::
+
+    from zonoenv import limits
+    with limits.override(max_robots=50_000):
+        s = zonoenv.load("big.toml")
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, fields, replace
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The limits in force (see the module docstring for what each bounds)."""
+
+    max_robots: int = 10_000
+    max_vertices: int = 100_000
+    max_file_bytes: int = 16 * 2**20
+    max_steps: int = 10_000_000
+    min_tau: float = 1e-6  # [s]
+    max_extent: float = 1e4  # [m]
+    max_speed: float = 1e3  # [m/s], [rad/s]
+    max_grid_cells: float = 1e10
+    max_env_bytes: int = 4 * 2**30
+
+
+DEFAULTS = Limits()
+_override: list[Limits] = []
+
+
+def _from_environment(base: Limits) -> Limits:
+    changes: dict[str, float | int] = {}
+    for f in fields(Limits):
+        raw = os.environ.get(f"ZONOENV_LIMIT_{f.name.upper()}")
+        if raw is None:
+            continue
+        kind = int if isinstance(getattr(base, f.name), int) else float
+        try:
+            changes[f.name] = kind(float(raw)) if kind is int else kind(raw)
+        except ValueError:
+            from zonoenv.errors import ScenarioError
+
+            raise ScenarioError(
+                f"ZONOENV_LIMIT_{f.name.upper()}", raw, "must be a number"
+            ) from None
+    return replace(base, **changes) if changes else base
+
+
+def current() -> Limits:
+    """The limits in force: the innermost :func:`override`, else the environment, else defaults."""
+    if _override:
+        return _override[-1]
+    return _from_environment(DEFAULTS)
+
+
+@contextlib.contextmanager
+def override(**changes: float) -> Iterator[Limits]:
+    """Change some limits inside a ``with`` block (unknown names raise ``TypeError``)."""
+    limits = replace(current(), **changes)
+    _override.append(limits)
+    try:
+        yield limits
+    finally:
+        _override.pop()
+
+
+__all__ = ["DEFAULTS", "Limits", "current", "override"]
