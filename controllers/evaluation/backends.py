@@ -53,13 +53,14 @@ _WORKER_DIED = (
 
 
 def _mp_context() -> multiprocessing.context.BaseContext:
-    """forkserver where available, else spawn: workers that share no state with the driver.
+    """``spawn``: workers that share no state with the driver and are its own children.
 
-    Nothing is preloaded in the fork server, which lives as long as the driver:
-    every pool's workers import the code as it is when the pool starts.
+    Not ``forkserver``: its server, and the workers it forks, are not children
+    of the driver, so a driver killed with SIGKILL would leave them running.
+    Spawned workers are the driver's children; each sets a parent-death signal
+    and a watchdog (:func:`~controllers.evaluation.runner.init_worker`), and
+    the resource tracker exits once every process holding its pipe is gone.
     """
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("forkserver")
     return multiprocessing.get_context("spawn")
 
 
@@ -98,7 +99,7 @@ class ProcessBackend:
             max_workers=1,
             mp_context=_mp_context(),
             initializer=init_worker,
-            initargs=(worker_environment(),),
+            initargs=(worker_environment(), os.getpid()),
         )
 
     def run(self, specs: Sequence[EpisodeSpec]) -> Iterator[tuple[EpisodeSpec, dict[str, Any]]]:

@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 import traceback
 from collections import OrderedDict
@@ -75,11 +77,47 @@ def worker_environment() -> dict[str, str]:
     return {**env, **THREAD_ENV}
 
 
-def init_worker(environment: dict[str, str] | None = None) -> None:
-    """Process-pool initializer: the driver's :func:`worker_environment`, one thread."""
+def init_worker(environment: dict[str, str] | None = None, parent: int | None = None) -> None:
+    """Process-pool initializer: the driver's :func:`worker_environment`, one thread, and
+    the worker's death with its driver ``parent`` (a PID; see :func:`die_with_parent`)."""
     if environment:
         os.environ.update(environment)
+    if parent is not None:
+        die_with_parent(parent)
     limit_threads()
+
+
+WATCHDOG_PERIOD_S = 0.5
+"""[s] how often a worker's watchdog looks whether its driver is still there."""
+
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def die_with_parent(parent: int) -> None:
+    """End this process when the process ``parent`` (its driver) ends, even by SIGKILL.
+
+    On Linux the kernel sends SIGKILL to the worker when its parent dies
+    (``prctl(PR_SET_PDEATHSIG)``); on every system a daemon thread also looks
+    every :data:`WATCHDOG_PERIOD_S` whether the worker's parent is still
+    ``parent`` (an orphan is re-parented) and exits the process at once if
+    not. A parent that died before this call is caught by the first look.
+    """
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCHDOG_PERIOD_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="zonoenv-bench-watchdog", daemon=True).start()
 
 
 def _cached(cache: OrderedDict, key: Any, version: str, make: Any) -> Any:
@@ -264,6 +302,7 @@ __all__ = [
     "MAX_CACHED",
     "RECORD_VERSION",
     "THREAD_ENV",
+    "die_with_parent",
     "error_record",
     "init_worker",
     "limit_threads",
