@@ -6,6 +6,10 @@ Quick use::
     env = zonoenv.parallel_env(scenario="paper")
     observations, infos = env.reset(seed=0)
 
+``zonoenv.env(...)`` is the AEC form; it is always this factory function (the
+module that defines it is :mod:`zonoenv.environment`). Size and range limits of
+scenarios are in :mod:`zonoenv.limits`.
+
 The environment never imports the ``controllers`` package.
 """
 
@@ -15,6 +19,7 @@ from zonoenv.errors import (
     ActionError,
     DependencyNotInstalled,
     EnvStateError,
+    OptionError,
     ScenarioError,
     ZonoEnvError,
 )
@@ -25,27 +30,33 @@ __version__ = "0.1.0"
 
 # The environment (gymnasium, pettingzoo, pymunk) is imported on first use, so
 # that importing the package (and the CLI) stays light.
-_ENV_EXPORTS = ("ZonoEnv", "env", "parallel_env")
+# No submodule is named like an export, so importing one never rebinds a name here.
+_ENV_EXPORTS = ("ZonoAECEnv", "ZonoEnv", "env", "parallel_env")
 
 
 def __getattr__(name: str) -> object:
     if name in _ENV_EXPORTS:
         import importlib
 
-        module = importlib.import_module("zonoenv.env")
-        value = getattr(module, name)
-        globals()[name] = value  # also replaces the submodule attribute ``env`` by the function
+        value = getattr(importlib.import_module("zonoenv.environment"), name)
+        globals()[name] = value
         return value
     raise AttributeError(f"module 'zonoenv' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_ENV_EXPORTS))
 
 
 __all__ = [
     "ActionError",
     "DependencyNotInstalled",
     "EnvStateError",
+    "OptionError",
     "RobotSpec",
     "Scenario",
     "ScenarioError",
+    "ZonoAECEnv",
     "ZonoEnv",
     "ZonoEnvError",
     "__version__",

@@ -38,3 +38,10 @@ class EnvStateError(ZonoEnvError, RuntimeError):
 
 class DependencyNotInstalled(ZonoEnvError, ImportError):
     """An optional dependency is missing; the message says what to install."""
+
+
+class OptionError(ZonoEnvError, ValueError):
+    """An option of the env (``parallel_env(..., name=value)``) has a bad value.
+
+    A ``ValueError`` too, so code that caught ``ValueError`` before keeps working.
+    """

@@ -1,8 +1,8 @@
 """Checks of the environment's options and actions, with errors that name the field.
 
-Used by :class:`zonoenv.env.ZonoEnv`: option values raise ``ValueError`` naming
-the option; actions raise :class:`~zonoenv.errors.ActionError` naming the agent,
-the field and the value.
+Used by :class:`zonoenv.environment.ZonoEnv`: option values raise
+:class:`~zonoenv.errors.OptionError` (a ``ValueError``) naming the option; actions
+raise :class:`~zonoenv.errors.ActionError` naming the agent, the field and the value.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from zonoenv.errors import ActionError
+from zonoenv.errors import ActionError, OptionError
 
 FIELD = ("v", "omega")  # action components
 UNIT = ("m/s", "rad/s")
@@ -42,9 +42,44 @@ def check_action_value(agent: str, value: Any) -> None:
     )
 
 
+def check_bounds(
+    agents: list[str],
+    u: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    check_lo: NDArray[np.float64],
+    check_hi: NDArray[np.float64],
+    clip: bool,
+) -> NDArray[np.bool_] | None:
+    """Check ``(m, 2)`` actions of ``agents`` against their bounds; return the clipped mask.
+
+    ``lo``/``hi`` are the bounds, ``check_lo``/``check_hi`` the same widened by float32
+    rounding (values within it count as the bound). Raises ActionError for a NaN or
+    inf, or a value outside the bounds unless ``clip``; returns ``None`` when nothing
+    is outside, else the ``(m,)`` mask of rows the caller must clip. Changes nothing.
+    """
+    finite = np.isfinite(u)
+    if not finite.all():
+        bad, col = (int(q[0]) for q in np.nonzero(~finite))
+        raise ActionError(
+            f"{agents[bad]}: action[{col}] ({FIELD[col]}) must be finite, got {u[bad, col]!r}"
+        )
+    outside = (u < check_lo) | (u > check_hi)
+    if not outside.any():
+        return None
+    if not clip:
+        bad, col = (int(q[0]) for q in np.nonzero(outside))
+        raise ActionError(
+            f"{agents[bad]}: action[{col}] ({FIELD[col]}) = {u[bad, col]!r} is outside "
+            f"[{lo[bad, col]!r}, {hi[bad, col]!r}] {UNIT[col]} "
+            "(make the env with clip_actions=True to clip)"
+        )
+    return outside.any(axis=1)
+
+
 def check_bool(name: str, value: Any) -> bool:
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"ZonoEnv: {name} must be True or False, got {value!r}")
+        raise OptionError(f"ZonoEnv: {name} must be True or False, got {value!r}")
     return bool(value)
 
 
@@ -53,20 +88,20 @@ def check_int(name: str, value: Any, least: int, allow_none: bool = False) -> in
         return None
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
         what = f"an integer >= {least}" + (" or None" if allow_none else "")
-        raise ValueError(f"ZonoEnv: {name} must be {what}, got {value!r}")
+        raise OptionError(f"ZonoEnv: {name} must be {what}, got {value!r}")
     return int(value)
 
 
 def check_float(name: str, value: Any, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"ZonoEnv: {name} must be a number, got {value!r}")
+        raise OptionError(f"ZonoEnv: {name} must be a number, got {value!r}")
     out = float(value)
     if not math.isfinite(out):
-        raise ValueError(f"ZonoEnv: {name} must be finite, got {value!r}")
+        raise OptionError(f"ZonoEnv: {name} must be finite, got {value!r}")
     if positive and not out > 0:
-        raise ValueError(f"ZonoEnv: {name} must be positive, got {value!r}")
+        raise OptionError(f"ZonoEnv: {name} must be positive, got {value!r}")
     if nonneg and not out >= 0:
-        raise ValueError(f"ZonoEnv: {name} must be >= 0, got {value!r}")
+        raise OptionError(f"ZonoEnv: {name} must be >= 0, got {value!r}")
     return out
 
 
@@ -74,11 +109,11 @@ def check_noise(value: Any) -> NDArray[np.float64]:
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
     except (TypeError, ValueError):
-        raise ValueError(
+        raise OptionError(
             f"ZonoEnv: start_noise must be a number or [std_x, std_y, std_theta], got {value!r}"
         ) from None
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"ZonoEnv: start_noise must be finite and >= 0, got {value!r}")
+        raise OptionError(f"ZonoEnv: start_noise must be finite and >= 0, got {value!r}")
     return arr
 
 
@@ -87,6 +122,7 @@ __all__ = [
     "UNIT",
     "check_action_value",
     "check_bool",
+    "check_bounds",
     "check_float",
     "check_int",
     "check_noise",

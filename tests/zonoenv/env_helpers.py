@@ -11,7 +11,7 @@ import shapely
 
 from zonoenv.scenario import Region, RobotSpec, Scenario
 
-env_module = importlib.import_module("zonoenv.env")  # the module (zonoenv.env is the function)
+env_module = importlib.import_module("zonoenv.environment")  # the module of ZonoEnv
 
 
 def box_scenario(

@@ -146,14 +146,11 @@ def test_bad_render_mode():
         zonoenv.parallel_env("paper", render_mode="ansi")
 
 
-def test_env_name_is_callable_however_imported():
-    """``zonoenv.env`` names the function and the submodule; both forms work."""
-    import zonoenv.env as env_mod_or_fn  # noqa: F401  (binds the package attribute)
-
+def test_env_name_is_the_factory():
+    """``zonoenv.env`` is the AEC factory (import orders: test_env_hostile.py)."""
     aec = zonoenv.env("paper")
     assert aec.possible_agents == ["robot_0", "robot_1", "robot_2"]
-    assert callable(env_module)
-    assert env_module("paper").possible_agents == aec.possible_agents
+    assert zonoenv.env is env_module.env
     assert env_module.ZonoEnv is zonoenv.ZonoEnv
 
 
