@@ -39,6 +39,10 @@ already overlap (possible when R < 2 sqrt(2) eps + 2 v_max tau); the cell test
 would then forbid every motion of both, stopping them for good. For such a
 pair only, the constraint is the exact one: the two step chords as capsules
 (radius + sagitta) must not meet.
+
+**Too close (mode SEPARATE).** Robots closer than even that allows standing
+still (packed starts) find no plan at all; instead of stopping for good such a
+robot takes one exact step apart (:mod:`separate`), then decides again.
 """
 
 from __future__ import annotations
@@ -55,6 +59,7 @@ from controllers.coordination.cells import point_boxes
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.prediction import Prediction, predict, shift
 from controllers.coordination.search import Capsules, Constraints, LocalSearch
+from controllers.coordination.separate import Separation, separation_step
 from zonoenv.dynamics import arc_sagitta
 
 
@@ -366,9 +371,9 @@ class CoordinationAgent:
             self._advance_local()
         else:
             searched = True
-            if not pred.on_plan and self.mode not in ("DET", "STOP", "WAIT"):
+            if not pred.on_plan and self.mode not in ("DET", "STOP", "WAIT", "SEPARATE"):
                 log.event(now, self.name, "off_plan")
-            elif self.mode not in ("DET", "STOP", "WAIT"):
+            elif self.mode not in ("DET", "STOP", "WAIT", "SEPARATE"):
                 for j in conflicts or [nb.name for nb in neighbours]:
                     log.event(now, self.name, "detect", j)
             # Right of way: blocked only by robots that yield to us and stand still,
@@ -402,18 +407,62 @@ class CoordinationAgent:
                     )
                 self.mode = new_mode
             else:
-                if self.mode != "STOP":
-                    log.event(now, self.name, "stop", ",".join(conflicts) or None)
-                self.mode = "STOP"
-                self.local = None
-                pred = predict(
-                    self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
-                )
-                self._pred = pred
-                action = np.zeros(2)
+                sep = self._separate(pred, cons)
+                if sep is not None:
+                    # closer than the cells resolve: one exact step apart (see separate)
+                    if self.mode != "SEPARATE":
+                        log.event(
+                            now,
+                            self.name,
+                            "separate",
+                            ",".join(conflicts) or None,
+                            distance=round(sep.before, 4),
+                        )
+                    self.mode = "SEPARATE"
+                    self.local = None
+                    pred = predict(
+                        self.plan,
+                        pred.states[0],
+                        self.stage,
+                        self.horizon,
+                        self.tau,
+                        prefix=sep.input[None],
+                        hold_after_prefix=True,
+                    )
+                    self._pred = pred
+                    action = sep.input
+                else:
+                    if self.mode != "STOP":
+                        log.event(now, self.name, "stop", ",".join(conflicts) or None)
+                    self.mode = "STOP"
+                    self.local = None
+                    pred = predict(
+                        self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
+                    )
+                    self._pred = pred
+                    action = np.zeros(2)
         self._track_progress(conflicts, step)
         self.searched = searched
         return np.asarray(action, dtype=np.float64)
+
+    def _separate(self, pred: Prediction, cons: Constraints) -> Separation | None:
+        """A step apart from neighbours closer than the close-range constraint allows
+        even standing still (see :mod:`separate`), or None."""
+        if cons.capsules is None:
+            return None
+        g = self.plan.grid
+        return separation_step(
+            pred.states[0],
+            self.radius,
+            self.search.inputs,
+            self.tau,
+            cons,
+            self.search.safe,
+            g.first[:2],
+            g.step[:2],
+            self.half,
+            cost_to_go=lambda x: self.plan.cost_to_go(x, self.stage),
+        )
 
     def _track_progress(self, conflicts: list[str], step: int) -> None:
         """Count steps without progress (the cost to go not improving) while blocked."""

@@ -56,11 +56,22 @@ class EventLog:
     """Every robot's mode per step and every event, for plots and benchmarks.
 
     Attributes:
-        modes: per step, ``{agent: "REG" | "DET" | "STOP" | "WAIT" | "IDLE"}``.
+        modes: per step, ``{agent: "REG" | "DET" | "STOP" | "WAIT" | "SEPARATE" |
+            "IDLE" | "NOPLAN"}``; ``SEPARATE``: a step apart from neighbours closer
+            than the close-range constraint allows even standing (``separate``).
         times: the env time [s] of each entry of ``modes``.
-        events: dicts with ``time``, ``robot``, ``kind`` (``detect``, ``resolve``,
-            ``stop``, ``deadlock``, ``reroute``, ``refuge``, ``resume``,
-            ``unresolved``), ``neighbour`` and free-form ``detail``.
+        events: dicts with ``time``, ``robot``, ``kind``, ``neighbour`` (a name,
+            several joined by commas, or None) and free-form ``detail``. Kinds:
+
+            * local layer (``agent``): ``detect`` (condition (9) with a neighbour),
+              ``off_plan`` (outside every winning domain), ``resolve`` (a moving
+              local plan), ``stop`` (no plan, or a waiting one), ``resume`` (moves
+              again after a stop, or leaves a refuge), ``separate`` (starts moving
+              apart; ``distance`` [m] to the nearest too-close neighbour);
+            * graph layer (``deadlock``): ``deadlock``, ``reroute``, ``refuge``,
+              ``unresolved``, ``ended`` (with ``how`` and ``lasted``), ``recover``
+              (re-planned after leaving the winning domains);
+            * set-up (``policy``): ``warning``, ``unrealisable``.
         decision_seconds: per agent name, ``{"REG": [...], "DET": [...]}`` the
             wall time [s] of each step's decision (prediction, messages, detection
             and, in "DET", the local search), by whether the search ran.

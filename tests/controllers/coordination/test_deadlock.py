@@ -1,0 +1,174 @@
+"""Arrival: robots packed closer than the cells resolve move apart, and shipped
+deadlock-prone scenarios complete, checked with an oracle independent of the env's
+collision flags (closed-form flow sub-sampled along each step, shapely distances)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+
+import zonoenv
+from controllers import AbstractionController, run_episode
+from controllers.abstraction.store import ControllerCache
+from controllers.coordination.search import Capsules, Constraints
+from controllers.coordination.separate import seg_distance, separation_step, too_close
+from zonoenv.dynamics import flow
+from zonoenv.scenario import AbstractionParams, Region, RobotSpec, Scenario
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return ControllerCache(tmp_path_factory.mktemp("controllers"))
+
+
+def packed_six(gap: float = 0.21, size: float = 8.0) -> Scenario:
+    """Six robots of radius 0.1 in a 2 x 3 block, centres ``gap`` apart, in open space."""
+    robots = []
+    for k in range(6):
+        r, c = divmod(k, 3)
+        gx, gy = size - 1.2 - c * 1.5, size - 1.2 - r * 1.5
+        robots.append(
+            RobotSpec(
+                start=(1.5 + c * gap, 1.5 + r * gap, 0.785),
+                goal=Region.box(gx - 0.3, gx + 0.3, gy - 0.3, gy + 0.3),
+                radius=0.1,
+                v_range=(0.0, 1.0),
+                omega_range=(-1.5, 1.5),
+            )
+        )
+    return Scenario(
+        name="packed_six",
+        description="six robots packed 0.21 m apart",
+        tau=0.3,
+        max_time=90.0,
+        sensing_radius=1.5,
+        bounds=((0.0, size), (0.0, size)),
+        robots=tuple(robots),
+        abstraction=AbstractionParams(zonotopes=round(size * size / 2.5)),
+    )
+
+
+def contacts(rec: dict, radii: list[float], tau: float, sub: int = 20) -> list[tuple]:
+    """Every ``(step, i, j)`` at which two robot disks touch, at the closed-form flow
+    poses sub-sampled ``sub`` times along each step (shapely point distances)."""
+    poses, actions = rec["poses"], rec["actions"]
+    ts = np.linspace(0.0, tau, sub + 1)
+    r = np.asarray(radii)
+    out = []
+    for k in range(len(actions)):
+        u = np.nan_to_num(actions[k])  # robots that no longer act stand still
+        pts = flow(poses[k][None], u[None], ts[:, None])  # (sub + 1, n, 3)
+        for s in range(sub + 1):
+            geo = shapely.points(pts[s, :, :2])
+            d = shapely.distance(geo[:, None], geo[None, :])
+            i, j = np.nonzero(np.triu(d <= r[:, None] + r[None, :], 1))
+            out.extend((k, int(a), int(b)) for a, b in zip(i, j, strict=True))
+    return out
+
+
+# -- unit: the exact segment distance ------------------------------------------------------
+
+coord = st.floats(-3, 3, allow_nan=False, width=32)
+point = st.tuples(coord, coord)
+
+
+@given(point, point, point, point, st.booleans(), st.booleans())
+def test_seg_distance_matches_shapely_with_degenerate_segments(a0, a1, b0, b1, pa, pb):
+    a1 = a0 if pa else a1  # zero-length segments are the case that matters
+    b1 = b0 if pb else b1
+
+    def geom(p, q):
+        return shapely.Point(p) if p == q else shapely.LineString([p, q])
+
+    want = geom(a0, a1).distance(geom(b0, b1))
+    got = seg_distance(*(np.asarray(p, dtype=np.float64) for p in (a0, a1, b0, b1)))
+    assert got == pytest.approx(want, abs=1e-9)
+
+
+# -- unit: one separating step ------------------------------------------------------------
+
+
+def _cons(points: list[tuple[float, float]], radius: float, n: int = 3) -> Constraints:
+    seg = np.zeros((n, len(points), 2, 2))
+    for m, p in enumerate(points):
+        seg[:, m] = p
+    return Constraints(
+        boxes=[np.zeros((0, 4))] * n,
+        capsules=Capsules(segments=seg, radius=np.full(len(points), radius)),
+        own_radius=0.1 + 0.017,
+    )
+
+
+INPUTS = np.array([(v, w) for v in np.arange(0, 1.01, 0.1) for w in np.arange(-1.5, 1.51, 0.1)])
+SAFE = np.ones((200, 200), dtype=bool)
+FIRST, STEP = np.zeros(2), np.full(2, 0.05)
+
+
+def _step(pose, cons):
+    return separation_step(
+        np.asarray(pose, dtype=np.float64), 0.1, INPUTS, 0.3, cons, SAFE, FIRST, STEP, (4.0, 4.0)
+    )
+
+
+def test_facing_away_drives_apart_without_contact():
+    cons = _cons([(4.79, 5.0)], 0.1 + 1e-6)  # a neighbour 0.21 m behind
+    assert too_close(np.array([5.0, 5.0, 0.0]), cons).all()
+    sep = _step((5.0, 5.0, 0.0), cons)
+    assert sep is not None and sep.after > sep.before
+    ts = np.linspace(0, 0.3, 41)
+    path = flow(np.array([5.0, 5.0, 0.0]), sep.input, ts)
+    assert np.linalg.norm(path[:, :2] - (4.79, 5.0), axis=1).min() > 0.2
+
+
+def test_facing_the_neighbour_turns_in_place_first():
+    cons = _cons([(5.21, 5.0)], 0.1 + 1e-6)  # straight ahead, 0.21 m
+    sep = _step((5.0, 5.0, 0.0), cons)
+    assert sep is not None
+    if sep.input[0] == 0:  # a turn in place, away from it
+        assert abs(sep.end[2]) > 0.0
+    else:  # or an arc that already opens the distance without touching
+        assert sep.after > sep.before
+
+
+def test_boxed_in_without_a_safe_move_gives_none():
+    cons = _cons([(5.21, 5.0), (4.79, 5.0), (5.0, 5.21), (5.0, 4.79)], 0.1 + 1e-6)
+    safe = np.zeros_like(SAFE)  # and no safe cell to go to
+    sep = separation_step(
+        np.array([5.0, 5.0, 0.0]), 0.1, INPUTS, 0.3, cons, safe, FIRST, STEP, (4.0, 4.0)
+    )
+    assert sep is None or sep.input[0] == 0  # at most a turn in place
+
+
+def test_nobody_too_close_gives_none():
+    cons = _cons([(6.0, 5.0)], 0.1 + 1e-6)
+    assert not too_close(np.array([5.0, 5.0, 0.0]), cons).any()
+    assert _step((5.0, 5.0, 0.0), cons) is None
+
+
+# -- end to end -----------------------------------------------------------------------------
+
+
+def test_packed_six_with_start_noise_all_arrive_without_contact(cache):
+    scenario = packed_six()
+    env = zonoenv.parallel_env(scenario, start_noise=0.02)
+    policy = AbstractionController(cache=cache, progress=False)
+    rec = run_episode(env, policy, seed=3)
+    assert all(i["reached"] for i in rec["final"].values()), policy.log.events[-6:]
+    assert contacts(rec, [r.radius for r in scenario.robots], scenario.tau) == []
+    assert policy.log.count("separate") >= 1  # they were too close to move otherwise
+
+
+@pytest.mark.parametrize("name", ["corridor_swap", "crossing"])
+def test_deadlock_prone_scenarios_arrive_without_contact(name, cache):
+    env = zonoenv.parallel_env(name, start_noise=0.02, start_time_jitter=0.5)
+    policy = AbstractionController(cache=cache, progress=False)
+    rec = run_episode(env, policy, seed=1)
+    sc = env.scenario
+    assert all(i["reached"] for i in rec["final"].values()), policy.log.events[-6:]
+    assert contacts(rec, [r.radius for r in sc.robots], sc.tau) == []
+    assert math.isfinite(max(i["time"] for i in rec["final"].values()))
