@@ -1,0 +1,510 @@
+"""``vector_env``: many copies of a zonoenv scenario stepped together, arrays in and out.
+
+:class:`VectorZonoEnv` holds ``num_envs`` independent copies ("envs", index
+``c``) of a scenario, or of a generator (a new layout per copy and per reset,
+``"random:n_robots=10"``), or one scenario per copy. Copies may differ in
+their number of robots: arrays are padded to ``N = max_robots`` robots, robot
+``i`` of copy ``c`` at ``[c, i]``. One compiled call advances every robot of
+every copy (motion, broad phase, rewards) and one senses them all
+(neighbours, lidar); the swept pymunk narrow phase runs only for the copies
+whose broad phase flags a possible contact. Dynamics, collisions, rewards and
+observations are those of :class:`zonoenv.env.ZonoEnv`, bit for bit: copy
+``c`` seeded ``s`` follows ``parallel_env(scenario, **options)`` reset with
+``seed=s`` (then ``reset()`` after each episode), given the same actions.
+
+``step(actions)`` takes ``(num_envs, N, 2)`` inputs ``(v, omega)`` and returns
+``(obs, rewards, terminations, truncations, infos)``: observations
+``(num_envs, N, obs_dim)`` float32, rewards ``(num_envs, N)`` float64,
+terminations and truncations ``(num_envs, N)`` bool. The ParallelEnv's dicts
+become masks: ``infos["mask"]`` ``(num_envs, N)`` is True where the
+ParallelEnv would have returned the robot (it was live before the step);
+entries outside the mask are zero. ``infos`` holds arrays only:
+
+=====================  ==========================================================
+key                    content
+=====================  ==========================================================
+``mask``               ``(C, N)`` bool, the robot has an entry this step
+``live``               ``(C, N)`` bool, the robot needs an action next step
+``started``            ``(C, N)`` bool, its start time has come (ZonoEnv's "active")
+``pose``               ``(C, N, 3)`` float64 exact poses (zero for padding)
+``time``               ``(C,)`` [s] time of each copy after the step
+``reached``            ``(C, N)`` bool, reached its goal (this episode)
+``collided``           ``(C, N)`` bool, had a contact (this episode)
+``contacts``           ``(C, N)`` int, this step's contacts of the robot
+``contact_other``      ``(C, N)`` int, its first contact's other robot, -1 obstacle,
+                       -2 boundary, -3 none
+``contact_time``       ``(C, N)`` [s] time of that contact (NaN: none)
+``clipped``            ``(C, N)`` bool, its action was clipped (``clip_actions``)
+``neighbor_count``     ``(C, N)`` int, robots within the sensing radius
+``neighbor_index``     ``(C, N, N)`` int, their indices nearest first, -1 after
+``n_robots``           ``(C,)`` int, robots of each copy's current layout
+``autoreset``          ``(C,)`` bool, the copy was reset by this call
+=====================  ==========================================================
+
+Actions: entries of robots that are not live (finished, padding, copies
+being reset) are ignored and never checked. Live entries are checked as the
+ParallelEnv checks them, once per batch: a numeric array of shape exactly
+``(num_envs, N, 2)``, finite, inside each robot's ``U`` (within float32
+rounding), unless ``clip_actions=True``; otherwise
+:class:`~zonoenv.errors.ActionError` names the copy, the robot, the field and
+the value, and the env is unchanged.
+
+Autoreset (``autoreset_mode``): ``"next_step"`` (Gymnasium's
+``AutoresetMode.NEXT_STEP``, the default): when every robot of a copy is done,
+the step returns its final observations; the *next* ``step`` ignores that
+copy's actions, resets it and returns its first observations with zero
+rewards, no termination or truncation and ``infos["autoreset"]`` True.
+``"disabled"``: the caller resets finished copies with
+``reset(options={"reset_mask": mask})``; stepping one raises
+:class:`~zonoenv.errors.EnvStateError`.
+
+Options: every :func:`zonoenv.parallel_env` option except ``render_mode``,
+plus ``max_robots`` (default: the largest copy's robot count) and
+``autoreset_mode``. A generator layout with more than ``max_robots`` robots
+raises :class:`~zonoenv.errors.ScenarioError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from numpy.typing import NDArray
+
+from zonoenv.errors import ActionError, EnvStateError, ScenarioError
+from zonoenv.kernels import FLAG_NEAR, FLAG_PAIRS
+from zonoenv.validation import FIELD, UNIT
+from zonoenv.vector_kernels import advance_copies, first_bad_action, sense_copies
+from zonoenv.vector_layouts import Layouts
+from zonoenv.vector_state import CopyArrays
+
+_START_EPS = 1e-9  # as zonoenv.env
+_NO_CONTACT = -3
+_MODES = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
+
+
+class VectorZonoEnv(VectorEnv):
+    """``num_envs`` copies of a zonoenv scenario as one batched env (see the module docstring).
+
+    Args:
+        scenario: a scenario spec (name, generator, path or Scenario) for every
+            copy, or a sequence of ``num_envs`` specs.
+        num_envs: number of copies.
+        max_robots: ``N``, the padded robot count (default: the largest copy's).
+        autoreset_mode: ``"next_step"`` or ``"disabled"``.
+        **options: :func:`zonoenv.parallel_env` options, shared by every copy.
+    """
+
+    def __init__(
+        self,
+        scenario: Any = "paper",
+        num_envs: int = 1,
+        *,
+        max_robots: int | None = None,
+        autoreset_mode: str = "next_step",
+        **options: Any,
+    ) -> None:
+        if autoreset_mode not in _MODES:
+            raise ValueError(
+                f"vector_env: autoreset_mode must be one of {sorted(_MODES)}, "
+                f"got {autoreset_mode!r}"
+            )
+        self.layouts = Layouts(scenario, num_envs, options)
+        first = self.layouts.envs[0]
+        counts = [e._n for e in self.layouts.envs]
+        n_max = max(counts) if max_robots is None else int(max_robots)
+        if n_max < max(counts):
+            raise ValueError(
+                f"vector_env: max_robots={max_robots!r} < a copy's {max(counts)} robots"
+            )
+        self.num_envs = int(num_envs)
+        self.max_robots = n_max
+        self.autoreset_mode = autoreset_mode
+        self.metadata = {"autoreset_mode": _MODES[autoreset_mode], "render_modes": []}
+        self.render_mode = None
+        self.terminate_on_collision = first.terminate_on_collision
+        self.clip_actions = first.clip_actions
+        self.max_cycles = first.max_cycles
+        self.k_neighbors, self.n_lidar = first.k_neighbors, first.n_lidar
+        self.lidar_range = first.lidar_range
+        self.obs_dim = first._obs_dim
+        self.collision_penalty, self.goal_reward = first.collision_penalty, first.goal_reward
+        self.start_noise, self.start_time_jitter = first.start_noise, first.start_time_jitter
+        self._ray_c, self._ray_s = first._ray_c, first._ray_s
+        self.a = CopyArrays(self.num_envs, n_max, self.obs_dim)
+        for c, env in enumerate(self.layouts.envs):
+            self.a.install(c, env)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._pending = np.zeros(self.num_envs, dtype=bool)
+        self._ready = False
+        self._make_spaces()
+
+    # ------------------------------------------------------------------ spaces
+
+    def _make_spaces(self) -> None:
+        envs = self.layouts.envs
+        n = self.max_robots
+        obs_low = np.full((n, self.obs_dim), np.inf, dtype=np.float32)
+        obs_high = np.full((n, self.obs_dim), -np.inf, dtype=np.float32)
+        act_low = np.full((n, 2), np.inf, dtype=np.float32)
+        act_high = np.full((n, 2), -np.inf, dtype=np.float32)
+        for env in envs:
+            for i, agent in enumerate(env.possible_agents):
+                o, u = env.observation_space(agent), env.action_space(agent)
+                obs_low[i] = np.minimum(obs_low[i], o.low)
+                obs_high[i] = np.maximum(obs_high[i], o.high)
+                act_low[i] = np.minimum(act_low[i], u.low)
+                act_high[i] = np.maximum(act_high[i], u.high)
+        pad = ~np.isfinite(act_low[:, 0])  # robots no copy has yet
+        obs_low[pad], obs_high[pad], act_low[pad], act_high[pad] = 0.0, 0.0, 0.0, 0.0
+        self.single_observation_space = spaces.Box(obs_low, obs_high, dtype=np.float32)
+        self.single_action_space = spaces.Box(act_low, act_high, dtype=np.float32)
+        self.observation_space = spaces.Box(
+            np.broadcast_to(obs_low, (self.num_envs, *obs_low.shape)),
+            np.broadcast_to(obs_high, (self.num_envs, *obs_high.shape)),
+            dtype=np.float32,
+        )
+        self.action_space = spaces.Box(
+            np.broadcast_to(act_low, (self.num_envs, n, 2)),
+            np.broadcast_to(act_high, (self.num_envs, n, 2)),
+            dtype=np.float32,
+        )
+
+    # ------------------------------------------------------------------ reset
+
+    def reset(
+        self, *, seed: int | Sequence[int | None] | None = None, options: dict | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, NDArray]]:
+        """Start an episode in every copy (or in those of ``options["reset_mask"]``).
+
+        Args:
+            seed: None (continue each copy's stream, or seed from entropy the first
+                time), an int ``s`` (copy ``c`` is seeded ``s + c``), or one seed
+                (or None) per copy.
+            options: ``{"reset_mask": (num_envs,) bool}`` resets only those copies;
+                the others keep their state (their entries are then zero and
+                masked out).
+
+        Returns:
+            ``(obs, infos)`` as for :meth:`step` (rewards are zero).
+        """
+        c_all = self.num_envs
+        mask = np.ones(c_all, dtype=bool)
+        if options is not None:
+            if not isinstance(options, dict):
+                raise TypeError(f"VectorZonoEnv.reset: options must be a dict, got {options!r}")
+            if "reset_mask" in options:
+                mask = np.asarray(options["reset_mask"])
+                if mask.dtype != bool or mask.shape != (c_all,):
+                    raise ValueError(
+                        f"VectorZonoEnv.reset: reset_mask must be a ({c_all},) bool array, "
+                        f"got {mask.dtype} {mask.shape}"
+                    )
+        if not self._ready and not mask.all():
+            raise EnvStateError("VectorZonoEnv: the first reset() must reset every copy")
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [None if seed is None else int(seed) + c for c in range(c_all)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != c_all:
+                raise ValueError(f"VectorZonoEnv.reset: got {len(seeds)} seeds for {c_all} copies")
+        copies = np.flatnonzero(mask)
+        for c in copies.tolist():
+            if self.layouts.generator[c] and (seeds[c] is not None or self._rngs[c] is None):
+                self.layouts.seed_generator(c, seeds[c])
+            elif seeds[c] is not None or self._rngs[c] is None:
+                self._rngs[c] = seeding.np_random(seeds[c])[0]
+        obs = np.zeros((c_all, self.max_robots, self.obs_dim), dtype=np.float32)
+        out = self._new_buffers()
+        self._reset_copies(copies, obs, out)
+        self._install(out, copies)
+        self._ready = True
+        self._pending[copies] = False
+        return obs, self._info(out, copies, copies, np.zeros((c_all, self.max_robots), bool))
+
+    def _reset_copies(self, copies: NDArray[np.intp], obs: NDArray, out: dict) -> None:
+        """Start an episode in ``copies`` (as ``ZonoEnv.reset``), writing ``out`` and ``obs``."""
+        a = self.a
+        for c in copies.tolist():
+            if self.layouts.generator[c]:
+                episode_seed = self.layouts.next_layout(c)
+                env = self.layouts.envs[c]
+                if env._n > self.max_robots:
+                    raise ScenarioError(
+                        "<n_robots>",
+                        env._n,
+                        f"copy {c}'s layout exceeds max_robots={self.max_robots}",
+                    )
+                self._rngs[c] = seeding.np_random(episode_seed)[0]
+                a.install(c, env)
+            env = self.layouts.envs[c]
+            rng = self._rngs[c]
+            a.start_episode(c, env, rng, self.start_noise, self.start_time_jitter, _START_EPS)
+        self._advance(copies, out, a.t_zero, np.zeros_like(a.lo), check=False, reset=True)
+        self._sense(copies, out, obs)
+
+    # ------------------------------------------------------------------ step
+
+    def step(
+        self, actions: Any
+    ) -> tuple[NDArray[np.float32], NDArray, NDArray, NDArray, dict[str, NDArray]]:
+        """Advance every copy by one control period (see the module docstring).
+
+        Raises:
+            EnvStateError: before ``reset``, or a finished copy with autoreset disabled.
+            ActionError: bad actions (the env is left unchanged).
+        """
+        if not self._ready:
+            raise EnvStateError("VectorZonoEnv: step() called before reset()")
+        a = self.a
+        resetting = self._pending.copy()
+        stepping = ~resetting
+        if self.autoreset_mode == "disabled" and (a.n_rows[stepping] == 0).any():
+            bad = np.flatnonzero(stepping & (a.n_rows == 0)).tolist()
+            raise EnvStateError(f"VectorZonoEnv.step: copies {bad} are done; reset them first")
+        u, clipped = self._parse_actions(actions, stepping)
+        # ---- nothing above this line changes the env
+        c_all, n = self.num_envs, self.max_robots
+        out = self._new_buffers()
+        obs = np.zeros((c_all, n, self.obs_dim), dtype=np.float32)
+        steps = np.flatnonzero(stepping)
+        resets = np.flatnonzero(resetting)
+        live_before = a.live.copy()
+        live_before[resetting] = False
+        contacts = self._advance(steps, out, a.t_full, u, check=True, reset=False)
+        reward, reached = out["reward"], out["reached"]
+        collided = contacts["hit"]
+        if self.terminate_on_collision:
+            reward -= self.collision_penalty * collided
+            reward -= self.goal_reward * (reached & collided)
+            reached &= ~collided
+            terminated = reached | collided
+        else:
+            reward -= self.collision_penalty * collided
+            terminated = reached
+        a.collided |= collided
+        a.reached |= reached
+        a.finished |= terminated
+        a.step_count[steps] += 1
+        trunc_copy = a.step_count >= a.max_steps
+        if self.max_cycles is not None:
+            trunc_copy |= a.step_count >= self.max_cycles
+        trunc_copy &= stepping
+        self._sense(steps, out, obs)
+        if len(resets):
+            self._reset_copies(resets, obs, out)
+        self._install(out, np.arange(c_all))
+        truncated = trunc_copy[:, None] & live_before
+        a.set_live(steps, live_before & ~terminated & ~truncated)
+        if self.autoreset_mode == "next_step":
+            self._pending = stepping & (a.n_rows == 0)
+        info = self._info(out, steps, resets, clipped)
+        info.update(contacts=contacts["count"], contact_other=contacts["other"])
+        info["contact_time"] = contacts["time"]
+        info["mask"] = live_before.copy()
+        info["mask"][resets] = a.exists[resets]
+        obs[~info["mask"]] = 0.0
+        reward[~live_before] = 0.0
+        return obs, reward, terminated & live_before, truncated, info
+
+    def _parse_actions(
+        self, actions: Any, stepping: NDArray[np.bool_]
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Check the actions of the live robots of ``stepping`` copies; return them clamped."""
+        a = self.a
+        shape = (self.num_envs, self.max_robots, 2)
+        if not isinstance(actions, np.ndarray):
+            try:
+                actions = np.asarray(actions)
+            except (TypeError, ValueError):
+                raise ActionError(
+                    f"VectorZonoEnv.step: actions must be an array of shape {shape}, "
+                    f"got {type(actions).__name__}"
+                ) from None
+        if actions.dtype.kind not in "fiu":
+            raise ActionError(f"VectorZonoEnv.step: actions must be numeric, got {actions.dtype}")
+        if actions.shape != shape:
+            raise ActionError(
+                f"VectorZonoEnv.step: actions must have shape {shape} (copy, robot, (v, omega)), "
+                f"got {actions.shape}"
+            )
+        u = np.array(actions, dtype=np.float64)
+        check = a.live & stepping[:, None]
+        clipped = np.zeros(shape[:2], dtype=bool)
+        if first_bad_action(u, check, a.lo, a.hi) < 0:
+            return u, clipped
+        bad = ~np.isfinite(u) & check[:, :, None]
+        if bad.any():
+            c, i, k = (int(q[0]) for q in np.nonzero(bad))
+            raise ActionError(
+                f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) must be finite, got {u[c, i, k]!r}"
+            )
+        outside = ((u < a.check_lo) | (u > a.check_hi)) & check[:, :, None]
+        if outside.any():
+            if not self.clip_actions:
+                c, i, k = (int(q[0]) for q in np.nonzero(outside))
+                raise ActionError(
+                    f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) = {u[c, i, k]!r} is outside "
+                    f"[{a.lo[c, i, k]!r}, {a.hi[c, i, k]!r}] {UNIT[k]} "
+                    "(make the env with clip_actions=True to clip)"
+                )
+            clipped = outside.any(axis=2)
+        np.minimum(np.maximum(u, a.lo, out=u), a.hi, out=u)
+        return u, clipped
+
+    # ------------------------------------------------------------------ internals
+
+    def _new_buffers(self) -> dict[str, NDArray]:
+        c, n = self.num_envs, self.max_robots
+        return {
+            "poses": np.zeros((c, n, 3)),
+            "dist": np.full((c, n * n), np.inf),
+            "free_obs": np.zeros((c, n)),
+            "free_wall": np.zeros((c, n)),
+            "goal_dist": np.zeros((c, n)),
+            "u": np.zeros((c, n, 2)),
+            "near_wall": np.zeros((c, n), dtype=bool),
+            "near_obs": np.zeros((c, n), dtype=bool),
+            "reward": np.zeros((c, n)),
+            "reached": np.zeros((c, n), dtype=bool),
+            "flags": np.zeros(c, dtype=np.int64),
+            "nb_count": np.zeros((c, n), dtype=np.intp),
+            "nb_idx": np.full((c, n, n), -1, dtype=np.intp),
+        }
+
+    def _advance(
+        self,
+        copies: NDArray[np.intp],
+        out: dict,
+        t: NDArray,
+        u: NDArray,
+        *,
+        check: bool,
+        reset: bool,
+    ) -> dict[str, NDArray]:
+        """Move ``copies`` (a step, or a reset's zero-length move) and run the narrow phase."""
+        a = self.a
+        if reset:
+            goal0, free_o, free_w = a.zeros_n, a.inf_n, a.inf_n
+            dist0 = a.inf_nn
+        else:
+            goal0, free_o, free_w, dist0 = a.goal_dist, a.free_obs, a.free_wall, a.dist
+        args = (a.rows, a.n_rows, a.n, t, a.live, a.start_step, a.step_count, a.radii)
+        geo = (a.edges, a.n_obs_edges, a.goal_box, goal0, free_o, free_w, dist0, a.params)
+        outs = ("u", "poses", "dist", "free_obs", "free_wall", "goal_dist", "near_wall")
+        outs += ("near_obs", "reward", "reached", "flags")
+        poses0 = a.start_poses if reset else a.poses
+        advance_copies(
+            copies, poses0, u, *args, *geo, a.small_turns, check, *(out[k] for k in outs)
+        )
+        for c in copies[a.has_poly[copies]].tolist():
+            a.polygon_goals(c, self.layouts.envs[c], out, goal0)
+        shape = (self.num_envs, self.max_robots)
+        hit = np.zeros(shape, dtype=bool)
+        count = np.zeros(shape, dtype=np.int64)
+        other = np.full(shape, _NO_CONTACT, dtype=np.int64)
+        when = np.full(shape, np.nan)
+        result = {"hit": hit, "count": count, "other": other, "time": when}
+        if not check:
+            return result
+        flagged = copies[(out["flags"][copies] & (FLAG_NEAR | FLAG_PAIRS)) != 0]
+        if not self.terminate_on_collision:
+            a.touch_obs[copies] = False
+            a.touch_wall[copies] = False
+        stop_t = a.t_full.copy() if self.terminate_on_collision and len(flagged) else None
+        stopped: list[int] = []  # copies where a contact stopped some robot early
+        for c in flagged.tolist():
+            n = int(a.n[c])
+            sl = slice(0, n)
+            sweep = self.layouts.envs[c]._world.sweep(
+                a.poses[c, sl],
+                out["u"][c, sl],
+                float(a.params[c, 0]),
+                near_wall=out["near_wall"][c, sl],
+                near_obstacle=out["near_obs"][c, sl],
+                centre_distance=a.dist[c, : n * n].reshape(n, n),
+                check_mask=a.live[c, sl],
+                stop_on_contact=self.terminate_on_collision,
+                pairs_possible=bool(out["flags"][c] & FLAG_PAIRS),
+            )
+            if not self.terminate_on_collision:
+                a.touch_obs[c, sl] = sweep.obstacle_mask
+                a.touch_wall[c, sl] = sweep.boundary_mask
+            elif sweep.contacts:
+                stop_t[c, sl] = sweep.stop_time
+                stopped.append(c)
+            t0 = float(a.step_count[c]) * float(a.params[c, 0])
+            for ct in sweep.contacts:
+                i = ct.robot
+                if a.live[c, i]:
+                    if count[c, i] == 0:
+                        other[c, i] = ct.other
+                        when[c, i] = t0 + ct.time
+                    count[c, i] += 1
+                    hit[c, i] = True
+        if stopped:  # move those copies again, each robot until its stop time
+            again = np.array(stopped, dtype=np.intp)
+            advance_copies(
+                again, a.poses, u, *args[:3], stop_t, *args[4:], *geo, a.small_turns, False,
+                *(out[k] for k in outs),
+            )  # fmt: skip
+            for c in again[a.has_poly[again]].tolist():
+                a.polygon_goals(c, self.layouts.envs[c], out, goal0)
+        return result
+
+    def _install(self, out: dict, copies: NDArray[np.intp]) -> None:
+        """Make ``out``'s geometry the current one for ``copies`` (others: from out as well)."""
+        a = self.a
+        if not self.terminate_on_collision:
+            out["free_obs"][a.touch_obs] = -np.inf
+            out["free_wall"][a.touch_wall] = -np.inf
+        for k in ("poses", "dist", "free_obs", "free_wall", "goal_dist"):
+            cur = getattr(a, k)
+            cur[copies] = out[k][copies]
+
+    def _sense(self, copies: NDArray[np.intp], out: dict, obs: NDArray[np.float32]) -> None:
+        a = self.a
+        sense_copies(
+            copies, out["poses"], a.rows, a.n_rows, a.n, out["dist"], a.radii, a.target,
+            a.edges, self._ray_c, self._ray_s, a.sensing_radius, self.lidar_range,
+            self.k_neighbors, not self.terminate_on_collision, a.bounds4, obs,
+            out["nb_count"], out["nb_idx"],
+        )  # fmt: skip
+
+    def _info(
+        self, out: dict, steps: NDArray, resets: NDArray, clipped: NDArray[np.bool_]
+    ) -> dict[str, NDArray]:
+        a = self.a
+        auto = np.zeros(self.num_envs, dtype=bool)
+        auto[resets] = True
+        started = (a.start_step <= a.step_count[:, None]) & a.exists
+        return {
+            "mask": a.exists & auto[:, None],
+            "live": a.live.copy(),
+            "started": started,
+            "pose": a.poses.copy(),
+            "time": a.step_count * a.tau,
+            "reached": a.reached.copy(),
+            "collided": a.collided.copy(),
+            "clipped": clipped,
+            "neighbor_count": out["nb_count"],
+            "neighbor_index": out["nb_idx"],
+            "n_robots": a.n.copy(),
+            "autoreset": auto,
+        }
+
+    def close(self, **kwargs: Any) -> None:
+        """Nothing to release (no rendering); kept for the VectorEnv API."""
+        self.closed = True
+
+
+def vector_env(scenario: Any = "paper", num_envs: int = 1, **options: Any) -> VectorZonoEnv:
+    """``num_envs`` copies of ``scenario`` stepped together (see :mod:`zonoenv.vector`)."""
+    return VectorZonoEnv(scenario, num_envs, **options)
+
+
+__all__ = ["VectorZonoEnv", "vector_env"]

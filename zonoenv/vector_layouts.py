@@ -1,0 +1,117 @@
+"""Where the copies of a vector env get their layouts: fixed scenarios or generators.
+
+A copy's scenario is either *fixed* (a shipped name such as ``"paper"``, a
+path, a :class:`~zonoenv.scenario.Scenario`, or a generator with its ``seed``
+given) or a *generator* with no ``seed`` (``"random:n_robots=10"``): such a
+copy gets a new layout at every reset. Each layout is held by a
+:class:`~zonoenv.env.ZonoEnv` (never stepped) whose derived arrays (start
+poses, bounds, edges in normal form, goals, the pymunk world) the vector env
+reads, so that both share one definition of every quantity.
+
+Seeds of a generator copy: its reset seed ``s`` (see
+:meth:`zonoenv.vector.VectorZonoEnv.reset`) seeds ``np.random.default_rng(s)``;
+every reset of the copy then draws two integers in ``[0, 2**31 - 1)`` from it,
+the layout seed and the episode seed: the episode is exactly
+``parallel_env(f"{spec},seed={layout_seed}", **options).reset(seed=episode_seed)``.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from zonoenv.environment import ZonoEnv
+from zonoenv.errors import ScenarioError
+from zonoenv.scenario import _GENERATORS, Scenario, _ensure_generators, _parse_params
+
+_SEED_HIGH = 2**31 - 1
+
+
+def is_generator(spec: str | Scenario) -> bool:
+    """Whether ``spec`` names a seeded generator without a ``seed`` (a new layout per reset)."""
+    if not isinstance(spec, str):
+        return False
+    name, _, inline = spec.partition(":")
+    _ensure_generators()
+    fn = _GENERATORS.get(name)
+    if fn is None or "seed" not in inspect.signature(fn).parameters:
+        return False
+    return "seed" not in _parse_params(inline)
+
+
+def seeded(spec: str, seed: int) -> str:
+    """The generator spec with its seed inline: ``"random:n_robots=10"`` -> ``"...,seed=7"``."""
+    return f"{spec}{',' if ':' in spec else ':'}seed={seed}"
+
+
+class Layouts:
+    """The scenario of every copy and the (shared where fixed) ZonoEnv holding each layout.
+
+    Args:
+        scenario: one spec for every copy, or a sequence of ``num_envs`` specs.
+        num_envs: number of copies.
+        options: ZonoEnv options (checked by the ZonoEnv constructor).
+
+    Raises:
+        ValueError: ``num_envs`` not a positive integer, or a sequence of the wrong length.
+        ScenarioError: a bad scenario; TypeError / ValueError: bad options.
+    """
+
+    def __init__(self, scenario: Any, num_envs: int, options: dict[str, Any]) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise ValueError(f"vector_env: num_envs must be a positive integer, got {num_envs!r}")
+        if num_envs < 1:
+            raise ValueError(f"vector_env: num_envs must be a positive integer, got {num_envs!r}")
+        if isinstance(scenario, (str, Scenario)) or not isinstance(scenario, Sequence):
+            specs = [scenario] * int(num_envs)
+        else:
+            specs = list(scenario)
+            if len(specs) != num_envs:
+                raise ValueError(
+                    f"vector_env: got {len(specs)} scenarios for num_envs={num_envs}; "
+                    "give one scenario or one per copy"
+                )
+        if "render_mode" in options:
+            raise TypeError("vector_env: render_mode is not supported (render one parallel_env)")
+        self.options = dict(options)
+        self.specs = specs
+        self.generator = np.array([is_generator(s) for s in specs], dtype=bool)
+        self._fixed: dict[Any, ZonoEnv] = {}
+        # the layout of each copy: fixed ones now, generators a probe (seed 0) for the sizes
+        self.envs: list[ZonoEnv] = [self.fixed(s) for s in specs]
+        self.rngs: list[np.random.Generator | None] = [None] * len(specs)
+
+    def fixed(self, spec: Any) -> ZonoEnv:
+        """The ZonoEnv of a fixed spec (or a generator's seed-0 probe), made once."""
+        key = spec if isinstance(spec, str) else id(spec)
+        env = self._fixed.get(key)
+        if env is None:
+            env = ZonoEnv(spec, None, **self.options)
+            env._world.reset()  # the pymunk space, for start-noise redraws and sweeps
+            self._fixed[key] = env
+        return env
+
+    def seed_generator(self, c: int, seed: int | None) -> None:
+        """Seed copy ``c``'s layout stream (None: from entropy)."""
+        self.rngs[c] = np.random.default_rng(seed)
+
+    def next_layout(self, c: int) -> int:
+        """Make generator copy ``c``'s next layout; return the episode seed drawn with it."""
+        rng = self.rngs[c]
+        if rng is None:
+            rng = self.rngs[c] = np.random.default_rng()
+        layout_seed, episode_seed = (int(x) for x in rng.integers(0, _SEED_HIGH, 2))
+        spec = seeded(self.specs[c], layout_seed)
+        try:
+            env = ZonoEnv(spec, None, **self.options)
+        except ScenarioError:
+            raise
+        env._world.reset()
+        self.envs[c] = env
+        return episode_seed
+
+
+__all__ = ["Layouts", "is_generator", "seeded"]

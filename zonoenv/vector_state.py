@@ -1,0 +1,149 @@
+"""The padded per-copy arrays of the vector env (:mod:`zonoenv.vector`) and their upkeep.
+
+Layout data (radii, goals, edges, input bounds) is copied in from the
+:class:`~zonoenv.env.ZonoEnv` that holds a copy's layout; episode state
+(poses, geometry, live robots, flags) is kept here. Shapes: ``C`` copies,
+``N`` robots (padding after each copy's ``n``), ``E`` edges (see
+:mod:`zonoenv.vector_kernels` for the edge padding).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from zonoenv.collision import TOL
+from zonoenv.environment import ZonoEnv
+
+_NEVER = np.iinfo(np.int64).max // 4  # start step of padding robots
+
+
+def _inert_edges(c: int, e: int) -> NDArray[np.float64]:
+    out = np.zeros((c, 5, e))
+    out[:, 2, :] = np.inf  # line offset inf: never a minimum, never in lidar range
+    return out
+
+
+class CopyArrays:
+    """Every array of ``C`` copies of up to ``N`` robots (see the module docstring)."""
+
+    def __init__(self, c: int, n: int, obs_dim: int) -> None:
+        self.c, self.n_max = c, n
+        f = lambda *s: np.zeros((c, *s))  # noqa: E731
+        b = lambda *s: np.zeros((c, *s), dtype=bool)  # noqa: E731
+        self.n = np.zeros(c, dtype=np.int64)
+        self.exists = b(n)
+        self.radii, self.goal_box, self.target = f(n), f(n, 4), f(n, 2)
+        self.edges = _inert_edges(c, 4)
+        self.n_obs_edges = np.zeros(c, dtype=np.int64)
+        self.small_turns = np.zeros(c, dtype=bool)
+        self.bounds4, self.params = f(4), f(5)
+        self.sensing_radius, self.tau = np.zeros(c), np.zeros(c)
+        self.max_steps = np.zeros(c, dtype=np.int64)
+        self.t_full, self.t_zero = f(n), f(n)
+        self.lo, self.hi, self.check_lo, self.check_hi = f(n, 2), f(n, 2), f(n, 2), f(n, 2)
+        self.has_poly = np.zeros(c, dtype=bool)
+        # episode state
+        self.start_poses, self.poses = f(n, 3), f(n, 3)
+        self.dist = np.full((c, n * n), np.inf)
+        self.free_obs, self.free_wall, self.goal_dist = f(n), f(n), f(n)
+        self.start_step = np.full((c, n), _NEVER, dtype=np.int64)
+        self.step_count = np.zeros(c, dtype=np.int64)
+        self.live, self.finished, self.reached, self.collided = b(n), b(n), b(n), b(n)
+        self.touch_obs, self.touch_wall = b(n), b(n)
+        self.rows = np.zeros((c, n), dtype=np.intp)
+        self.n_rows = np.zeros(c, dtype=np.int64)
+        # constant inputs of a reset's zero-length move
+        self.zeros_n, self.inf_n = f(n), np.full((c, n), np.inf)
+        self.inf_nn = np.full((c, n * n), np.inf)
+
+    def install(self, c: int, env: ZonoEnv) -> None:
+        """Copy the layout of ``env`` into copy ``c`` (growing the edge arrays if needed)."""
+        n = env._n
+        self.n[c] = n
+        self.exists[c] = np.arange(self.n_max) < n
+        for name in ("radii", "goal_box", "target", "t_full", "lo", "hi", "check_lo", "check_hi"):
+            getattr(self, name)[c] = 0.0
+        self.radii[c, :n] = env._radii
+        self.goal_box[c, :n] = env._goal_box
+        self.target[c, :n] = env._target_xy
+        self.t_full[c, :n] = env.tau
+        self.lo[c, :n], self.hi[c, :n] = env._u_low, env._u_high
+        self.check_lo[c, :n], self.check_hi[c, :n] = env._u_check_low, env._u_check_high
+        e5, k = env._edges, env._n_obs_edges
+        if k + 4 > self.edges.shape[2]:
+            grown = _inert_edges(self.c, k + 4)
+            old = self.edges.shape[2]
+            grown[:, :, : old - 4] = self.edges[:, :, : old - 4]
+            grown[:, :, -4:] = self.edges[:, :, -4:]
+            self.edges = grown
+        self.edges[c] = _inert_edges(1, self.edges.shape[2])[0]
+        self.edges[c, :, :k] = e5[:, :k]
+        self.edges[c, :, -4:] = e5[:, k:]
+        self.n_obs_edges[c] = k
+        self.small_turns[c] = env._small_turns
+        self.bounds4[c] = env._bounds4
+        self.sensing_radius[c] = env.scenario.sensing_radius
+        self.tau[c] = env.tau
+        self.max_steps[c] = env._max_steps
+        self.has_poly[c] = env._goals.poly_idx.size > 0
+
+    def start_episode(
+        self,
+        c: int,
+        env: ZonoEnv,
+        rng: np.random.Generator,
+        noise: NDArray,
+        jitter: float,
+        eps: float,
+    ) -> None:
+        """Draw copy ``c``'s start poses and times from ``rng`` (as ``ZonoEnv.reset``)."""
+        n = env._n
+        poses = env._nominal_starts.copy()
+        if noise.any():
+            env.np_random = rng
+            poses = env._noisy_starts()
+        start_times = env._nominal_start_times.copy()
+        if jitter > 0.0:
+            start_times = np.maximum(start_times + rng.uniform(-jitter, jitter, n), 0.0)
+        step = np.maximum(np.ceil((start_times - eps) / env.tau), 0.0).astype(np.int64)
+        self.start_poses[c] = 0.0
+        self.start_poses[c, :n] = poses
+        self.start_step[c] = _NEVER
+        self.start_step[c, :n] = step
+        self.step_count[c] = 0
+        for name in ("finished", "reached", "collided", "touch_obs", "touch_wall"):
+            getattr(self, name)[c] = False
+        self.live[c] = self.exists[c]
+        self.rows[c, :n] = np.arange(n)
+        self.n_rows[c] = n
+        self.params[c] = [env.tau, TOL, env.progress_reward, env.time_penalty, env.goal_reward]
+
+    def set_live(self, copies: NDArray[np.intp], live: NDArray[np.bool_]) -> None:
+        """Set the live robots of ``copies`` from ``live`` ``(C, N)`` (rows in index order)."""
+        lv = live[copies]
+        self.live[copies] = lv
+        self.rows[copies] = np.argsort(~lv, axis=1, kind="stable")
+        self.n_rows[copies] = lv.sum(axis=1)
+
+    def polygon_goals(self, c: int, env: ZonoEnv, out: dict, goal0: NDArray) -> None:
+        """Exact distances and rewards of copy ``c``'s polygon goals (as ``ZonoEnv``)."""
+        goals = env._goals
+        idx = goals.poly_idx
+        n = int(self.n[c])
+        poses, d_goal = out["poses"][c, :n], out["goal_dist"][c, :n]
+        d_goal[idx] = goals.distance(poses[idx, :2].view(np.complex128)[:, 0], idx)
+        rows = self.rows[c, : self.n_rows[c]]
+        pos = np.flatnonzero(np.isin(rows, idx))
+        if not len(pos):
+            return
+        i = rows[pos]
+        p = self.params[c]
+        active = self.start_step[c, i] <= self.step_count[c]
+        hit = (d_goal[i] == 0.0) & active
+        gain = p[2] * (goal0[c, i] - d_goal[i]) - p[3]
+        out["reward"][c, i] = np.where(active, gain + p[4] * hit, 0.0)
+        out["reached"][c, i] = hit
+
+
+__all__ = ["CopyArrays"]
