@@ -21,7 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from controllers.coordination.geometry import quantise
+
 _SNAP = 1e-9  # relative slack when deciding whether a bound is itself a grid point
+MAX_POINTS_PER_DIM = 1e12  # a size check, far above any memory (sizes stay exact integers)
 
 
 def _points(lower: float, upper: float, eta: float) -> tuple[float, int]:
@@ -68,6 +71,11 @@ class UniformGrid:
             raise ValueError(f"{name}: eta must be positive, got {eta}")
         if not np.all(lower < upper):
             raise ValueError(f"{name}: need lower < upper, got lower {lower}, upper {upper}")
+        if not np.all((upper - lower) / eta < MAX_POINTS_PER_DIM):
+            raise ValueError(
+                f"{name}: eta {eta} gives more than {MAX_POINTS_PER_DIM:.0e} points in a "
+                f"dimension of [{lower}, {upper}]"
+            )
         first = np.empty(d)
         step = eta.copy()
         shape = []
@@ -99,7 +107,7 @@ class UniformGrid:
     @property
     def size(self) -> int:
         """Number of grid points (cells)."""
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)  # exact (np.prod would wrap around at 2**63)
 
     @property
     def last(self) -> NDArray[np.float64]:
@@ -122,7 +130,7 @@ class UniformGrid:
         point is outside the grid (see :meth:`contains_index`).
         """
         x = np.asarray(x, dtype=np.float64)
-        idx = np.floor((x - self.first) / self.step + 0.5).astype(np.int64)
+        idx = quantise(x, self.first, self.step)
         for d in range(self.ndim):
             if self.periodic[d]:
                 idx[..., d] %= self.shape[d]

@@ -1,7 +1,16 @@
-"""The paper's online half: prediction, detection (Alg. 3), local search (11), REG/DET (Alg. 4)."""
+"""The paper's online half: prediction, detection (Alg. 3), local search (11), REG/DET (Alg. 4).
+
+Names are imported on first use, so that light modules (``geometry``, used by
+``controllers.abstraction.grid``) import without the whole online controller.
+"""
 
 from __future__ import annotations
 
-from controllers.coordination.policy import AbstractionController
+from controllers._lazy import lazy_exports
 
-__all__ = ["AbstractionController"]
+_EXPORTS = {"AbstractionController": "controllers.coordination.policy"}
+
+__all__ = sorted(_EXPORTS)
+
+
+__getattr__, __dir__ = lazy_exports("controllers.coordination", _EXPORTS, globals())

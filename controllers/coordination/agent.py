@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.cells import point_boxes
+from controllers.coordination.geometry import boxes_meet_one, quantise, span_box_one
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.prediction import Prediction, predict, shift
 from controllers.coordination.search import Capsules, Constraints, LocalSearch
@@ -294,7 +295,7 @@ class CoordinationAgent:
 
     def _cell(self, pose: NDArray[np.float64]) -> NDArray[np.int64]:
         g = self.plan.grid
-        return np.floor((pose[:2] - g.first[:2]) / g.step[:2] + 0.5).astype(np.int64)
+        return quantise(pose[:2], g.first[:2], g.step[:2])
 
     def _ok(self, pred: Prediction, cons: Constraints) -> bool:
         """Whether this one predicted path meets every constraint (scalar arithmetic)."""
@@ -302,10 +303,9 @@ class CoordinationAgent:
         c = pred.cells.tolist()
         for h in range(self.horizon):
             (i0, j0), (i1, j1) = c[h], c[h + 1]
-            x_lo, x_hi = min(i0, i1) - hx, max(i0, i1) + hx
-            y_lo, y_hi = min(j0, j1) - hy, max(j0, j1) + hy
-            for bx0, bx1, by0, by1 in cons.boxes[h].tolist():
-                if x_lo <= bx1 and bx0 <= x_hi and y_lo <= by1 and by0 <= y_hi:
+            mine = span_box_one(i0, j0, i1, j1, hx, hy)
+            for box in cons.boxes[h].tolist():
+                if boxes_meet_one(mine, box):
                     return False
         if cons.capsules is not None:
             for h in range(self.horizon):
@@ -336,7 +336,7 @@ class CoordinationAgent:
                     continue  # no joint vertex
                 theirs = msg.swept.tolist()
             for a, b in zip(mine, theirs, strict=True):  # condition (9), step by step
-                if a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3]:
+                if boxes_meet_one(a, b):
                     out.append(nb.name)
                     break
         return out
@@ -485,7 +485,7 @@ class CoordinationAgent:
 
 def _meet(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
     """Whether two closed boxes ``(4,)`` meet (scalar arithmetic)."""
-    return bool(a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3])
+    return bool(boxes_meet_one(a, b))
 
 
 def _close(a: NDArray[np.float64], b: NDArray[np.float64], tol: float = 1e-9) -> bool:

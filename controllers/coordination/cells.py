@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.coordination.geometry import boxes_meet, span_boxes
+
 
 def swept_boxes(q: NDArray[np.int64], half: tuple[float, float]) -> NDArray[np.float64]:
     """Swept eps-boxes of consecutive abstract positions.
@@ -33,13 +35,7 @@ def swept_boxes(q: NDArray[np.int64], half: tuple[float, float]) -> NDArray[np.f
     Returns:
         ``(..., H, 4)`` boxes ``(i_lo, i_hi, j_lo, j_hi)`` of steps ``h -> h + 1``.
     """
-    a, b = q[..., :-1, :], q[..., 1:, :]
-    lo = np.minimum(a, b).astype(np.float64)
-    hi = np.maximum(a, b).astype(np.float64)
-    return np.stack(
-        [lo[..., 0] - half[0], hi[..., 0] + half[0], lo[..., 1] - half[1], hi[..., 1] + half[1]],
-        axis=-1,
-    )
+    return span_boxes(q[..., :-1, :], q[..., 1:, :], half)
 
 
 def point_boxes(q: NDArray[np.int64], half: tuple[float, float]) -> NDArray[np.float64]:
@@ -51,16 +47,6 @@ def point_boxes(q: NDArray[np.int64], half: tuple[float, float]) -> NDArray[np.f
     )
 
 
-def boxes_meet(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Whether closed boxes ``(..., 4)`` intersect (touching counts), broadcasting."""
-    return (
-        (a[..., 0] <= b[..., 1])
-        & (b[..., 0] <= a[..., 1])
-        & (a[..., 2] <= b[..., 3])
-        & (b[..., 2] <= a[..., 3])
-    )
-
-
 def conflict_steps(mine: NDArray[np.float64], theirs: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Condition (9) per step: ``(H,)`` True where the swept boxes of step ``h`` meet.
 
@@ -69,3 +55,6 @@ def conflict_steps(mine: NDArray[np.float64], theirs: NDArray[np.float64]) -> ND
         theirs: ``(H, 4)`` the neighbour's swept boxes (same steps).
     """
     return boxes_meet(mine, theirs)
+
+
+__all__ = ["boxes_meet", "conflict_steps", "point_boxes", "swept_boxes"]

@@ -34,6 +34,7 @@ from controllers.abstraction.store import ControllerCache
 from controllers.coordination.agent import CoordinationAgent, Neighbour, cells_half, route_overlaps
 from controllers.coordination.deadlock import DeadlockResolver
 from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
 from controllers.coordination.search import LocalSearch
 from controllers.errors import ControllerError
 from zonoenv.scenario import AbstractionParams
@@ -48,7 +49,14 @@ class AbstractionController:
         progress: show offline synthesis progress.
         beam: cells kept per depth of the local search.
         deadlock_steps: steps of mutual standstill that count as a deadlock.
-        strict: raise if eps is too small for the guarantees (else only warn in the log).
+        strict: raise if eps is too small for the guarantees, or the sensing radius too
+            small (see :mod:`~controllers.coordination.preconditions`); else only warn
+            in the log.
+        speed_cap: on a map whose sensing radius is too small, cap every robot's forward
+            speed so that it suffices (logged as a ``speed_cap`` event) instead of
+            raising.
+        fallback_budget: wall time [s] per decision of the complete fallback search of
+            problem (11) when the beam finds nothing (0: no fallback).
         offline: an :class:`OfflineController` whose offline stage to share (e.g. one
             that just drove the same scenario); default: a new one.
 
@@ -66,7 +74,20 @@ class AbstractionController:
         deadlock_steps: int = 10,
         strict: bool = True,
         offline: OfflineController | None = None,
+        speed_cap: bool = False,
+        fallback_budget: float = 0.05,
     ):
+        if not isinstance(speed_cap, bool):
+            raise ControllerError(
+                f"AbstractionController: speed_cap must be True or False, got {speed_cap!r}"
+            )
+        if not (isinstance(fallback_budget, (int, float)) and 0 <= fallback_budget < math.inf):
+            raise ControllerError(
+                "AbstractionController: fallback_budget must be a finite number of seconds "
+                f">= 0, got {fallback_budget!r}"
+            )
+        self.speed_cap = speed_cap
+        self.fallback_budget = float(fallback_budget)
         self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
         self.beam = beam
         self.deadlock_steps = deadlock_steps
@@ -94,10 +115,22 @@ class AbstractionController:
                 "AbstractionController: the precision eps is too small for the guarantees: "
                 + "; ".join(problems)
             )
+        v_cap, sensing = self._sensing_precondition(scenario)
         planner = self._offline.planner_for(scenario)
         self.log = EventLog()
         if problems:
             self.log.event(0.0, "-", "warning", detail="; ".join(problems))
+        if sensing is not None:
+            self.log.event(0.0, "-", "warning", detail=sensing)
+        if v_cap < math.inf:
+            self.log.event(
+                0.0,
+                "-",
+                "speed_cap",
+                detail=f"forward speed capped at {v_cap:.6g} m/s so that sensing_radius "
+                f"{scenario.sensing_radius:g} m suffices (see coordination.preconditions)",
+                v_cap=v_cap,
+            )
         grid = planner.grid
         half = cells_half(params.eps, grid.step)
         overlap = route_overlaps(planner.covering.polygons)
@@ -122,17 +155,31 @@ class AbstractionController:
             if plan is None:  # not realisable: the robot stands still (see unplanned)
                 self.log.event(0.0, name, "unrealisable", detail=self._offline.unplanned.get(i))
                 continue
+            inputs = planner.posts_for(i).u
+            if v_cap < math.inf:
+                inputs = inputs[np.abs(inputs[:, 0]) <= v_cap]
+                if not np.any(inputs[:, 0] != 0):
+                    raise ControllerError(
+                        f"AbstractionController: speed_cap: no input of robot {i} moves at "
+                        f"|v| <= {v_cap:.6g} m/s (the cap that sensing_radius "
+                        f"{scenario.sensing_radius:g} m needs); refine the input grid"
+                    )
+            stats = {"REG": [], "DET": [], "FALLBACK": []}
+            self.log.decision_seconds[name] = stats
             search = LocalSearch(
                 plan=plan,
                 grid=grid,
                 safe=safe,
-                inputs=planner.posts_for(i).u,
+                inputs=inputs,
                 tau=scenario.tau,
                 horizon=params.horizon,
                 half=half,
                 beam=self.beam,
+                fallback_budget=self.fallback_budget,
+                fallback_seconds=stats["FALLBACK"],  # log.timing("FALLBACK")
             )
-            self.agents[name] = CoordinationAgent(
+            capped = v_cap < math.inf
+            self.agents[name] = (CappedAgent if capped else CoordinationAgent)(
                 name=name,
                 index=i,
                 plan=plan,
@@ -143,14 +190,38 @@ class AbstractionController:
                 radius=r.radius,
                 start_step=math.ceil(float(start_times[i]) / scenario.tau - 1e-9),
                 route_overlap=overlap,
-                v_max=max(abs(r.v_range[0]), abs(r.v_range[1])),
+                v_max=min(max(abs(r.v_range[0]), abs(r.v_range[1])), v_cap),
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
+                **({"v_cap": v_cap} if capped else {}),
             )
         self._env = env
         self._resolver = DeadlockResolver(
             planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau
         )
         self._step = 0
+
+    def _sensing_precondition(self, scenario) -> tuple[float, str | None]:
+        """Condition (P) of :mod:`~controllers.coordination.preconditions` on this map:
+        ``(v_cap, warning)``; ``v_cap`` is ``inf`` unless the speed cap is needed and on.
+
+        Raises:
+            ControllerError: (P) fails and neither ``speed_cap`` nor ``strict=False``
+                allows the map, or no positive speed cap helps.
+        """
+        problem = sensing_problem(scenario.robots, scenario.tau, scenario.sensing_radius)
+        if problem is None:
+            return math.inf, None
+        if self.speed_cap:
+            cap = speed_cap(scenario.robots, scenario.tau, scenario.sensing_radius)
+            if cap is None:
+                raise ControllerError(
+                    f"AbstractionController: {problem}; no speed cap helps either: two "
+                    "robots' radii alone reach the sensing radius"
+                )
+            return cap, None
+        if self.strict:
+            raise ControllerError(f"AbstractionController: {problem}")
+        return math.inf, problem
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         """One control period of the whole fleet (see the module docstring)."""

@@ -10,7 +10,6 @@ the common grid that contain the predicted states.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +17,7 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
+from controllers.coordination.geometry import quantise, quantise_one
 from zonoenv.dynamics import flow_one, wrap_one
 
 
@@ -48,8 +48,7 @@ class Prediction:
 
 def cells_of(grid: UniformGrid, states: NDArray[np.float64]) -> NDArray[np.int64]:
     """Abstract positions ``(..., 2)`` of poses ``(..., 3)`` on the common grid."""
-    xy = np.floor((states[..., :2] - grid.first[:2]) / grid.step[:2] + 0.5)
-    return xy.astype(np.int64)
+    return quantise(states[..., :2], grid.first[:2], grid.step[:2])
 
 
 def predict(
@@ -137,8 +136,8 @@ def shift(pred: Prediction, plan: RobotPlan, tau: float) -> Prediction:
     cells = np.empty_like(pred.cells)
     cells[:-1] = pred.cells[1:]
     g = plan.grid
-    cells[-1, 0] = math.floor((x - g.first[0]) / g.step[0] + 0.5)  # cells_of, in scalars
-    cells[-1, 1] = math.floor((y - g.first[1]) / g.step[1] + 0.5)
+    cells[-1, 0] = quantise_one(x, g.first[0], g.step[0])  # cells_of, in scalars
+    cells[-1, 1] = quantise_one(y, g.first[1], g.step[1])
     stages = np.empty_like(pred.stages)
     stages[:-1] = pred.stages[1:]
     stages[-1] = s

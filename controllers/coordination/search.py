@@ -20,13 +20,28 @@ on the steps to the goal). Brute force is ``O(N sum |U|^N)`` sequences (about
   with per-input constants ``A_u, B_u`` (from :mod:`zonoenv.dynamics`' closed
   form), so only one sine and cosine per parent state.
 
-Candidates are exact (concrete) states, so the plan found is exactly what the
-robot will do; it is re-checked with :func:`zonoenv.dynamics.flow`, the
-environment's own integrator, before it is returned.
+**Complete fallback.** When the beam finds no plan although it cut a depth,
+the same search runs again with no beam: every cell of every depth is kept
+(one state per ``(i, j, k)`` cell, the only cut), parents are expanded best
+first and in chunks, and the search stops at ``fallback_budget`` seconds (then
+the best plan found so far is taken, or none: the robot stops, as the paper
+prescribes). So the abstraction's whole reachable set within the horizon is
+searched whenever the budget allows, and a solvable case is not given up
+because of the beam. Each fallback's wall time is appended to
+:attr:`LocalSearch.fallback_seconds`.
+
+Candidates are exact (concrete) states, so the plan found is what the robot
+will do; before a plan is returned it is re-checked (:meth:`LocalSearch.verify`)
+by integrating its inputs with :func:`zonoenv.dynamics.flow`, the environment's
+own formula, and testing every step against the safe mask, every constraint and
+the winning domain at the end. A plan that fails is rejected (counted in
+:attr:`LocalSearch.rejected`) and the next candidate is tried; it is never
+returned.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +49,13 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
+from controllers.coordination.geometry import (
+    boxes_meet,
+    capsules_meet,
+    quantise,
+    segment_distance,
+    span_boxes,
+)
 from zonoenv.dynamics import flow, wrap_angle
 
 BIG = 2**30
@@ -83,54 +105,22 @@ class Constraints:
         out = np.zeros(cc.shape[:-1], dtype=bool)
         b = self.boxes[h] if h < len(self.boxes) else None
         if b is not None and len(b):
-            x_lo = np.minimum(pc[..., 0], cc[..., 0]) - half[0]
-            x_hi = np.maximum(pc[..., 0], cc[..., 0]) + half[0]
-            y_lo = np.minimum(pc[..., 1], cc[..., 1]) - half[1]
-            y_hi = np.maximum(pc[..., 1], cc[..., 1]) + half[1]
-            for bx0, bx1, by0, by1 in b:
-                out |= (x_lo <= bx1) & (bx0 <= x_hi) & (y_lo <= by1) & (by0 <= y_hi)
+            mine = span_boxes(pc, cc, half)
+            for box in b:
+                out |= boxes_meet(mine, box)
         cap = self.capsules
         if cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1]:
             p0 = np.broadcast_to(parent[..., :2], child[..., :2].shape)
-            d = segment_distance(
-                p0[..., None, :], child[..., None, :2], cap.segments[h, :, 0], cap.segments[h, :, 1]
+            hit = capsules_meet(
+                p0[..., None, :],
+                child[..., None, :2],
+                self.own_radius,
+                cap.segments[h, :, 0],
+                cap.segments[h, :, 1],
+                cap.radius,
             )
-            out |= (d < self.own_radius + cap.radius).any(axis=-1)
+            out |= hit.any(axis=-1)
         return out
-
-
-def segment_distance(
-    a0: NDArray[np.float64],
-    a1: NDArray[np.float64],
-    b0: NDArray[np.float64],
-    b1: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Distance between segments ``[a0, a1]`` and ``[b0, b1]``; points ``(..., 2)``, broadcast."""
-    d1 = a1 - a0
-    d2 = b1 - b0
-    r = a0 - b0
-    a = np.einsum("...i,...i->...", d1, d1)
-    e = np.einsum("...i,...i->...", d2, d2)
-    f = np.einsum("...i,...i->...", d2, r)
-    c = np.einsum("...i,...i->...", d1, r)
-    b = np.einsum("...i,...i->...", d1, d2)
-    denom = a * e - b * b
-    tiny = 1e-18
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(
-            denom > tiny, np.clip((b * f - c * e) / np.where(denom > tiny, denom, 1), 0, 1), 0.0
-        )
-        t = np.where(e > tiny, (b * s + f) / np.where(e > tiny, e, 1), 0.0)
-        s = np.where(
-            t < 0, np.where(a > tiny, np.clip(-c / np.where(a > tiny, a, 1), 0, 1), 0.0), s
-        )
-        s = np.where(
-            t > 1, np.where(a > tiny, np.clip((b - c) / np.where(a > tiny, a, 1), 0, 1), 0.0), s
-        )
-    t = np.clip(t, 0, 1)
-    pa = a0 + d1 * s[..., None]
-    pb = b0 + d2 * t[..., None]
-    return np.linalg.norm(pa - pb, axis=-1)
 
 
 _SCRATCH: dict[int, NDArray[np.int32]] = {}
@@ -153,6 +143,7 @@ class LocalPlan:
     states: NDArray[np.float64]  # (N + 1, 3)
     cost: int
     expanded: int  # number of children evaluated
+    fallback: bool = False  # found by the complete fallback search
 
 
 @dataclass(eq=False)
@@ -170,6 +161,14 @@ class LocalSearch:
         half: eps in grid units (x, y).
         beam: cells kept per depth.
         lookahead: how many later route stages may hold the final state.
+        fallback_budget: wall time [s] of the complete fallback search per decision
+            (0: no fallback).
+
+    Attributes:
+        fallback_seconds: wall time [s] of every fallback search run (a list the
+            owner may replace, e.g. by the event log's bucket).
+        fallback_found: how many fallback searches found a plan.
+        rejected: how many candidate plans failed :meth:`verify` (never returned).
     """
 
     plan: RobotPlan
@@ -181,6 +180,10 @@ class LocalSearch:
     half: tuple[float, float]
     beam: int = 96
     lookahead: int = 2
+    fallback_budget: float = 0.05
+    fallback_seconds: list[float] = field(default_factory=list)
+    fallback_found: int = 0
+    rejected: int = 0
     _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
     _seen: NDArray[np.int32] = field(init=False, repr=False)
     _a: NDArray[np.float64] = field(init=False, repr=False)
@@ -210,8 +213,7 @@ class LocalSearch:
 
     def _theta_cells(self, theta: NDArray[np.float64]) -> NDArray[np.int64]:
         g = self.grid
-        k = np.floor((theta - g.first[2]) / g.step[2] + 0.5).astype(np.int64)
-        return k % g.shape[2]
+        return quantise(theta, g.first[2], g.step[2]) % g.shape[2]
 
     def _cost(
         self, ci: NDArray[np.int64], cj: NDArray[np.int64], ck: NDArray[np.int64], stage: int
@@ -233,7 +235,7 @@ class LocalSearch:
 
     def _cells(self, states: NDArray[np.float64]) -> NDArray[np.int64]:
         g = self.grid
-        return np.floor((states[..., :2] - g.first[:2]) / g.step[:2] + 0.5).astype(np.int64)
+        return quantise(states[..., :2], g.first[:2], g.step[:2])
 
     def _children(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         s, c = np.sin(states[:, 2:3]), np.cos(states[:, 2:3])
@@ -243,10 +245,20 @@ class LocalSearch:
         out[..., 2] = states[:, 2:3] + self._dth
         return out
 
+    def _safe_cells(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Whether cells ``(..., 2)`` are safe (outside the grid: not)."""
+        nx, ny, _ = self.grid.shape
+        return self._safe_pad[
+            np.clip(cells[..., 0] + 1, 0, nx + 1), np.clip(cells[..., 1] + 1, 0, ny + 1)
+        ]
+
     def solve(
         self, x0: NDArray[np.float64], stage: int, cons: Constraints, prefer_motion: bool = False
     ) -> LocalPlan | None:
         """The best local plan from pose ``x0`` at plan stage ``stage``, or None if none exists.
+
+        The beam search first; if it finds nothing after cutting a depth, the
+        complete fallback (see the module docstring) within ``fallback_budget``.
 
         Args:
             x0: ``(3,)`` current pose.
@@ -255,54 +267,94 @@ class LocalSearch:
             prefer_motion: rank plans that move the robot before those that only
                 wait or turn in place (used when the robot has the right of way).
         """
+        found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, None)
+        if found is not None or not cut or self.fallback_budget <= 0:
+            return found
+        t0 = time.perf_counter()
+        found, _ = self._search(x0, stage, cons, prefer_motion, None, t0 + self.fallback_budget)
+        self.fallback_seconds.append(time.perf_counter() - t0)
+        if found is not None:
+            self.fallback_found += 1
+            found = LocalPlan(found.inputs, found.states, found.cost, found.expanded, True)
+        return found
+
+    def _search(
+        self,
+        x0: NDArray[np.float64],
+        stage: int,
+        cons: Constraints,
+        prefer_motion: bool,
+        beam: int | None,
+        deadline: float | None,
+    ) -> tuple[LocalPlan | None, bool]:
+        """One forward search by depth; ``beam`` None keeps every cell (the complete
+        search), parents then expanded best first in chunks until ``deadline``
+        (``time.perf_counter`` seconds). Returns the plan (or None) and whether
+        some depth was cut by the beam."""
         g = self.grid
-        nx, ny, nt = g.shape
+        _, ny, nt = g.shape
         states = np.asarray(x0, dtype=np.float64)[None, :]
         cells = self._cells(states)
         history: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []  # (parent idx, input idx)
         moved = np.zeros(1, dtype=bool)  # per state: has the plan moved the robot yet
-        layers = [states]
         expanded = 0
+        cut = False
+        # complete search: chunks of parents bound memory and let the deadline stop it
+        chunk = max(1, 200_000 // len(self.inputs))
         for h in range(self.horizon):
-            kids = self._children(states)  # (n, U, 3)
-            expanded += kids.shape[0] * kids.shape[1]
-            kc = self._cells(kids)  # (n, U, 2)
-            ok = self._safe_pad[
-                np.clip(kc[..., 0] + 1, 0, nx + 1), np.clip(kc[..., 1] + 1, 0, ny + 1)
-            ]
-            ok &= ~cons.violated(h, states[:, None, :], kids, cells[:, None, :], kc, self.half)
-            if not ok.any():
-                return None
-            par, inp = np.nonzero(ok)
-            kids_ok = kids[par, inp]
-            kc_ok = kc[par, inp]
+            last = h == self.horizon - 1
+            parts = []
+            step = chunk if beam is None else len(states)
+            for lo in range(0, len(states), step):
+                if deadline is not None and lo and time.perf_counter() > deadline:
+                    if not last:
+                        return None, cut  # out of time before the last depth: no plan
+                    break  # the last depth: take the best of what was expanded
+                sl = slice(lo, lo + step)
+                kids = self._children(states[sl])  # (n, U, 3)
+                expanded += kids.shape[0] * kids.shape[1]
+                kc = self._cells(kids)  # (n, U, 2)
+                ok = self._safe_cells(kc)
+                ok &= ~cons.violated(
+                    h, states[sl, None, :], kids, cells[sl, None, :], kc, self.half
+                )
+                par, inp = np.nonzero(ok)
+                parts.append((par + lo, inp, kids[par, inp], kc[par, inp]))
+            par = np.concatenate([p[0] for p in parts])
+            if not len(par):
+                return None, cut
+            inp = np.concatenate([p[1] for p in parts])
+            kids_ok = np.concatenate([p[2] for p in parts])
+            kc_ok = np.concatenate([p[3] for p in parts])
             kid_moved = moved[par] | (self.inputs[inp, 0] > 0)
             kt = self._theta_cells(kids_ok[:, 2])
             cost = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
             rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
-            if h == self.horizon - 1:
+            if last:
                 win = cost < BIG
-                if not win.any():
-                    return None
                 order = np.flatnonzero(win)
                 order = order[np.argsort(rank[order], kind="stable")]
-                for pick in order[:8]:
-                    found = self._rebuild(history, par[pick], inp[pick], layers, x0)
-                    if found is not None:
-                        return LocalPlan(found[0], found[1], int(cost[pick]), expanded)
-                return None
+                for pick in order if beam is None else order[:8]:
+                    seq = self._sequence(history, int(par[pick]), int(inp[pick]))
+                    checked = self.verify(x0, seq, stage, cons)
+                    if checked is not None:
+                        return LocalPlan(seq, checked[0], checked[1], expanded), cut
+                    self.rejected += 1
+                return None, cut
             # one state per cell (i, j, k): the domination cut
             key = (kc_ok[:, 0] * ny + kc_ok[:, 1]) * nt + kt
             first = self._first_per_key(key)
-            if len(first) > self.beam:
-                keep = np.argpartition(rank[first], self.beam - 1)[: self.beam]
+            if beam is None:
+                first = first[np.argsort(rank[first], kind="stable")]  # best parents first
+            elif len(first) > beam:
+                cut = True
+                keep = np.argpartition(rank[first], beam - 1)[:beam]
                 first = np.sort(first[keep])
             history.append((par[first], inp[first]))
             moved = kid_moved[first]
             states = kids_ok[first]
             cells = kc_ok[first]
-            layers.append(states)
-        return None  # pragma: no cover - horizon >= 1 returns above
+        return None, cut  # pragma: no cover - horizon >= 1 returns above
 
     def _first_per_key(self, key: NDArray[np.int64]) -> NDArray[np.int64]:
         """Indices of the first occurrence of each key, ascending (O(n), no sort)."""
@@ -313,18 +365,52 @@ class LocalSearch:
         seen[key] = -1
         return first
 
-    def _rebuild(self, history, parent: int, inp: int, layers, x0) -> tuple | None:
+    def _sequence(self, history, parent: int, inp: int) -> NDArray[np.float64]:
+        """``(N, 2)`` inputs of the path ending with input ``inp`` from ``parent``."""
         seq = [inp]
         p = parent
         for par_idx, inp_idx in reversed(history):
             seq.append(int(inp_idx[p]))
             p = int(par_idx[p])
         seq.reverse()
-        u = self.inputs[np.asarray(seq)]
-        states = [np.asarray(x0, dtype=np.float64)]
-        for k in range(len(u)):
-            nxt = flow(states[-1], u[k], self.tau)
+        return self.inputs[np.asarray(seq)]
+
+    def verify(
+        self, x0: NDArray[np.float64], inputs: NDArray[np.float64], stage: int, cons: Constraints
+    ) -> tuple[NDArray[np.float64], int] | None:
+        """Re-check a plan with the exact flow: the states and cost to go, or None if it fails.
+
+        Integrates ``inputs`` ``(N, 2)`` from ``x0`` ``(3,)`` with
+        :func:`zonoenv.dynamics.flow`; every reached cell must be safe, no step may
+        break a constraint of ``cons``, and the last state must lie in a winning
+        domain (stages ``stage .. stage + lookahead``).
+
+        Returns:
+            ``(states (N + 1, 3), cost)`` with wrapped headings, or None.
+        """
+        states = np.empty((len(inputs) + 1, 3))
+        states[0] = x0
+        for k in range(len(inputs)):
+            nxt = flow(states[k], inputs[k], self.tau)
             nxt[2] = wrap_angle(nxt[2])
-            states.append(nxt)
-        states = np.asarray(states)
-        return u, states
+            states[k + 1] = nxt
+        cells = self._cells(states)
+        if not self._safe_cells(cells[1:]).all():
+            return None
+        for h in range(len(inputs)):
+            if cons.violated(
+                h,
+                states[h][None],
+                states[h + 1][None],
+                cells[h][None],
+                cells[h + 1][None],
+                self.half,
+            )[0]:
+                return None
+        cost = int(self.cost_to_go(states[-1][None], stage)[0])
+        if cost >= BIG:
+            return None
+        return states, cost
+
+
+__all__ = ["BIG", "Capsules", "Constraints", "LocalPlan", "LocalSearch", "segment_distance"]
