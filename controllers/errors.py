@@ -46,6 +46,49 @@ class StaleControllerError(ControllerFileError):
     produced by other inputs or code than the caller expects."""
 
 
+class MemoryLimitError(ControllerError, ValueError):
+    """The work asked for would need more memory than the limit allows.
+
+    Raised before the allocation, from an estimate of the sizes involved (see
+    :mod:`controllers.abstraction.limits`; the limit is ``ZONOENV_MEMORY_LIMIT``).
+
+    Attributes:
+        field: what sets the size (``"abstraction.state_eta"``, ``"shape"``, ...).
+        value: its value.
+        estimate: estimated bytes.
+        limit: the limit in bytes.
+    """
+
+    def __init__(
+        self, field: str, value: object, estimate: int, limit: int, source: str | None = None
+    ):
+        from controllers.abstraction.limits import format_bytes
+
+        self.field = field
+        self.value = value
+        self.estimate = int(estimate)
+        self.limit = int(limit)
+        where = f"{source}: " if source else ""
+        super().__init__(
+            f"{where}{field}: would need about {format_bytes(estimate)} of memory, over the "
+            f"limit of {format_bytes(limit)} (set ZONOENV_MEMORY_LIMIT to change it), "
+            f"got {value!r}"
+        )
+
+
+class ControllerTooLargeError(ControllerFileError, MemoryLimitError):
+    """A controller file whose header claims arrays larger than the memory limit."""
+
+
+class UntrustedCheckpointError(ControllerError, ValueError):
+    """A checkpoint format that runs code when loaded (a pickle) was given without
+    ``trusted=True``."""
+
+
+class CheckpointError(ControllerError, ValueError):
+    """A policy checkpoint file is missing, malformed or of another format."""
+
+
 class NotWinningError(ControllerError, ValueError):
     """``get_control`` was asked for a state outside the winning domain."""
 

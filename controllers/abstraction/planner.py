@@ -47,15 +47,30 @@ from controllers.abstraction.controller import StaticController
 from controllers.abstraction.covering import Covering, cover_scenario
 from controllers.abstraction.graph import Route, RouteGraph
 from controllers.abstraction.grid import UniformGrid, input_grid, state_grid
+from controllers.abstraction.limits import (
+    MAX_POST_SPAN,
+    POST_BYTES_PER_PAIR,
+    check_memory,
+    memory_limit,
+    plane_bytes,
+    posts_bytes,
+    synthesis_bytes,
+)
+from controllers.abstraction.lru import ByteLRU
 from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.regions import avoid_mask, centres_in, inner, lift
 from controllers.abstraction.store import ControllerCache
 from controllers.abstraction.synthesis import solve_reach_avoid
-from controllers.errors import RealisabilityError
+from controllers.errors import ControllerError, RealisabilityError
 from zonoenv.dynamics import arc_sagitta
 from zonoenv.errors import ScenarioError
 from zonoenv.progress import Progress
 from zonoenv.scenario import AbstractionParams, Region, RobotSpec, Scenario
+
+# [bytes] budgets of the in-memory caches of local controllers and of re-routed plans
+# (least recently used first out; the scenario's own plans are never dropped)
+STAGE_CACHE_BYTES = 256 * 2**20
+PLAN_CACHE_BYTES = 256 * 2**20
 
 
 def check_precision(params: AbstractionParams, robot: RobotSpec, tau: float) -> list[str]:
@@ -173,8 +188,12 @@ class OfflinePlanner:
     graph: RouteGraph = field(init=False)
     grid: UniformGrid = field(init=False)
     _posts: dict[tuple, UnicyclePosts] = field(default_factory=dict, init=False, repr=False)
-    _stages: dict[tuple, Stage] = field(default_factory=dict, init=False, repr=False)
-    _plans: dict[tuple, RobotPlan] = field(default_factory=dict, init=False, repr=False)
+    _stages: ByteLRU[Stage] = field(
+        default_factory=lambda: ByteLRU(STAGE_CACHE_BYTES), init=False, repr=False
+    )
+    _plans: ByteLRU[RobotPlan] = field(
+        default_factory=lambda: ByteLRU(PLAN_CACHE_BYTES), init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         if self.params is None:
@@ -186,10 +205,12 @@ class OfflinePlanner:
         self.grid = state_grid(
             (x0, y0, -math.pi), (x1, y1, math.pi), p.state_eta, periodic_theta=True
         )
+        self._check_memory(None)
         scenario = self.scenario
         if scenario.abstraction != p:
             scenario = scenario.replace(abstraction=p)
         self.covering = cover_scenario(scenario)
+        self._check_memory(self.covering)
         self.graph = RouteGraph(scenario, self.covering, min_width=self._min_width())
 
     def _min_width(self) -> float:
@@ -204,6 +225,51 @@ class OfflinePlanner:
         eta = max(self.params.state_eta[0], self.params.state_eta[1])
         side = min(float(np.linalg.norm(g, axis=0).min()) for g in self.covering.generators)
         return float(np.clip(0.75 * self.params.eps * side, 2 * eta, 3 * eta))
+
+    def _check_memory(self, covering: Covering | None) -> None:
+        """Refuse grids that would exceed the memory limit, before anything of their size.
+
+        Without ``covering``: the common grid's (x, y) masks and the posts of every
+        input set; with it: the synthesis of the largest cell window
+        (:func:`~controllers.abstraction.limits.synthesis_bytes`); then posts wider
+        than the solver handles.
+
+        Raises:
+            MemoryLimitError: naming ``abstraction.state_eta`` (or ``input_eta``).
+            ControllerError: a step moves further than 63 cells in x.
+        """
+        nx, ny, nt = self.grid.shape
+        sizes = {}
+        for r in self.scenario.robots:
+            key = (r.v_range, r.omega_range)
+            if key not in sizes:
+                lo, hi = (r.v_range[0], r.omega_range[0]), (r.v_range[1], r.omega_range[1])
+                sizes[key] = UniformGrid(lo, hi, self.params.input_eta).size
+        posts = sum(posts_bytes(nt, n) for n in sizes.values())
+        if covering is None:
+            estimate = plane_bytes(nx, ny) + posts
+        else:
+            n_u = max(sizes.values())
+            windows = (self.window(c)[0].shape for c in range(len(covering.polygons)))
+            estimate = posts + max((synthesis_bytes(w, n_u) for w in windows), default=0)
+        field_, value = "abstraction.state_eta", self.params.state_eta
+        by_inputs = POST_BYTES_PER_PAIR * nt * sum(sizes.values())
+        if estimate - by_inputs <= memory_limit():  # the inputs alone make it too large
+            field_, value = "abstraction.input_eta", self.params.input_eta
+        check_memory(estimate, field_, value, source=f"scenario {self.scenario.name!r}")
+        if covering is None:
+            return
+        for i in range(self.scenario.n_robots):
+            lo, hi = self.posts_for(i).lo[..., 0], self.posts_for(i).hi[..., 0]
+            span = int(max(np.abs(lo).max(), np.abs(hi).max()))
+            if span > MAX_POST_SPAN:
+                raise ControllerError(
+                    f"scenario {self.scenario.name!r}: abstraction.state_eta: robot {i} moves "
+                    f"up to {span} cells in x in one step, the solver handles at most "
+                    f"{MAX_POST_SPAN}; use an x step of at least about "
+                    f"{self.grid.step[0] * span / MAX_POST_SPAN:.3g} m, "
+                    f"got {self.params.state_eta}"
+                )
 
     # -- building blocks ------------------------------------------------------------------
 
@@ -284,7 +350,8 @@ class OfflinePlanner:
         if stage is None:
             ctrl = self.cache.get_or_build(producer, build)
             ctrl = StaticController(posts=posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
-            stage = self._stages[key] = Stage(cell=cell, offset=(i0, j0), controller=ctrl)
+            stage = Stage(cell=cell, offset=(i0, j0), controller=ctrl)
+            self._stages.put(key, stage, _controller_bytes(ctrl))
         if nxt is not None:
             stage = Stage(
                 cell=cell,
@@ -315,8 +382,9 @@ class OfflinePlanner:
             self.scenario.robots[robot].start if start is None else start, dtype=np.float64
         )
         key = (robot, exclude, None if start is None else tuple(pose))
-        if key in self._plans:
-            return self._plans[key]
+        cached = self._plans.get(key)
+        if cached is not None:
+            return cached
         plan = None
         avoid = set(exclude)
         for _attempt in range(4):
@@ -336,7 +404,10 @@ class OfflinePlanner:
                 if k + 1 < len(route.cells) and route.cells[k + 1] not in route.cells[: k + 1]:
                     # an empty domain may come from the next cell's small winning domain
                     avoid.add(route.cells[k + 1])
-        self._plans[key] = plan
+        # the scenario's own plans are kept for good; re-routes are forgotten least
+        # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
+        nbytes = sum(_controller_bytes(st.controller) for st in plan.stages)
+        self._plans.put(key, plan, nbytes, pinned=not exclude and start is None)
         return plan
 
     def plan_refuge(
@@ -445,6 +516,11 @@ class OfflinePlanner:
                 bar.update(1, postfix=f"robot {i} not realisable")
         bar.close()
         return plans
+
+
+def _controller_bytes(ctrl: StaticController) -> int:
+    """Bytes a local controller holds: its values, their padded copy and lookup tables."""
+    return 3 * int(ctrl.value_tyx.nbytes)
 
 
 def _mask_digest(mask: NDArray[np.bool_]) -> str:

@@ -37,6 +37,14 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.controller import StaticController
 from controllers.abstraction.grid import UniformGrid, input_grid
+from controllers.abstraction.limits import ENV_VAR as LIMIT_VAR
+from controllers.abstraction.limits import (
+    MAX_POST_SPAN,
+    POST_BYTES_PER_PAIR,
+    format_bytes,
+    memory_limit,
+    synthesis_bytes,
+)
 from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.synthesis import solve_reach_avoid
 from controllers.errors import ProblemError
@@ -222,6 +230,60 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
     return problem_from_dict(data, source)
 
 
+def check_resources(problem: Problem, limit: int | None = None) -> int:
+    """Refuse a problem whose synthesis would need more memory than the limit.
+
+    The estimate (:func:`~controllers.abstraction.limits.synthesis_bytes`) comes from
+    the grid's and the input grid's sizes only, so nothing large exists yet.
+
+    Args:
+        problem: the problem.
+        limit: bytes allowed (default ``ZONOENV_MEMORY_LIMIT``, else 3/4 of the RAM).
+
+    Returns:
+        The estimate in bytes.
+
+    Raises:
+        ProblemError: naming ``grid.eta`` (or ``inputs.eta`` when the inputs dominate),
+            the estimate and the limit.
+    """
+    nx, ny, nt = problem.grid.shape
+    n_u = problem.inputs.size
+    estimate = synthesis_bytes((nx, ny, nt), n_u)
+    cap = memory_limit(limit)
+    if estimate > cap:
+        key, value = "grid.eta", list(problem.grid.eta)
+        if estimate - POST_BYTES_PER_PAIR * nt * n_u <= cap:  # the inputs alone make it so
+            key, value = "inputs.eta", list(problem.inputs.eta)
+        raise ProblemError(
+            key,
+            value,
+            f"the synthesis would need about {format_bytes(estimate)} of memory for "
+            f"{nx} x {ny} x {nt} cells and {n_u} inputs, over the limit of "
+            f"{format_bytes(cap)} (set {LIMIT_VAR} to change it)",
+        )
+    return estimate
+
+
+def check_post_span(posts: UnicyclePosts) -> None:
+    """Refuse posts wider than the solver handles (more than 63 cells in x).
+
+    Raises:
+        ProblemError: naming ``grid.eta`` with the span and the least x step that works.
+    """
+    span = int(max(np.abs(posts.lo[..., 0]).max(), np.abs(posts.hi[..., 0]).max()))
+    if span > MAX_POST_SPAN:
+        eta = list(posts.grid.eta)
+        least = eta[0] * span / MAX_POST_SPAN
+        raise ProblemError(
+            "grid.eta",
+            eta,
+            f"one step (tau {posts.tau} s at the largest speed) moves up to {span} cells in x, "
+            f"the solver handles at most {MAX_POST_SPAN}; use an x step of at least about "
+            f"{least:.3g} m (or a shorter tau)",
+        )
+
+
 def synthesize(
     problem: Problem, *, progress: bool | None = None, growth: float = 1.0
 ) -> StaticController:
@@ -235,8 +297,15 @@ def synthesize(
 
     Returns:
         The controller; ``meta`` records the problem and the solve statistics.
+
+    Raises:
+        ProblemError: the synthesis would exceed the memory limit
+            (:func:`check_resources`), or its posts are too wide (:func:`check_post_span`);
+            both before anything large is allocated.
     """
+    check_resources(problem)
     posts = problem.posts(growth=growth)
+    check_post_span(posts)
     target, avoid = problem.masks()
     bar = Progress(None, desc="synthesis", unit="levels", enabled=progress)
 

@@ -1,19 +1,31 @@
-"""Controller files: versioned, hashed, checksummed, written atomically; and a cache.
+"""Controller files: versioned, checksummed (header and payload), written atomically; a cache.
 
-File layout (all integers little-endian)::
+File layout, format version 2 (all integers little-endian)::
 
     8 bytes   magic b"ZONOCTRL"
     4 bytes   format version (uint32)
     8 bytes   header length H (uint64)
-    H bytes   header: UTF-8 JSON {producer, producer_hash, payload_length,
-              payload_sha256, grid, inputs, tau, growth, shape, meta}
-    payload   an .npz archive holding "value" (int16 or int32, (n_theta, n_y, n_x))
+    8 bytes   payload length P (uint64)
+    32 bytes  SHA-256 of every other byte of the file (prefix, header and payload)
+    H bytes   header: UTF-8 JSON {producer, producer_hash, code, grid, inputs, tau,
+              growth, exact_rest, shape, dtype, meta}
+    P bytes   payload: an .npz archive holding "value" (int16 or int32, (n_theta, n_y, n_x))
 
-Loading checks, in order, and raises a typed error, never a partial controller:
-the magic (:class:`ForeignFileError`), the format version
-(:class:`StaleControllerError`), the lengths (:class:`TruncatedControllerError`),
-the checksum and the arrays (:class:`CorruptControllerError`), and, when the
-caller says what it expects, the producer hash (:class:`StaleControllerError`).
+Loading reads only regular files no larger than the memory limit
+(:mod:`controllers.abstraction.limits`), and checks, in order, raising a typed
+error, never a partial controller: the magic (:class:`ForeignFileError`), the
+format version (:class:`StaleControllerError`; version 1 files, whose checksum
+left the header out, are stale), the lengths (:class:`TruncatedControllerError`,
+trailing bytes are corruption), the checksum over header *and* payload, the
+header's schema (:mod:`controllers.abstraction.store_schema`) and the payload's
+declared sizes before inflating it (:class:`CorruptControllerError`), the
+memory the arrays need (:class:`ControllerTooLargeError`), and, when the caller
+says what it expects, the producer hash (:class:`StaleControllerError`).
+
+The checksum finds damage and hand edits of any byte; it is not a signature
+(anyone can recompute it), so a file from an untrusted source is still only
+data: it is parsed without pickle and bounded in size, but it may hold a
+different controller.
 
 The producer hash covers what produced the controller: the problem or
 scenario, the parameters and the code version (:data:`ALGORITHM_VERSION` and
@@ -28,6 +40,7 @@ import io
 import json
 import os
 import struct
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -36,9 +49,18 @@ import numpy as np
 
 import zonoenv
 from controllers.abstraction.controller import StaticController
-from controllers.abstraction.grid import UniformGrid
+from controllers.abstraction.fileio import atomic_write, clean_stale_temps, read_regular
+from controllers.abstraction.limits import format_bytes, memory_limit
+from controllers.abstraction.lru import ByteLRU
 from controllers.abstraction.posts import unicycle_posts
+from controllers.abstraction.store_schema import (
+    MAX_HEADER_BYTES,
+    hash_producer,
+    parse_header,
+    read_value,
+)
 from controllers.errors import (
+    ControllerError,
     ControllerFileError,
     CorruptControllerError,
     ForeignFileError,
@@ -47,9 +69,16 @@ from controllers.errors import (
 )
 
 MAGIC = b"ZONOCTRL"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 ALGORITHM_VERSION = "1"  # bump when synthesis results would change
-_PREFIX = struct.Struct("<8sIQ")
+_PREFIX = struct.Struct("<8sIQQ")
+_DIGEST = 32
+_START = _PREFIX.size + _DIGEST  # first header byte
+MEMORY_CACHE_BYTES = 256 * 2**20  # [bytes] budget of a cache that fell back to memory
+
+
+class ControllerCacheWarning(UserWarning):
+    """The controller cache cannot use its folder or one of its files (it carries on)."""
 
 
 def code_version() -> str:
@@ -59,24 +88,47 @@ def code_version() -> str:
 
 def producer_hash(producer: dict[str, Any]) -> str:
     """SHA-256 of a JSON-able description of what produces a controller, plus the code version."""
-    blob = json.dumps({"producer": producer, "code": code_version()}, sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()
+    return hash_producer(producer, code_version())
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+def _digest(prefix: bytes, body: bytes) -> bytes:
+    h = hashlib.sha256(prefix)
+    h.update(body)
+    return h.digest()
+
+
+def pack(header: dict[str, Any] | bytes, payload: bytes) -> bytes:
+    """The bytes of a controller file with ``header`` (a dict, or its JSON bytes) and
+    ``payload``, with lengths and checksum filled in (what :func:`save` writes)."""
+    hbytes = header if isinstance(header, bytes) else json.dumps(header, sort_keys=True).encode()
+    prefix = _PREFIX.pack(MAGIC, FORMAT_VERSION, len(hbytes), len(payload))
+    body = hbytes + payload
+    return prefix + _digest(prefix, body) + body
+
+
+def _header(controller: StaticController, producer: dict[str, Any], dtype: np.dtype) -> dict:
+    posts = controller.posts
+    return {
+        "producer": producer,
+        "producer_hash": producer_hash(producer),
+        "code": code_version(),
+        "grid": posts.grid.to_dict(),
+        "inputs": posts.inputs.to_dict(),
+        "tau": float(posts.tau),
+        "growth": float(posts.growth),
+        "exact_rest": bool(posts.exact_rest),
+        "shape": list(controller.value_tyx.shape),
+        "dtype": dtype.str,
+        "meta": controller.meta,
+    }
 
 
 def save(
     controller: StaticController, path: str | os.PathLike[str], producer: dict[str, Any]
 ) -> Path:
     """Write ``controller`` to ``path`` atomically (a crash never leaves a partial file).
+
+    Stale temp files of killed writers beside ``path`` are removed first.
 
     Args:
         controller: the controller.
@@ -85,144 +137,171 @@ def save(
 
     Returns:
         The path written.
+
+    Raises:
+        ControllerError: a controller with a growth factor below 1 (unsound; such a
+            file could not be loaded).
+        OSError: the file cannot be written.
     """
+    if controller.posts.growth < 1.0:
+        raise ControllerError(
+            f"save: growth {controller.posts.growth} < 1 is an unsound growth bound; "
+            "such a controller is not written"
+        )
     value = controller.value_tyx
     vmax = int(value.max(initial=0))
-    stored = value.astype(np.int16 if vmax < 2**15 - 1 else np.int32)
+    dtype = np.dtype("<i2" if vmax < 2**15 - 1 else "<i4")
     buf = io.BytesIO()
-    np.savez_compressed(buf, value=stored)
-    payload = buf.getvalue()
-    posts = controller.posts
-    header = {
-        "producer": producer,
-        "producer_hash": producer_hash(producer),
-        "code": code_version(),
-        "payload_length": len(payload),
-        "payload_sha256": hashlib.sha256(payload).hexdigest(),
-        "grid": posts.grid.to_dict(),
-        "inputs": posts.inputs.to_dict(),
-        "tau": posts.tau,
-        "growth": posts.growth,
-        "exact_rest": posts.exact_rest,
-        "shape": list(value.shape),
-        "meta": controller.meta,
-    }
-    hbytes = json.dumps(header, sort_keys=True, default=str).encode()
+    np.savez_compressed(buf, value=value.astype(dtype))
+    header = json.loads(json.dumps(_header(controller, producer, dtype), default=str))
     path = Path(path)
-    _atomic_write(path, _PREFIX.pack(MAGIC, FORMAT_VERSION, len(hbytes)) + hbytes + payload)
+    clean_stale_temps(path.parent, path.name)
+    atomic_write(path, pack(header, buf.getvalue()))
     return path
 
 
-def read_header(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The JSON header of a controller file (checks magic, version and header length)."""
-    _data, header, _ = _read(Path(path))
-    return header
-
-
-def _read(path: Path) -> tuple[bytes, dict[str, Any], int]:
+def _read(path: Path, limit: int | None) -> tuple[bytes, int, int]:
+    """The file's bytes, after the magic, version, length and checksum checks."""
+    cap = memory_limit(limit)
     try:
-        data = path.read_bytes()
+        data = read_regular(path, cap)
+    except IsADirectoryError:
+        raise ControllerFileError(f"{path}: not a regular file") from None
+    except ValueError as err:
+        raise ControllerFileError(
+            f"{path}: too large to load ({err}; memory limit {format_bytes(cap)})"
+        ) from None
     except OSError as err:
         raise ControllerFileError(f"{path}: cannot be read ({err.strerror})") from None
-    if len(data) < len(MAGIC) or data[: len(MAGIC)] != MAGIC:
+    if data[: len(MAGIC)] != MAGIC:
         raise ForeignFileError(f"{path}: not a zonoenv controller file (bad magic)")
-    if len(data) < _PREFIX.size:
+    if len(data) < len(MAGIC) + 4:
         raise TruncatedControllerError(f"{path}: truncated inside the file prefix")
-    _, version, hlen = _PREFIX.unpack_from(data)
+    (version,) = struct.unpack_from("<I", data, len(MAGIC))
     if version != FORMAT_VERSION:
         raise StaleControllerError(
             f"{path}: controller format version {version}, this code reads {FORMAT_VERSION}; "
             "recompute it"
         )
-    end = _PREFIX.size + hlen
-    if len(data) < end:
-        raise TruncatedControllerError(
-            f"{path}: truncated inside the header ({len(data)} of at least {end} bytes)"
+    if len(data) < _START:
+        raise TruncatedControllerError(f"{path}: truncated inside the file prefix")
+    _, _, hlen, plen = _PREFIX.unpack_from(data)
+    if hlen > MAX_HEADER_BYTES:
+        raise CorruptControllerError(
+            f"{path}: header length {hlen} exceeds {MAX_HEADER_BYTES} bytes; corrupted prefix"
         )
-    try:
-        header = json.loads(data[_PREFIX.size : end].decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise CorruptControllerError(f"{path}: corrupted header ({err})") from None
-    if not isinstance(header, dict) or "payload_length" not in header:
-        raise CorruptControllerError(f"{path}: corrupted header (fields missing)")
-    return data, header, end
+    end = _START + hlen + plen
+    if len(data) < end:
+        where = "header" if len(data) < _START + hlen else "payload"
+        raise TruncatedControllerError(
+            f"{path}: truncated inside the {where} ({len(data)} of {end} bytes); "
+            "the file is incomplete"
+        )
+    if len(data) > end:
+        raise CorruptControllerError(f"{path}: {len(data) - end} unexpected trailing bytes")
+    body = memoryview(data)[_START:]
+    if _digest(data[: _PREFIX.size], body) != data[_PREFIX.size : _START]:
+        raise CorruptControllerError(
+            f"{path}: checksum mismatch (header or payload changed); the file is corrupted"
+        )
+    return data, _START, hlen
 
 
-def load(path: str | os.PathLike[str], expected_hash: str | None = None) -> StaticController:
+def read_header(path: str | os.PathLike[str], limit: int | None = None) -> dict[str, Any]:
+    """The checked JSON header of a controller file (see the module for the checks)."""
+    path = Path(path)
+    data, start, hlen = _read(path, limit)
+    return parse_header(data[start : start + hlen], str(path), limit).raw
+
+
+def load(
+    path: str | os.PathLike[str], expected_hash: str | None = None, limit: int | None = None
+) -> StaticController:
     """Read a controller file written by :func:`save`.
 
     Args:
         path: the file.
         expected_hash: if given, the producer hash the caller expects; a file
             produced by other inputs or another code version is stale.
+        limit: memory limit in bytes (default ``ZONOENV_MEMORY_LIMIT`` or 3/4 of RAM).
 
     Raises:
-        ForeignFileError, StaleControllerError, TruncatedControllerError,
-        CorruptControllerError: see the module docstring.
+        ControllerFileError: unreadable, not a regular file, or too large to read;
+            its subclasses ForeignFileError, StaleControllerError,
+            TruncatedControllerError, CorruptControllerError and ControllerTooLargeError:
+            see the module docstring.
     """
     path = Path(path)
-    data, header, start = _read(path)
-    n = int(header["payload_length"])
-    payload = data[start : start + n]
-    if len(payload) < n:
-        raise TruncatedControllerError(
-            f"{path}: truncated payload ({len(payload)} of {n} bytes); the file is incomplete"
-        )
-    if len(data) > start + n:
-        raise CorruptControllerError(f"{path}: {len(data) - start - n} unexpected trailing bytes")
-    if hashlib.sha256(payload).hexdigest() != header.get("payload_sha256"):
-        raise CorruptControllerError(f"{path}: checksum mismatch; the file is corrupted")
-    if expected_hash is not None and header.get("producer_hash") != expected_hash:
+    data, start, hlen = _read(path, limit)
+    header = parse_header(data[start : start + hlen], str(path), limit)
+    raw = header.raw
+    if expected_hash is not None and raw["producer_hash"] != expected_hash:
         raise StaleControllerError(
-            f"{path}: produced by other inputs or code (hash {header.get('producer_hash')}, "
+            f"{path}: produced by other inputs or code (hash {raw['producer_hash']}, "
             f"expected {expected_hash})"
         )
+    value = read_value(data[start + hlen :], header, str(path))
     try:
-        with np.load(io.BytesIO(payload)) as npz:
-            value = npz["value"].astype(np.int32)
-        g, i = header["grid"], header["inputs"]
-        grid = UniformGrid(
-            tuple(g["lower"]), tuple(g["upper"]), tuple(g["eta"]), tuple(g["periodic"])
-        )
-        inputs = UniformGrid(
-            tuple(i["lower"]), tuple(i["upper"]), tuple(i["eta"]), tuple(i["periodic"])
-        )
         posts = unicycle_posts(
-            grid,
-            inputs,
-            float(header["tau"]),
-            growth=float(header["growth"]),
-            exact_rest=bool(header.get("exact_rest", False)),
+            header.grid, header.inputs, header.tau, header.growth, header.exact_rest
         )
-    except (KeyError, ValueError, TypeError, OSError) as err:
+        meta = dict(raw["meta"])
+        meta.setdefault("producer", raw["producer"])
+        meta["producer_hash"] = raw["producer_hash"]
+        return StaticController(posts=posts, value_tyx=value, meta=meta)
+    except (ValueError, TypeError) as err:
         raise CorruptControllerError(f"{path}: malformed content ({err})") from None
-    if list(value.shape) != list(header["shape"]) or value.shape != (
-        grid.shape[2],
-        grid.shape[1],
-        grid.shape[0],
-    ):
-        raise CorruptControllerError(
-            f"{path}: value array of shape {value.shape} does not match the grid {grid.shape}"
-        )
-    meta = dict(header.get("meta") or {})
-    meta.setdefault("producer", header.get("producer"))
-    meta["producer_hash"] = header.get("producer_hash")
-    return StaticController(posts=posts, value_tyx=value, meta=meta)
 
 
 def default_cache_dir() -> Path:
-    """``$ZONOENV_CACHE`` or ``~/.cache/zonoenv``."""
+    """``$ZONOENV_CACHE``, else the platform's user cache folder for zonoenv.
+
+    The platform folder comes from ``platformdirs.user_cache_dir("zonoenv")``:
+    ``$XDG_CACHE_HOME/zonoenv`` (default ``~/.cache/zonoenv``) on Linux,
+    ``~/Library/Caches/zonoenv`` on macOS, ``%LOCALAPPDATA%\\zonoenv\\Cache`` on Windows.
+    """
     env = os.environ.get("ZONOENV_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "zonoenv"
+    if env:
+        return Path(env).expanduser()
+    try:
+        import platformdirs
+    except ModuleNotFoundError:  # pragma: no cover - platformdirs is a base dependency
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        return Path(base) / "zonoenv"
+    return Path(platformdirs.user_cache_dir("zonoenv", appauthor=False))
+
+
+def _matches(ctrl: StaticController, producer: dict[str, Any]) -> bool:
+    """Whether a loaded controller has the grid, inputs and dynamics ``producer`` names."""
+    posts = ctrl.posts
+    facts = {
+        "grid": posts.grid.to_dict(),
+        "inputs": posts.inputs.to_dict(),
+        "tau": posts.tau,
+        "exact_rest": posts.exact_rest,
+    }
+    return all(producer[k] == v for k, v in facts.items() if k in producer)
 
 
 class ControllerCache:
     """Controllers on disk, keyed by producer hash.
 
+    A file that cannot be used (damaged, stale, foreign, too large, or not the
+    controller its producer describes) is rebuilt and replaced, with a
+    :class:`ControllerCacheWarning`. If the folder cannot be created or written
+    (read-only, or a file stands where it should be) the cache warns once and
+    keeps controllers in memory instead (an LRU of :data:`MEMORY_CACHE_BYTES`).
+    Temp files left by killed writers are removed on first use.
+
+    Args:
+        directory: the folder (default :func:`default_cache_dir`).
+        enabled: False: never load or store, always build.
+
     Attributes:
         directory: where the files live.
-        hits: number of loads served from disk since creation.
+        hits: number of loads served from the cache since creation.
         misses: number of controllers computed since creation.
+        in_memory: True once the cache fell back to memory.
     """
 
     def __init__(self, directory: str | os.PathLike[str] | None = None, enabled: bool = True):
@@ -230,30 +309,93 @@ class ControllerCache:
         self.enabled = enabled
         self.hits = 0
         self.misses = 0
+        self.in_memory = False
+        self._memory: ByteLRU[StaticController] = ByteLRU(MEMORY_CACHE_BYTES)
+        self._prepared = False
 
     def path(self, key: str) -> Path:
         """File path of a producer hash."""
         return self.directory / f"{key}.zctl"
+
+    def _fall_back(self, reason: str) -> None:
+        if not self.in_memory:
+            warnings.warn(
+                f"ControllerCache: {self.directory}: {reason}; keeping controllers in memory "
+                "for this session (set ZONOENV_CACHE to a writable folder)",
+                ControllerCacheWarning,
+                stacklevel=3,
+            )
+        self.in_memory = True
+
+    def _prepare(self) -> None:
+        if self._prepared:
+            return
+        self._prepared = True
+        try:
+            if self.directory.exists() and not self.directory.is_dir():
+                self._fall_back("is not a folder")
+                return
+            self.directory.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            self._fall_back(f"cannot be created ({err.strerror or err})")
+            return
+        if not os.access(self.directory, os.W_OK | os.X_OK):
+            self._fall_back("is not writable")
+            return
+        clean_stale_temps(self.directory)
+
+    def _lookup(self, key: str, producer: dict[str, Any]) -> StaticController | None:
+        if self.in_memory:
+            return self._memory.get(key)
+        path = self.path(key)
+        if not (path.exists() or path.is_symlink()):
+            return None
+        try:
+            ctrl = load(path, expected_hash=key)
+        except ControllerFileError as err:
+            warnings.warn(
+                f"ControllerCache: {err}; rebuilding it", ControllerCacheWarning, stacklevel=3
+            )
+            return None
+        if not _matches(ctrl, producer):
+            warnings.warn(
+                f"ControllerCache: {path} holds another controller than its producer "
+                "describes; rebuilding it",
+                ControllerCacheWarning,
+                stacklevel=3,
+            )
+            return None
+        return ctrl
+
+    def _store(self, key: str, ctrl: StaticController, producer: dict[str, Any]) -> None:
+        if not self.in_memory:
+            try:
+                path = self.path(key)
+                if path.is_dir() and not path.is_symlink():
+                    raise IsADirectoryError(f"{path} is a folder")
+                save(ctrl, path, producer)
+                return
+            except OSError as err:
+                self._fall_back(f"cannot be written ({err.strerror or err})")
+        self._memory.put(key, ctrl, ctrl.value_tyx.nbytes * 2)
 
     def get_or_build(
         self, producer: dict[str, Any], build: Callable[[], StaticController]
     ) -> StaticController:
         """Load the controller of ``producer`` if cached (and intact), else build and store it.
 
-        A damaged or stale cache file is rebuilt and replaced, never used.
+        A damaged, stale or foreign cache file is rebuilt and replaced (with a
+        warning), never used and never raised.
         """
         key = producer_hash(producer)
         if self.enabled:
-            path = self.path(key)
-            if path.is_file():
-                try:
-                    ctrl = load(path, expected_hash=key)
-                    self.hits += 1
-                    return ctrl
-                except ControllerFileError:
-                    pass
+            self._prepare()
+            ctrl = self._lookup(key, producer)
+            if ctrl is not None:
+                self.hits += 1
+                return ctrl
         ctrl = build()
         self.misses += 1
         if self.enabled:
-            save(ctrl, self.path(key), producer)
+            self._store(key, ctrl, producer)
         return ctrl

@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
+from controllers.abstraction.fileio import clean_stale_temps
 from controllers.abstraction.problem import load_problem, synthesize
 from controllers.abstraction.store import save
 from controllers.errors import ProblemError
@@ -28,15 +30,31 @@ def build_parser(prog: str = "zonoenv synth") -> argparse.ArgumentParser:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run the command; returns the exit status."""
+    """Run the command; returns the exit status (2 for a bad problem or output path).
+
+    Before any work: temp files that an earlier, killed run left beside ``--out``
+    are removed, and the problem's memory estimate is checked against the limit
+    (``ZONOENV_MEMORY_LIMIT``); a problem over it, or with posts too wide for the
+    solver, is refused with one line naming the key.
+    """
+    out = Path(args.out)
+    clean_stale_temps(out.parent if str(out.parent) else Path("."), out.name)
     try:
         problem = load_problem(args.problem)
+        t0 = time.perf_counter()
+        ctrl = synthesize(problem, progress=not args.quiet)
     except ProblemError as err:
-        print(f"zonoenv synth: {err}", file=sys.stderr)
+        where = "" if err.source else f"{args.problem}: "
+        print(f"zonoenv synth: {where}{err}", file=sys.stderr)
         return 2
-    t0 = time.perf_counter()
-    ctrl = synthesize(problem, progress=not args.quiet)
-    save(ctrl, args.out, producer={"problem": problem.to_dict()})
+    if out.is_dir():
+        print(f"zonoenv synth: --out {out}: is a folder, expected a file name", file=sys.stderr)
+        return 2
+    try:
+        save(ctrl, out, producer={"problem": problem.to_dict()})
+    except OSError as err:
+        print(f"zonoenv synth: --out {out}: cannot be written ({err})", file=sys.stderr)
+        return 2
     nx, ny, nt = problem.grid.shape
     if not args.quiet:
         print(

@@ -140,7 +140,8 @@ def test_cache_hits_on_second_run_and_rebuilds_damaged(tmp_path):
     # a damaged cache file is rebuilt, not used
     path = cache.path(store.producer_hash(producer))
     path.write_bytes(path.read_bytes()[:40])
-    cache.get_or_build(producer, build)
+    with pytest.warns(store.ControllerCacheWarning, match="truncated"):
+        cache.get_or_build(producer, build)
     assert len(calls) == 2
     A.load(path)  # and the file is whole again
     # another producer is another entry

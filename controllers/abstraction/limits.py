@@ -1,0 +1,151 @@
+"""Memory limits: estimate what a grid, a synthesis or a file will take, before allocating.
+
+Every size a user controls (grid steps, input steps, the shape in a
+controller file's header) is turned into an estimate of the bytes it needs,
+and compared with one limit before anything large is allocated; over the
+limit a typed error names the field, the estimate and the limit.
+
+The limit is, in this order:
+
+1. the ``limit`` argument of the function asked;
+2. the environment variable ``ZONOENV_MEMORY_LIMIT``: bytes, or a number with
+   a binary suffix ``K``, ``M``, ``G``, ``T`` (``"8G"``, ``"512M"``);
+3. three quarters of the machine's physical memory (8 GiB where it cannot be
+   read).
+
+The estimates are upper bounds of the arrays the code allocates (see each
+function), not of Python's overhead; they err on the large side.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+
+from controllers.errors import MemoryLimitError
+
+ENV_VAR = "ZONOENV_MEMORY_LIMIT"
+FALLBACK_LIMIT = 8 * 2**30  # [bytes] when the physical memory cannot be read
+_UNITS = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
+
+# Bytes per cell and per (orientation, input) pair; see the estimates below.
+SYNTH_BYTES_PER_CELL = 24  # value int32, masks and their transposes, packed sets, tables
+PLANE_BYTES_PER_CELL = 512  # one shapely box per (x, y) cell and the masks built from it
+POST_BYTES_PER_PAIR = 160  # lo, hi, centre, block index and the flow temporaries
+CHUNK_WORDS = 4_000_000  # the solver's default temporary size (64-bit words)
+
+
+def parse_bytes(text: str) -> int:
+    """Bytes of ``"123"``, ``"1.5e9"``, ``"512M"``, ``"8G"`` (binary units).
+
+    Raises:
+        ValueError: anything else, or a value that is not positive.
+    """
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([KMGT]?)i?B?\s*", text, re.I)
+    if m is None:
+        raise ValueError(f"{ENV_VAR}: expected bytes such as 8G or 512M, got {text!r}")
+    value = float(m.group(1)) * _UNITS[m.group(2).upper()]
+    if not math.isfinite(value) or value < 1:
+        raise ValueError(f"{ENV_VAR}: must be at least one byte, got {text!r}")
+    return int(value)
+
+
+def physical_memory() -> int | None:
+    """Bytes of physical memory of this machine, None where the OS does not say."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not on Linux / macOS
+        return None
+
+
+def memory_limit(limit: int | None = None) -> int:
+    """The memory limit in bytes (see the module docstring for the order).
+
+    Raises:
+        ValueError: ``ZONOENV_MEMORY_LIMIT`` set to something that is not a size.
+    """
+    if limit is not None:
+        return int(limit)
+    text = os.environ.get(ENV_VAR, "").strip()
+    if text:
+        return parse_bytes(text)
+    phys = physical_memory()
+    return int(0.75 * phys) if phys else FALLBACK_LIMIT
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes in words: ``"1.5 GiB"``."""
+    n = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover
+
+
+def posts_bytes(n_theta: int, n_inputs: int) -> int:
+    """Bytes of the posts of ``n_theta`` orientations under ``n_inputs`` inputs, and the
+    solver's ``(n_theta, n_theta)`` table of which slice reads which."""
+    return POST_BYTES_PER_PAIR * n_theta * n_inputs + n_theta * n_theta
+
+
+def plane_bytes(nx: int, ny: int) -> int:
+    """Bytes of the region masks over an ``(nx, ny)`` plane (one shapely box per cell)."""
+    return PLANE_BYTES_PER_CELL * nx * ny
+
+
+def synthesis_bytes(shape: tuple[int, int, int], n_inputs: int) -> int:
+    """Upper bound of the bytes one reach-avoid synthesis on a grid of ``shape`` takes.
+
+    ``(nx, ny, nt)`` cells under ``n_inputs`` inputs: the per-cell arrays
+    (:data:`SYNTH_BYTES_PER_CELL`), the region masks of the plane, the posts,
+    and three temporaries of the solver's chunk (at least one orientation's
+    ``(n_inputs, ny, words)`` block).
+    """
+    nx, ny, nt = (int(s) for s in shape)
+    words = -(-nx // 64)
+    chunk = max(CHUNK_WORDS, n_inputs * ny * words)
+    return (
+        SYNTH_BYTES_PER_CELL * nx * ny * nt
+        + plane_bytes(nx, ny)
+        + posts_bytes(nt, n_inputs)
+        + 3 * 8 * chunk
+    )
+
+
+def check_memory(
+    estimate: int,
+    field: str,
+    value: object,
+    limit: int | None = None,
+    source: str | None = None,
+) -> None:
+    """Raise :class:`~controllers.errors.MemoryLimitError` if ``estimate`` exceeds the limit.
+
+    Args:
+        estimate: bytes the work would need.
+        field: what sets the size (named in the message).
+        value: its value (shown in the message).
+        limit: bytes allowed (default :func:`memory_limit`).
+        source: file or object the field belongs to, if any.
+    """
+    cap = memory_limit(limit)
+    if estimate > cap:
+        raise MemoryLimitError(field, value, estimate, cap, source)
+
+
+MAX_POST_SPAN = 63  # [cells] the solver shifts 64-bit words by at most one word
+
+
+__all__ = [
+    "ENV_VAR",
+    "MAX_POST_SPAN",
+    "check_memory",
+    "format_bytes",
+    "memory_limit",
+    "parse_bytes",
+    "plane_bytes",
+    "posts_bytes",
+    "synthesis_bytes",
+]
