@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from controllers.coordination.geometry import quantise
+
 _SNAP = 1e-9  # relative slack when deciding whether a bound is itself a grid point
 MAX_POINTS_PER_DIM = 1e12  # a size check, far above any memory (sizes stay exact integers)
 
@@ -128,7 +130,7 @@ class UniformGrid:
         point is outside the grid (see :meth:`contains_index`).
         """
         x = np.asarray(x, dtype=np.float64)
-        idx = np.floor((x - self.first) / self.step + 0.5).astype(np.int64)
+        idx = quantise(x, self.first, self.step)
         for d in range(self.ndim):
             if self.periodic[d]:
                 idx[..., d] %= self.shape[d]
