@@ -5,9 +5,10 @@ controller alone (``OfflineController``; collisions are only reported, so
 the dotted curves show where each robot would have gone), then the fleet under
 the online REG/DET controller (``AbstractionController``). Prints what
 happened and writes ``OUT/<scenario>_fig1.png`` (and, with ``--gif``, an
-animation of the online run). The first run synthesises the offline
-controllers (about ten seconds for ``paper``, with a progress bar); later runs
-load them from the cache.
+animation of the online run), always inside the folder ``OUT``: the scenario's
+name is made safe for a file name (:func:`zonoenv.files.safe_stem`). The first
+run synthesises the offline controllers (about ten seconds for ``paper``, with
+a progress bar); later runs load them from the cache.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from controllers.abstraction.offline_policy import OfflineController
 from controllers.base import run_episode
 from controllers.coordination.policy import AbstractionController
 from controllers.figures import animate, figure1
+from zonoenv.files import output_path
 from zonoenv.scenario import load
 
 
@@ -66,7 +68,7 @@ def main(args: argparse.Namespace) -> int:
         rec_off,
         rec_on,
         log.events,
-        out / f"{scenario.name}_fig1.png",
+        output_path(out, f"{scenario.name}_fig1", ".png"),
     )
     print(f"{scenario.name}: {n} robots, {online.planner.covering.m} zonotopes")
     print(f"  offline controllers alone: {r_off}/{n} reach their goals, {c_off} colliding pair(s)")
@@ -78,7 +80,7 @@ def main(args: argparse.Namespace) -> int:
     print(f"  arrival times [s]: {arrive}")
     print(f"  ({time.perf_counter() - t0:.1f} s)")
     if args.gif:
-        gif = animate(scenario, rec_on, out / f"{scenario.name}_online.gif")
+        gif = animate(scenario, rec_on, output_path(out, f"{scenario.name}_online", ".gif"))
         print(f"wrote {gif}")
     print(f"wrote {path}")
     return 0 if (r_on == n and c_on == 0) else 1

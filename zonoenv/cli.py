@@ -4,13 +4,19 @@ Each subcommand lives in its own module, imported only when it runs, so that
 ``zonoenv --help`` is instant and the environment package does not import the
 controllers package at import time. A subcommand module provides
 ``build_parser(prog) -> argparse.ArgumentParser`` and ``main(args) -> int``.
+
+Before a command does any work, the optional dependencies it needs (given its
+options) are imported; a missing one prints one line naming the extra to
+install (``pip install 'zonoenv[render]'``) and exits with status 2. Any other
+error of the package (a bad scenario file, ...) also prints one line and exits 2.
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -20,6 +26,31 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "synth": ("controllers.abstraction.synth_cli", "synthesise a reach-avoid controller"),
     "bench": ("controllers.evaluation.cli", "benchmark policies on scenarios"),
 }
+
+
+# name -> the (module, extra) pairs it needs, given its parsed options
+_Needs = Callable[[argparse.Namespace], list[tuple[str, str]]]
+_MATPLOTLIB = ("matplotlib", "render")
+EXTRAS: dict[str, _Needs] = {
+    "demo": lambda args: [_MATPLOTLIB],
+    "show": lambda args: [_MATPLOTLIB],
+    "bench": lambda args: [] if getattr(args, "no_plots", False) else [_MATPLOTLIB],
+}
+
+
+def missing_extra(name: str, args: argparse.Namespace) -> str | None:
+    """The one-line message for the first optional dependency of command ``name`` that
+    does not import, or ``None`` when all do."""
+    for module, extra in EXTRAS.get(name, lambda a: [])(args):
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            hint = " (or run it with --no-plots)" if name == "bench" else ""
+            return (
+                f"zonoenv {name}: needs {module}, which is not installed; "
+                f"install it with: pip install 'zonoenv[{extra}]'{hint}"
+            )
+    return None
 
 
 def _usage() -> str:
@@ -40,11 +71,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"zonoenv: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
+    from zonoenv.errors import DependencyNotInstalled, ZonoEnvError
+
+    try:
+        module = importlib.import_module(COMMANDS[name][0])
+    except DependencyNotInstalled as err:
+        print(f"zonoenv {name}: {err}", file=sys.stderr)
+        return 2
     parser = module.build_parser(f"zonoenv {name}")
     args = parser.parse_args(rest)
     args.command = name
-    return int(module.main(args) or 0)
+    problem = missing_extra(name, args)
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
+    try:
+        return int(module.main(args) or 0)
+    except ZonoEnvError as err:  # bad input the command did not report itself
+        print(f"zonoenv {name}: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,7 +1,10 @@
 """The ``zonoenv show`` and ``zonoenv scenarios`` subcommands.
 
 ``zonoenv show SCENARIO --out FILE.png`` draws a scenario's map (workspace,
-obstacles, starts, goals) with matplotlib and prints the file's path.
+obstacles, starts, goals) with matplotlib and prints the file's path. Without
+``--out`` (or with ``--out`` naming a folder) the file goes into that folder
+(``out`` by default) under a name made safe from the scenario's name
+(:func:`zonoenv.files.safe_stem`): a name from a file never chooses the folder.
 ``zonoenv scenarios`` lists the names that load without a path.
 """
 
@@ -11,6 +14,7 @@ import argparse
 from pathlib import Path
 
 from zonoenv.errors import ZonoEnvError
+from zonoenv.files import output_path
 from zonoenv.scenario import Scenario, available, load
 
 
@@ -30,7 +34,12 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         help="a name (see 'zonoenv scenarios'; generators take inline parameters, "
         "e.g. circle_swap:n=6) or a path to a .toml file",
     )
-    parser.add_argument("--out", type=Path, default=None, help="output PNG (default out/NAME.png)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output PNG, or a folder for NAME.png (default: the folder out)",
+    )
     parser.add_argument("--dpi", type=int, default=150, help="resolution (default 150)")
     parser.add_argument("--no-labels", action="store_true", help="omit robot and obstacle labels")
     return parser
@@ -45,10 +54,18 @@ def main(args: argparse.Namespace) -> int:
     except ZonoEnvError as err:
         print(f"zonoenv show: {err}")
         return 2
-    out = args.out or Path("out") / f"{scenario.name}.png"
+    out = map_path(scenario, args.out)
     path = save_map(scenario, out, dpi=args.dpi, labels=not args.no_labels)
     print(path)
     return 0
+
+
+def map_path(scenario: Scenario, out: Path | None) -> Path:
+    """Where ``show`` writes: ``out`` if it names a ``.png`` file, else a safe
+    ``NAME.png`` inside the folder ``out`` (default ``out``)."""
+    if out is not None and out.suffix.lower() == ".png" and not out.is_dir():
+        return out
+    return output_path(out if out is not None else Path("out"), scenario.name, ".png")
 
 
 def save_map(scenario: Scenario, out: Path, *, dpi: int = 150, labels: bool = True) -> Path:
@@ -77,4 +94,4 @@ def _list() -> int:
     return 0
 
 
-__all__ = ["build_parser", "main", "save_map"]
+__all__ = ["build_parser", "main", "map_path", "save_map"]
