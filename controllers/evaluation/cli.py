@@ -7,15 +7,21 @@ Example::
         --workers 2 --backend process --out bench_results
 
 Rerunning the same command after an interruption runs only the missing
-episodes. Exit status: 0 when every episode ran, 1 when some failed (they are
-listed in the summary), 2 for bad options, 130 when interrupted.
+episodes. A rerun into the same ``--out`` with other scenarios, policies or
+``-k`` (same seed and env options) merges: the tables, summary and plots
+cover every episode stored there. Exit status: 0 when every episode ran, 1
+when some failed (they are listed in the summary), 2 for bad options or a
+folder in use, 130 when interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
+import warnings
+from pathlib import Path
 
 from controllers.evaluation.config import (
     DEFAULT_START_NOISE,
@@ -24,7 +30,8 @@ from controllers.evaluation.config import (
     split_names,
 )
 from controllers.evaluation.errors import BenchError
-from controllers.evaluation.policies import POLICIES
+from controllers.evaluation.policies import POLICIES, POLICY_PATH_ENV
+from controllers.evaluation.store import BenchWarning
 
 DEFAULT_SCENARIOS = "paper,crossing,corridor_swap,circle_swap:n=8,random:n_robots=10"
 
@@ -47,8 +54,16 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         prog=prog,
         description="Benchmark policies on scenarios: per-episode and per-robot CSV tables, a "
         "Markdown summary with 95% intervals, and plots, under --out. Resumable: rerun the "
-        "same command to finish an interrupted sweep. Exit status: 0 all episodes ran, "
-        "1 some failed (listed in the summary), 2 bad options, 130 interrupted.",
+        "same command to finish an interrupted sweep. A rerun into the same --out with other "
+        "--scenarios, --policies or --episodes MERGES: it runs only what is missing, and the "
+        "tables, summary and plots cover every episode stored in the folder (nothing is "
+        "dropped; delete the folder or give another --out to start afresh). A rerun with "
+        "another --seed or other env options (--start-noise, --start-time-jitter, "
+        "--max-cycles, --collisions, --clip-actions, --stall-steps) is refused. One bench at a "
+        "time per --out (a lock file names the PID using it). Stored episode files that do "
+        "not match their episode (copied, edited, corrupt) are computed again, with a warning. "
+        "Exit status: 0 all episodes ran, 1 some failed (listed in the summary), 2 bad options "
+        "or a folder in use, 130 interrupted.",
     )
     parser.add_argument(
         "--scenarios",
@@ -60,8 +75,18 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     parser.add_argument(
         "--policies",
         action="append",
-        help=f"comma-separated policies: {', '.join(POLICIES)}, or package.module:Factory "
-        f"(default {','.join(POLICIES)})",
+        help=f"comma-separated policy specs: {', '.join(POLICIES)}, a name with keyword "
+        "arguments (cbf:gamma=2.0,margin=0.05), package.module:Factory or "
+        "path/to/file.py:Factory (optionally :key=value,...), or a name registered in the "
+        f"entry-point group zonoenv.policies (default {','.join(POLICIES)})",
+    )
+    parser.add_argument(
+        "--policy-path",
+        action="append",
+        default=None,
+        metavar="PATH",
+        help="a folder (or a .py file, for its folder) where --policies modules are "
+        "imported from, in the driver and every worker (no PYTHONPATH needed); repeatable",
     )
     parser.add_argument(
         "--episodes",
@@ -125,6 +150,12 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         help="steps without motion that make a timed-out robot stalled (default 10)",
     )
     parser.add_argument(
+        "--clip-actions",
+        action="store_true",
+        help="the env clips out-of-bound actions instead of raising ActionError (its "
+        "clip_actions option; an env option: a folder made without it is refused)",
+    )
+    parser.add_argument(
         "--retry-errors", action="store_true", help="rerun episodes that failed before"
     )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -151,7 +182,38 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
         trajectories=args.trajectories,
         stall_steps=args.stall_steps,
         retry_errors=args.retry_errors,
+        clip_actions=bool(getattr(args, "clip_actions", False)),
     )
+
+
+def set_policy_path(paths: list[str] | None) -> None:
+    """Add the ``--policy-path`` folders to ``ZONOENV_POLICY_PATH`` (the workers inherit it).
+
+    Raises:
+        BenchError: a path that is neither a folder nor a ``.py`` file.
+    """
+    folders = []
+    for text in paths or ():
+        path = Path(text).expanduser().resolve()
+        if path.is_file() and path.suffix == ".py":
+            path = path.parent
+        elif not path.is_dir():
+            raise BenchError(f"--policy-path {text!r}: not a folder or a .py file")
+        folders.append(str(path))
+    if folders:
+        old = [p for p in os.environ.get(POLICY_PATH_ENV, "").split(os.pathsep) if p]
+        os.environ[POLICY_PATH_ENV] = os.pathsep.join(dict.fromkeys([*folders, *old]))
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Bench warnings as one line on stderr, without the source location."""
+    if issubclass(category, BenchWarning):
+        print(f"zonoenv bench: warning: {message}", file=file or sys.stderr)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
+_default_showwarning = warnings.showwarning
 
 
 def main(args: argparse.Namespace) -> int:
@@ -164,7 +226,9 @@ def main(args: argparse.Namespace) -> int:
         if len(sys.argv) > 2
         else None
     )
+    warnings.showwarning = _show_warning
     try:
+        set_policy_path(getattr(args, "policy_path", None))
         result = run_sweep(
             config,
             args.out,
@@ -183,6 +247,8 @@ def main(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
+    finally:
+        warnings.showwarning = _default_showwarning
     print(
         f"zonoenv bench: {len(result.records)} episode(s) ({result.computed} run now, "
         f"{result.errors} failed) in {result.wall_s:.1f} s; summary in {args.out}/summary.md",
@@ -191,4 +257,10 @@ def main(args: argparse.Namespace) -> int:
     return 1 if result.errors else 0
 
 
-__all__ = ["DEFAULT_SCENARIOS", "build_parser", "config_from_args", "main"]
+__all__ = [
+    "DEFAULT_SCENARIOS",
+    "build_parser",
+    "config_from_args",
+    "main",
+    "set_policy_path",
+]

@@ -23,7 +23,7 @@ from typing import Any
 
 from controllers.evaluation.episodes import EpisodeSpec, episode_seed, resolve_scenario
 from controllers.evaluation.errors import BenchError
-from controllers.evaluation.policies import policy_factory
+from controllers.evaluation.policies import POLICIES, make_policy, parse_spec, policy_factory
 
 COLLISION_MODES = ("stop", "continue")
 DEFAULT_START_NOISE = (0.02, 0.02, 0.02)  # [m, m, rad] std
@@ -50,6 +50,8 @@ class SweepConfig:
             of every scenario and policy (for the figures).
         stall_steps: the window of the stall (deadlock) test, in steps.
         retry_errors: rerun episodes whose stored record is an error.
+        clip_actions: the env clips out-of-bound actions instead of raising
+            (``zonoenv.parallel_env(clip_actions=True)``); part of the env options.
     """
 
     scenarios: tuple[str, ...]
@@ -66,6 +68,7 @@ class SweepConfig:
     trajectories: int = 1
     stall_steps: int = 10
     retry_errors: bool = False
+    clip_actions: bool = False
 
     def validate(self, load: bool = True) -> None:
         """Check every setting; with ``load``, also that scenarios load and policies import.
@@ -83,6 +86,8 @@ class SweepConfig:
             raise BenchError(
                 f"--address {self.address!r} needs --backend ray, got --backend {self.backend!r}"
             )
+        if not isinstance(self.clip_actions, bool):
+            raise BenchError(f"clip_actions must be True or False, got {self.clip_actions!r}")
         if self.collisions not in COLLISION_MODES:
             raise BenchError(f"--collisions must be 'stop' or 'continue', got {self.collisions!r}")
         noise = tuple(self.start_noise)
@@ -116,6 +121,8 @@ class SweepConfig:
                 raise BenchError(f"--scenarios: {label!r} does not load: {err}") from None
         for name in self.policies:
             policy_factory(name)
+            if parse_spec(name).kwargs != _builtin_kwargs(name):
+                make_policy(name)  # the factory checks keyword values it got from the spec
 
     def env_options(self) -> dict[str, Any]:
         """The ``zonoenv.parallel_env`` options of every episode."""
@@ -126,6 +133,8 @@ class SweepConfig:
         }
         if self.max_cycles is not None:
             options["max_cycles"] = int(self.max_cycles)
+        if self.clip_actions:  # only when set: folders of earlier sweeps keep their manifest
+            options["clip_actions"] = True
         return options
 
     def manifest(self) -> dict[str, Any]:
@@ -157,6 +166,12 @@ class SweepConfig:
             for policy in self.policies
             for index in range(self.episodes)
         ]
+
+
+def _builtin_kwargs(name: str) -> dict[str, Any]:
+    """The keyword arguments a built-in name brings by itself ({} for other specs)."""
+    entry = POLICIES.get(name.partition(":")[0].strip())
+    return dict(entry.kwargs) if entry is not None else {}
 
 
 def _positive_int(option: str, value: Any, least: int = 1) -> None:

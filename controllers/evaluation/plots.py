@@ -1,11 +1,14 @@
 """The sweep's figures, with matplotlib's Agg canvas (no display, no pyplot state).
 
 * ``rates.png``: per scenario, each policy's success rate and collision rate
-  (episodes with at least one contact), with Wilson 95 % intervals;
+  (episodes with at least one contact), with Wilson 95 % intervals; every bar
+  has its value and n printed on it, a bar at 0 is drawn as an outline with a
+  mark at 0, and a group without episodes reads ``no episodes``;
 * ``makespan.png``: per scenario, the makespan distribution of each policy
   over its successful episodes (box plots);
 * ``trajectories/<scenario>__<policy>.png``: the first stored episode of each
-  scenario and policy on the scenario's map, contacts marked with a red x.
+  scenario and policy on the scenario's map, contacts marked with a red x;
+  a figure of an episode no longer stored is deleted (:func:`remove_stale_figures`).
 """
 
 from __future__ import annotations
@@ -28,8 +31,12 @@ def _figure(width: float, height: float, rows: int = 1, cols: int = 1) -> tuple[
 
 
 def short_label(label: str) -> str:
-    """A policy label for a figure: ``package.module:Factory`` shows as ``Factory``."""
-    return label.rsplit(":", 1)[1] if ":" in label and "." in label.split(":")[0] else label
+    """A policy label for a figure: ``package.module:Factory[:kw]`` shows as ``Factory[:kw]``
+    (and ``path/to/file.py:Factory`` likewise); names and ``name:kw`` are kept."""
+    head, sep, rest = label.partition(":")
+    if not sep or not ("." in head or "/" in head or "\\" in head):
+        return label
+    return rest
 
 
 def _ok(records: Sequence[dict], scenario: str, policy: str) -> list[dict]:
@@ -40,45 +47,79 @@ def _ok(records: Sequence[dict], scenario: str, policy: str) -> list[dict]:
     ]
 
 
+RATES_NOTE = (
+    "Bars: fraction of the episodes that ran (value and n on each bar); whiskers: Wilson 95 % "
+    "interval. Success: every robot reached its goal without any contact. Collision: at least "
+    "one contact (robot-robot, robot-obstacle or wall)."
+)
+
+
 def rates_figure(
     records: Sequence[dict], scenarios: Sequence[str], policies: Sequence[str], path: Path
 ) -> Path:
     """Success and collision rates per scenario and policy, to ``path``."""
-    fig, axes = _figure(max(6.0, 1.2 * len(scenarios) * max(1, len(policies)) / 2), 6.5, rows=2)
+    fig, axes = _figure(max(6.0, 1.2 * len(scenarios) * max(1, len(policies)) / 2), 7.0, rows=2)
     width = 0.8 / max(1, len(policies))
     x = np.arange(len(scenarios))
     panels = (
         ("success rate", lambda r: bool(r["episode"]["success"])),
         ("collision rate (episodes with a contact)", lambda r: r["episode"]["collisions"] > 0),
     )
+    colors = [f"C{k % 10}" for k in range(len(policies))]
     for ax, (title, hit) in zip(axes[:, 0], panels, strict=True):
         for k, policy in enumerate(policies):
-            means, lows, highs = [], [], []
+            xs = x + (k - (len(policies) - 1) / 2) * width
+            means, lows, highs, labels = [], [], [], []
             for scenario in scenarios:
                 ok = _ok(records, scenario, policy)
                 e = wilson_interval(sum(hit(r) for r in ok), len(ok))
-                m = e.mean if e.mean is not None else np.nan
+                m = e.mean if e.mean is not None else 0.0
                 means.append(m)
                 lows.append(max(0.0, m - e.low) if e.low is not None else 0.0)
                 highs.append(max(0.0, e.high - m) if e.high is not None else 0.0)
-            ax.bar(
-                x + (k - (len(policies) - 1) / 2) * width,
+                labels.append(f"{m:.2f}\nn={e.n}" if e.n else "no\nepisodes")
+            bars = ax.bar(
+                xs,
                 means,
                 width,
                 yerr=[lows, highs],
                 capsize=2,
+                color=colors[k],
+                edgecolor=colors[k],
+                linewidth=1.2,
                 label=short_label(policy),
             )
+            for bar, m in zip(bars, means, strict=True):
+                if m == 0:  # an empty bar: its outline and a mark at 0
+                    bar.set_facecolor("none")
+            ax.plot(
+                [xi for xi, m in zip(xs, means, strict=True) if m == 0],
+                [0.0] * sum(m == 0 for m in means),
+                linestyle="none",
+                marker="_",
+                markersize=max(6.0, 60 * width),
+                markeredgewidth=3,
+                color=colors[k],
+            )
+            for xi, m, hi, text in zip(xs, means, highs, labels, strict=True):
+                ax.text(xi, m + hi + 0.02, text, ha="center", va="bottom", fontsize=6)
         ax.set_xticks(x, scenarios, rotation=15)
-        ax.set_ylim(0, 1.05)
+        ax.set_ylim(0, 1.25)
+        ax.set_yticks(np.linspace(0, 1, 6))
         ax.set_title(title)
+        ax.set_ylabel("fraction of episodes")
         ax.grid(axis="y", alpha=0.3)
+    axes[-1, 0].set_xlabel("scenario")
     fig.legend(
         *axes[0, 0].get_legend_handles_labels(),
         loc="outside upper center",
         ncols=min(5, len(policies)),
         fontsize=8,
+        title="policy",
+        title_fontsize=8,
     )
+    fig.text(0.5, 0.0, RATES_NOTE, ha="center", va="bottom", fontsize=7, wrap=True)
+    fig.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     return path
@@ -91,6 +132,11 @@ def makespan_figure(
     cols = min(3, len(scenarios))
     rows = -(-len(scenarios) // cols)
     fig, axes = _figure(4.2 * cols, 3.4 * rows, rows=rows, cols=cols)
+    fig.suptitle(
+        "Makespan (last arrival) of the successful episodes: box = quartiles, line = median, "
+        "whiskers = 1.5 IQR",
+        fontsize=8,
+    )
     for ax in axes.flat[len(scenarios) :]:
         ax.set_visible(False)
     for ax, scenario in zip(axes.flat, scenarios, strict=False):
@@ -101,13 +147,14 @@ def makespan_figure(
         for k, values in enumerate(data):
             if values:
                 ax.boxplot([values], positions=[k], widths=0.6)
-            else:
-                ax.text(
-                    k, 0.5, "none", ha="center", va="center", transform=ax.get_xaxis_transform()
-                )
+            text = f"n={len(values)}" if values else "no successful\nepisode"
+            ax.text(
+                k, 0.98, text, ha="center", va="top", fontsize=7, transform=ax.get_xaxis_transform()
+            )
         ax.set_xticks(range(len(policies)), [short_label(p) for p in policies], rotation=15)
         ax.set_xlim(-0.6, len(policies) - 0.4)
         ax.set_title(scenario, fontsize=10)
+        ax.set_xlabel("policy")
         ax.set_ylabel("makespan [s]")
         ax.grid(axis="y", alpha=0.3)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -168,9 +215,25 @@ def write_plots(
     return paths
 
 
+def remove_stale_figures(out: Path, keep: Sequence[Path]) -> list[Path]:
+    """Delete the trajectory figures under ``out`` that are not in ``keep``; returns them."""
+    folder = out / "trajectories"
+    if not folder.is_dir():
+        return []
+    kept = {Path(p).resolve() for p in keep}
+    removed = []
+    for png in folder.glob("*.png"):
+        if png.is_file() and png.resolve() not in kept:
+            png.unlink()
+            removed.append(png)
+    return removed
+
+
 __all__ = [
+    "RATES_NOTE",
     "makespan_figure",
     "rates_figure",
+    "remove_stale_figures",
     "short_label",
     "trajectory_figure",
     "write_plots",

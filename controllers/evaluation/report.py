@@ -19,28 +19,29 @@ from typing import Any
 from controllers.evaluation.stats import Estimate, mean_interval, wilson_interval
 
 # (column, heading) of the three tables; each column is an episode metric or timing.
+# Units in the headings (controllers/evaluation/units.py): "/ep." is per episode.
 OUTCOMES = (
-    ("success", "success"),
-    ("robot_success", "robot success"),
-    ("robot_collisions", "robot-robot coll."),
-    ("obstacle_collisions", "robot-obstacle coll."),
-    ("timeouts", "timeouts"),
-    ("stalled", "deadlocked robots"),
+    ("success", "success [rate]"),
+    ("robot_success", "robot success [0-1]"),
+    ("robot_collisions", "robot-robot coll. [contacts/ep.]"),
+    ("obstacle_collisions", "robot-obstacle coll. [contacts/ep.]"),
+    ("timeouts", "timeouts [robots/ep.]"),
+    ("stalled", "deadlocked robots [robots/ep.]"),
 )
 QUALITY = (
     ("makespan", "makespan [s]"),
     ("flowtime", "flowtime [s]"),
     ("path_length", "path length [m]"),
-    ("effort", "effort"),
+    ("effort", "effort [m^2/s]"),
     ("min_separation", "min separation [m]"),
 )
 COST = (
     ("act_ms_median", "act median [ms]"),
     ("act_ms_p99", "act p99 [ms]"),
     ("reset_s", "reset [s]"),
-    ("ev_detect", "DET events"),
-    ("ev_stop", "stops"),
-    ("ev_deadlock", "deadlock events"),
+    ("ev_detect", "DET events [/ep.]"),
+    ("ev_stop", "stops [/ep.]"),
+    ("ev_deadlock", "deadlock events [/ep.]"),
 )
 _SUCCESS_ONLY = {"makespan", "flowtime"}
 _UNIT_RANGE = {"robot_success"}  # in [0, 1]
@@ -114,11 +115,20 @@ def _num(x: float) -> str:
 
 
 def format_estimate(e: Estimate, of: int | None = None) -> str:
-    """``mean [low, high]``, ``mean`` alone for one value, ``-`` for none; ``(n)`` if n < of."""
+    """``mean [low, high]``; ``-`` for no value.
+
+    An interval of zero width (every value equal) reads ``mean (n=N, all equal)``
+    and a single value ``mean (n=1, no interval)``, never as a certain
+    ``[x, x]``; otherwise ``(n=N)`` follows when N is less than ``of``.
+    """
     if e.mean is None:
         return "-"
     text = _num(e.mean)
+    if e.n == 1:
+        return f"{text} (n=1, no interval)"
     if e.low is not None and e.high is not None:
+        if e.low == e.high:
+            return f"{text} (n={e.n}, all equal)"
         text += f" [{_num(e.low)}, {_num(e.high)}]"
     if of is not None and e.n < of:
         text += f" (n={e.n})"
@@ -172,7 +182,11 @@ def markdown(
         "Collisions, timeouts and deadlocked robots (timed out, standing still for their last "
         "steps: the same test for every policy) are per episode; makespan and flowtime over the "
         "successful episodes; DET, stop and deadlock events are the policy's own log "
-        "(AbstractionController). Definitions: `controllers/evaluation/metrics.py`.",
+        "(AbstractionController). An interval of zero width reads `(n=N, all equal)`: the N "
+        "episodes gave the same value, which says nothing of its spread. Effort is "
+        "sum (v^2 + omega^2) tau [m^2/s, 1 rad counted as 1 m]; `/ep.` is per episode. "
+        "Units of every table column: `columns.csv`; definitions: "
+        "`controllers/evaluation/metrics.py`.",
         "",
         "## Outcomes",
         "",

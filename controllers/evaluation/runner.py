@@ -42,8 +42,8 @@ from controllers.evaluation.metrics import (
     timing_metrics,
 )
 from controllers.evaluation.policies import make_policy
+from controllers.evaluation.store import RECORD_VERSION
 
-RECORD_VERSION = 1
 MAX_CACHED = 8
 
 THREAD_ENV = {

@@ -2,35 +2,115 @@
 
 Layout of ``DIR``::
 
+    .bench.lock                                  held while a sweep runs (lock.py)
     sweep.json                                   what the episodes depend on (seed, env options)
     episodes/<scenario>/<policy>/<index>.json    one record per finished episode
     episodes.csv, robots.csv, summary.md, *.png  rebuilt from the records after every run
 
-A record is written to a temporary file in its folder, flushed to disk and
-moved into place with ``os.replace``, so a file either holds a whole record
-or does not exist: an interrupted sweep (Ctrl-C, a killed process) loses only
-the episodes that were running, and a rerun computes exactly the missing
-ones. ``sweep.json`` guards the folder: a rerun with another seed or other env
-options would mix different episodes under the same names, so it is refused.
+A record is written to a temporary file in its folder (its name holds the
+writer's PID), flushed to disk and moved into place with ``os.replace``, so a
+file either holds a whole record or does not exist: an interrupted sweep
+(Ctrl-C, a killed process) loses only the episodes that were running, and a
+rerun computes exactly the missing ones. ``sweep.json`` guards the folder: a
+rerun with another seed or other env options would mix different episodes
+under the same names, so it is refused.
+
+Every record carries its episode's ``scenario``, ``policy``, ``index`` and
+``seed`` and a ``checksum`` (SHA-256 of its canonical JSON without the
+checksum). A record is used only if all of them match the episode it is read
+for; one that does not (copied from another policy's folder, edited by hand,
+torn, a directory, not JSON, nested too deep, of an older record version) is
+reported with a :class:`BenchWarning` and counted as missing, so the sweep
+computes it again; a directory in its place is moved aside (``.rejected``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
+import stat
 import time
-from collections.abc import Iterable
+import warnings
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controllers.evaluation.episodes import EpisodeSpec, slug
+from controllers.evaluation.episodes import EpisodeSpec, episode_seed, slug
 from controllers.evaluation.errors import BenchError
 
 MANIFEST = "sweep.json"
+RECORD_VERSION = 2
+"""Version of the record layout (2: with key fields and checksum); others are recomputed."""
+KEY_FIELDS = ("scenario", "policy", "index", "seed")
+MAX_RECORD_BYTES = 256 * 2**20  # [B] a record file larger than this is not read
+MAX_MANIFEST_BYTES = 2**20  # [B]
 _STALE_TMP_S = 600.0  # [s] temporary files older than this are leftovers of a killed run
+
+
+class BenchWarning(UserWarning):
+    """Something in the output folder was not used as it was (a bad record, recomputed)."""
+
+
+def checksum(record: dict[str, Any]) -> str:
+    """``sha256:<hex>`` of the canonical JSON of ``record`` without its ``checksum`` key."""
+    body = {k: v for k, v in record.items() if k != "checksum"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return "sha256:" + hashlib.sha256(text.encode()).hexdigest()
+
+
+class _Unreadable(Exception):
+    """A file that is there but cannot be used (the message says why)."""
+
+
+def read_json_file(path: Path, limit: int) -> Any:
+    """The JSON value in regular file ``path`` (at most ``limit`` bytes).
+
+    Raises:
+        FileNotFoundError: nothing at ``path``.
+        _Unreadable: not a regular file, too large, unreadable, not JSON, or nested too deep.
+    """
+    try:
+        st = path.lstat()
+    except FileNotFoundError:
+        raise
+    except OSError as err:
+        raise _Unreadable(f"cannot be read ({err.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise _Unreadable(f"is {kind}")
+    if st.st_size > limit:
+        raise _Unreadable(f"is {st.st_size} bytes, more than the {limit} a record may have")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+        return json.loads(data.decode("utf-8"))
+    except OSError as err:
+        raise _Unreadable(f"cannot be read ({err.strerror})") from None
+    except (ValueError, UnicodeDecodeError) as err:  # JSONDecodeError is a ValueError
+        raise _Unreadable(f"is not valid JSON ({str(err)[:80]})") from None
+    except RecursionError:
+        raise _Unreadable("is JSON nested too deep") from None
+
+
+def record_problem(record: Any, spec: EpisodeSpec) -> str | None:
+    """Why ``record`` is not the stored result of ``spec``, or None if it is."""
+    if not isinstance(record, dict):
+        return f"holds a JSON {type(record).__name__}, not a record"
+    if record.get("version") != RECORD_VERSION:
+        return f"has record version {record.get('version')!r}, not {RECORD_VERSION}"
+    for key in KEY_FIELDS:
+        if record.get(key) != getattr(spec, key):
+            return (
+                f"holds {key} = {record.get(key)!r}, not {getattr(spec, key)!r} "
+                "(copied from another episode's file?)"
+            )
+    if record.get("checksum") != checksum(record):
+        return "does not match its checksum (edited after it was written?)"
+    return None
 
 
 def jsonable(value: Any) -> Any:
@@ -71,20 +151,44 @@ class EpisodeStore:
     def __init__(self, root: str | os.PathLike[str]):
         self.root = Path(root)
         self.episodes = self.root / "episodes"
+        self._warned: set[Path] = set()
 
     def path(self, spec: EpisodeSpec) -> Path:
         """Where the record of ``spec`` lives."""
         return self.episodes / slug(spec.scenario) / slug(spec.policy) / f"{spec.index:05d}.json"
 
+    def read_manifest(self) -> dict[str, Any] | None:
+        """The folder's ``sweep.json``, or None if it has none.
+
+        Raises:
+            BenchError: it is there but is not a manifest (not a file, not JSON, not an object).
+        """
+        path = self.root / MANIFEST
+        try:
+            old = read_json_file(path, MAX_MANIFEST_BYTES)
+        except FileNotFoundError:
+            return None
+        except _Unreadable as err:
+            old = err
+        if not isinstance(old, dict):
+            why = str(old) if isinstance(old, _Unreadable) else f"holds a JSON {type(old).__name__}"
+            raise BenchError(
+                f"--out {str(self.root)!r}: {MANIFEST} {why}, not a sweep manifest; it names the "
+                "seed and env options of the stored episodes: restore it, or delete the folder "
+                "(or give another --out) to start a new sweep"
+            )
+        return old
+
     def check_manifest(self, manifest: dict[str, Any]) -> None:
         """Write ``manifest`` on first use; refuse a folder made with other values.
 
         Raises:
-            BenchError: the folder holds a sweep with a different value of a key.
+            BenchError: the folder holds a sweep with a different value of a key, or a
+                ``sweep.json`` that is not a manifest.
         """
         path = self.root / MANIFEST
-        if path.is_file():
-            old = json.loads(path.read_text(encoding="utf-8"))
+        old = self.read_manifest()
+        if old is not None:
             for key, value in manifest.items():
                 if key in old and old[key] != value:
                     raise BenchError(
@@ -97,14 +201,32 @@ class EpisodeStore:
         atomic_write_text(path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
 
     def read(self, spec: EpisodeSpec) -> dict[str, Any] | None:
-        """The stored record of ``spec``, or None if missing or unreadable."""
+        """The stored record of ``spec``, or None if missing or not a valid record of it.
+
+        A file that is there but is not the record of ``spec`` (see the module
+        docstring) is reported once with a :class:`BenchWarning`.
+        """
+        path = self.path(spec)
         try:
-            record = json.loads(self.path(spec).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            record = read_json_file(path, MAX_RECORD_BYTES)
+        except FileNotFoundError:
             return None
-        if not isinstance(record, dict) or record.get("seed") != spec.seed:
+        except _Unreadable as err:
+            self._reject(path, str(err))
+            return None
+        problem = record_problem(record, spec)
+        if problem is not None:
+            self._reject(path, problem)
             return None
         return record
+
+    def _reject(self, path: Path, why: str) -> None:
+        if path in self._warned:
+            return
+        self._warned.add(path)
+        warnings.warn(
+            f"{path} {why}: not used; the episode is computed again", BenchWarning, stacklevel=3
+        )
 
     def missing(
         self, specs: Iterable[EpisodeSpec], retry_errors: bool = False
@@ -118,9 +240,26 @@ class EpisodeStore:
         return out
 
     def write(self, record: dict[str, Any], spec: EpisodeSpec) -> Path:
-        """Store ``record`` as the result of ``spec``, atomically (NaN and inf as null)."""
+        """Store ``record`` as the result of ``spec``, atomically (NaN and inf as null).
+
+        The record gets the spec's key fields where it lacks them, the record
+        version, and its checksum. Something other than a file in its place
+        (a directory) is moved aside to ``<name>.rejected``.
+        """
         path = self.path(spec)
-        text = json.dumps(jsonable(record), allow_nan=False, separators=(",", ":"))
+        data = jsonable(record)
+        data.setdefault("version", RECORD_VERSION)
+        for key in KEY_FIELDS:
+            data.setdefault(key, getattr(spec, key))
+        data["checksum"] = checksum(data)
+        text = json.dumps(data, allow_nan=False, separators=(",", ":"))
+        if path.is_dir() and not path.is_symlink():
+            aside = path.with_name(f"{path.name}.rejected")
+            k = 1
+            while aside.exists():
+                aside, k = path.with_name(f"{path.name}.rejected{k}"), k + 1
+            path.rename(aside)
+            warnings.warn(f"{path} was a directory: moved to {aside}", BenchWarning, stacklevel=2)
         atomic_write_text(path, text)
         return path
 
@@ -128,15 +267,55 @@ class EpisodeStore:
         """The stored records of ``specs``, in their order (missing ones skipped)."""
         return [r for r in (self.read(s) for s in specs) if r is not None]
 
-    def remove_stale_temporaries(self) -> int:
-        """Delete temporary files left by a killed run; returns how many."""
+    def stored(self, seed: int, skip: Iterable[Path] = ()) -> Iterator[dict[str, Any]]:
+        """Every valid record in the folder of a sweep with seed ``seed`` (any scenario,
+        policy or K: the rows of earlier runs that a rerun merges), in path order.
+
+        A file is used only if it is the record its path names (see :meth:`read`);
+        the files in ``skip`` are not read.
+        """
         if not self.episodes.is_dir():
+            return
+        skipped = set(skip)
+        for path in sorted(self.episodes.glob("*/*/*.json")):
+            if path in skipped:
+                continue
+            try:
+                record = read_json_file(path, MAX_RECORD_BYTES)
+            except (FileNotFoundError, _Unreadable):
+                continue
+            if not isinstance(record, dict):
+                continue
+            scenario, policy, index = (record.get(k) for k in ("scenario", "policy", "index"))
+            if not (
+                isinstance(scenario, str)
+                and isinstance(policy, str)
+                and isinstance(index, int)
+                and not isinstance(index, bool)
+                and index >= 0
+            ):
+                continue
+            spec = EpisodeSpec(scenario, policy, index, episode_seed(seed, scenario, index))
+            if self.path(spec) != path:
+                continue
+            if record_problem(record, spec) is None:
+                yield record
+            else:
+                self._reject(path, record_problem(record, spec) or "")
+
+    def remove_stale_temporaries(self, min_age_s: float = _STALE_TMP_S) -> int:
+        """Delete temporary files left by a killed run (older than ``min_age_s``); how many.
+
+        With the folder's lock held no other sweep writes here, so every
+        temporary file is a leftover (``min_age_s=0``).
+        """
+        if not self.root.is_dir():
             return 0
         now = time.time()
         removed = 0
-        for tmp in self.episodes.rglob(".*.tmp"):
+        for tmp in [*self.root.glob(".*.tmp"), *self.episodes.rglob(".*.tmp")]:
             try:
-                if now - tmp.stat().st_mtime > _STALE_TMP_S:
+                if tmp.is_file() and now - tmp.stat().st_mtime >= min_age_s:
                     tmp.unlink()
                     removed += 1
             except OSError:
@@ -144,4 +323,15 @@ class EpisodeStore:
         return removed
 
 
-__all__ = ["MANIFEST", "EpisodeStore", "atomic_write_text", "jsonable"]
+__all__ = [
+    "KEY_FIELDS",
+    "MANIFEST",
+    "RECORD_VERSION",
+    "BenchWarning",
+    "EpisodeStore",
+    "atomic_write_text",
+    "checksum",
+    "jsonable",
+    "read_json_file",
+    "record_problem",
+]

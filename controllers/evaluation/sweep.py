@@ -3,7 +3,16 @@
 :func:`run_sweep` is the library form of ``zonoenv bench``. It is resumable:
 episodes already stored under the output folder are not run again (error
 records neither, unless ``retry_errors``), and the tables, summary and plots
-are rebuilt from the stored episodes of the sweep after every run.
+are rebuilt from the stored episodes after every run.
+
+A rerun into a folder with another sweep of the same seed and env options
+(other scenarios, policies or K) *merges*: it runs what its own sweep lacks,
+and the tables, summary and plots cover every valid episode stored in the
+folder, this sweep's first (in its order), then the others' (scenarios and
+policies in the order of their folders). Nothing stored is dropped; a
+trajectory figure whose episode is no longer stored is deleted. A rerun with
+another seed or other env options is refused (:mod:`~controllers.evaluation.store`).
+While a sweep runs, it holds the folder's lock (:mod:`~controllers.evaluation.lock`).
 """
 
 from __future__ import annotations
@@ -20,6 +29,7 @@ from typing import IO, Any
 from controllers.evaluation.backends import make_backend
 from controllers.evaluation.config import SweepConfig
 from controllers.evaluation.episodes import layout_seed
+from controllers.evaluation.lock import folder_lock
 from controllers.evaluation.report import GroupSummary, markdown, summarize, summary_json
 from controllers.evaluation.store import EpisodeStore, atomic_write_text
 from controllers.evaluation.tables import write_tables
@@ -31,7 +41,8 @@ class SweepResult:
     """What a sweep did.
 
     Attributes:
-        records: the stored records of every episode of the sweep, in spec order.
+        records: the records the report covers: the sweep's, then those of earlier runs
+            merged from the folder (:func:`stored_records`).
         groups: the summary per scenario and policy.
         computed: episodes run by this call.
         errors: failed episodes among ``records``.
@@ -58,25 +69,53 @@ def run_episodes(
         BenchError: bad settings, or ``out`` holds a sweep of other settings.
         KeyboardInterrupt: after stopping the workers; finished episodes are stored.
     """
+    with folder_lock(out):
+        store = EpisodeStore(out)
+        store.check_manifest(config.manifest())
+        store.remove_stale_temporaries(min_age_s=0.0)  # the lock is ours: no one else writes
+        specs = config.specs()
+        todo = store.missing(specs, retry_errors=config.retry_errors)
+        backend = make_backend(config.backend, config.workers, config.address)
+        bar = Progress(len(specs), desc="bench", unit="episodes", enabled=progress)
+        bar.set(len(specs) - len(todo), postfix="(stored)" if len(todo) < len(specs) else None)
+        start = time.perf_counter()
+        errors = 0
+        try:
+            for spec, record in backend.run(todo):
+                store.write(record, spec)
+                errors += record.get("status") != "ok"
+                bar.update(1, postfix=f"{spec.scenario}/{spec.policy} errors={errors}")
+        finally:
+            backend.close(kill=True)
+            bar.close()
+        return len(todo), time.perf_counter() - start
+
+
+def stored_records(
+    config: SweepConfig, out: str | os.PathLike[str]
+) -> tuple[list[dict[str, Any]], tuple[str, ...], tuple[str, ...], int]:
+    """The records a report covers: this sweep's, then the other valid ones in the folder.
+
+    Returns:
+        ``(records, scenarios, policies, merged)``: records ordered by scenario,
+        policy and index; the scenarios and policies (the sweep's, then the
+        others'); how many records came from other sweeps.
+    """
     store = EpisodeStore(out)
-    store.check_manifest(config.manifest())
-    store.remove_stale_temporaries()
     specs = config.specs()
-    todo = store.missing(specs, retry_errors=config.retry_errors)
-    backend = make_backend(config.backend, config.workers, config.address)
-    bar = Progress(len(specs), desc="bench", unit="episodes", enabled=progress)
-    bar.set(len(specs) - len(todo), postfix="(stored)" if len(todo) < len(specs) else None)
-    start = time.perf_counter()
-    errors = 0
-    try:
-        for spec, record in backend.run(todo):
-            store.write(record, spec)
-            errors += record.get("status") != "ok"
-            bar.update(1, postfix=f"{spec.scenario}/{spec.policy} errors={errors}")
-    finally:
-        backend.close(kill=True)
-        bar.close()
-    return len(todo), time.perf_counter() - start
+    own = store.load(specs)
+    extra = list(store.stored(config.seed, skip=[store.path(s) for s in specs]))
+    scenarios = dict.fromkeys(config.scenarios)
+    policies = dict.fromkeys(config.policies)
+    for r in extra:
+        scenarios.setdefault(r["scenario"])
+        policies.setdefault(r["policy"])
+    rank_s = {s: k for k, s in enumerate(scenarios)}
+    rank_p = {p: k for k, p in enumerate(policies)}
+    records = sorted(
+        own + extra, key=lambda r: (rank_s[r["scenario"]], rank_p[r["policy"]], r["index"])
+    )
+    return records, tuple(scenarios), tuple(policies), len(extra)
 
 
 def report(
@@ -89,18 +128,25 @@ def report(
 ) -> tuple[list[dict[str, Any]], list[GroupSummary], list[Path]]:
     """Rebuild the tables, ``summary.md``/``summary.json`` and the plots from stored episodes."""
     out = Path(out)
-    records = EpisodeStore(out).load(config.specs())
-    groups = summarize(records, config.scenarios, config.policies)
-    meta = meta or {}
+    records, scenarios, policies, merged = stored_records(config, out)
+    groups = summarize(records, scenarios, policies)
+    meta = dict(meta or {})
+    if merged:
+        meta["merged"] = (
+            f"{merged} episode(s) stored in this folder by earlier runs with other scenarios, "
+            "policies or K are included"
+        )
     paths = write_tables(records, out)
     text = markdown(groups, records, meta)
     atomic_write_text(out / "summary.md", text)
     atomic_write_text(out / "summary.json", summary_json(groups, meta))
     paths += [out / "summary.md", out / "summary.json"]
     if plots:
-        from controllers.evaluation.plots import write_plots
+        from controllers.evaluation.plots import remove_stale_figures, write_plots
 
-        paths += write_plots(records, config.scenarios, config.policies, out)
+        figures = write_plots(records, scenarios, policies, out)
+        remove_stale_figures(out, figures)
+        paths += figures
     if stream is not None:
         stream.write(text)
         stream.flush()
@@ -132,9 +178,10 @@ def run_sweep(
     """
     t0 = time.perf_counter()
     config.validate()
-    computed, run_s = run_episodes(config, out, progress=progress)
-    meta = _meta(config, command, computed, run_s)
-    records, groups, paths = report(config, out, meta=meta, plots=plots, stream=stream)
+    with folder_lock(out):
+        computed, run_s = run_episodes(config, out, progress=progress)
+        meta = _meta(config, command, computed, run_s)
+        records, groups, paths = report(config, out, meta=meta, plots=plots, stream=stream)
     errors = sum(r.get("status") != "ok" for r in records)
     return SweepResult(records, groups, computed, errors, time.perf_counter() - t0, run_s, paths)
 
@@ -171,4 +218,4 @@ def _meta(config: SweepConfig, command: str | None, computed: int, run_s: float)
     return meta
 
 
-__all__ = ["SweepResult", "report", "run_episodes", "run_sweep"]
+__all__ = ["SweepResult", "report", "run_episodes", "run_sweep", "stored_records"]

@@ -1,5 +1,8 @@
 """Episode records as flat tables: one row per episode, one per robot; CSV and Parquet.
 
+``columns.csv`` beside them gives the unit and meaning of every column
+(:mod:`~controllers.evaluation.units`).
+
 The CSV files are written with the standard library (empty cell = no value).
 Parquet files are written too when ``pyarrow`` is importable (it is not a
 dependency of zonoenv; ``pip install pyarrow`` to get them).
@@ -9,11 +12,13 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from controllers.evaluation.store import atomic_write_text
+from controllers.evaluation.units import columns_csv
 
 KEY_COLUMNS = ("scenario", "policy", "index", "seed")
 _EPISODE_HEAD = (*KEY_COLUMNS, "status", "error", "scenario_name")
@@ -66,13 +71,18 @@ def read_csv(path: str | Path) -> list[dict[str, str]]:
 
 
 def write_tables(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """Write ``episodes.csv`` and ``robots.csv`` (and ``.parquet`` with pyarrow) to ``out``."""
+    """Write ``episodes.csv``, ``robots.csv`` and ``columns.csv`` (and ``.parquet`` with
+    pyarrow) to ``out``."""
     tables = {"episodes": episode_rows(records), "robots": robot_rows(records)}
     written = []
     for name, rows in tables.items():
         path = out / f"{name}.csv"
         atomic_write_text(path, to_csv(rows))
         written.append(path)
+    units = out / "columns.csv"
+    names = [*columns(tables["episodes"]), *columns(tables["robots"])]
+    atomic_write_text(units, columns_csv(names))
+    written.append(units)
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -83,11 +93,12 @@ def write_tables(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:
             continue
         cols = columns(rows)
         path = out / f"{name}.parquet"
-        tmp = path.with_name(f".{path.name}.tmp")
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         try:
             table = pa.Table.from_pylist([{c: row.get(c) for c in cols} for row in rows])
             pq.write_table(table, tmp)
         except (pa.ArrowException, TypeError, ValueError) as err:  # a column of mixed types
+            tmp.unlink(missing_ok=True)
             print(f"zonoenv bench: {name}.parquet not written ({err}); the CSV has every row")
             continue
         tmp.replace(path)

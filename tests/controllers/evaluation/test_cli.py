@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -67,10 +68,10 @@ def test_tiny_sweep_end_to_end(tmp_path):
     )
     assert res.returncode == 0, res.stderr
     assert "RAY_IMPORTED False" in res.stdout  # the process backend never imports Ray
-    assert "bench [" in res.stderr  # the progress bar
+    assert re.search(r"bench\b.*8/8", res.stderr)  # the progress bar (tqdm's or ours)
     assert "## Outcomes" in res.stdout  # the summary is printed ...
     summary = (tmp_path / "summary.md").read_text()  # ... and written
-    assert "| scenario | policy | episodes | success |" in summary
+    assert "| scenario | policy | episodes | success [rate] |" in summary
     assert summary.count(f"| {go} |") == 6  # 2 scenarios x 3 tables
     assert "## Errors" not in summary
     groups = json.loads((tmp_path / "summary.json").read_text())["groups"]

@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 from controllers.evaluation import BenchError, SweepConfig
-from controllers.evaluation.store import EpisodeStore, atomic_write_text
+from controllers.evaluation.store import (
+    RECORD_VERSION,
+    BenchWarning,
+    EpisodeStore,
+    atomic_write_text,
+)
 
 
 def _specs(k=2, seed=0):
@@ -39,7 +44,13 @@ def test_unreadable_or_foreign_files_count_as_missing(tmp_path):
     store.path(specs[0]).parent.mkdir(parents=True)
     store.path(specs[0]).write_text('{"seed": ')  # a torn write (not ours: ours are atomic)
     store.write({"seed": specs[1].seed + 1}, specs[1])  # another seed's episode
-    assert store.missing(specs) == specs
+    with pytest.warns(BenchWarning) as caught:
+        assert store.missing(specs) == specs
+    messages = [str(w.message) for w in caught]
+    assert any("00000.json is not valid JSON" in m for m in messages)
+    assert any(
+        f"00001.json holds seed = {specs[1].seed + 1}, not {specs[1].seed}" in m for m in messages
+    )
 
 
 def test_numpy_values_and_nan_are_stored_as_plain_json(tmp_path):
@@ -48,12 +59,18 @@ def test_numpy_values_and_nan_are_stored_as_plain_json(tmp_path):
     record = {"seed": specs[0].seed, "v": float("nan"), "i": np.int64(3), "b": np.bool_(True)}
     record["a"] = np.array([1.5, np.inf])
     store.write(record, specs[0])
-    assert store.read(specs[0]) == {
+    back = store.read(specs[0])
+    assert back.pop("checksum").startswith("sha256:")
+    assert back == {
         "seed": specs[0].seed,
         "v": None,
         "i": 3,
         "b": True,
         "a": [1.5, None],
+        "scenario": "circle_swap:n=8",  # the key fields and version are stamped on every record
+        "policy": "offline",
+        "index": 0,
+        "version": RECORD_VERSION,
     }
 
 
