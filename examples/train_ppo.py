@@ -1,7 +1,8 @@
 """Train the shared-parameter PPO baseline on a mix of zonoenv scenarios (CleanRL's shape).
 
 One network drives every robot (one vector slot per robot, see
-``controllers/baselines/vec_env.py``); stable-baselines3 PPO trains it on the
+``controllers/baselines/sb3_vector.py``: every scenario copy is stepped by one
+batched :func:`zonoenv.vector_env`); stable-baselines3 PPO trains it on the
 scenarios in ``--scenarios`` at once, ``random:...`` entries drawing a new
 layout every episode. Writes to ``--out-dir``: ``<exp-name>.zip`` (the SB3
 model), ``<exp-name>.npz`` (the actor that ``PPOPolicy`` loads),
@@ -53,6 +54,8 @@ class Args:
     )
     """the training mix, one parallel env per entry; a `random:...` entry gets a new layout
     every episode, its generator seed drawn from [1e6, 2e6) by a generator seeded with --seed"""
+    copies: int = 1
+    """copies of every scenario in the batch (1: one per entry, the shipped recipe's slots)"""
     max_cycles: int = 300
     """truncate an episode after this many steps (90 s at tau = 0.3 s)"""
     start_noise: float = 0.1
@@ -159,52 +162,22 @@ def env_options(args: Args) -> dict[str, Any]:
     }
 
 
-class FixedScenario:
-    """An env factory that always returns the same env (a fixed scenario)."""
+def make_vec_env(args: Args) -> Any:
+    """The training batch: ``args.copies`` copies of every entry of ``args.scenarios``.
 
-    def __init__(self, name: str, options: dict[str, Any]):
-        import zonoenv
-
-        self.env = zonoenv.parallel_env(name, **options)
-
-    def __call__(self) -> Any:
-        return self.env
-
-
-class RandomLayouts:
-    """An env factory that returns a new random layout every call.
-
-    Args:
-        name: ``"random:..."`` with inline parameters (no ``seed``).
-        options: zonoenv options.
-        rng: draws the layout seeds, in ``[1e6, 2e6)`` (the benchmark's are SHA-256
-            digests in ``[0, 2**31 - 1)``, so a shared layout is improbable, not excluded).
+    One :func:`zonoenv.vector_env` steps every copy in one compiled call per
+    phase; :class:`~controllers.baselines.sb3_vector.VectorVecEnv` gives each
+    robot a slot. A ``random:...`` entry (no ``seed``) draws a new layout every
+    episode; copy ``c``'s layouts come from its own seed, ``args.seed + c``.
     """
+    import zonoenv
+    from controllers.baselines.ppo import ObservationFeatures
+    from controllers.baselines.sb3_vector import VectorVecEnv
 
-    def __init__(self, name: str, options: dict[str, Any], rng: np.random.Generator):
-        if "seed=" in name:
-            raise ValueError(f"train_ppo: {name!r}: a random entry draws its own seeds")
-        self.name, self.options, self.rng = name, options, rng
-
-    def __call__(self) -> Any:
-        import zonoenv
-
-        seed = 1_000_000 + int(self.rng.integers(0, 1_000_000))
-        sep = "," if ":" in self.name else ":"
-        return zonoenv.parallel_env(f"{self.name}{sep}seed={seed}", **self.options)
-
-
-def make_factories(args: Args) -> list[Any]:
-    """One env factory per entry of ``args.scenarios``."""
-    options = env_options(args)
-    rng = np.random.default_rng(args.seed)
-    out = []
-    for name in args.scenarios:
-        if name.split(":")[0] == "random":
-            out.append(RandomLayouts(name, options, rng))
-        else:
-            out.append(FixedScenario(name, options))
-    return out
+    specs = [name for name in args.scenarios for _ in range(args.copies)]
+    batch = zonoenv.vector_env(specs, len(specs), autoreset_mode="disabled", **env_options(args))
+    features = ObservationFeatures.for_env(batch)
+    return VectorVecEnv(batch, features=features, seed=args.seed)
 
 
 # ---------------------------------------------------------------------- curve and record
@@ -269,17 +242,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from controllers.baselines.ppo import ObservationFeatures, export_actor
-    from controllers.baselines.vec_env import ParallelVecEnv
+    from controllers.baselines.ppo import export_actor
     from zonoenv.progress import Progress
 
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
-    factories = make_factories(args)
-    probe = factories[0]()
-    features = ObservationFeatures.for_env(probe)
-    venv = ParallelVecEnv(factories, features=features, seed=args.seed)
+    venv = make_vec_env(args)
+    features = venv.features
     episodes: list[tuple[int, float, float]] = []
 
     class Record(BaseCallback):

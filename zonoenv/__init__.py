@@ -32,6 +32,7 @@ __version__ = "0.1.0"
 # that importing the package (and the CLI) stays light.
 # No submodule is named like an export, so importing one never rebinds a name here.
 _ENV_EXPORTS = ("ZonoAECEnv", "ZonoEnv", "env", "parallel_env")
+_VECTOR_EXPORTS = ("VectorZonoEnv", "vector_env")  # the batched env, zonoenv.vector
 
 
 def __getattr__(name: str) -> object:
@@ -41,11 +42,17 @@ def __getattr__(name: str) -> object:
         value = getattr(importlib.import_module("zonoenv.environment"), name)
         globals()[name] = value
         return value
+    if name in _VECTOR_EXPORTS:
+        import importlib
+
+        value = getattr(importlib.import_module("zonoenv.vector"), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'zonoenv' has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_ENV_EXPORTS))
+    return sorted(set(globals()) | set(_ENV_EXPORTS) | set(_VECTOR_EXPORTS))
 
 
 __all__ = [
@@ -56,6 +63,7 @@ __all__ = [
     "RobotSpec",
     "Scenario",
     "ScenarioError",
+    "VectorZonoEnv",
     "ZonoAECEnv",
     "ZonoEnv",
     "ZonoEnvError",
@@ -66,4 +74,5 @@ __all__ = [
     "load",
     "parallel_env",
     "random_scenario",
+    "vector_env",
 ]
