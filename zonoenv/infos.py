@@ -9,7 +9,7 @@ SuperSuit's vector envs) can stack them:
 =======================  ====================  ============================================
 key                      shape, dtype          content
 =======================  ====================  ============================================
-``pose``                 ``(3,)`` float64      exact pose ``x, y`` [m], ``theta`` [rad]
+``pose``                 ``(3,)`` float64      exact pose ``x, y`` [m], ``theta`` [rad] (a copy)
 ``time``                 float                 [s]
 ``active``, ``reached``  bool                  as in the default form
 ``collided``, ``clipped``
@@ -135,10 +135,11 @@ def array_infos(
     clip = np.zeros(m, dtype=bool) if clipped is None else clipped
     reached_l, collided_l, clip_l = reached.tolist(), collided.tolist(), clip.tolist()
     counts = nb_count.tolist()
+    own = poses[rows]  # (m, 3) a writable copy (tensor libraries warn on read-only arrays)
     infos: dict[str, dict] = {}
     for a, i in enumerate(rows.tolist()):
         infos[names[i]] = {
-            "pose": poses[i],
+            "pose": own[a],
             "time": now,
             "active": active[i],
             "reached": reached_l[i],
