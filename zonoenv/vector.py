@@ -340,16 +340,18 @@ class VectorZonoEnv(VectorEnv):
         bad = ~np.isfinite(u) & check[:, :, None]
         if bad.any():
             c, i, k = (int(q[0]) for q in np.nonzero(bad))
+            value = float(u[c, i, k])
             raise ActionError(
-                f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) must be finite, got {u[c, i, k]!r}"
+                f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) must be finite, got {value!r}"
             )
         outside = ((u < a.check_lo) | (u > a.check_hi)) & check[:, :, None]
         if outside.any():
             if not self.clip_actions:
                 c, i, k = (int(q[0]) for q in np.nonzero(outside))
+                value = float(u[c, i, k])
                 raise ActionError(
-                    f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) = {u[c, i, k]!r} is outside "
-                    f"[{a.lo[c, i, k]!r}, {a.hi[c, i, k]!r}] {UNIT[k]} "
+                    f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) = {value!r} is outside "
+                    f"[{float(a.lo[c, i, k])!r}, {float(a.hi[c, i, k])!r}] {UNIT[k]} "
                     "(make the env with clip_actions=True to clip)"
                 )
             clipped = outside.any(axis=2)
