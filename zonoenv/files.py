@@ -21,6 +21,7 @@ from pathlib import Path
 from zonoenv.errors import ScenarioError
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
+_DOTS = re.compile(r"\.{2,}")
 _MAX_STEM = 100
 
 
@@ -78,12 +79,14 @@ def read_text(path: str | os.PathLike[str], max_bytes: int, field: str = "<file>
 def safe_stem(text: object, fallback: str = "scenario") -> str:
     """A file name (without suffix) from ``text`` that stays in its folder.
 
-    Runs of characters other than letters, digits and ``._+=-`` become ``_``;
-    leading dots are dropped (no ``..``, no hidden files); at most 100
-    characters; ``fallback`` when nothing is left.
+    Runs of characters other than letters, digits and ``._+=-`` become ``_``, and
+    so do runs of dots (no ``..``); leading and trailing dots and underscores are
+    dropped (no hidden files); at most 100 characters; ``fallback`` when nothing
+    is left.
     """
-    stem = _UNSAFE.sub("_", str(text)).lstrip(".")[:_MAX_STEM].strip("_")
-    return stem if stem and stem not in (".", "..") else fallback
+    stem = _DOTS.sub("_", _UNSAFE.sub("_", str(text)))
+    stem = stem.strip("._")[:_MAX_STEM].strip("._")
+    return stem or fallback
 
 
 def output_path(out_dir: str | os.PathLike[str], stem: object, suffix: str) -> Path:
