@@ -269,11 +269,10 @@ def grid_distances(k: int, passages: set[tuple[int, int]], source: int) -> np.nd
 
 
 def common_args(fn: str, n_robots: object, size: object, seed: object, least_size: float) -> tuple:
-    return (
-        _check_int(fn, "n_robots", n_robots, 1),
-        _check_real(fn, "size", size, least_size, strict=False),
-        _check_int(fn, "seed", seed, 0),
-    )
+    """``(n_robots, size, seed)`` checked; the size rounded down to the 0.1 mm of the file."""
+    n = _check_int(fn, "n_robots", n_robots, 1)
+    size = _check_real(fn, "size", size, least_size, strict=False)
+    return n, max(least_size, math.floor(size * 1e4) / 1e4), _check_int(fn, "seed", seed, 0)
 
 
 def goal_size_arg(fn: str, goal_size: object) -> float:
