@@ -57,7 +57,15 @@ RATES_NOTE = (
 def rates_figure(
     records: Sequence[dict], scenarios: Sequence[str], policies: Sequence[str], path: Path
 ) -> Path:
-    """Success and collision rates per scenario and policy, to ``path``."""
+    """Success and collision rates per scenario and policy (:func:`rates_plot`), to ``path``."""
+    fig = rates_plot(records, scenarios, policies)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def rates_plot(records: Sequence[dict], scenarios: Sequence[str], policies: Sequence[str]) -> Any:
+    """The figure of :func:`rates_figure` (a matplotlib ``Figure``, not saved)."""
     fig, axes = _figure(max(6.0, 1.2 * len(scenarios) * max(1, len(policies)) / 2), 7.0, rows=2)
     width = 0.8 / max(1, len(policies))
     x = np.arange(len(scenarios))
@@ -120,9 +128,7 @@ def rates_figure(
     )
     fig.text(0.5, 0.0, RATES_NOTE, ha="center", va="bottom", fontsize=7, wrap=True)
     fig.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    return fig
 
 
 def makespan_figure(
@@ -233,6 +239,7 @@ __all__ = [
     "RATES_NOTE",
     "makespan_figure",
     "rates_figure",
+    "rates_plot",
     "remove_stale_figures",
     "short_label",
     "trajectory_figure",
