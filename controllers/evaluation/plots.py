@@ -77,7 +77,7 @@ def rates_plot(records: Sequence[dict], scenarios: Sequence[str], policies: Sequ
     for ax, (title, hit) in zip(axes[:, 0], panels, strict=True):
         for k, policy in enumerate(policies):
             xs = x + (k - (len(policies) - 1) / 2) * width
-            means, lows, highs, labels = [], [], [], []
+            means, lows, highs, labels, counts = [], [], [], [], []
             for scenario in scenarios:
                 ok = _ok(records, scenario, policy)
                 e = wilson_interval(sum(hit(r) for r in ok), len(ok))
@@ -86,6 +86,7 @@ def rates_plot(records: Sequence[dict], scenarios: Sequence[str], policies: Sequ
                 lows.append(max(0.0, m - e.low) if e.low is not None else 0.0)
                 highs.append(max(0.0, e.high - m) if e.high is not None else 0.0)
                 labels.append(f"{m:.2f}\nn={e.n}" if e.n else "no\nepisodes")
+                counts.append(e.n)
             bars = ax.bar(
                 xs,
                 means,
@@ -97,29 +98,27 @@ def rates_plot(records: Sequence[dict], scenarios: Sequence[str], policies: Sequ
                 linewidth=1.2,
                 label=short_label(policy),
             )
-            for bar, m in zip(bars, means, strict=True):
-                if m == 0:  # an empty bar: its outline and a mark at 0
+            for bar, m, has in zip(bars, means, counts, strict=True):
+                if not has:  # no episodes: no bar, only its text
+                    bar.set_edgecolor("none")
+                elif m == 0:  # a bar at 0: an outline, and a thick mark at 0
                     bar.set_facecolor("none")
-            ax.plot(
-                [xi for xi, m in zip(xs, means, strict=True) if m == 0],
-                [0.0] * sum(m == 0 for m in means),
-                linestyle="none",
-                marker="_",
-                markersize=max(6.0, 60 * width),
-                markeredgewidth=3,
-                color=colors[k],
-            )
+                    ax.hlines(0.0, bar.get_x(), bar.get_x() + width, colors=colors[k], lw=3)
             for xi, m, hi, text in zip(xs, means, highs, labels, strict=True):
                 ax.text(xi, m + hi + 0.02, text, ha="center", va="bottom", fontsize=6)
         ax.set_xticks(x, scenarios, rotation=15)
-        ax.set_ylim(0, 1.25)
+        ax.set_ylim(-0.04, 1.25)  # a mark at 0 stays clear of the axis
         ax.set_yticks(np.linspace(0, 1, 6))
         ax.set_title(title)
         ax.set_ylabel("fraction of episodes")
         ax.grid(axis="y", alpha=0.3)
     axes[-1, 0].set_xlabel("scenario")
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=c, edgecolor=c) for c in colors]
     fig.legend(
-        *axes[0, 0].get_legend_handles_labels(),
+        handles,
+        [short_label(p) for p in policies],
         loc="outside upper center",
         ncols=min(5, len(policies)),
         fontsize=8,
