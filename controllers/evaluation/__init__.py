@@ -3,9 +3,10 @@
 One sweep runs every policy on every scenario for K episodes and writes, under
 its output folder: one JSON record per episode as it finishes (the sweep is
 resumable and never runs an episode twice), ``episodes.csv`` (one row per
-episode) and ``robots.csv`` (one row per robot), ``summary.md`` (mean and 95 %
-interval per scenario and policy, also printed), ``summary.json`` and the
-figures.
+episode) and ``robots.csv`` (one row per robot) with ``columns.csv`` (the unit
+of every column), ``summary.md`` (mean and 95 % interval per scenario and
+policy, also printed), ``summary.json`` and the figures. A rerun into the same
+folder with other scenarios, policies or K merges into it.
 
 Modules, one job each:
 
@@ -16,7 +17,9 @@ Modules, one job each:
 * :mod:`~controllers.evaluation.metrics`: the metrics and their definitions.
 * :mod:`~controllers.evaluation.scheduling`: the running order and affinity groups.
 * :mod:`~controllers.evaluation.backends`: process pool and Ray.
-* :mod:`~controllers.evaluation.store`: atomic episode files, resume.
+* :mod:`~controllers.evaluation.store`: atomic, checked episode files, resume.
+* :mod:`~controllers.evaluation.lock`: one sweep at a time per output folder.
+* :mod:`~controllers.evaluation.units`: the unit and meaning of every column.
 * :mod:`~controllers.evaluation.tables`, :mod:`~controllers.evaluation.stats`,
   :mod:`~controllers.evaluation.report`, :mod:`~controllers.evaluation.plots`:
   CSV/Parquet, 95 % intervals, Markdown, figures.

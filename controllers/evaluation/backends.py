@@ -17,6 +17,12 @@ they never raise for a failing episode:
 
 Every worker runs with one BLAS/OpenMP thread and one torch thread, so ``W``
 workers use ``W`` cores. Ray is imported only by :class:`RayBackend`.
+
+Pool workers are started with ``spawn`` as the driver's own children, and
+die with it: a parent-death signal on Linux and a watchdog thread everywhere
+(:func:`~controllers.evaluation.runner.die_with_parent`); the multiprocessing
+resource tracker ends when the last of them is gone. So a driver killed with
+SIGKILL leaves no process behind (a local Ray's processes are Ray's own).
 """
 
 from __future__ import annotations
