@@ -25,8 +25,9 @@ lengths in m):
   shipped ``|omega| tau <= 0.45 rad``.
 * **effort**: ``sum_k (v_k^2 + omega_k^2) tau`` over the steps in which the
   robot's input was applied (live and started), with v in m/s and omega in
-  rad/s (so 1 m counts as 1 rad); ``effort_v`` and ``effort_omega`` are the
-  two parts.
+  rad/s (so 1 m counts as 1 rad): unit m^2/s; ``effort_v`` [m^2/s] and
+  ``effort_omega`` [rad^2/s] are the two parts. Units of every column:
+  :mod:`~controllers.evaluation.units`.
 * **min_separation**: the smallest surface gap ``|c_i - c_j| - r_i - r_j``
   between two robots over the recorded poses (start, and the end of every
   step; parked and not-yet-started robots included). Contacts along a step
