@@ -86,7 +86,11 @@ class UntrustedCheckpointError(ControllerError, ValueError):
 
 
 class CheckpointError(ControllerError, ValueError):
-    """A policy checkpoint file is missing, malformed or of another format."""
+    """A policy checkpoint file is malformed or of another format."""
+
+
+class CheckpointNotFoundError(CheckpointError, FileNotFoundError):
+    """A policy checkpoint file does not exist."""
 
 
 class NotWinningError(ControllerError, ValueError):

@@ -23,7 +23,7 @@ import math
 import os
 import re
 
-from controllers.errors import MemoryLimitError
+from controllers.errors import ControllerError, MemoryLimitError
 
 ENV_VAR = "ZONOENV_MEMORY_LIMIT"
 FALLBACK_LIMIT = 8 * 2**30  # [bytes] when the physical memory cannot be read
@@ -63,13 +63,16 @@ def memory_limit(limit: int | None = None) -> int:
     """The memory limit in bytes (see the module docstring for the order).
 
     Raises:
-        ValueError: ``ZONOENV_MEMORY_LIMIT`` set to something that is not a size.
+        ControllerError: ``ZONOENV_MEMORY_LIMIT`` set to something that is not a size.
     """
     if limit is not None:
         return int(limit)
     text = os.environ.get(ENV_VAR, "").strip()
     if text:
-        return parse_bytes(text)
+        try:
+            return parse_bytes(text)
+        except ValueError as err:
+            raise ControllerError(str(err)) from None
     phys = physical_memory()
     return int(0.75 * phys) if phys else FALLBACK_LIMIT
 

@@ -280,6 +280,16 @@ def _matches(ctrl: StaticController, producer: dict[str, Any]) -> bool:
         "tau": posts.tau,
         "exact_rest": posts.exact_rest,
     }
+    problem = producer.get("problem")
+    if isinstance(problem, dict):  # zonoenv synth's producer: the PROBLEM.toml's tables
+        dyn = problem.get("dynamics")
+        want = {
+            "grid": problem.get("grid"),
+            "inputs": problem.get("inputs"),
+            "tau": dyn.get("tau") if isinstance(dyn, dict) else None,
+        }
+        if any(want[k] != facts[k] for k in want):
+            return False
     return all(producer[k] == v for k, v in facts.items() if k in producer)
 
 

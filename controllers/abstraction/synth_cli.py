@@ -1,5 +1,10 @@
 """``zonoenv synth PROBLEM.toml --out CONTROLLER``: one reach-avoid problem, SCOTS's job.
 
+``zonoenv synth --example --out CONTROLLER`` solves the packaged 1 x 1 m SCOTS
+problem and checks the result against SCOTS v0.2's, cell for cell
+(:mod:`controllers.abstraction.reference`); ``--check REFERENCE.npz`` does the
+check for any problem.
+
 Reads a problem file (see :mod:`controllers.abstraction.problem`), builds the
 abstraction, solves the reach-avoid game and writes the controller file
 (:mod:`controllers.abstraction.store`). Load it back with
@@ -17,13 +22,19 @@ from pathlib import Path
 from controllers.abstraction.fileio import clean_stale_temps
 from controllers.abstraction.problem import load_problem, synthesize
 from controllers.abstraction.store import save
-from controllers.errors import ProblemError
+from controllers.errors import ControllerError, ProblemError
 
 
 def build_parser(prog: str = "zonoenv synth") -> argparse.ArgumentParser:
     """The command's argument parser."""
     p = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
-    p.add_argument("problem", help="PROBLEM.toml")
+    p.add_argument("problem", nargs="?", help="PROBLEM.toml (or --example)")
+    p.add_argument(
+        "--example",
+        action="store_true",
+        help="solve the packaged 1 x 1 m SCOTS problem and check it against SCOTS's result",
+    )
+    p.add_argument("--check", metavar="REFERENCE.npz", help="compare with a SCOTS value file")
     p.add_argument("--out", required=True, help="controller file to write")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     return p
@@ -37,6 +48,14 @@ def main(args: argparse.Namespace) -> int:
     (``ZONOENV_MEMORY_LIMIT``); a problem over it, or with posts too wide for the
     solver, is refused with one line naming the key.
     """
+    if (args.problem is None) == (not args.example):
+        print("zonoenv synth: give PROBLEM.toml or --example (not both)", file=sys.stderr)
+        return 2
+    if args.example:
+        from controllers.abstraction.reference import EXAMPLE_PROBLEM, EXAMPLE_REFERENCE
+
+        args.problem = str(EXAMPLE_PROBLEM)
+        args.check = args.check or str(EXAMPLE_REFERENCE)
     out = Path(args.out)
     clean_stale_temps(out.parent if str(out.parent) else Path("."), out.name)
     try:
@@ -46,6 +65,9 @@ def main(args: argparse.Namespace) -> int:
     except ProblemError as err:
         where = "" if err.source else f"{args.problem}: "
         print(f"zonoenv synth: {where}{err}", file=sys.stderr)
+        return 2
+    except ControllerError as err:  # e.g. a ZONOENV_MEMORY_LIMIT that is not a size
+        print(f"zonoenv synth: {err}", file=sys.stderr)
         return 2
     if out.is_dir():
         print(f"zonoenv synth: --out {out}: is a folder, expected a file name", file=sys.stderr)
@@ -62,4 +84,29 @@ def main(args: argparse.Namespace) -> int:
             f"{ctrl.n_winning} winning cells, max value {int(ctrl.value_tyx.max())}, "
             f"{ctrl.meta['levels']} levels, {time.perf_counter() - t0:.2f} s; wrote {args.out}"
         )
+    if args.check:
+        return _check(ctrl, args.check)
     return 0
+
+
+def _check(ctrl: object, reference: str) -> int:
+    """Print how the value function compares with ``reference``; 0 if equal, 1 if not."""
+    from controllers.abstraction.reference import compare_with_reference
+
+    try:
+        check = compare_with_reference(ctrl, reference)
+    except (OSError, ValueError) as err:
+        print(f"zonoenv synth: --check {reference}: {err}", file=sys.stderr)
+        return 2
+    if check.ok:
+        print(
+            f"check: value function equals {reference} cell for cell "
+            f"({check.cells} cells, {check.winning} winning)"
+        )
+        return 0
+    print(
+        f"check: {check.differ} of {check.cells} cells differ from {reference}, "
+        f"first [theta, y, x]: {list(check.first)}",
+        file=sys.stderr,
+    )
+    return 1

@@ -70,7 +70,7 @@ def test_numpy_actor_matches_sb3_predict() -> None:
     x = np.random.default_rng(0).uniform(-1, 1, (64, features.dim)).astype(np.float32)
     expected, _ = model.predict(x, deterministic=True)
     np.testing.assert_allclose(np.clip(actor(x), -1, 1), expected, atol=1e-5)
-    zip_actor, zip_features, _ = load_actor(DEFAULT_CHECKPOINT.with_suffix(".zip"))
+    zip_actor, zip_features, _ = load_actor(DEFAULT_CHECKPOINT.with_suffix(".zip"), trusted=True)
     assert zip_features == features
     np.testing.assert_allclose(zip_actor(x), actor(x), atol=1e-6)
 
@@ -129,5 +129,5 @@ def test_bad_checkpoints_raise(tmp_path: Path) -> None:
         PPOPolicy(junk)
     lone_zip = tmp_path / "model.zip"
     lone_zip.write_bytes(DEFAULT_CHECKPOINT.with_suffix(".zip").read_bytes())
-    with pytest.raises(ValueError, match="features"):
+    with pytest.raises(ValueError, match="trusted=True"):  # a pickle: never without consent
         PPOPolicy(lone_zip)
