@@ -12,15 +12,18 @@ The defaults (:data:`DEFAULTS`) are far above every shipped scenario:
 limit               default       what it bounds
 ==================  ============  ==================================================
 ``max_robots``      10,000        ``len(robots)``
-``max_vertices``    100,000       polygon vertices, all obstacles and goals together
+``max_vertices``    100,000       vertices of all obstacles (a box counts 4) and
+                                  polygon goals together
 ``max_file_bytes``  16 MiB        bytes read from a scenario file
 ``max_steps``       10,000,000    ``ceil(max_time / tau)``: steps in one episode
-``min_tau``         1e-6 s        ``tau`` (and ``tau <= max_time``)
-``max_extent``      1e4 m         ``|coordinate|`` of the workspace bounds; also caps
-                                  ``sensing_radius``
+``min_tau``         1e-6 s        ``tau``
+``max_extent``      1e4 m         ``|coordinate|`` of the workspace bounds;
+                                  ``sensing_radius <= 3 max_extent``
 ``max_speed``       1e3           ``|v|`` [m/s] and ``|omega|`` [rad/s] in the ranges
-``max_grid_cells``  1e10          cells of the ``[abstraction]`` grid
-                                  (workspace / state_eta, theta over 2 pi)
+``max_grid_cells``  1e13          cells of the ``[abstraction]`` grid
+                                  (workspace / state_eta, theta over 2 pi); a guard
+                                  against absurd values only: the controller
+                                  checks its own memory budget
 ``max_env_bytes``   4 GiB         the env's pairwise ``(n, n)`` arrays (about 40 n^2
                                   bytes)
 ==================  ============  ==================================================
@@ -53,7 +56,7 @@ class Limits:
     min_tau: float = 1e-6  # [s]
     max_extent: float = 1e4  # [m]
     max_speed: float = 1e3  # [m/s], [rad/s]
-    max_grid_cells: float = 1e10
+    max_grid_cells: float = 1e13
     max_env_bytes: int = 4 * 2**30
 
 
@@ -67,10 +70,10 @@ def _from_environment(base: Limits) -> Limits:
         raw = os.environ.get(f"ZONOENV_LIMIT_{f.name.upper()}")
         if raw is None:
             continue
-        kind = int if isinstance(getattr(base, f.name), int) else float
         try:
-            changes[f.name] = kind(float(raw)) if kind is int else kind(raw)
-        except ValueError:
+            value = float(raw)
+            changes[f.name] = int(value) if isinstance(getattr(base, f.name), int) else value
+        except (ValueError, OverflowError):
             from zonoenv.errors import ScenarioError
 
             raise ScenarioError(

@@ -46,10 +46,11 @@ Validation, in the cases where a rule had to be chosen:
 
 - every number must be finite, and a bool is not a number;
 - sizes and ranges are bounded (:mod:`zonoenv.limits`, overridable): at most
-  10,000 robots and 100,000 polygon vertices, files of at most 16 MiB (regular
+  10,000 robots and 100,000 vertices of obstacles (a box counts 4) and polygon
+  goals, files of at most 16 MiB (regular
   files only, UTF-8), ``tau >= 1e-6`` s, ``max_time / tau <= 1e7`` steps, workspace
   coordinates within ``+-1e4`` m, ``sensing_radius <= 3e4`` m, speeds ``|v|``,
-  ``|omega| <= 1e3``, at most ``1e10`` abstraction grid cells;
+  ``|omega| <= 1e3``, at most ``1e13`` abstraction grid cells;
 - a robot may *touch* an obstacle, a wall or another robot's start disk, not overlap it;
 - a goal may not overlap an obstacle at all (touching its boundary is fine), and it
   must be reachable: the start and some point of the goal lie in one component of
@@ -500,17 +501,19 @@ def check_counts(n_robots: int, n_vertices: int, lim: limits.Limits | None = Non
         _fail(
             "obstacles",
             f"<{n_vertices} vertices>",
-            f"obstacles and goals have more than the limit of {lim.max_vertices} polygon "
-            "vertices (zonoenv.limits max_vertices)",
+            f"obstacles and goals have more than the limit of {lim.max_vertices} vertices "
+            "(a box counts 4; zonoenv.limits max_vertices)",
         )
 
 
 def _count_vertices(s: Scenario) -> int:
-    regions = list(s.obstacles) if isinstance(s.obstacles, tuple) else []
-    regions += [getattr(r, "goal", None) for r in s.robots]
-    return sum(
+    """Vertices of the obstacles (a box counts 4) and of the polygon goals."""
+    obstacles = list(s.obstacles) if isinstance(s.obstacles, tuple) else []
+    goals = [getattr(r, "goal", None) for r in s.robots]
+    total = 4 * sum(1 for g in obstacles if isinstance(g, Region) and g.kind == "box")
+    return total + sum(
         len(g.coords)
-        for g in regions
+        for g in obstacles + goals
         if isinstance(g, Region) and g.kind == "polygon" and isinstance(g.coords, tuple)
     )
 
@@ -797,10 +800,10 @@ class _Parser:
 
 
 def _raw_vertices(obstacles: list, robots: list) -> int:
-    """Polygon vertices in a file's obstacle and robot tables (before they are parsed)."""
-    regions = list(obstacles) + [r.get("goal") if isinstance(r, Mapping) else None for r in robots]
-    total = 0
-    for g in regions:
+    """Vertices of a file's obstacles (a box counts 4) and polygon goals, before parsing."""
+    goals = [r.get("goal") if isinstance(r, Mapping) else None for r in robots]
+    total = 4 * sum(1 for g in obstacles if isinstance(g, Mapping) and "box" in g)
+    for g in list(obstacles) + goals:
         if isinstance(g, Mapping) and isinstance(g.get("polygon"), list):
             total += len(g["polygon"])
     return total

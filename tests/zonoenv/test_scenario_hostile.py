@@ -128,6 +128,9 @@ def test_too_many_polygon_vertices():
         loads(text)
     assert info.value.field == "obstacles" and "max_vertices" in str(info.value)
     assert "1000" in str(info.value)
+    boxes = "".join("[[obstacles]]\nbox = [0.0, 0.1, 0.0, 0.1]\n" for _ in range(300))
+    with limits.override(max_vertices=1_000), pytest.raises(ScenarioError, match="box counts 4"):
+        loads(_sub("[[obstacles]]", boxes + "[[obstacles]]"))
 
 
 @pytest.mark.parametrize("target", ["/dev/zero", "fifo", "folder"])
