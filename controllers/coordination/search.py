@@ -52,6 +52,7 @@ from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.geometry import (
     boxes_meet,
     capsules_meet,
+    point_segment_distance,
     quantise,
     segment_distance,
     span_boxes,
@@ -120,6 +121,30 @@ class Constraints:
                 cap.radius,
             )
             out |= hit.any(axis=-1)
+        return out
+
+    def doomed(
+        self,
+        h: int,
+        states: NDArray[np.float64],
+        cells: NDArray[np.int64],
+        half: tuple[float, float],
+    ) -> NDArray[np.bool_]:
+        """Mask ``(n,)`` of poses ``(n, 3)`` in cells ``(n, 2)`` from which *every* step
+        ``h`` breaks a constraint: the eps-box of the cell already meets a box of step
+        ``h`` (a step's swept box contains it), or the pose is already too close to a
+        capsule of step ``h`` (a step's chord contains it). Pruning them is sound."""
+        out = np.zeros(len(states), dtype=bool)
+        b = self.boxes[h] if h < len(self.boxes) else None
+        if b is not None and len(b):
+            mine = span_boxes(cells, cells, half)
+            for box in b:
+                out |= boxes_meet(mine, box)
+        cap = self.capsules
+        if cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1]:
+            p = states[:, None, :2]
+            d = point_segment_distance(p, cap.segments[h, :, 0], cap.segments[h, :, 1])
+            out |= (d < self.own_radius + cap.radius).any(axis=-1)
         return out
 
 
@@ -300,17 +325,19 @@ class LocalSearch:
         expanded = 0
         cut = False
         # complete search: chunks of parents bound memory and let the deadline stop it
-        chunk = max(1, 200_000 // len(self.inputs))
+        chunk = max(1, 50_000 // len(self.inputs))
         for h in range(self.horizon):
             last = h == self.horizon - 1
+            # parents none of whose children can be admissible are not expanded
+            live = np.flatnonzero(~cons.doomed(h, states, cells, self.half))
             parts = []
-            step = chunk if beam is None else len(states)
-            for lo in range(0, len(states), step):
-                if deadline is not None and lo and time.perf_counter() > deadline:
+            step = chunk if beam is None else max(1, len(live))
+            for lo in range(0, len(live), step):
+                if deadline is not None and (lo or h) and time.perf_counter() > deadline:
                     if not last:
                         return None, cut  # out of time before the last depth: no plan
                     break  # the last depth: take the best of what was expanded
-                sl = slice(lo, lo + step)
+                sl = live[lo : lo + step]
                 kids = self._children(states[sl])  # (n, U, 3)
                 expanded += kids.shape[0] * kids.shape[1]
                 kc = self._cells(kids)  # (n, U, 2)
@@ -319,7 +346,9 @@ class LocalSearch:
                     h, states[sl, None, :], kids, cells[sl, None, :], kc, self.half
                 )
                 par, inp = np.nonzero(ok)
-                parts.append((par + lo, inp, kids[par, inp], kc[par, inp]))
+                parts.append((sl[par], inp, kids[par, inp], kc[par, inp]))
+            if not parts:
+                return None, cut
             par = np.concatenate([p[0] for p in parts])
             if not len(par):
                 return None, cut

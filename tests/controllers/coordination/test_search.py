@@ -4,24 +4,30 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 
 import zonoenv
+from controllers import AbstractionController
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.regions import avoid_mask
-from controllers.coordination.agent import cells_half
+from controllers.abstraction.store import ControllerCache
+from controllers.coordination.agent import Neighbour, cells_half
 from controllers.coordination.cells import point_boxes
+from controllers.coordination.messages import EventLog
 from controllers.coordination.prediction import cells_of, predict
 from controllers.coordination.search import BIG, Constraints, LocalSearch, segment_distance
+from zonoenv.dynamics import flow
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory):
-    from controllers.abstraction.store import ControllerCache
+def cache(tmp_path_factory):
+    return ControllerCache(tmp_path_factory.mktemp("c"))
 
+
+@pytest.fixture(scope="module")
+def setup(cache):
     scenario = zonoenv.load("circle_swap", n=4)
-    planner = OfflinePlanner(
-        scenario, cache=ControllerCache(tmp_path_factory.mktemp("c")), progress=False
-    )
+    planner = OfflinePlanner(scenario, cache=cache, progress=False)
     plan = planner.plan(0)
     safe = ~avoid_mask(planner.grid, scenario.obstacle_union, scenario.workspace, planner.margin(0))
     half = cells_half(planner.params.eps, planner.grid.step)
@@ -87,3 +93,136 @@ def test_segment_distance_matches_brute_force():
         pb = b0 + t[:, None] * (b1 - b0)
         brute = np.linalg.norm(pa[:, None] - pb[None], axis=2).min()
         assert abs(segment_distance(a0, a1, b0, b1) - brute) < 5e-3
+
+
+def _search(setup, beam, budget):
+    scenario, planner, plan, _search0, half = setup
+    return LocalSearch(
+        plan,
+        planner.grid,
+        _search0.safe,
+        planner.posts_for(0).u,
+        scenario.tau,
+        3,
+        half,
+        beam=beam,
+        fallback_budget=budget,
+    )
+
+
+def _wall_ahead(setup, gap):
+    """A step-2 constraint: every cell more than ``gap`` cells ahead (along the beam's
+    direction of progress) is taken; standing or turning in place stays clear of it."""
+    scenario, planner, _plan, _s, half = setup
+    x0 = np.asarray(scenario.robots[0].start)
+    free = _search(setup, 4, 0).solve(x0, 0, Constraints(boxes=[np.zeros((0, 4))] * 3))
+    d = free.states[-1, :2] - x0[:2]
+    q0 = cells_of(planner.grid, x0[None])[0]
+    ax = int(np.argmax(np.abs(d)))
+    box = [-1e6, 1e6, -1e6, 1e6]
+    if d[ax] > 0:
+        box[2 * ax] = q0[ax] + half[ax] + gap
+    else:
+        box[2 * ax + 1] = q0[ax] - half[ax] - gap
+    empty = np.zeros((0, 4))
+    return x0, Constraints(boxes=[empty, empty, np.array([box])])
+
+
+def _swept_boxes_meet(cells, half, box):
+    lo = np.minimum(cells[:-1], cells[1:]) - half
+    hi = np.maximum(cells[:-1], cells[1:]) + half
+    return (lo[:, 0] <= box[1]) & (box[0] <= hi[:, 0]) & (lo[:, 1] <= box[3]) & (box[2] <= hi[:, 1])
+
+
+def test_complete_fallback_finds_a_plan_the_beam_misses(setup):
+    _scenario, planner, plan, _s, half = setup
+    x0, cons = _wall_ahead(setup, 2)
+    beam_only = _search(setup, 4, 0.0)
+    assert beam_only.solve(x0, 0, cons) is None  # the beam keeps only dead ends
+    assert beam_only.fallback_seconds == []
+    search = _search(setup, 4, 5.0)  # a budget no test machine exceeds
+    found = search.solve(x0, 0, cons)
+    assert found is not None and found.fallback
+    assert len(search.fallback_seconds) == 1 and search.fallback_found == 1
+    # independent check of the plan: exact flow, the wall, the winning domain
+    states = [x0]
+    for u in found.inputs:
+        states.append(flow(states[-1], u, _scenario.tau))
+    states = np.asarray(states)
+    assert np.allclose(states[:, :2], found.states[:, :2], atol=1e-9)
+    cells = cells_of(planner.grid, states)
+    assert not _swept_boxes_meet(cells[2:], half, cons.boxes[2][0]).any()
+    assert plan.cost_to_go(states[-1]) is not None
+
+
+def test_no_fallback_when_the_beam_cut_nothing(setup):
+    scenario, planner, _plan, _s, half = setup
+    x0 = np.asarray(scenario.robots[0].start)
+    q = cells_of(planner.grid, x0[None])[0]
+    search = _search(setup, 4, 5.0)
+    assert search.solve(x0, 0, Constraints(boxes=[point_boxes(q, half)[None]] * 3)) is None
+    assert search.fallback_seconds == []  # nothing survived depth 0: nothing to complete
+
+
+class _LyingSearch(LocalSearch):
+    """A search whose candidate states disagree with the exact flow (every input seems
+    to leave the robot where it is): what it proposes must be caught by the re-check."""
+
+    def _children(self, states):
+        return np.repeat(states[:, None, :], len(self.inputs), axis=1)
+
+
+def test_plan_breaking_a_constraint_is_rejected_not_returned(setup):
+    scenario, planner, plan, search, half = setup
+    x0 = np.asarray(scenario.robots[0].start)
+    q = cells_of(planner.grid, x0[None])[0]
+    # every box but the robot's own cell is taken: only standing still is admissible
+    ring = np.array(
+        [
+            [-1e6, q[0] - half[0] - 1, -1e6, 1e6],
+            [q[0] + half[0] + 1, 1e6, -1e6, 1e6],
+            [-1e6, 1e6, -1e6, q[1] - half[1] - 1],
+            [-1e6, 1e6, q[1] + half[1] + 1, 1e6],
+        ]
+    )
+    cons = Constraints(boxes=[ring] * 3)
+    u = planner.posts_for(0).u
+    fast = u[u[:, 0] >= 0.5]  # every input really leaves the cell within one step
+    liar = _LyingSearch(plan, planner.grid, search.safe, fast, scenario.tau, 3, half, beam=96)
+    assert liar.solve(x0, 0, cons) is None  # it believed every plan admissible
+    assert liar.rejected == 8  # the candidates it tried, each caught by the exact flow
+    # and verify itself: driving on is refused, standing still is accepted
+    go = np.tile(planner.posts_for(0).u[np.argmax(planner.posts_for(0).u[:, 0])], (3, 1))
+    assert search.verify(x0, go, 0, cons) is None
+    assert search.verify(x0, go, 0, Constraints(boxes=[np.zeros((0, 4))] * 3)) is not None
+
+
+def test_close_range_standing_neighbour_is_a_point_the_chord_must_clear(setup, cache):
+    """Issue 9: a standing neighbour is a zero-length capsule; the old segment distance
+    measured only from the chord's start, so driving straight through it was allowed."""
+    env = zonoenv.parallel_env("circle_swap:n=4")
+    env.reset(seed=0)
+    policy = AbstractionController(cache=cache, progress=False)
+    policy.reset(env, seed=0)
+    me, other = policy.agents["robot_0"], policy.agents["robot_1"]
+    pose = np.asarray(env.scenario.robots[0].start, dtype=float)
+    ahead = pose + np.array([0.35 * np.cos(pose[2]), 0.35 * np.sin(pose[2]), 0.0])
+    log = EventLog()
+    other.intend(ahead, 0, active=False)
+    other.decide([], 0, 0.0, log)  # not started: it stands (IDLE)
+    msg = other.message(final=True)
+    assert msg.standing
+    me.intend(pose, 0, active=True)
+    cons = me.constraints([Neighbour("robot_1", msg, ahead, other.radius, higher=False)])
+    assert cons.capsules is not None  # close range: the eps-boxes meet
+    u = np.array([1.0, 0.0])  # straight on, through the standing robot
+    child = flow(pose, u, env.scenario.tau)
+    cells = cells_of(me.plan.grid, np.stack([pose, child]))
+    assert cons.violated(0, pose[None], child[None], cells[:1], cells[1:], me.half)[0]
+    found = me.search.solve(pose, me.stage, cons)
+    clear = other.radius + me.radius
+    if found is not None:
+        for a, b in zip(found.states[:-1], found.states[1:], strict=True):
+            chord = shapely.LineString([a[:2], b[:2]]) if np.any(a[:2] != b[:2]) else None
+            geom = chord if chord is not None else shapely.Point(a[:2])
+            assert shapely.distance(geom, shapely.Point(ahead[:2])) >= clear
