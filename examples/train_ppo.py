@@ -292,9 +292,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         device="cpu",
         verbose=0,
     )
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=args.total_timesteps, callback=Record())
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0  # robust to other processes taking the cores
     venv.close()
 
     rows = np.array(episodes, dtype=np.float64).reshape(-1, 3)
@@ -309,6 +310,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "timesteps": int(model.num_timesteps),
         "episodes": len(rows),
         "wall_time_s": round(wall, 1),
+        "cpu_time_s": round(cpu, 1),
         "final_mean_return": round(final_return, 3),
         "final_success_rate": round(final_success, 3),
         "final_window_episodes": len(tail),
@@ -338,8 +340,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     plot_curve(curve, Path(str(stem) + "_curve.png"), args.curve_window, title)
     Path(str(stem) + ".json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
     print(
-        f"train_ppo: {record['timesteps']} steps in {wall:.0f} s, final mean return "
-        f"{final_return:.2f}, success {final_success:.2f} (last {len(tail)} robot episodes); "
+        f"train_ppo: {record['timesteps']} steps in {wall:.0f} s (CPU {cpu:.0f} s), "
+        f"final mean return {final_return:.2f}, success {final_success:.2f} "
+        f"(last {len(tail)} robot episodes); "
         f"wrote {stem}.{{zip,npz,json}} and {stem}_curve.png"
     )
     return record
