@@ -16,7 +16,9 @@ limit               default       what it bounds
                                   polygon goals together
 ``max_file_bytes``  16 MiB        bytes read from a scenario file
 ``max_steps``       10,000,000    ``ceil(max_time / tau)``: steps in one episode
-``min_tau``         1e-6 s        ``tau``
+``min_tau``         1e-6 s        ``tau`` from below
+``max_tau``         3600 s        ``tau`` from above (so every bound stays finite in
+                                  float32)
 ``max_extent``      1e4 m         ``|coordinate|`` of the workspace bounds;
                                   ``sensing_radius <= 3 max_extent``
 ``max_speed``       1e3           ``|v|`` [m/s] and ``|omega|`` [rad/s] in the ranges
@@ -54,6 +56,7 @@ class Limits:
     max_file_bytes: int = 16 * 2**20
     max_steps: int = 10_000_000
     min_tau: float = 1e-6  # [s]
+    max_tau: float = 3600.0  # [s]
     max_extent: float = 1e4  # [m]
     max_speed: float = 1e3  # [m/s], [rad/s]
     max_grid_cells: float = 1e13

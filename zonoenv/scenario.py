@@ -47,10 +47,10 @@ Validation, in the cases where a rule had to be chosen:
 - every number must be finite, and a bool is not a number;
 - sizes and ranges are bounded (:mod:`zonoenv.limits`, overridable): at most
   10,000 robots and 100,000 vertices of obstacles (a box counts 4) and polygon
-  goals, files of at most 16 MiB (regular
-  files only, UTF-8), ``tau >= 1e-6`` s, ``max_time / tau <= 1e7`` steps, workspace
-  coordinates within ``+-1e4`` m, ``sensing_radius <= 3e4`` m, speeds ``|v|``,
-  ``|omega| <= 1e3``, at most ``1e13`` abstraction grid cells;
+  goals; files of at most 16 MiB (regular files only, UTF-8); ``1e-6 <= tau <=
+  3600`` s; ``max_time / tau <= 1e7`` steps; workspace coordinates within
+  ``+-1e4`` m; ``sensing_radius <= 3e4`` m; speeds ``|v|``, ``|omega| <= 1e3``;
+  at most ``1e13`` abstraction grid cells;
 - a robot may *touch* an obstacle, a wall or another robot's start disk, not overlap it;
 - a goal may not overlap an obstacle at all (touching its boundary is fine), and it
   must be reachable: the start and some point of the goal lie in one component of
@@ -471,6 +471,8 @@ def _validate_time(tau: float, max_time: float, lim: limits.Limits) -> None:
     """``tau`` and ``max_time`` within :mod:`zonoenv.limits` (no overflow of the step count)."""
     if not tau >= lim.min_tau:
         _fail("tau", tau, f"must be >= {lim.min_tau:g} s (zonoenv.limits min_tau)")
+    if not tau <= lim.max_tau:
+        _fail("tau", tau, f"must be <= {lim.max_tau:g} s (zonoenv.limits max_tau)")
     steps = max_time / tau
     if not steps <= lim.max_steps:
         _fail(

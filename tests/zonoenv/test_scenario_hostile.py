@@ -185,6 +185,7 @@ def test_deep_nesting_is_a_scenario_error(opener):
     [
         ("max_time = 120.0", "max_time = 1e308", "max_time", "max_steps"),
         ("tau = 0.3", "tau = 5e-324", "tau", "1e-06"),
+        ("tau = 0.3", "tau = 1e300", "tau", "max_tau"),
         ("bounds = [[0.0, 16.0]", "bounds = [[-1e308, 1e308]", "workspace.bounds[0]", "10000"),
         ("sensing_radius = 1.0", "sensing_radius = 1e300", "sensing_radius", "30000"),
         ("v_range = [0.0, 1.0]", "v_range = [0.0, 1e300]", "robot_defaults.v_range", "1000"),
