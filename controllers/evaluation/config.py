@@ -112,13 +112,19 @@ class SweepConfig:
                 raise BenchError(f"{option} names {dup!r} more than once")
         if not load:
             return
+        import zonoenv
         from zonoenv.errors import ZonoEnvError
 
         for label in self.scenarios:
             try:
-                resolve_scenario(label, episode_seed(self.seed, label, 0))
-            except ZonoEnvError as err:
-                raise BenchError(f"--scenarios: {label!r} does not load: {err}") from None
+                scenario = resolve_scenario(label, episode_seed(self.seed, label, 0))
+                zonoenv.parallel_env(scenario, **self.env_options())  # env-level limits too
+            except (ZonoEnvError, OSError, ValueError, OverflowError, RecursionError) as err:
+                raise BenchError(
+                    f"--scenarios: {label!r} does not load: {type(err).__name__}: {err}"
+                    if not isinstance(err, ZonoEnvError)
+                    else f"--scenarios: {label!r} does not load: {err}"
+                ) from None
         for name in self.policies:
             policy_factory(name)
             if parse_spec(name).kwargs != _builtin_kwargs(name):

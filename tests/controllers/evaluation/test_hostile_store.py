@@ -150,3 +150,16 @@ def test_a_corrupt_manifest_is_a_bench_error(sweep, tmp_path, capsys, content, m
     assert main(build_parser("zonoenv bench").parse_args([*argv, "--out", str(tmp_path)])) == 2
     err = capsys.readouterr().err
     assert "not a sweep manifest" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "content",
+    [b"\xff\xfe\x00\x01 binary", b"robots = " + b"[" * 100_000, b"name = 'x'\n[[robots]]\n"],
+)
+def test_hostile_scenario_files_are_bench_errors_before_any_episode(tmp_path, content):
+    path = tmp_path / "hostile.toml"
+    path.write_bytes(content)
+    config = _config(scenarios=(str(path),))
+    with pytest.raises(BenchError, match=r"--scenarios: .*hostile\.toml.* does not load"):
+        _run(config, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
