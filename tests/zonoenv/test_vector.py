@@ -20,19 +20,20 @@ def _index(agent: str) -> int:
 class _Reference:
     """``num_envs`` ParallelEnvs driven like the vector env's copies (the oracle)."""
 
-    def __init__(self, scenario: str, num_envs: int, seed: int, generator: bool, **options):
-        self.scenario, self.options, self.generator = scenario, options, generator
+    def __init__(self, specs: list[str], seed: int, generator: np.ndarray, **options):
+        self.specs, self.options, self.generator = specs, options, generator
+        num_envs = len(specs)
         self.rngs = [np.random.default_rng(seed + c) for c in range(num_envs)]
         self.envs: list = [None] * num_envs
         self.first = [self._start(c, seed + c) for c in range(num_envs)]
 
     def _start(self, c: int, seed: int | None) -> dict:
-        if self.generator:  # a new layout and episode seed per reset, from the copy's stream
+        if self.generator[c]:  # a new layout and episode seed per reset, from the copy's stream
             layout, episode = (int(x) for x in self.rngs[c].integers(0, _SEED_HIGH, 2))
-            self.envs[c] = zonoenv.parallel_env(seeded(self.scenario, layout), **self.options)
+            self.envs[c] = zonoenv.parallel_env(seeded(self.specs[c], layout), **self.options)
             return self.envs[c].reset(seed=episode)[0]
         if self.envs[c] is None:
-            self.envs[c] = zonoenv.parallel_env(self.scenario, **self.options)
+            self.envs[c] = zonoenv.parallel_env(self.specs[c], **self.options)
             return self.envs[c].reset(seed=seed)[0]
         return self.envs[c].reset()[0]
 
@@ -44,10 +45,13 @@ def _assert_rows(expected: dict, got: np.ndarray, mask: np.ndarray, what: str) -
         assert np.array_equal(np.asarray(value), got[_index(a)]), (what, a)
 
 
-def _run_against_parallel_envs(scenario: str, num_envs: int, steps: int, **options) -> int:
+def _run_against_parallel_envs(
+    scenario: str | list[str], num_envs: int, steps: int, **options
+) -> int:
     seed = 11
     venv = vector_env(scenario, num_envs, **options)
-    ref = _Reference(scenario, num_envs, seed, bool(venv.layouts.generator[0]), **options)
+    specs = [scenario] * num_envs if isinstance(scenario, str) else scenario
+    ref = _Reference(specs, seed, venv.layouts.generator, **options)
     obs, info = venv.reset(seed=seed)
     for c in range(num_envs):
         _assert_rows(ref.first[c], obs[c], info["mask"][c], f"reset {c}")
@@ -105,6 +109,11 @@ def test_vector_env_equals_separate_parallel_envs_1000_steps(scenario: str, opti
 
 def test_no_termination_on_collision_matches_too() -> None:
     assert _run_against_parallel_envs("paper", 3, 150, terminate_on_collision=False, max_cycles=40)
+
+
+def test_heterogeneous_generator_copies_match_too() -> None:
+    specs = ["random:n_robots=4", "paper", "random:n_robots=7,n_obstacles=3", "crossing"]
+    assert _run_against_parallel_envs(specs, 4, 150, max_cycles=30) > 0
 
 
 def test_heterogeneous_copies_are_padded() -> None:
