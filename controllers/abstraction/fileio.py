@@ -127,12 +127,14 @@ def read_regular(path: Path, max_bytes: int) -> bytes:
             raise ValueError(f"{st.st_size} bytes, more than the {max_bytes} allowed")
         chunks = []
         left = max_bytes + 1
+        want = st.st_size + 1  # os.read allocates what it is asked for: ask for the size
         while left > 0:
-            chunk = os.read(fd, min(left, 1 << 24))
+            chunk = os.read(fd, min(left, want, 1 << 24))
             if not chunk:
                 break
             chunks.append(chunk)
             left -= len(chunk)
+            want = 1 << 16
         data = b"".join(chunks)
     finally:
         os.close(fd)
