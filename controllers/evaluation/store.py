@@ -141,6 +141,18 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _spec_named_by(record: Any, seed: int) -> EpisodeSpec | None:
+    """The episode a record names by its key fields (its seed from ``seed``), or None."""
+    if not isinstance(record, dict):
+        return None
+    scenario, policy, index = (record.get(k) for k in ("scenario", "policy", "index"))
+    if not (isinstance(scenario, str) and isinstance(policy, str)):
+        return None
+    if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+        return None
+    return EpisodeSpec(scenario, policy, index, episode_seed(seed, scenario, index))
+
+
 class EpisodeStore:
     """Episode records under ``root`` (see the module docstring).
 
@@ -220,13 +232,11 @@ class EpisodeStore:
             return None
         return record
 
-    def _reject(self, path: Path, why: str) -> None:
+    def _reject(self, path: Path, why: str, then: str = "the episode is computed again") -> None:
         if path in self._warned:
             return
         self._warned.add(path)
-        warnings.warn(
-            f"{path} {why}: not used; the episode is computed again", BenchWarning, stacklevel=3
-        )
+        warnings.warn(f"{path} {why}: not used; {then}", BenchWarning, stacklevel=3)
 
     def missing(
         self, specs: Iterable[EpisodeSpec], retry_errors: bool = False
@@ -277,31 +287,26 @@ class EpisodeStore:
         if not self.episodes.is_dir():
             return
         skipped = set(skip)
+        left_out = "left out of the tables (not an episode of this run's sweep: not recomputed)"
         for path in sorted(self.episodes.glob("*/*/*.json")):
             if path in skipped:
                 continue
             try:
                 record = read_json_file(path, MAX_RECORD_BYTES)
-            except (FileNotFoundError, _Unreadable):
+            except FileNotFoundError:
                 continue
-            if not isinstance(record, dict):
+            except _Unreadable as err:
+                self._reject(path, str(err), left_out)
                 continue
-            scenario, policy, index = (record.get(k) for k in ("scenario", "policy", "index"))
-            if not (
-                isinstance(scenario, str)
-                and isinstance(policy, str)
-                and isinstance(index, int)
-                and not isinstance(index, bool)
-                and index >= 0
-            ):
+            spec = _spec_named_by(record, seed)
+            if spec is None or self.path(spec) != path:
+                self._reject(path, "is not the record of the episode its path names", left_out)
                 continue
-            spec = EpisodeSpec(scenario, policy, index, episode_seed(seed, scenario, index))
-            if self.path(spec) != path:
-                continue
-            if record_problem(record, spec) is None:
+            problem = record_problem(record, spec)
+            if problem is None:
                 yield record
             else:
-                self._reject(path, record_problem(record, spec) or "")
+                self._reject(path, problem, left_out)
 
     def remove_stale_temporaries(self, min_age_s: float = _STALE_TMP_S) -> int:
         """Delete temporary files left by a killed run (older than ``min_age_s``); how many.

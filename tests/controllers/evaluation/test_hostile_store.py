@@ -163,3 +163,19 @@ def test_hostile_scenario_files_are_bench_errors_before_any_episode(tmp_path, co
     with pytest.raises(BenchError, match=r"--scenarios: .*hostile\.toml.* does not load"):
         _run(config, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_bad_files_of_other_sweeps_are_left_out_of_the_merge_with_a_warning(sweep, tmp_path):
+    config, store, expected = sweep
+    go_only = _config(policies=(GO,))
+    still = next(s for s in config.specs() if s.policy == STILL)
+    store.path(still).write_text("{broken")
+    stray = store.path(still).with_name("00007.json")  # a record under another episode's name
+    stray.write_bytes(store.path(next(s for s in config.specs() if s.policy == GO)).read_bytes())
+    with pytest.warns(BenchWarning) as caught:
+        assert _run(go_only, tmp_path).computed == 0
+    messages = [str(w.message) for w in caught]
+    assert any("00000.json is not valid JSON" in m and "not recomputed" in m for m in messages)
+    assert any("00007.json is not the record of the episode its path names" in m for m in messages)
+    rows = _metrics(tmp_path)
+    assert rows == {k: v for k, v in expected.items() if k != (STILL, "0")}
