@@ -1,0 +1,281 @@
+"""The scenario dataclasses: :class:`Region`, :class:`RobotDefaults`, :class:`RobotSpec`,
+:class:`AbstractionParams` and :class:`Scenario` (the manual and the file schema are in
+:mod:`zonoenv.scenario`, which re-exports them).
+
+Each dataclass normalises what it is given (ints, numpy values and lists become
+floats and tuples); :class:`Scenario` is validated on construction by
+:func:`zonoenv.scenario_checks.validate`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from functools import cached_property
+from typing import Any, Literal
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from zonoenv.geometry import box_polygon, free_space
+
+# --------------------------------------------------------------------------- normalisation
+# The dataclasses convert what they are given into one canonical form (floats,
+# tuples) so that a scenario built in code with ints, lists or numpy arrays
+# equals, hashes and dumps like the same scenario loaded from its file. They never
+# raise: anything that does not convert is left as it is, and the validation of
+# :class:`Scenario` rejects it with the field's path.
+
+
+def _num(v: Any) -> Any:
+    """A real number (not a bool) as a plain float; anything else unchanged."""
+    if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
+        return float(v)
+    return v
+
+
+def _vec(v: Any) -> Any:
+    """A sequence of numbers as a tuple of floats; anything else unchanged."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        return tuple(_num(x) for x in v)
+    return v
+
+
+def _mat(v: Any) -> Any:
+    """A sequence of sequences of numbers as a tuple of tuples of floats."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        return tuple(_vec(x) for x in v)
+    return v
+
+
+def _int(v: Any) -> Any:
+    """A numpy integer as a plain int; anything else unchanged."""
+    return int(v) if isinstance(v, np.integer) else v
+
+
+def _set(obj: object, **values: Any) -> None:
+    for k, v in values.items():
+        object.__setattr__(obj, k, v)
+
+
+# --------------------------------------------------------------------------- dataclasses
+
+
+@dataclass(frozen=True)
+class Region:
+    """A box or a simple polygon in the plane.
+
+    Attributes:
+        kind: ``"box"`` or ``"polygon"``.
+        coords: for a box ``(xmin, xmax, ymin, ymax)``; for a polygon a tuple of
+            ``(x, y)`` vertices [m].
+    """
+
+    kind: Literal["box", "polygon"]
+    coords: tuple
+
+    def __post_init__(self) -> None:
+        _set(self, coords=_mat(self.coords) if self.kind == "polygon" else _vec(self.coords))
+
+    @staticmethod
+    def box(xmin: float, xmax: float, ymin: float, ymax: float) -> Region:
+        """A box region ``[xmin, xmax] x [ymin, ymax]``."""
+        return Region("box", (float(xmin), float(xmax), float(ymin), float(ymax)))
+
+    @staticmethod
+    def from_polygon(vertices: Sequence[Sequence[float]]) -> Region:
+        """A polygon region from its vertices ``[(x, y), ...]``."""
+        return Region("polygon", tuple((float(x), float(y)) for x, y in vertices))
+
+    @cached_property
+    def polygon(self) -> Polygon:
+        """The region as a shapely polygon."""
+        if self.kind == "box":
+            return box_polygon(self.coords)
+        return Polygon(self.coords)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """Bounding box ``(xmin, xmax, ymin, ymax)``."""
+        x0, y0, x1, y1 = self.polygon.bounds
+        return (x0, x1, y0, y1)
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point ``(x, y)`` lies in the closed region."""
+        if self.kind == "box":
+            x0, x1, y0, y1 = self.coords
+            return x0 <= x <= x1 and y0 <= y <= y1
+        return bool(self.polygon.covers(Point(x, y)))
+
+    def to_toml_value(self) -> dict[str, Any]:
+        """The inline-table form used in scenario files."""
+        if self.kind == "box":
+            return {"box": list(self.coords)}
+        return {"polygon": [list(p) for p in self.coords]}
+
+
+@dataclass(frozen=True)
+class RobotDefaults:
+    """The ``[robot_defaults]`` table; ``None`` where the file leaves a key out."""
+
+    radius: float | None = None  # [m]
+    v_range: tuple[float, float] | None = None  # [m/s]
+    omega_range: tuple[float, float] | None = None  # [rad/s]
+
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            radius=_num(self.radius),
+            v_range=_vec(self.v_range),
+            omega_range=_vec(self.omega_range),
+        )
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot and its reach-avoid task (defaults already resolved).
+
+    Attributes:
+        start: ``(x [m], y [m], theta [rad])``.
+        goal: the goal region.
+        start_time: ``[s]`` when the robot starts to move.
+        radius: ``[m]`` of the robot's disk.
+        v_range: ``(v_min, v_max)`` [m/s].
+        omega_range: ``(omega_min, omega_max)`` [rad/s].
+    """
+
+    start: tuple[float, float, float]
+    goal: Region
+    start_time: float = 0.0
+    radius: float = 0.1
+    v_range: tuple[float, float] = (0.0, 1.0)
+    omega_range: tuple[float, float] = (-1.5, 1.5)
+
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            start=_vec(self.start),
+            start_time=_num(self.start_time),
+            radius=_num(self.radius),
+            v_range=_vec(self.v_range),
+            omega_range=_vec(self.omega_range),
+        )
+
+
+@dataclass(frozen=True)
+class AbstractionParams:
+    """Controller parameters the scenario was designed with (the paper's names in brackets).
+
+    Attributes:
+        eps: precision ``[m]`` (epsilon): cell half-width for collision checks and
+            obstacle growth.
+        state_eta: grid steps ``(x [m], y [m], theta [rad])`` (lambda).
+        input_eta: input steps ``(v [m/s], omega [rad/s])`` (theta).
+        horizon: prediction horizon in steps (N).
+        zonotopes: number of covering zonotopes to start from (M).
+    """
+
+    eps: float = 0.2
+    state_eta: tuple[float, float, float] = (0.05, 0.05, 0.05)
+    input_eta: tuple[float, float] = (0.1, 0.1)
+    horizon: int = 3
+    zonotopes: int = 64
+
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            eps=_num(self.eps),
+            state_eta=_vec(self.state_eta),
+            input_eta=_vec(self.input_eta),
+            horizon=_int(self.horizon),
+            zonotopes=_int(self.zonotopes),
+        )
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A multi-robot reach-avoid scenario. Validated on construction.
+
+    Attributes:
+        name: short identifier.
+        description: free text.
+        tau: control period ``[s]``; one env step.
+        max_time: episode limit ``[s]``.
+        sensing_radius: ``[m]`` R: robots within this distance sense each other.
+        bounds: ``((xmin, xmax), (ymin, ymax))`` of the rectangular workspace [m].
+        obstacles: obstacle regions.
+        robots: the robots.
+        robot_defaults: the file's defaults table (kept so that dump round-trips).
+        abstraction: optional controller parameters.
+    """
+
+    name: str
+    tau: float
+    max_time: float
+    sensing_radius: float
+    bounds: tuple[tuple[float, float], tuple[float, float]]
+    robots: tuple[RobotSpec, ...]
+    obstacles: tuple[Region, ...] = ()
+    description: str = ""
+    robot_defaults: RobotDefaults | None = None
+    abstraction: AbstractionParams | None = None
+
+    def __post_init__(self) -> None:
+        seq = (list, tuple)
+        _set(
+            self,
+            tau=_num(self.tau),
+            max_time=_num(self.max_time),
+            sensing_radius=_num(self.sensing_radius),
+            bounds=_mat(self.bounds),
+            robots=tuple(self.robots) if isinstance(self.robots, seq) else self.robots,
+            obstacles=tuple(self.obstacles) if isinstance(self.obstacles, seq) else self.obstacles,
+        )
+        from zonoenv.scenario_checks import validate  # (it needs these classes)
+
+        validate(self)
+
+    # -- derived geometry -------------------------------------------------------------
+
+    @property
+    def n_robots(self) -> int:
+        """Number of robots."""
+        return len(self.robots)
+
+    @cached_property
+    def workspace(self) -> Polygon:
+        """The workspace rectangle."""
+        (x0, x1), (y0, y1) = self.bounds
+        return shapely.box(x0, y0, x1, y1)
+
+    @cached_property
+    def obstacle_union(self) -> BaseGeometry:
+        """The union of all obstacles (may be empty)."""
+        if not self.obstacles:
+            return shapely.GeometryCollection()
+        return shapely.union_all([o.polygon for o in self.obstacles])
+
+    def free_space(self, margin: float) -> BaseGeometry:
+        """Disk centres of radius ``margin`` [m] clear of the obstacles and the boundary."""
+        return free_space(self.workspace, self.obstacle_union, margin)
+
+    def fingerprint(self) -> str:
+        """A SHA-256 of the canonical file form, for caches keyed by scenario."""
+        from zonoenv.scenario_toml import dumps
+
+        return hashlib.sha256(dumps(self).encode()).hexdigest()
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A validated copy with some fields changed (``dataclasses.replace``)."""
+        return replace(self, **changes)
+
+
+__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec", "Scenario"]
