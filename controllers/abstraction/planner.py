@@ -49,7 +49,6 @@ from controllers.abstraction.graph import Route, RouteGraph
 from controllers.abstraction.grid import UniformGrid, input_grid, state_grid
 from controllers.abstraction.limits import (
     MAX_POST_SPAN,
-    POST_BYTES_PER_PAIR,
     check_memory,
     memory_limit,
     plane_bytes,
@@ -245,16 +244,17 @@ class OfflinePlanner:
             if key not in sizes:
                 lo, hi = (r.v_range[0], r.omega_range[0]), (r.v_range[1], r.omega_range[1])
                 sizes[key] = UniformGrid(lo, hi, self.params.input_eta).size
-        posts = sum(posts_bytes(nt, n) for n in sizes.values())
-        if covering is None:
-            estimate = plane_bytes(nx, ny) + posts
-        else:
-            n_u = max(sizes.values())
-            windows = (self.window(c)[0].shape for c in range(len(covering.polygons)))
-            estimate = posts + max((synthesis_bytes(w, n_u) for w in windows), default=0)
+
+        def estimate_for(n_inputs: list[int]) -> int:
+            posts = sum(posts_bytes(nt, n) for n in n_inputs)
+            if covering is None:
+                return plane_bytes(nx, ny) + posts
+            windows = [self.window(c)[0].shape for c in range(len(covering.polygons))]
+            return posts + max((synthesis_bytes(w, max(n_inputs)) for w in windows), default=0)
+
+        estimate = estimate_for(list(sizes.values()))
         field_, value = "abstraction.state_eta", self.params.state_eta
-        by_inputs = POST_BYTES_PER_PAIR * nt * sum(sizes.values())
-        if estimate - by_inputs <= memory_limit():  # the inputs alone make it too large
+        if estimate_for([1]) <= memory_limit():  # the inputs alone make it too large
             field_, value = "abstraction.input_eta", self.params.input_eta
         check_memory(estimate, field_, value, source=f"scenario {self.scenario.name!r}")
         if covering is None:

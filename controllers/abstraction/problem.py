@@ -40,7 +40,6 @@ from controllers.abstraction.grid import UniformGrid, input_grid
 from controllers.abstraction.limits import ENV_VAR as LIMIT_VAR
 from controllers.abstraction.limits import (
     MAX_POST_SPAN,
-    POST_BYTES_PER_PAIR,
     format_bytes,
     memory_limit,
     synthesis_bytes,
@@ -253,7 +252,7 @@ def check_resources(problem: Problem, limit: int | None = None) -> int:
     cap = memory_limit(limit)
     if estimate > cap:
         key, value = "grid.eta", list(problem.grid.eta)
-        if estimate - POST_BYTES_PER_PAIR * nt * n_u <= cap:  # the inputs alone make it so
+        if synthesis_bytes((nx, ny, nt), 1) <= cap:  # the inputs alone make it so
             key, value = "inputs.eta", list(problem.inputs.eta)
         raise ProblemError(
             key,
