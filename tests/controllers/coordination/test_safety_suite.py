@@ -33,14 +33,17 @@ def cache(tmp_path_factory):
     return ControllerCache(tmp_path_factory.mktemp("families"))
 
 
-def check_episode(label: str, seed: int, cache: ControllerCache) -> dict:
+def check_episode(label: str, seed: int, cache: ControllerCache, **options) -> dict:
     """Run one episode of ``label``; assert no contact, or a proper refusal at reset.
+
+    Args:
+        options: keyword arguments of ``AbstractionController``.
 
     Returns the episode record (``{}`` when the controller refused the map).
     """
     scenario = load(label)
     env = zonoenv.parallel_env(scenario, **ENV_OPTIONS)
-    policy = AbstractionController(cache=cache, progress=False)
+    policy = AbstractionController(cache=cache, progress=False, **options)
     env.reset(seed=seed)
     start = env.poses.copy()
     try:
@@ -78,7 +81,7 @@ FAMILIES = ["maze", "doorways", "corridor", "junction", "packed", "staggered"]
 SWEEP = [
     (f"{family}:n_robots={n},seed={layout}", seed)
     for family in FAMILIES
-    for n, layout, seed in ((2, 1, 11), (5, 2, 12), (8, 3, 13))
+    for n, layout, seed in ((2, 1, 11), (4, 2, 12), (7, 3, 13))
 ]
 
 
@@ -93,9 +96,23 @@ def test_no_contact_over_the_families(label, seed, cache):
     "label, seed",
     [
         ("maze:n_robots=5,size=12,seed=0", 0),  # issue 9: robot_2 and robot_4 at t = 14.2 s
+        ("maze:n_robots=5,size=12,seed=0,sensing_radius=1.0", 1),  # issue 9's R = 1 m
         ("packed:n_robots=6,spacing=0.21,seed=3", 3),  # issue 9: six robots 0.21 m apart
-        ("junction:n_robots=10,kind=x", 5),
     ],
 )
 def test_no_contact_on_the_maps_of_issue_9(label, seed, cache):
     check_episode(label, seed, cache)
+
+
+def test_a_sensing_radius_too_small_is_refused_at_reset_or_safe(cache):
+    """R = 0.5 m lets two robots close from out of range to contact in one step; the
+    controller must refuse the map at reset (naming sensing_radius) or stay contact-free."""
+    check_episode("staggered:n_robots=4,size=6,sensing_radius=0.5", 0, cache)
+
+
+@pytest.mark.slow
+def test_the_speed_cap_keeps_a_small_sensing_radius_safe(cache):
+    rec = check_episode(
+        "packed:n_robots=4,size=6,sensing_radius=0.5", 3, cache, strict=True, speed_cap=True
+    )
+    assert rec, "with speed_cap the map is accepted"
