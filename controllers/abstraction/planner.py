@@ -311,12 +311,19 @@ class OfflinePlanner:
         return sub, (i0, j0)
 
     def _stage(
-        self, robot: int, cell: int, region: Any, exit_region: Any, nxt: Stage | None
+        self,
+        robot: int,
+        cell: int,
+        region: Any,
+        exit_region: Any,
+        nxt: Stage | None,
+        obstacles: Any = None,
     ) -> Stage:
         sub, (i0, j0) = self.window(cell)
         nt = sub.shape[2]
         scenario = self.scenario
-        avoid2 = avoid_mask(sub, scenario.obstacle_union, scenario.workspace, self.margin(robot))
+        union = scenario.obstacle_union if obstacles is None else obstacles
+        avoid2 = avoid_mask(sub, union, scenario.workspace, self.margin(robot))
         avoid2 |= ~centres_in(sub, self.covering.polygons[cell])
         target3 = lift(inner(sub, exit_region) & ~avoid2, nt)
         if nxt is not None:
@@ -364,7 +371,11 @@ class OfflinePlanner:
     # -- plans ----------------------------------------------------------------------------
 
     def plan(
-        self, robot: int, exclude: Iterable[int] = (), start: ArrayLike | None = None
+        self,
+        robot: int,
+        exclude: Iterable[int] = (),
+        start: ArrayLike | None = None,
+        obstacles: Iterable[tuple[float, float, float]] = (),
     ) -> RobotPlan:
         """The offline controller of robot ``robot``.
 
@@ -372,6 +383,9 @@ class OfflinePlanner:
             robot: robot index.
             exclude: covering cells the route must not use (re-routing).
             start: ``(3,)`` pose to start from instead of the scenario's start.
+            obstacles: extra square obstacles ``(x, y, half-width)`` [m] the local
+                controllers avoid besides the map's (robots parked for good, seen
+                online; grown by radius + eps like every obstacle).
 
         Raises:
             RealisabilityError: no admissible route, an empty local winning domain,
@@ -381,7 +395,10 @@ class OfflinePlanner:
         pose = np.asarray(
             self.scenario.robots[robot].start if start is None else start, dtype=np.float64
         )
+        obstacles = tuple(sorted(tuple(float(v) for v in b) for b in obstacles))
         key = (robot, exclude, None if start is None else tuple(pose))
+        if obstacles:
+            key = (*key, obstacles)
         cached = self._plans.get(key)
         if cached is not None:
             return cached
@@ -392,15 +409,20 @@ class OfflinePlanner:
                 robot, exclude=sorted(avoid), start=None if start is None else pose[:2]
             )
             try:
-                plan = self._plan_route(robot, route, pose)
+                plan = self._plan_route(robot, route, pose, obstacles=obstacles)
                 break
             except RealisabilityError as err:
                 # A cell whose local controller fails (empty winning domain, or a
                 # start it cannot win from): try the next route without it.
                 if err.cell is None or err.cell in avoid or _attempt == 3:
                     raise
-                avoid.add(err.cell)
                 k = route.cells.index(err.cell)
+                if k == 0 and start is not None and len(route.cells) > 1:
+                    # the cell holding the start cannot be left out: its exit is what
+                    # fails (e.g. an obstacle in the overlap), so try another next cell
+                    avoid.add(route.cells[1])
+                    continue
+                avoid.add(err.cell)
                 if k + 1 < len(route.cells) and route.cells[k + 1] not in route.cells[: k + 1]:
                     # an empty domain may come from the next cell's small winning domain
                     avoid.add(route.cells[k + 1])
@@ -466,12 +488,25 @@ class OfflinePlanner:
         raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
 
     def _plan_route(
-        self, robot: int, route: Route, pose: NDArray[np.float64], check_start: bool = True
+        self,
+        robot: int,
+        route: Route,
+        pose: NDArray[np.float64],
+        check_start: bool = True,
+        obstacles: tuple[tuple[float, float, float], ...] = (),
     ) -> RobotPlan:
+        union = None
+        if obstacles:
+            import shapely
+
+            squares = [shapely.box(x - h, y - h, x + h, y + h) for x, y, h in obstacles]
+            union = shapely.union_all([self.scenario.obstacle_union, *squares])
         stages: list[Stage] = []
         nxt = None
         for k in range(len(route.cells) - 1, -1, -1):
-            stage = self._stage(robot, route.cells[k], route.regions[k], route.exits[k], nxt)
+            stage = self._stage(
+                robot, route.cells[k], route.regions[k], route.exits[k], nxt, obstacles=union
+            )
             if stage.controller.n_winning == 0:
                 raise RealisabilityError(
                     robot, route.cells[k], "the local controller's winning domain is empty"

@@ -113,6 +113,9 @@ class CoordinationAgent:
     blocked_by: set[str] = field(default_factory=set)
     best_cost: int | None = None
     no_progress: int = 0
+    conflicts: list[str] = field(default_factory=list)  # this step's detections (Alg. 3)
+    # robots that no longer act and that this one plans around: name -> (x, y, half) [m]
+    parked: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     _pred: Prediction | None = None
     _pose: NDArray[np.float64] | None = None
     _sagitta: float | None = None
@@ -442,6 +445,7 @@ class CoordinationAgent:
                     self._pred = pred
                     action = np.zeros(2)
         self._track_progress(conflicts, step)
+        self.conflicts = conflicts
         self.searched = searched
         return np.asarray(action, dtype=np.float64)
 

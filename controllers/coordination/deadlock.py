@@ -20,6 +20,7 @@ event when both robots move again.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,6 +60,7 @@ class DeadlockResolver:
     def update(self, now: float, live: list[str], infos: dict) -> None:
         """Check for deadlocks after this step's decisions and act on them."""
         live_set = set(live)
+        self._avoid_parked(now, live_set, infos)
         self._end_finished(now, live_set)
         self._leave_refuges(now, live_set, infos)
         self._recover(now, live)
@@ -145,7 +147,12 @@ class DeadlockResolver:
         if not exclude:
             return "unresolved"
         try:
-            plan = self.planner.plan(ag.index, exclude=exclude, start=_next_pose(ag))
+            plan = self.planner.plan(
+                ag.index,
+                exclude=exclude,
+                start=_next_pose(ag),
+                obstacles=tuple(sorted(ag.parked.values())),
+            )
         except ControllerError:
             return "unresolved"
         ag.replace_plan(plan, _next_pose(ag))
@@ -233,15 +240,57 @@ class DeadlockResolver:
                 ag.replace_plan(plan, pose)
                 self.log.event(now, name, "recover", None, cells=list(plan.route.cells))
 
+    def _avoid_parked(self, now: float, live: set[str], infos: dict) -> None:
+        """Robots that no longer act (parked at their goal, or crashed) stay where they
+        are for good: a robot whose prediction meets one (condition (9)) re-plans with
+        it as an obstacle of its abstraction, at once, instead of waiting for the
+        deadlock test (a ``parked`` event; ``unresolved`` in its detail if no plan
+        avoids it, and the robot keeps its plan). The obstacle is the square of
+        half-width ``2 eps + eta - (radius + eps) / sqrt(2)`` around the sensed centre:
+        grown by the robot's margin it covers every cell whose eps-box meets the
+        parked robot's, so the new offline path passes the cell test of detection."""
+        eps = self.planner.params.eps
+        eta = max(self.planner.params.state_eta[:2])
+        for name in sorted(live):
+            ag = self.agents[name]
+            if name in self.refuges or not ag.conflicts:
+                continue
+            new = [b for b in ag.conflicts if b not in live and b not in ag.parked]
+            if not new:
+                continue
+            for b in new:
+                pose = self._pose_of(b, name, infos)
+                if not np.all(np.isfinite(pose)):
+                    continue
+                margin = self.planner.margin(ag.index)
+                half = max(2 * eps + eta - margin / math.sqrt(2), self._radius(b))
+                ag.parked[b] = (round(float(pose[0]), 4), round(float(pose[1]), 4), half)
+            plan = self._plan_home(ag)
+            detail = {"obstacles": sorted(ag.parked)}
+            if plan is None:
+                detail["unresolved"] = True
+            else:
+                ag.replace_plan(plan, _next_pose(ag))
+                detail["cells"] = list(plan.route.cells)
+            self.log.event(now, name, "parked", ",".join(new), **detail)
+
+    def _radius(self, name: str) -> float:
+        if name in self.agents:
+            return float(self.agents[name].radius)
+        return float(self.planner.scenario.robots[int(name.rsplit("_", 1)[1])].radius)
+
     def _plan_home(self, ag):
-        """A plan to the robot's own goal from where it stands: its first plan if that
-        still wins from here, else a new route."""
+        """A plan to the robot's own goal from where it stands, around the robots it
+        knows to be parked: its first plan if that still wins from here, else a new
+        route."""
         pose = _next_pose(ag)
-        first = self.planner.plan(ag.index)
-        if first.stage_of(pose, 0, lookahead=len(first.stages)) is not None:
-            return first
+        boxes = tuple(sorted(ag.parked.values()))
+        if not boxes:
+            first = self.planner.plan(ag.index)
+            if first.stage_of(pose, 0, lookahead=len(first.stages)) is not None:
+                return first
         try:
-            return self.planner.plan(ag.index, start=pose)
+            return self.planner.plan(ag.index, start=pose, obstacles=boxes)
         except ControllerError:
             return None
 

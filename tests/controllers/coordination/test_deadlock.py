@@ -172,3 +172,55 @@ def test_deadlock_prone_scenarios_arrive_without_contact(name, cache):
     assert all(i["reached"] for i in rec["final"].values()), policy.log.events[-6:]
     assert contacts(rec, [r.radius for r in sc.robots], sc.tau) == []
     assert math.isfinite(max(i["time"] for i in rec["final"].values()))
+
+
+# -- robots parked for good are planned around ---------------------------------------------
+
+
+def parked_in_the_way(size: float = 6.0) -> Scenario:
+    """robot_0 parks at once on robot_1's way along a 1.6 m wide road."""
+    kw = {"radius": 0.1, "v_range": (0.0, 1.0), "omega_range": (-1.5, 1.5)}
+    robots = (
+        RobotSpec(start=(2.2, 3.0, 0.0), goal=Region.box(2.8, 3.2, 2.8, 3.2), **kw),
+        RobotSpec(start=(0.8, 3.0, 0.0), goal=Region.box(4.8, 5.4, 2.7, 3.3), **kw),
+    )
+    walls = (Region.box(0.0, size, 0.0, 2.2), Region.box(0.0, size, 3.8, size))
+    return Scenario(
+        name="parked_in_the_way",
+        description="a robot parks on another's way",
+        tau=0.3,
+        max_time=60.0,
+        sensing_radius=1.5,
+        bounds=((0.0, size), (0.0, size)),
+        robots=robots,
+        obstacles=walls,
+        abstraction=AbstractionParams(zonotopes=14),
+    )
+
+
+def test_planner_obstacles_leave_the_square_out_of_every_winning_domain(cache):
+    from controllers.abstraction.planner import OfflinePlanner
+
+    planner = OfflinePlanner(parked_in_the_way(), cache=cache, progress=False)
+    start = (0.8, 3.0, 0.0)
+    free = planner.plan(1)
+    inside = np.array([3.0, 2.6, 0.0])
+    assert free.stage_of(inside, 0, lookahead=len(free.stages)) is not None
+    square = [(3.0, 2.6, 0.24)]  # leaves a lane at y > 3.14
+    plan = planner.plan(1, start=start, obstacles=square)
+    for theta in np.linspace(-3, 3, 7):
+        for dx, dy in [(0, 0), (0.3, 0.3), (-0.3, 0.2), (0.5, 0.0)]:
+            x = np.array([3.0 + dx, 2.6 + dy, theta])
+            assert all(st.controller.value_at(x) < 0 for st in plan.stages), (dx, dy, theta)
+    assert plan.stage_of(np.array([3.0, 3.3, 0.0]), 0, lookahead=len(plan.stages)) is not None
+    assert plan is planner.plan(1, start=start, obstacles=square)  # cached
+
+
+def test_a_robot_parked_on_the_way_is_planned_around_without_a_deadlock(cache):
+    scenario = parked_in_the_way()
+    policy = AbstractionController(cache=cache, progress=False)
+    rec = run_episode(zonoenv.parallel_env(scenario), policy, seed=0)
+    assert all(i["reached"] for i in rec["final"].values()), policy.log.events[-6:]
+    assert contacts(rec, [0.1, 0.1], scenario.tau) == []
+    assert policy.log.count("parked") >= 1
+    assert policy.log.count("deadlock") == 0  # planned around before standing still
