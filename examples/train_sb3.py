@@ -3,14 +3,17 @@
 ``controllers.baselines.vec_env.ParallelVecEnv`` turns zonoenv ParallelEnvs into one
 SB3 ``VecEnv`` with one slot per robot (one network shared by every robot,
 per-robot episodes, robots that have not started or have finished are padding;
-see its module docstring for why SuperSuit's route is not used). The network
+its module docstring compares it with SuperSuit's route, examples/train_supersuit.py).
+The network
 sees :class:`~controllers.baselines.ppo.ObservationFeatures` of each robot's
 observation and outputs ``[-1, 1]^2``, mapped onto the robot's input box.
 
-Writes ``OUT/model.zip`` (the SB3 model), ``OUT/model.json`` (its features,
-which ``PPOPolicy`` needs beside a ``.zip``) and ``OUT/model.npz`` (the actor
-alone: numpy-only acting), then runs ``--episodes`` episodes of the trained
-policy through ``PPOPolicy`` and prints the success rate.
+Writes ``OUT/model.zip`` (the SB3 model), ``OUT/model.json`` (its exact
+features, which ``PPOPolicy`` reads beside a ``.zip``) and ``OUT/model.npz`` (the actor
+alone: numpy-only acting, ``PPOPolicy("OUT/model.npz")``), then loads the zip
+back with ``PPOPolicy("OUT/model.zip", trusted=True)`` (SB3 unpickles it, so only
+for files you trust), runs ``--episodes`` episodes and prints how many robots
+reached their goals.
 
     python examples/train_sb3.py --scenario crossing --steps 200000 --out my_ppo
     python examples/train_sb3.py --steps 200 --out /tmp/sb3_smoke      # a smoke run
@@ -111,8 +114,9 @@ def main(argv: list[str] | None = None) -> int:
         f"wrote {out / 'model.zip'}, {out / 'model.json'}, {out / 'model.npz'}"
     )
 
-    # the trained model, loaded back as a policy like any other baseline
-    policy = _load_policy(PPOPolicy, out / "model.zip")
+    # the trained model, loaded back as a policy like any other baseline; trusted=True
+    # because SB3 unpickles the zip (which can run code): fine for a file we just wrote
+    policy = PPOPolicy(out / "model.zip", trusted=True)
     env = make_env()
     reached = 0
     robots = 0
@@ -125,15 +129,6 @@ def main(argv: list[str] | None = None) -> int:
             f"evaluation: {reached}/{robots} robots reached their goals, {args.episodes} episodes"
         )
     return 0
-
-
-def _load_policy(policy_cls, path: Path):
-    """``PPOPolicy(path, trusted=True)``: the SB3 zip is our own, so unpickling it is safe."""
-    import inspect
-
-    if "trusted" in inspect.signature(policy_cls).parameters:
-        return policy_cls(path, trusted=True)
-    return policy_cls(path)
 
 
 if __name__ == "__main__":

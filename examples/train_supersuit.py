@@ -6,8 +6,9 @@ black-death wrapper steps an env with no live agents); ``zonoenv.wrappers
 .black_death`` replaces its first link and ``zonoenv.wrappers.sb3_vec_env``
 builds the whole chain. Every robot is one slot of the vector (one network
 shared by all robots, raw observations, actions in ``[-1, 1]^2`` mapped onto
-each robot's input box). Writes ``OUT/model.zip`` and prints the mean return of
-the robot episodes that ended during training.
+each robot's input box). Writes ``OUT/model.zip``, prints the mean return of
+the robot episodes that ended during training, then evaluates the model through
+``PPOPolicy("OUT/model.zip", trusted=True)`` (which maps actions the same way).
 
     python examples/train_supersuit.py --scenario crossing --steps 100000 --out ss_ppo
     python examples/train_supersuit.py --steps 200 --out /tmp/ss_smoke      # a smoke run
@@ -29,11 +30,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--steps", type=int, default=100_000, help="robot-steps of experience")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-cycles", type=int, default=300, help="steps before truncation")
+    p.add_argument("--episodes", type=int, default=1, help="evaluation episodes")
     p.add_argument("--out", default="supersuit_ppo", help="folder for model.zip")
     args = p.parse_args(argv)
     for name in ("copies", "steps", "max_cycles"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.episodes < 0:
+        p.error(f"--episodes must be >= 0, got {args.episodes}")
     return args
 
 
@@ -46,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     from stable_baselines3.common.callbacks import BaseCallback
 
     import zonoenv
+    from controllers import run_episode
+    from controllers.baselines import PPOPolicy
     from zonoenv.progress import Progress
     from zonoenv.wrappers import sb3_vec_env
 
@@ -98,6 +104,18 @@ def main(argv: list[str] | None = None) -> int:
         f"{time.perf_counter() - t0:.1f} s; {len(cb.done)} robot episodes ended, mean return "
         f"{mean}; wrote {out / 'model.zip'}"
     )
+    # raw observations in, [-1, 1]^2 out, mapped onto U: what PPOPolicy does with a zip
+    # that has no features file (trusted=True: SB3 unpickles it, our own file)
+    policy = PPOPolicy(out / "model.zip", trusted=True)
+    reached = robots = 0
+    for episode in range(args.episodes):
+        record = run_episode(env, policy, seed=args.seed + 1000 + episode)
+        reached += sum(bool(info["reached"]) for info in record["final"].values())
+        robots += len(record["final"])
+    if args.episodes:
+        print(
+            f"evaluation: {reached}/{robots} robots reached their goals, {args.episodes} episode(s)"
+        )
     return 0
 
 

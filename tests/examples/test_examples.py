@@ -84,6 +84,7 @@ def test_supersuit_example_trains_across_episode_ends(tmp_path):
     m = re.search(r"trained (\d+) robot-steps on crossing through SuperSuit", out)
     assert m and int(m.group(1)) >= 200, out
     assert (tmp_path / "supersuit_ppo" / "model.zip").is_file()
+    assert re.search(r"evaluation: \d+/4 robots reached their goals, 1 episode", out), out
 
 
 @pytest.mark.slow
