@@ -85,3 +85,13 @@ def test_sigkill_of_bench_leaves_no_process_behind(tmp_path):
             proc.kill()
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_a_worker_whose_driver_is_already_gone_exits_at_once():
+    code = (
+        "import os, time; from controllers.evaluation.runner import die_with_parent\n"
+        "die_with_parent(os.getppid() + 1_000_000)  # not its parent: the driver has gone\n"
+        "print('still running')"
+    )
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 1 and "still running" not in res.stdout, res.stderr
