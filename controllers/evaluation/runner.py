@@ -101,6 +101,9 @@ def die_with_parent(parent: int) -> None:
     every :data:`WATCHDOG_PERIOD_S` whether the worker's parent is still
     ``parent`` (an orphan is re-parented) and exits the process at once if
     not. A parent that died before this call is caught by the first look.
+    (Linux sends the signal when the parent *thread* that started the worker
+    ends; the process pool starts its workers from the thread that submits
+    episodes, which outlives them.)
     """
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
