@@ -129,7 +129,11 @@ def report(
     """Rebuild the tables, ``summary.md``/``summary.json`` and the plots from stored episodes."""
     out = Path(out)
     records, scenarios, policies, merged = stored_records(config, out)
-    groups = summarize(records, scenarios, policies)
+    groups = [  # a pair that no run of the folder had is left out (the sweep's own stay)
+        g
+        for g in summarize(records, scenarios, policies)
+        if g.episodes + g.errors or (g.scenario in config.scenarios and g.policy in config.policies)
+    ]
     meta = dict(meta or {})
     if merged:
         meta["merged"] = (

@@ -49,6 +49,9 @@ def test_a_rerun_with_a_subset_merges_and_keeps_every_row(tmp_path):
     assert len(rows) == 8 and len({(r["scenario"], r["policy"], r["index"]) for r in rows}) == 8
     assert [r["scenario"] for r in rows][:3] == [SCENARIO] * 3  # this run's groups first
     assert rows[0]["policy"] == GO and rows[-1]["scenario"] == "crossing"
+    groups = json.loads((tmp_path / "summary.json").read_text())["groups"]
+    pairs = [(g["scenario"], g["policy"], g["episodes"]) for g in groups]
+    assert pairs == [(SCENARIO, GO, 3), (SCENARIO, STILL, 2), ("crossing", GO, 3)]  # no empty pair
 
 
 def test_every_column_has_a_unit_and_meaning(tmp_path):
