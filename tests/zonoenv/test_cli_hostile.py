@@ -181,3 +181,19 @@ def test_missing_extra_is_one_line_and_exit_2_before_any_work(tmp_path, args):
 def test_bench_without_plots_needs_no_matplotlib():
     assert cli.missing_extra("bench", argparse.Namespace(no_plots=True)) is None
     assert cli.missing_extra("scenarios", argparse.Namespace()) is None
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [("tau = 0.3", "tau = 5e-324", "tau"), ("max_time = 120.0", "max_time = 1e308", "max_time")],
+)
+def test_bench_on_an_absurd_file_is_one_typed_line(tmp_path, capsys, old, new, field):
+    text = dumps(load("paper"))
+    assert old in text
+    path = tmp_path / "absurd.toml"
+    path.write_text(text.replace(old, new, 1))
+    out = tmp_path / "bench_out"
+    args = ["bench", "--scenarios", str(path), "--policies", "zero", "--episodes", "1"]
+    assert cli.main([*args, "--out", str(out), "--quiet", "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{field}:" in err and "Traceback" not in err
