@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from zonoenv.dynamics import flow_arrays, flow_one
 from zonoenv.geometry import convex_pieces, polygon_edges
+from zonoenv.kernels import loose_pairs
 from zonoenv.scenario import Scenario
 
 TOL = 1e-9  # [m] clearance below which a contact is reported
@@ -322,10 +323,11 @@ class CollisionWorld:
         contacts: list[Contact] = []
         early = stop_on_contact and (t_wall or t_obs)  # some robots stop early
         if pairs_possible or early:
-            loose = self._loose_pairs(centre_distance, np.abs(u[:, 0]) * tau, check_mask)
-            if stop_on_contact:
+            loose = np.empty((n, n), dtype=bool)  # compiled test, as _loose_pairs
+            any_loose = loose_pairs(centre_distance, u, float(tau), radii, check_mask, TOL, loose)
+            if any_loose and stop_on_contact:
                 self._resolve_in_time_order(poses, u, tau, stop, loose, pairs_possible, contacts)
-            else:
+            elif any_loose:
                 pair_i, pair_j = np.nonzero(loose)
                 t_pair = self._pair_contacts(poses, u, stop, pair_i, pair_j)
                 for k in np.flatnonzero(np.isfinite(t_pair)).tolist():
@@ -438,6 +440,9 @@ class CollisionWorld:
 
     def _loose_pairs(self, dist: NDArray, reach: NDArray, check_mask: NDArray) -> NDArray:
         """``(n, n)`` mask of pairs ``i < j``, one of them checked, whose disks can meet.
+
+        The numpy reference of :func:`zonoenv.kernels.loose_pairs`, which
+        :meth:`sweep` calls (a test compares them).
 
         The centres start ``dist`` apart and each moves at most ``reach`` [m] along
         any part of its path, so a pair is skipped when

@@ -54,6 +54,35 @@ def in_bounds(u, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
+def loose_pairs(dist, u, tau, radii, check_mask, tol, out):  # pragma: no cover - compiled
+    """Pairs ``i < j``, one of them checked, whose disks can meet within a step.
+
+    The same test as ``zonoenv.collision.CollisionWorld._loose_pairs`` (in the
+    same floating-point order): with ``span = |v| tau + r``, a pair is loose when
+    ``dist[i, j] < span_i + span_j + tol``.
+
+    Args:
+        dist: ``(n, n)`` centre distances; u ``(n, 2)`` inputs; tau [s];
+            radii ``(n,)``; check_mask ``(n,)``; tol [m].
+        out: ``(n, n)`` bool output, True only above the diagonal.
+
+    Returns:
+        Whether any pair is loose.
+    """
+    n = dist.shape[0]
+    found = False
+    for i in range(n):
+        si = abs(u[i, 0]) * tau + radii[i]
+        for j in range(n):
+            out[i, j] = False
+            near = dist[i, j] < (si + (abs(u[j, 0]) * tau + radii[j])) + tol
+            if j > i and (check_mask[i] or check_mask[j]) and near:
+                out[i, j] = True
+                found = True
+    return found
+
+
+@njit(cache=True, error_model="numpy")
 def advance(
     poses0,
     u_rows,

@@ -176,7 +176,7 @@ def test_sense_matches_numpy(poses, n_rays, k_neighbors, inside_only):
             np.testing.assert_allclose(got[[0, 1, 3]], [rel.real, rel.imag, 1.0], atol=1e-5)
             turn = got[2] - (p[j, 2] - p[a, 2])  # the same angle (+-pi at either end)
             assert abs(wrap_angle(turn)) < 1e-5
-            assert -math.pi <= got[2] <= np.float32(math.pi)
+            assert np.float32(-math.pi) <= got[2] <= np.float32(math.pi)  # float32 rounding
         assert not obs[a, 5 + 4 * min(count[a], k_neighbors) : 5 + 4 * k_neighbors].any()
     if n_rays:
         dirs = head[:, None] * np.exp(1j * angles)[None, :]
@@ -196,3 +196,20 @@ def test_in_bounds_rejects_nan_and_out_of_range():
     assert kernels.in_bounds(np.ones((2, 2)), lo, hi)  # closed
     assert not kernels.in_bounds(np.array([[0.5, np.nan], [0.5, 0.5]]), lo, hi)
     assert not kernels.in_bounds(np.array([[0.5, 0.5], [1.0 + 1e-12, 0.5]]), lo, hi)
+
+
+@settings(max_examples=60)
+@given(poses_st, inputs_st, st.lists(st.booleans(), min_size=N, max_size=N))
+def test_loose_pairs_matches_numpy(poses, inputs, live):
+    p, u, mask = np.array(poses), np.array(inputs), np.array(live)
+    dist = _distances(p)
+    out = np.empty((N, N), dtype=bool)
+    found = kernels.loose_pairs(dist, u, 0.3, RADII, mask, TOL, out)
+    expected = WORLD._loose_pairs(dist, np.abs(u[:, 0]) * 0.3, mask)
+    assert np.array_equal(out, expected) and found == bool(expected.any())
+    # on the boundary of the test: a distance exactly at span_i + span_j + TOL is not loose
+    span = np.abs(u[:, 0]) * 0.3 + RADII
+    edge = dist.copy()
+    edge[0, 1] = edge[1, 0] = span[0] + span[1] + TOL
+    kernels.loose_pairs(edge, u, 0.3, RADII, np.ones(N, dtype=bool), TOL, out)
+    assert not out[0, 1]
