@@ -4,8 +4,10 @@ For each scenario the offline stage is built first (and cached), then
 ``--episodes`` episodes are run with the online controller, and every decision
 of every robot is timed: its prediction, message handling, detection and, for
 DET, the local search of problem (11). REG is "a step without search", DET "a
-step with a search". Targets: REG median <= 0.2 ms per robot; DET p99 <= 30 ms
-and max below tau (300 ms). Prints a table and writes
+step with a search" (the complete fallback search included, when the beam found
+nothing). The fallback's own runs are reported apart: how many, and their p99
+and max wall time. Targets: REG median <= 0.2 ms per robot; DET p99 <= 30 ms
+and max below tau (300 ms), fallback included. Prints a table and writes
 benchmarks/results/online_latency.json.
 
 Usage::
@@ -46,14 +48,21 @@ def main() -> int:
         run_episode(env, policy, seed=0, max_steps=1)  # build / load the offline stage
         reg: list[float] = []
         det: list[float] = []
+        fallback: list[float] = []
+        found = rejected = timeouts = 0
         steps = 0
         for ep in range(args.episodes):
             rec = run_episode(env, policy, seed=ep)
             steps += rec["steps"]
             reg.extend(policy.log.timing("REG"))
             det.extend(policy.log.timing("DET"))
+            fallback.extend(policy.log.timing("FALLBACK"))
+            found += sum(ag.search.fallback_found for ag in policy.agents.values())
+            rejected += sum(ag.search.rejected for ag in policy.agents.values())
+            timeouts += sum(ag.search.fallback_timeouts for ag in policy.agents.values())
         r = np.asarray(reg) * 1e3
         d = np.asarray(det) * 1e3
+        f = np.asarray(fallback) * 1e3
         row = {
             "scenario": name,
             "episodes": args.episodes,
@@ -66,11 +75,18 @@ def main() -> int:
             "det_median_ms": float(np.median(d)) if len(d) else None,
             "det_p99_ms": float(np.percentile(d, 99)) if len(d) else None,
             "det_max_ms": float(d.max()) if len(d) else None,
+            "fallback_n": len(f),
+            "fallback_found": found,
+            "fallback_timeouts": timeouts,
+            "fallback_p99_ms": float(np.percentile(f, 99)) if len(f) else None,
+            "fallback_max_ms": float(f.max()) if len(f) else None,
+            "rejected_plans": rejected,
         }
         rows.append(row)
     print(
         f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7} {'max':>7}   "
-        f"{'DET n':>6} {'median':>8} {'p99':>7} {'max':>7}   [ms]"
+        f"{'DET n':>6} {'median':>8} {'p99':>7} {'max':>7}   "
+        f"{'fb n':>5} {'found':>5} {'t/o':>4} {'p99':>7} {'max':>7}   [ms]"
     )
     for r in rows:
         if r["det_n"]:
@@ -80,7 +96,12 @@ def main() -> int:
             det = f"{0:>6} {'-':>8} {'-':>7} {'-':>7}"
         reg = f"{r['reg_n']:>7} {r['reg_median_ms']:>8.3f} "
         reg += f"{r['reg_p99_ms']:>7.2f} {r['reg_max_ms']:>7.2f}"
-        print(f"{r['scenario']:<17} {reg}   {det}")
+        fb = f"{r['fallback_n']:>5} {r['fallback_found']:>5} {r['fallback_timeouts']:>4} "
+        if r["fallback_n"]:
+            fb += f"{r['fallback_p99_ms']:>7.2f} {r['fallback_max_ms']:>7.2f}"
+        else:
+            fb += f"{'-':>7} {'-':>7}"
+        print(f"{r['scenario']:<17} {reg}   {det}   {fb}")
     RESULTS.mkdir(parents=True, exist_ok=True)
     meta = {
         "machine": platform.processor() or platform.machine(),
@@ -88,6 +109,7 @@ def main() -> int:
         "python": platform.python_version(),
         "date": time.strftime("%Y-%m-%d"),
         "targets": {"reg_median_ms": 0.2, "det_p99_ms": 30.0, "det_max_ms": 300.0},
+        "note": "DET includes the complete fallback search; fallback_* are its own runs",
     }
     (RESULTS / "online_latency.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
     print(f"wrote {RESULTS / 'online_latency.json'}")

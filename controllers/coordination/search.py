@@ -193,6 +193,7 @@ class LocalSearch:
         fallback_seconds: wall time [s] of every fallback search run (a list the
             owner may replace, e.g. by the event log's bucket).
         fallback_found: how many fallback searches found a plan.
+        fallback_timeouts: how many fallback searches ran out of their budget.
         rejected: how many candidate plans failed :meth:`verify` (never returned).
     """
 
@@ -208,6 +209,7 @@ class LocalSearch:
     fallback_budget: float = 0.05
     fallback_seconds: list[float] = field(default_factory=list)
     fallback_found: int = 0
+    fallback_timeouts: int = 0
     rejected: int = 0
     _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
     _seen: NDArray[np.int32] = field(init=False, repr=False)
@@ -297,7 +299,9 @@ class LocalSearch:
             return found
         t0 = time.perf_counter()
         found, _ = self._search(x0, stage, cons, prefer_motion, None, t0 + self.fallback_budget)
-        self.fallback_seconds.append(time.perf_counter() - t0)
+        spent = time.perf_counter() - t0
+        self.fallback_seconds.append(spent)
+        self.fallback_timeouts += spent >= self.fallback_budget
         if found is not None:
             self.fallback_found += 1
             found = LocalPlan(found.inputs, found.states, found.cost, found.expanded, True)
@@ -325,7 +329,7 @@ class LocalSearch:
         expanded = 0
         cut = False
         # complete search: chunks of parents bound memory and let the deadline stop it
-        chunk = max(1, 50_000 // len(self.inputs))
+        chunk = max(1, 25_000 // len(self.inputs))
         for h in range(self.horizon):
             last = h == self.horizon - 1
             # parents none of whose children can be admissible are not expanded
