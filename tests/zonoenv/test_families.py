@@ -244,3 +244,30 @@ def test_too_many_robots_say_so():
     with pytest.raises(ScenarioError) as info:
         load("doorways:n_robots=40,size=8")
     assert info.value.field == "<params>" and "could not place" in str(info.value)
+
+
+def test_the_layout_check_rejects_what_the_families_promise_to_avoid():
+    """The check every family's draws pass through (and are redrawn on)."""
+    from zonoenv.scenarios.layout import Layout, box, layout_problem
+
+    def lay(starts, goals, obstacles=()):
+        return Layout((6.0, 6.0), list(obstacles), np.array(starts, float), np.array(goals, float))
+
+    ok = lay([(1, 1, 0), (1, 3, 0)], [(5, 1), (5, 3)])
+    assert layout_problem(ok, 0.6) is None
+    assert layout_problem(lay([(1, 1, 0), (1.15, 1, 0)], [(5, 1), (5, 3)]), 0.6) == (
+        "two start disks overlap"
+    )
+    wall = box(2.0, 2.2, 0.0, 6.0)  # splits the workspace in two
+    assert "not reachable" in layout_problem(lay([(1, 1, 0)], [(5, 1)], [wall]), 0.6)
+    door = [box(2.0, 2.2, 0.0, 2.5), box(2.0, 2.2, 3.5, 6.0)]  # a 1 m door at y = 3
+    assert layout_problem(lay([(1, 1, 0), (1, 5, 0)], [(5, 1), (5, 5)], door), 0.6) is None
+    # a robot parked in its goal right in the doorway walls the other one in
+    blocked = lay([(1, 1, 0), (1, 5, 0)], [(5, 1), (2.1, 3.0)], door)
+    assert "parked" in layout_problem(blocked, 0.6)
+    assert layout_problem(lay([(1, 1, 0)], [(2.0, 1.0)], [wall]), 0.6) == (
+        "a goal meets an obstacle"
+    )
+    assert layout_problem(lay([(0.05, 1, 0)], [(5, 1)]), 0.6) == (
+        "a start disk leaves the workspace"
+    )

@@ -9,9 +9,14 @@ a ValueError naming the argument or saying that the robots do not fit. The
 open-space families (packed and staggered starts) are in
 :mod:`zonoenv.scenarios.crowds`.
 
-Walls are 0.2 m boxes; starts and goals sit on slots 1.5 m apart (a parked
-robot's goal box grown by its radius leaves the 0.6 m a passing robot needs at
-the 0.3 m margin) at 0.45 m from the walls, as ``random`` keeps them.
+Walls are 0.2 m boxes. In rooms (doorways, corridor, junction) starts and goals
+sit on slots 1.5 m apart (a parked robot's goal box grown by its radius then
+leaves the 0.6 m a passing robot needs at the 0.3 m margin) at least 0.45 m from
+the walls, as ``random`` keeps them; in a maze each start and goal has a cell
+of its own, within 0.1 m of its centre. Every family's ``[abstraction]`` table
+is the shipped one (eps 0.2 m, horizon 3) and its sensing radius 1.5 m, as in
+``random``, ``circle_swap`` and ``corridor_swap`` (above the 0.8 m that the
+controller's sensing precondition needs at radius 0.1 m, 1 m/s, tau 0.3 s).
 """
 
 from __future__ import annotations
