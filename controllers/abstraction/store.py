@@ -128,7 +128,8 @@ def save(
 ) -> Path:
     """Write ``controller`` to ``path`` atomically (a crash never leaves a partial file).
 
-    Stale temp files of killed writers beside ``path`` are removed first.
+    The temp file carries this process's PID (see :mod:`controllers.abstraction.fileio`);
+    ``zonoenv synth`` and :class:`ControllerCache` remove those of killed writers.
 
     Args:
         controller: the controller.
@@ -155,7 +156,6 @@ def save(
     np.savez_compressed(buf, value=value.astype(dtype))
     header = json.loads(json.dumps(_header(controller, producer, dtype), default=str))
     path = Path(path)
-    clean_stale_temps(path.parent, path.name)
     atomic_write(path, pack(header, buf.getvalue()))
     return path
 
@@ -282,13 +282,17 @@ def _matches(ctrl: StaticController, producer: dict[str, Any]) -> bool:
     }
     problem = producer.get("problem")
     if isinstance(problem, dict):  # zonoenv synth's producer: the PROBLEM.toml's tables
-        dyn = problem.get("dynamics")
-        want = {
-            "grid": problem.get("grid"),
-            "inputs": problem.get("inputs"),
-            "tau": dyn.get("tau") if isinstance(dyn, dict) else None,
-        }
-        if any(want[k] != facts[k] for k in want):
+        from controllers.abstraction.problem import problem_from_dict
+
+        try:
+            p = problem_from_dict(problem)
+        except (ControllerError, ValueError, TypeError, KeyError):  # not a problem: no check
+            p = None
+        if p is not None and (
+            p.grid.to_dict() != facts["grid"]
+            or p.inputs.to_dict() != facts["inputs"]
+            or p.tau != facts["tau"]
+        ):
             return False
     return all(producer[k] == v for k, v in facts.items() if k in producer)
 
