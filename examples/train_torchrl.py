@@ -1,13 +1,15 @@
 """Train a shared-parameter PPO policy with TorchRL through its ``PettingZooWrapper``.
 
-TorchRL stacks the robots into one group (``"robot"``, shape ``(n_robots,)``)
-and keeps every value of the step in tensors, so the env is made with
+``zonoenv.wrappers.torchrl_env`` gives TorchRL's ``PettingZooWrapper`` with the
+robots in one group (``"robot"``, shape ``(n_robots,)``) on an env made with
 ``array_infos=True`` (infos of numbers and fixed-shape arrays only; the
-default dict infos hold lists of collision events, which TorchRL cannot
-stack). ``use_mask=True`` marks the robots that are no longer live (their
-actions are not sent to the env). The actor is one MLP shared by every
-robot, ``TanhNormal`` in each robot's input box; the critic is centralised
-(MAPPO). Saves the actor's ``state_dict`` as ``OUT/actor.pt`` and prints the
+default infos hold lists of collision events, which TorchRL cannot stack),
+dead robots masked (``use_mask=True``) and the episode ending when every robot
+is done (``done_on_any=False``; TorchRL's default resets the fleet when one
+robot finishes). The actor is one MLP shared by every robot, ``TanhNormal``
+in each robot's input box; the critic is centralised (MAPPO); the loss also
+sees the masked steps of finished robots (zero reward, done), as in TorchRL's
+multi-agent tutorials. Saves the actor's ``state_dict`` as ``OUT/actor.pt`` and prints the
 mean per-robot return of each batch.
 
     python examples/train_torchrl.py --scenario crossing --steps 100000 --out trl_ppo
@@ -48,17 +50,17 @@ def main(argv: list[str] | None = None) -> int:
     from torchrl.data.replay_buffers import ReplayBuffer
     from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
     from torchrl.data.replay_buffers.storages import LazyTensorStorage
-    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
     from torchrl.modules import MultiAgentMLP, ProbabilisticActor, TanhNormal
     from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
-    import zonoenv
     from zonoenv.progress import Progress
+    from zonoenv.wrappers import torchrl_env
 
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
-    pz = zonoenv.parallel_env(scenario=args.scenario, max_cycles=args.max_cycles, array_infos=True)
-    env = PettingZooWrapper(env=pz, use_mask=True, categorical_actions=False, seed=args.seed)
+    # TorchRL's PettingZooWrapper on zonoenv.parallel_env(..., array_infos=True), episodes
+    # ending when every robot is done, dead robots masked (zonoenv/wrappers/torchrl.py)
+    env = torchrl_env(scenario=args.scenario, max_cycles=args.max_cycles, seed=args.seed)
     group = next(iter(env.group_map))  # "robot"
     n_agents = len(env.group_map[group])
     obs_dim = env.observation_spec[group, "observation"].shape[-1]
