@@ -155,7 +155,9 @@ cpu0, t0 = time.process_time(), time.perf_counter()
 while True:
     _, _, dones, _ = env.step([a[steps % 8] for a in acts])
     steps += 1
-    if dones.any():
+    if dones.all():  # navigation's episodes end together at max_steps with random actions
+        env.reset()
+    elif dones.any():
         for i in torch.nonzero(dones).flatten().tolist():
             env.reset_at(i)
     if steps % 16 == 0 and time.perf_counter() - t0 > seconds:
