@@ -75,12 +75,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from zonoenv.errors import ActionError, EnvStateError, ScenarioError
+from zonoenv.errors import EnvStateError, ScenarioError
 from zonoenv.kernels import FLAG_NEAR, FLAG_PAIRS
-from zonoenv.validation import FIELD, UNIT
-from zonoenv.vector_kernels import advance_copies, first_bad_action, sense_copies
+from zonoenv.vector_kernels import advance_copies, sense_copies
 from zonoenv.vector_layouts import Layouts
-from zonoenv.vector_state import CopyArrays
+from zonoenv.vector_state import CopyArrays, check_actions, new_buffers
 
 _START_EPS = 1e-9  # as zonoenv.env
 _NO_CONTACT = -3
@@ -266,7 +265,7 @@ class VectorZonoEnv(VectorEnv):
         if self.autoreset_mode == "disabled" and (a.n_rows[stepping] == 0).any():
             bad = np.flatnonzero(stepping & (a.n_rows == 0)).tolist()
             raise EnvStateError(f"VectorZonoEnv.step: copies {bad} are done; reset them first")
-        u, clipped = self._parse_actions(actions, stepping)
+        u, clipped = check_actions(self.a, actions, stepping, self.clip_actions)
         # ---- nothing above this line changes the env
         c_all, n = self.num_envs, self.max_robots
         out = self._new_buffers()
@@ -311,72 +310,10 @@ class VectorZonoEnv(VectorEnv):
         reward[~live_before] = 0.0
         return obs, reward, terminated & live_before, truncated, info
 
-    def _parse_actions(
-        self, actions: Any, stepping: NDArray[np.bool_]
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Check the actions of the live robots of ``stepping`` copies; return them clamped."""
-        a = self.a
-        shape = (self.num_envs, self.max_robots, 2)
-        if not isinstance(actions, np.ndarray):
-            try:
-                actions = np.asarray(actions)
-            except (TypeError, ValueError):
-                raise ActionError(
-                    f"VectorZonoEnv.step: actions must be an array of shape {shape}, "
-                    f"got {type(actions).__name__}"
-                ) from None
-        if actions.dtype.kind not in "fiu":
-            raise ActionError(f"VectorZonoEnv.step: actions must be numeric, got {actions.dtype}")
-        if actions.shape != shape:
-            raise ActionError(
-                f"VectorZonoEnv.step: actions must have shape {shape} (copy, robot, (v, omega)), "
-                f"got {actions.shape}"
-            )
-        u = np.array(actions, dtype=np.float64)
-        check = a.live & stepping[:, None]
-        clipped = np.zeros(shape[:2], dtype=bool)
-        if first_bad_action(u, check, a.lo, a.hi) < 0:
-            return u, clipped
-        bad = ~np.isfinite(u) & check[:, :, None]
-        if bad.any():
-            c, i, k = (int(q[0]) for q in np.nonzero(bad))
-            value = float(u[c, i, k])
-            raise ActionError(
-                f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) must be finite, got {value!r}"
-            )
-        outside = ((u < a.check_lo) | (u > a.check_hi)) & check[:, :, None]
-        if outside.any():
-            if not self.clip_actions:
-                c, i, k = (int(q[0]) for q in np.nonzero(outside))
-                value = float(u[c, i, k])
-                raise ActionError(
-                    f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) = {value!r} is outside "
-                    f"[{float(a.lo[c, i, k])!r}, {float(a.hi[c, i, k])!r}] {UNIT[k]} "
-                    "(make the env with clip_actions=True to clip)"
-                )
-            clipped = outside.any(axis=2)
-        np.minimum(np.maximum(u, a.lo, out=u), a.hi, out=u)
-        return u, clipped
-
     # ------------------------------------------------------------------ internals
 
     def _new_buffers(self) -> dict[str, NDArray]:
-        c, n = self.num_envs, self.max_robots
-        return {
-            "poses": np.zeros((c, n, 3)),
-            "dist": np.full((c, n * n), np.inf),
-            "free_obs": np.zeros((c, n)),
-            "free_wall": np.zeros((c, n)),
-            "goal_dist": np.zeros((c, n)),
-            "u": np.zeros((c, n, 2)),
-            "near_wall": np.zeros((c, n), dtype=bool),
-            "near_obs": np.zeros((c, n), dtype=bool),
-            "reward": np.zeros((c, n)),
-            "reached": np.zeros((c, n), dtype=bool),
-            "flags": np.zeros(c, dtype=np.int64),
-            "nb_count": np.zeros((c, n), dtype=np.intp),
-            "nb_idx": np.full((c, n, n), -1, dtype=np.intp),
-        }
+        return new_buffers(self.num_envs, self.max_robots)
 
     def _advance(
         self,

@@ -9,11 +9,16 @@ Layout data (radii, goals, edges, input bounds) is copied in from the
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from zonoenv.collision import TOL
 from zonoenv.environment import ZonoEnv
+from zonoenv.errors import ActionError
+from zonoenv.validation import FIELD, UNIT
+from zonoenv.vector_kernels import first_bad_action
 
 _NEVER = np.iinfo(np.int64).max // 4  # start step of padding robots
 
@@ -146,4 +151,84 @@ class CopyArrays:
         out["reached"][c, i] = hit
 
 
-__all__ = ["CopyArrays"]
+def check_actions(
+    a: CopyArrays, actions: Any, stepping: NDArray[np.bool_], clip: bool
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Check the actions of the live robots of ``stepping`` copies, as ``ZonoEnv`` does.
+
+    Args:
+        a: the copies' arrays (live robots, input bounds).
+        actions: ``(C, N, 2)`` numeric; entries of robots that are not live are ignored.
+        stepping: ``(C,)`` the copies being stepped.
+        clip: clip out-of-bound values (``clip_actions``) instead of raising.
+
+    Returns:
+        ``(u, clipped)``: float64 ``(C, N, 2)`` inputs clamped into the bounds, and
+        ``(C, N)`` whether each was clipped.
+
+    Raises:
+        ActionError: naming the copy, the robot, the field and the value.
+    """
+    shape = (a.c, a.n_max, 2)
+    if not isinstance(actions, np.ndarray):
+        try:
+            actions = np.asarray(actions)
+        except (TypeError, ValueError):
+            raise ActionError(
+                f"VectorZonoEnv.step: actions must be an array of shape {shape}, "
+                f"got {type(actions).__name__}"
+            ) from None
+    if actions.dtype.kind not in "fiu":
+        raise ActionError(f"VectorZonoEnv.step: actions must be numeric, got {actions.dtype}")
+    if actions.shape != shape:
+        raise ActionError(
+            f"VectorZonoEnv.step: actions must have shape {shape} (copy, robot, (v, omega)), "
+            f"got {actions.shape}"
+        )
+    u = np.array(actions, dtype=np.float64)
+    check = a.live & stepping[:, None]
+    clipped = np.zeros(shape[:2], dtype=bool)
+    if first_bad_action(u, check, a.lo, a.hi) < 0:
+        return u, clipped
+    bad = ~np.isfinite(u) & check[:, :, None]
+    if bad.any():
+        c, i, k = (int(q[0]) for q in np.nonzero(bad))
+        value = float(u[c, i, k])
+        raise ActionError(
+            f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) must be finite, got {value!r}"
+        )
+    outside = ((u < a.check_lo) | (u > a.check_hi)) & check[:, :, None]
+    if outside.any():
+        if not clip:
+            c, i, k = (int(q[0]) for q in np.nonzero(outside))
+            value = float(u[c, i, k])
+            raise ActionError(
+                f"copy {c} robot_{i}: action[{k}] ({FIELD[k]}) = {value!r} is outside "
+                f"[{float(a.lo[c, i, k])!r}, {float(a.hi[c, i, k])!r}] {UNIT[k]} "
+                "(make the env with clip_actions=True to clip)"
+            )
+        clipped = outside.any(axis=2)
+    np.minimum(np.maximum(u, a.lo, out=u), a.hi, out=u)
+    return u, clipped
+
+
+def new_buffers(c: int, n: int) -> dict[str, NDArray]:
+    """Fresh output arrays of one step of ``c`` copies of up to ``n`` robots."""
+    return {
+        "poses": np.zeros((c, n, 3)),
+        "dist": np.full((c, n * n), np.inf),
+        "free_obs": np.zeros((c, n)),
+        "free_wall": np.zeros((c, n)),
+        "goal_dist": np.zeros((c, n)),
+        "u": np.zeros((c, n, 2)),
+        "near_wall": np.zeros((c, n), dtype=bool),
+        "near_obs": np.zeros((c, n), dtype=bool),
+        "reward": np.zeros((c, n)),
+        "reached": np.zeros((c, n), dtype=bool),
+        "flags": np.zeros(c, dtype=np.int64),
+        "nb_count": np.zeros((c, n), dtype=np.intp),
+        "nb_idx": np.full((c, n, n), -1, dtype=np.intp),
+    }
+
+
+__all__ = ["CopyArrays", "check_actions", "new_buffers"]
