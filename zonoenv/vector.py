@@ -77,7 +77,7 @@ from numpy.typing import NDArray
 
 from zonoenv.errors import EnvStateError, ScenarioError
 from zonoenv.kernels import FLAG_NEAR, FLAG_PAIRS
-from zonoenv.vector_kernels import advance_copies, sense_copies
+from zonoenv.vector_kernels import advance_copies, sense_copies, settle, update_live
 from zonoenv.vector_layouts import Layouts
 from zonoenv.vector_state import CopyArrays, check_actions, new_buffers
 
@@ -275,30 +275,20 @@ class VectorZonoEnv(VectorEnv):
         live_before = a.live.copy()
         live_before[resetting] = False
         contacts = self._advance(steps, out, a.t_full, u, check=True, reset=False)
-        reward, reached = out["reward"], out["reached"]
-        collided = contacts["hit"]
-        if self.terminate_on_collision:
-            reward -= self.collision_penalty * collided
-            reward -= self.goal_reward * (reached & collided)
-            reached &= ~collided
-            terminated = reached | collided
-        else:
-            reward -= self.collision_penalty * collided
-            terminated = reached
-        a.collided |= collided
-        a.reached |= reached
-        a.finished |= terminated
-        a.step_count[steps] += 1
-        trunc_copy = a.step_count >= a.max_steps
-        if self.max_cycles is not None:
-            trunc_copy |= a.step_count >= self.max_cycles
-        trunc_copy &= stepping
+        reward = out["reward"]
+        terminated = np.zeros((c_all, n), dtype=bool)
+        truncated = np.zeros((c_all, n), dtype=bool)
+        max_cycles = -1 if self.max_cycles is None else self.max_cycles
+        settle(
+            steps, reward, out["reached"], contacts["hit"], a.live, a.n, a.step_count,
+            a.max_steps, max_cycles, self.terminate_on_collision, self.collision_penalty,
+            self.goal_reward, a.collided, a.reached, a.finished, terminated, truncated,
+        )  # fmt: skip
         self._sense(steps, out, obs)
         if len(resets):
             self._reset_copies(resets, obs, out)
-        self._install(out, np.arange(c_all))
-        truncated = trunc_copy[:, None] & live_before
-        a.set_live(steps, live_before & ~terminated & ~truncated)
+        self._install(out, None)
+        update_live(steps, a.live, terminated, truncated, a.n, a.rows, a.n_rows)
         if self.autoreset_mode == "next_step":
             self._pending = stepping & (a.n_rows == 0)
         info = self._info(out, steps, resets, clipped)
@@ -308,7 +298,7 @@ class VectorZonoEnv(VectorEnv):
         info["mask"][resets] = a.exists[resets]
         obs[~info["mask"]] = 0.0
         reward[~live_before] = 0.0
-        return obs, reward, terminated & live_before, truncated, info
+        return obs, reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ internals
 
@@ -395,15 +385,21 @@ class VectorZonoEnv(VectorEnv):
                 a.polygon_goals(c, self.layouts.envs[c], out, goal0)
         return result
 
-    def _install(self, out: dict, copies: NDArray[np.intp]) -> None:
-        """Make ``out``'s geometry the current one for ``copies`` (others: from out as well)."""
+    def _install(self, out: dict, copies: NDArray[np.intp] | None) -> None:
+        """Make ``out``'s geometry the current one for ``copies`` (None: every copy).
+
+        Robots touching an obstacle or the boundary (``terminate_on_collision=False``)
+        get clearance ``-inf``, so that the next step checks them again (as ZonoEnv).
+        """
         a = self.a
         if not self.terminate_on_collision:
             out["free_obs"][a.touch_obs] = -np.inf
             out["free_wall"][a.touch_wall] = -np.inf
         for k in ("poses", "dist", "free_obs", "free_wall", "goal_dist"):
-            cur = getattr(a, k)
-            cur[copies] = out[k][copies]
+            if copies is None:
+                np.copyto(getattr(a, k), out[k])
+            else:
+                getattr(a, k)[copies] = out[k][copies]
 
     def _sense(self, copies: NDArray[np.intp], out: dict, obs: NDArray[np.float32]) -> None:
         a = self.a

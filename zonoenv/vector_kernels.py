@@ -214,4 +214,78 @@ def sense_copies(
                 nb_idx[c, i, p] = index[a, p]
 
 
-__all__ = ["advance_copies", "first_bad_action", "sense_copies"]
+@njit(cache=True, error_model="numpy")
+def settle(
+    copies,
+    reward,
+    reached,
+    hit,
+    live,
+    n_robots,
+    step_count,
+    max_steps,
+    max_cycles,
+    terminate,
+    penalty,
+    goal,
+    collided,
+    reached_all,
+    finished,
+    terminated,
+    truncated,
+):  # pragma: no cover - compiled
+    """The end of a step for ``copies`` (``ZonoEnv.step`` after the motion), in place.
+
+    Per live robot: ``reward -= penalty`` after a contact (``hit``), and with
+    ``terminate`` no goal after a contact (``reward -= goal``, not reached); it
+    terminates when it reached its goal or (``terminate``) had a contact; every
+    live robot of a copy is truncated when its step count reaches ``max_steps``
+    or ``max_cycles`` (-1: none). Increments ``step_count``; sets ``collided``,
+    ``reached_all`` and ``finished`` ``(C, N)``; writes ``terminated`` and
+    ``truncated`` ``(C, N)`` for the live robots.
+    """
+    for q in range(copies.shape[0]):
+        c = copies[q]
+        step_count[c] += 1
+        k = step_count[c]
+        trunc = k >= max_steps[c] or (max_cycles > 0 and k >= max_cycles)
+        for i in range(n_robots[c]):
+            if not live[c, i]:
+                continue
+            h = hit[c, i]
+            r = reward[c, i] - penalty * (1.0 if h else 0.0)
+            rc = reached[c, i]
+            if terminate:
+                r = r - goal * (1.0 if (rc and h) else 0.0)
+                rc = rc and not h
+                t = rc or h
+            else:
+                t = rc
+            reward[c, i] = r
+            reached[c, i] = rc
+            if h:
+                collided[c, i] = True
+            if rc:
+                reached_all[c, i] = True
+            if t:
+                finished[c, i] = True
+            terminated[c, i] = t
+            truncated[c, i] = trunc
+
+
+@njit(cache=True, error_model="numpy")
+def update_live(copies, live, terminated, truncated, n_robots, rows, n_rows):  # pragma: no cover
+    """Drop the robots of ``copies`` that terminated or were truncated; rebuild their rows."""
+    for q in range(copies.shape[0]):
+        c = copies[q]
+        m = 0
+        for i in range(n_robots[c]):
+            keep = live[c, i] and not terminated[c, i] and not truncated[c, i]
+            live[c, i] = keep
+            if keep:
+                rows[c, m] = i
+                m += 1
+        n_rows[c] = m
+
+
+__all__ = ["advance_copies", "first_bad_action", "sense_copies", "settle", "update_live"]

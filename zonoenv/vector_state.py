@@ -124,13 +124,6 @@ class CopyArrays:
         self.n_rows[c] = n
         self.params[c] = [env.tau, TOL, env.progress_reward, env.time_penalty, env.goal_reward]
 
-    def set_live(self, copies: NDArray[np.intp], live: NDArray[np.bool_]) -> None:
-        """Set the live robots of ``copies`` from ``live`` ``(C, N)`` (rows in index order)."""
-        lv = live[copies]
-        self.live[copies] = lv
-        self.rows[copies] = np.argsort(~lv, axis=1, kind="stable")
-        self.n_rows[copies] = lv.sum(axis=1)
-
     def polygon_goals(self, c: int, env: ZonoEnv, out: dict, goal0: NDArray) -> None:
         """Exact distances and rewards of copy ``c``'s polygon goals (as ``ZonoEnv``)."""
         goals = env._goals
