@@ -200,3 +200,27 @@ def test_gymnasium_vector_api() -> None:
     assert obs.shape == (5, 4, venv.obs_dim) and obs.dtype == np.float32
     assert rew.shape == term.shape == trunc.shape == (5, 4)
     assert info["pose"].shape == (5, 4, 3) and info["neighbor_index"].shape == (5, 4, 4)
+
+
+def test_state_memory_is_linear_in_num_envs() -> None:
+    def state_bytes(num_envs: int) -> int:
+        a = vector_env("paper", num_envs).a
+        return sum(v.nbytes for v in vars(a).values() if isinstance(v, np.ndarray))
+
+    one = state_bytes(1)
+    assert state_bytes(64) == 64 * one and state_bytes(300) == 300 * one
+
+
+def test_per_copy_seeds_and_partial_resets() -> None:
+    venv = vector_env("crossing", 3, start_noise=0.2)
+    obs, _ = venv.reset(seed=[5, None, 7])
+    ref = zonoenv.parallel_env("crossing", start_noise=0.2)
+    for c, s in ((0, 5), (2, 7)):
+        first = ref.reset(seed=s)[0]
+        assert all(np.array_equal(first[a], obs[c, _index(a)]) for a in first)
+    again, info = venv.reset(seed=[5, 6, 7], options={"reset_mask": np.array([True, False, True])})
+    assert np.array_equal(again[0], obs[0]) and not info["mask"][1].any()
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": [1, 0, 1]})
+    with pytest.raises(ValueError, match="seeds"):
+        venv.reset(seed=[1, 2])
