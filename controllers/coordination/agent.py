@@ -43,6 +43,10 @@ pair only, the constraint is the exact one: the two step chords as capsules
 **Too close (mode SEPARATE).** Robots closer than even that allows standing
 still (packed starts) find no plan at all; instead of stopping for good such a
 robot takes one exact step apart (:mod:`separate`), then decides again.
+
+**Make way.** A robot that ends its decision standing asks the lower-priority
+robots in its wanted path to leave it; an asked robot first searches for a plan
+that ends out of that path (:mod:`reservations`, priority inheritance).
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ from controllers.coordination.cells import point_boxes
 from controllers.coordination.geometry import boxes_meet_one, quantise, span_box_one
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.prediction import Prediction, predict, shift
+from controllers.coordination.reservations import make_way_constraints, push_targets, pushers
 from controllers.coordination.search import Capsules, Constraints, LocalSearch
 from controllers.coordination.separate import Separation, separation_step
 from zonoenv.dynamics import arc_sagitta
@@ -116,6 +121,10 @@ class CoordinationAgent:
     conflicts: list[str] = field(default_factory=list)  # this step's detections (Alg. 3)
     # robots that no longer act and that this one plans around: name -> (x, y, half) [m]
     parked: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    push: frozenset[str] = frozenset()  # lower robots asked to make way (reservations)
+    make_way: bool = True  # whether to ask and to answer such requests
+    ask_ahead: bool = False  # also ask lower robots in conflict while moving (no gain measured)
+    _wanted: NDArray[np.float64] | None = None
     _pred: Prediction | None = None
     _pose: NDArray[np.float64] | None = None
     _sagitta: float | None = None
@@ -250,6 +259,8 @@ class CoordinationAgent:
             standing=self.mode in ("STOP", "WAIT", "IDLE") or self.stationary_steps >= 1,
             swept=swept,
             box0=box0,
+            wanted=self._wanted if final else None,
+            push=self.push if final else frozenset(),
         )
 
     # -- step 2: decision -------------------------------------------------------------
@@ -363,9 +374,17 @@ class CoordinationAgent:
         cons = self.constraints(neighbours) if neighbours else None
         searched = False
         idle = (not self._active) if self._active is not None else step < self.start_step
+        asks = pushers(self.name, neighbours) if neighbours and self.make_way else []
+        intent = self._boxes()[0]
+        way = None
+        if asks and not idle:
+            searched = True
+            way = self._make_way(pred, cons, asks, now, log)
         if idle:
             self.mode = "IDLE"
             action = np.zeros(2)
+        elif way is not None:
+            action = way
         elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode == "STOP"):
             if self.mode == "STOP" and not conflicts:
                 log.event(now, self.name, "resume")
@@ -446,8 +465,47 @@ class CoordinationAgent:
                     action = np.zeros(2)
         self._track_progress(conflicts, step)
         self.conflicts = conflicts
+        standing = self.mode in ("STOP", "WAIT")
+        self.push, self._wanted = frozenset(), None
+        if self.make_way and standing:
+            self.push = push_targets(intent, neighbours)
+            self._wanted = intent if self.push else None
+        elif self.make_way and self.ask_ahead and conflicts and self.mode in ("REG", "DET"):
+            mine = self._boxes()[0]  # the decided path: ask lower robots in conflict
+            lower = [nb for nb in neighbours if nb.name in conflicts]
+            self.push = push_targets(mine, lower)
+            self._wanted = mine if self.push else None
         self.searched = searched
         return np.asarray(action, dtype=np.float64)
+
+    def _make_way(
+        self, pred: Prediction, cons: Constraints | None, asks: list, now: float, log: EventLog
+    ) -> NDArray[np.float64] | None:
+        """Answer requests to make way (:mod:`reservations`): the first input of a
+        moving plan that ends out of the askers' wanted paths, or None (decide as usual;
+        also when the intention already leaves their way)."""
+        way = make_way_constraints(cons, asks, self.horizon)
+        if pred.on_plan and self.local is None and self._ok(pred, way):
+            return None  # the offline controller already drives out of the way
+        found = self.search.solve(pred.states[0], self.stage, way, prefer_motion=True)
+        if found is None or not np.any(found.inputs[:, 0] > 0):
+            return None
+        self.local = found.inputs
+        self._pred = predict(
+            self.plan, pred.states[0], self.stage, self.horizon, self.tau, prefix=self.local
+        )
+        log.event(
+            now,
+            self.name,
+            "make_way",
+            ",".join(m.sender for m in asks),
+            cost=found.cost,
+            expanded=found.expanded,
+        )
+        self.mode = "DET"
+        action = self._pred.inputs[0]
+        self._advance_local()
+        return action
 
     def _separate(self, pred: Prediction, cons: Constraints) -> Separation | None:
         """A step apart from neighbours closer than the close-range constraint allows

@@ -35,6 +35,10 @@ class Message:
             or waiting): until it decides otherwise, others treat it as static.
         swept, box0: the eps-boxes of ``cells``, computed once by the sender (every
             receiver would compute the same).
+        wanted: ``(N, 4)`` when the sender ends its decision standing: the swept
+            eps-boxes of the path it wanted (its intention); else None.
+        push: the lower-priority robots whose current eps-box meets ``wanted``, asked
+            to make way (see ``reservations``).
     """
 
     sender: str
@@ -49,6 +53,8 @@ class Message:
     standing: bool = False
     swept: NDArray[np.float64] | None = None  # (N, 4) swept eps-boxes of cells (grid units)
     box0: NDArray[np.float64] | None = None  # (4,) the eps-box of cells[0]
+    wanted: NDArray[np.float64] | None = None  # (N, 4) the path it wanted, when standing
+    push: frozenset[str] = frozenset()  # asked to make way
 
 
 @dataclass
@@ -67,10 +73,14 @@ class EventLog:
               ``off_plan`` (outside every winning domain), ``resolve`` (a moving
               local plan), ``stop`` (no plan, or a waiting one), ``resume`` (moves
               again after a stop, or leaves a refuge), ``separate`` (starts moving
-              apart; ``distance`` [m] to the nearest too-close neighbour);
+              apart; ``distance`` [m] to the nearest too-close neighbour),
+              ``make_way`` (a plan out of the way of the robots named, who asked,
+              see ``reservations``);
             * graph layer (``deadlock``): ``deadlock``, ``reroute``, ``refuge``,
               ``unresolved``, ``ended`` (with ``how`` and ``lasted``), ``recover``
-              (re-planned after leaving the winning domains);
+              (re-planned after leaving the winning domains), ``parked`` (re-planned
+              around robots that no longer act; ``obstacles``, ``cells``, or
+              ``unresolved``);
             * set-up (``policy``): ``warning``, ``unrealisable``.
         decision_seconds: per agent name, ``{"REG": [...], "DET": [...]}`` the
             wall time [s] of each step's decision (prediction, messages, detection

@@ -48,7 +48,9 @@ class AbstractionController:
         cache: controller cache (default: the user cache directory).
         progress: show offline synthesis progress.
         beam: cells kept per depth of the local search.
-        deadlock_steps: steps of mutual standstill that count as a deadlock.
+        deadlock_steps: steps of mutual standstill that count as a deadlock (5: on
+            crossing and circle_swap:n=8 the mean makespan fell by 10-13 % against 10
+            with the same arrivals; 3 lost an episode of crossing).
         strict: raise if eps is too small for the guarantees, or the sensing radius too
             small (see :mod:`~controllers.coordination.preconditions`); else only warn
             in the log.
@@ -71,7 +73,7 @@ class AbstractionController:
         cache: ControllerCache | None = None,
         progress: bool | None = None,
         beam: int = 96,
-        deadlock_steps: int = 10,
+        deadlock_steps: int = 5,
         strict: bool = True,
         offline: OfflineController | None = None,
         speed_cap: bool = False,
