@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -34,7 +35,7 @@ def test_tiny_training_run_writes_checkpoint_curve_and_record(tmp_path: Path) ->
         cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120, check=False
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    assert "train_ppo [" in done.stderr  # the progress bar
+    assert re.search(r"train_ppo: .*\d+/2000", done.stderr)  # the progress bar (tqdm)
     stem = tmp_path / "ppo_zonoenv"
     for suffix in (".zip", ".npz", ".json", "_curve.png", "_curve.csv"):
         assert Path(str(stem) + suffix).is_file(), suffix
