@@ -156,16 +156,34 @@ def span_box_one(
     return (min(i0, i1) - hx, max(i0, i1) + hx, min(j0, j1) - hy, max(j0, j1) + hy)
 
 
+def span_box_parts(
+    c0: NDArray[np.int64], c1: NDArray[np.int64], half: tuple[float, float]
+) -> tuple[NDArray[np.float64], ...]:
+    """:func:`span_box_one` on arrays, as four arrays ``(x_lo, x_hi, y_lo, y_hi)`` of the
+    batch shape of cells ``(..., 2)`` (no stacking: the local search's hot loop)."""
+    lo = np.minimum(c0, c1)
+    hi = np.maximum(c0, c1)
+    return (lo[..., 0] - half[0], hi[..., 0] + half[0], lo[..., 1] - half[1], hi[..., 1] + half[1])
+
+
 def span_boxes(
     c0: NDArray[np.int64], c1: NDArray[np.int64], half: tuple[float, float]
 ) -> NDArray[np.float64]:
     """:func:`span_box_one` on arrays: cells ``(..., 2)`` -> boxes ``(..., 4)``."""
-    lo = np.minimum(c0, c1).astype(np.float64)
-    hi = np.maximum(c0, c1).astype(np.float64)
-    return np.stack(
-        [lo[..., 0] - half[0], hi[..., 0] + half[0], lo[..., 1] - half[1], hi[..., 1] + half[1]],
-        axis=-1,
-    )
+    return np.stack(span_box_parts(c0, c1, half), axis=-1).astype(np.float64)
+
+
+def parts_meet_box(
+    parts: tuple[NDArray[np.float64], ...], box: Sequence[float]
+) -> NDArray[np.bool_]:
+    """:func:`boxes_meet` of boxes given as :func:`span_box_parts` and one box ``(4,)``."""
+    x_lo, x_hi, y_lo, y_hi = parts
+    return (x_lo <= box[1]) & (box[0] <= x_hi) & (y_lo <= box[3]) & (box[2] <= y_hi)
+
+
+def parts_hull(parts: tuple[NDArray[np.float64], ...]) -> NDArray[np.float64]:
+    """``(4,)`` the bounding box of boxes given as :func:`span_box_parts` (non-empty)."""
+    return np.array([parts[0].min(), parts[1].max(), parts[2].min(), parts[3].max()])
 
 
 __all__ = [
@@ -173,11 +191,14 @@ __all__ = [
     "boxes_meet",
     "boxes_meet_one",
     "capsules_meet",
+    "parts_hull",
+    "parts_meet_box",
     "point_segment_distance",
     "quantise",
     "quantise_one",
     "segment_distance",
     "segments_cross",
     "span_box_one",
+    "span_box_parts",
     "span_boxes",
 ]

@@ -41,6 +41,7 @@ returned.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -49,103 +50,57 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
+from controllers.coordination.constraints import Capsules, Constraints
+from controllers.coordination.expand import expand_boxes
 from controllers.coordination.geometry import (
-    boxes_meet,
-    capsules_meet,
-    point_segment_distance,
     quantise,
     segment_distance,
-    span_boxes,
 )
 from zonoenv.dynamics import flow, wrap_angle
 
 BIG = 2**30
 
 
-@dataclass(frozen=True)
-class Capsules:
-    """Exact-geometry constraints: a neighbour's step chord as a capsule, per step.
-
-    Used for neighbours whose eps-boxes already overlap (see ``agent``), where
-    the cell test is too coarse to let either move.
-
-    Attributes:
-        segments: ``(H, M, 2, 2)`` chords of the neighbours' steps ``h -> h + 1`` [m].
-        radius: ``(M,)`` the neighbours' disk radius plus arc sagitta [m].
-    """
-
-    segments: NDArray[np.float64]
-    radius: NDArray[np.float64]
+_NO_BOXES = np.zeros((0, 4))
+_WARM = [False]
 
 
-@dataclass(frozen=True)
-class Constraints:
-    """What a local plan must avoid, per step ``h = 0 .. N - 1``.
+def _has_capsules(cons: Constraints, h: int) -> bool:
+    cap = cons.capsules
+    return cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1] > 0
 
-    Attributes:
-        boxes: per step, ``(M_h, 4)`` boxes (grid units) the robot's swept box must not meet.
-        capsules: exact constraints, or None.
-        own_radius: the robot's radius plus its largest sagitta [m] (for capsules).
-    """
 
-    boxes: list[NDArray[np.float64]]
-    capsules: Capsules | None = None
-    own_radius: float = 0.0
+def _boxes(cons: Constraints, h: int) -> NDArray[np.float64]:
+    """The step-``h`` boxes ``(M, 4)`` as the compiled pass takes them."""
+    if h >= len(cons.boxes):
+        return _NO_BOXES
+    return np.ascontiguousarray(cons.boxes[h], dtype=np.float64).reshape(-1, 4)
 
-    def violated(
-        self,
-        h: int,
-        parent: NDArray[np.float64],
-        child: NDArray[np.float64],
-        pc: NDArray[np.int64],
-        cc: NDArray[np.int64],
-        half: tuple[float, float],
-    ) -> NDArray[np.bool_]:
-        """Mask ``(...)`` of steps ``parent -> child`` (poses ``(..., 3)``, cells ``(..., 2)``)
-        that break a constraint of step ``h``."""
-        out = np.zeros(cc.shape[:-1], dtype=bool)
-        b = self.boxes[h] if h < len(self.boxes) else None
-        if b is not None and len(b):
-            mine = span_boxes(pc, cc, half)
-            for box in b:
-                out |= boxes_meet(mine, box)
-        cap = self.capsules
-        if cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1]:
-            p0 = np.broadcast_to(parent[..., :2], child[..., :2].shape)
-            hit = capsules_meet(
-                p0[..., None, :],
-                child[..., None, :2],
-                self.own_radius,
-                cap.segments[h, :, 0],
-                cap.segments[h, :, 1],
-                cap.radius,
-            )
-            out |= hit.any(axis=-1)
-        return out
 
-    def doomed(
-        self,
-        h: int,
-        states: NDArray[np.float64],
-        cells: NDArray[np.int64],
-        half: tuple[float, float],
-    ) -> NDArray[np.bool_]:
-        """Mask ``(n,)`` of poses ``(n, 3)`` in cells ``(n, 2)`` from which *every* step
-        ``h`` breaks a constraint: the eps-box of the cell already meets a box of step
-        ``h`` (a step's swept box contains it), or the pose is already too close to a
-        capsule of step ``h`` (a step's chord contains it). Pruning them is sound."""
-        out = np.zeros(len(states), dtype=bool)
-        b = self.boxes[h] if h < len(self.boxes) else None
-        if b is not None and len(b):
-            mine = span_boxes(cells, cells, half)
-            for box in b:
-                out |= boxes_meet(mine, box)
-        cap = self.capsules
-        if cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1]:
-            p = states[:, None, :2]
-            d = point_segment_distance(p, cap.segments[h, :, 0], cap.segments[h, :, 1])
-            out |= (d < self.own_radius + cap.radius).any(axis=-1)
-        return out
+def _rest_in_order(order, best, rank):
+    """The candidates of ``order`` not in ``best``, best rank first (sorted on demand:
+    only when every one of ``best`` was rejected)."""
+    rest = np.setdiff1d(order, best, assume_unique=True)
+    yield from rest[np.argsort(rank[rest], kind="stable")]
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's disk cache) the expansion once per process, at
+    the first reset rather than in the first timed decision."""
+    if not _WARM[0]:
+        expand_boxes(
+            np.zeros((1, 1, 3)),
+            np.zeros((1, 2), np.int64),
+            0.0,
+            0.0,
+            1.0,
+            1.0,
+            np.ones((3, 3), bool),
+            _NO_BOXES,
+            1.0,
+            1.0,
+        )
+        _WARM[0] = True
 
 
 _SCRATCH: dict[int, NDArray[np.int32]] = {}
@@ -216,6 +171,7 @@ class LocalSearch:
     _a: NDArray[np.float64] = field(init=False, repr=False)
     _b: NDArray[np.float64] = field(init=False, repr=False)
     _dth: NDArray[np.float64] = field(init=False, repr=False)
+    _grid_xy: tuple[float, float, float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         v, w = self.inputs[:, 0], self.inputs[:, 1]
@@ -229,6 +185,9 @@ class LocalSearch:
         self._dth = w * self.tau
         self._safe_pad = np.pad(self.safe, 1, constant_values=False)
         self._seen = _scratch(self.grid.size)
+        g = self.grid
+        self._grid_xy = (float(g.first[0]), float(g.first[1]), float(g.step[0]), float(g.step[1]))
+        _warm_up()
 
     def cost_to_go(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
         """``(...)`` upper bound on steps to the goal, ``BIG`` outside the winning domains."""
@@ -344,13 +303,24 @@ class LocalSearch:
                 sl = live[lo : lo + step]
                 kids = self._children(states[sl])  # (n, U, 3)
                 expanded += kids.shape[0] * kids.shape[1]
-                kc = self._cells(kids)  # (n, U, 2)
-                ok = self._safe_cells(kc)
-                ok &= ~cons.violated(
-                    h, states[sl, None, :], kids, cells[sl, None, :], kc, self.half
-                )
-                par, inp = np.nonzero(ok)
-                parts.append((sl[par], inp, kids[par, inp], kc[par, inp]))
+                if not _has_capsules(cons, h):  # boxes only: the compiled pass
+                    par, inp, kc, kept = expand_boxes(
+                        kids, cells[sl], *self._grid_xy, self._safe_pad, _boxes(cons, h), *self.half
+                    )
+                    part = (sl[par], inp, kept, kc)
+                else:
+                    kc = self._cells(kids)  # (n, U, 2)
+                    ok = self._safe_cells(kc)
+                    ok &= ~cons.violated(
+                        h, states[sl, None, :], kids, cells[sl, None, :], kc, self.half
+                    )
+                    par, inp = np.nonzero(ok)
+                    part = (sl[par], inp, kids[par, inp], kc[par, inp])
+                if last and beam is None:  # keep only the winning ends, chunk by chunk
+                    kc = part[3]
+                    win = self._cost(kc[:, 0], kc[:, 1], self._theta_cells(part[2][:, 2]), stage)
+                    part = tuple(a[win < BIG] for a in part)
+                parts.append(part)
             if not parts:
                 return None, cut
             par = np.concatenate([p[0] for p in parts])
@@ -361,22 +331,34 @@ class LocalSearch:
             kc_ok = np.concatenate([p[3] for p in parts])
             kid_moved = moved[par] | (self.inputs[inp, 0] > 0)
             kt = self._theta_cells(kids_ok[:, 2])
-            cost = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
-            rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
             if last:
-                win = cost < BIG
-                order = np.flatnonzero(win)
-                order = order[np.argsort(rank[order], kind="stable")]
-                for pick in order if beam is None else order[:8]:
+                cost = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
+                rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
+                order = np.flatnonzero(cost < BIG)
+                # the 8 best in stable order without sorting them all (rank, then index)
+                composite = rank[order] * len(order) + np.arange(len(order))
+                k = min(8, len(order))
+                top = np.argpartition(composite, k - 1)[:k] if k < len(order) else slice(None)
+                best = order[top][np.argsort(composite[top])]
+                rest = ()
+                if beam is None and len(order) > k:  # the complete search tries them all
+                    rest = _rest_in_order(order, best, rank)
+                for pick in itertools.chain(best, rest):
                     seq = self._sequence(history, int(par[pick]), int(inp[pick]))
                     checked = self.verify(x0, seq, stage, cons)
                     if checked is not None:
                         return LocalPlan(seq, checked[0], checked[1], expanded), cut
                     self.rejected += 1
+                    if deadline is not None and time.perf_counter() > deadline:
+                        break
                 return None, cut
             # one state per cell (i, j, k): the domination cut
             key = (kc_ok[:, 0] * ny + kc_ok[:, 1]) * nt + kt
             first = self._first_per_key(key)
+            # the cost to go ranks the kept states only (one per cell)
+            rank = np.zeros(len(key), dtype=np.int64)
+            rank[first] = self._cost(kc_ok[first, 0], kc_ok[first, 1], kt[first], stage)
+            rank[first] += np.where(kid_moved[first] | ~prefer_motion, 0, BIG // 2)
             if beam is None:
                 first = first[np.argsort(rank[first], kind="stable")]  # best parents first
             elif len(first) > beam:

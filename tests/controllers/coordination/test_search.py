@@ -226,3 +226,31 @@ def test_close_range_standing_neighbour_is_a_point_the_chord_must_clear(setup, c
             chord = shapely.LineString([a[:2], b[:2]]) if np.any(a[:2] != b[:2]) else None
             geom = chord if chord is not None else shapely.Point(a[:2])
             assert shapely.distance(geom, shapely.Point(ahead[:2])) >= clear
+
+
+def test_compiled_expansion_equals_the_numpy_constraint_test(setup):
+    """expand_boxes gives exactly the children that the numpy path admits (same cells,
+    same order), touching boxes included."""
+    from controllers.coordination.expand import expand_boxes
+
+    scenario, planner, _plan, search, half = setup
+    rng = np.random.default_rng(3)
+    x0 = np.asarray(scenario.robots[0].start)
+    parents = x0 + rng.normal(scale=(0.3, 0.3, 2.0), size=(40, 3))
+    pc = cells_of(planner.grid, parents)
+    q = pc[0]
+    lo = rng.integers(-12, 12, size=(6, 2)) + q
+    boxes = np.column_stack([lo[:, 0], lo[:, 0] + 3, lo[:, 1], lo[:, 1] + 3]).astype(float)
+    boxes[0, 1] = pc[1, 0] - half[0]  # exactly touching a parent's box
+    kids = search._children(parents)
+    kc = search._cells(kids)
+    cons = Constraints(boxes=[boxes])
+    ok = search._safe_cells(kc) & ~cons.violated(0, parents[:, None], kids, pc[:, None], kc, half)
+    par, inp = np.nonzero(ok)
+    g = planner.grid
+    got = expand_boxes(
+        kids, pc, g.first[0], g.first[1], g.step[0], g.step[1], search._safe_pad, boxes, *half
+    )
+    assert 0 < len(par) < ok.size
+    assert np.array_equal(got[0], par) and np.array_equal(got[1], inp)
+    assert np.array_equal(got[2], kc[par, inp]) and np.array_equal(got[3], kids[par, inp])

@@ -1,0 +1,85 @@
+"""Compiled expansion step of the local search (numba, cached on disk).
+
+For a batch of parents and all their children (one per input) it does what
+:meth:`controllers.coordination.search.LocalSearch._search` does with numpy for
+the box constraints: the child's cell (:func:`geometry.quantise`'s formula, the
+same floating-point operations in the same order, so the same cells), whether
+the cell is safe, whether the step's swept eps-box meets a constraint box of
+the step (:func:`geometry.boxes_meet`, touching counts), and the compaction of
+the admissible children in row-major ``(parent, input)`` order (the order of
+``np.nonzero``). One pass, no temporaries: this is what lets the complete
+fallback search cover its state space within its time budget.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def expand_boxes(
+    kids, pcells, first_x, first_y, step_x, step_y, safe_pad, boxes, hx, hy
+):  # pragma: no cover - compiled; checked against the numpy path in the tests
+    """Admissible children of a batch, compacted.
+
+    Args:
+        kids: ``(n, U, 3)`` float64 child poses.
+        pcells: ``(n, 2)`` int64 parent cells.
+        first_x, first_y, step_x, step_y: the common grid's first point and step [m].
+        safe_pad: ``(n_x + 2, n_y + 2)`` bool safe cells padded by one unsafe cell.
+        boxes: ``(M, 4)`` float64 constraint boxes of this step (grid units).
+        hx, hy: eps in grid units.
+
+    Returns:
+        ``(par, inp, kc, kept)``: ``(m,)`` parent and input indices, ``(m, 2)`` cells,
+        ``(m, 3)`` poses of the ``m`` admissible children.
+    """
+    n, n_u = kids.shape[0], kids.shape[1]
+    nxp, nyp = safe_pad.shape[0], safe_pad.shape[1]
+    m_boxes = boxes.shape[0]
+    par = np.empty(n * n_u, dtype=np.int64)
+    inp = np.empty(n * n_u, dtype=np.int64)
+    kc = np.empty((n * n_u, 2), dtype=np.int64)
+    kept = np.empty((n * n_u, 3), dtype=np.float64)
+    m = 0
+    for p in range(n):
+        pi, pj = pcells[p, 0], pcells[p, 1]
+        for u in range(n_u):
+            x, y = kids[p, u, 0], kids[p, u, 1]
+            ci = np.int64(math.floor((x - first_x) / step_x + 0.5))
+            cj = np.int64(math.floor((y - first_y) / step_y + 0.5))
+            si = min(max(ci + 1, 0), nxp - 1)
+            sj = min(max(cj + 1, 0), nyp - 1)
+            if not safe_pad[si, sj]:
+                continue
+            x_lo = min(pi, ci) - hx
+            x_hi = max(pi, ci) + hx
+            y_lo = min(pj, cj) - hy
+            y_hi = max(pj, cj) + hy
+            hit = False
+            for b in range(m_boxes):
+                if (
+                    x_lo <= boxes[b, 1]
+                    and boxes[b, 0] <= x_hi
+                    and y_lo <= boxes[b, 3]
+                    and boxes[b, 2] <= y_hi
+                ):
+                    hit = True
+                    break
+            if hit:
+                continue
+            par[m] = p
+            inp[m] = u
+            kc[m, 0] = ci
+            kc[m, 1] = cj
+            kept[m, 0] = x
+            kept[m, 1] = y
+            kept[m, 2] = kids[p, u, 2]
+            m += 1
+    return par[:m], inp[:m], kc[:m], kept[:m]
+
+
+__all__ = ["expand_boxes"]
