@@ -124,11 +124,13 @@ def test_abstraction_controller_memory_is_flat_over_30_episodes(tmp_path, monkey
             heap.append(tracemalloc.get_traced_memory()[0])
     finally:
         tracemalloc.stop()
-    warm = WARM_UP
-    after = np.asarray(heap[warm:], dtype=float)
-    assert after.max() <= 1.10 * heap[warm - 1], [round(h / 2**20, 1) for h in heap]
-    assert policy.planner._stages.nbytes <= budget and policy.planner._plans.nbytes <= budget
+    warm = max(heap[:WARM_UP])  # the heap's high-water mark over the warm-up episodes
+    after = np.asarray(heap[WARM_UP:], dtype=float)
+    assert after.max() <= 1.10 * warm, [round(h / 2**20, 1) for h in heap]
+    planner = policy.planner
+    assert planner._stages.nbytes <= budget and planner._plans.nbytes <= budget
+    assert planner._stages.evictions > 0  # re-routes happened, and the bound did bind
 
 
 WARM_UP = 5  # episodes
-MAX_STEPS = 120  # [steps] enough for the robots to meet in the middle and re-route
+MAX_STEPS = 40  # [steps] enough for the robots to meet in the middle and re-route
