@@ -224,3 +224,19 @@ def test_per_copy_seeds_and_partial_resets() -> None:
         venv.reset(options={"reset_mask": [1, 0, 1]})
     with pytest.raises(ValueError, match="seeds"):
         venv.reset(seed=[1, 2])
+
+
+def test_pickled_vector_env_continues_identically() -> None:
+    import pickle
+
+    venv = vector_env(["paper", "random:n_robots=4"], 2, start_noise=0.1, max_cycles=25)
+    venv.reset(seed=0)
+    low, high = venv.single_action_space.low, venv.single_action_space.high
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        venv.step(rng.uniform(low, high, (2, *low.shape)))
+    twin = pickle.loads(pickle.dumps(venv))
+    for _ in range(80):  # through autoresets (new layouts from the pickled streams)
+        u = rng.uniform(low, high, (2, *low.shape))
+        a, b = venv.step(u), twin.step(u)
+        assert all(np.array_equal(x, y) for x, y in zip(a[:4], b[:4], strict=True))
