@@ -417,9 +417,9 @@ class OfflinePlanner:
                 if err.cell is None or err.cell in avoid or _attempt == 3:
                     raise
                 k = route.cells.index(err.cell)
-                if k == 0 and start is not None and len(route.cells) > 1:
-                    # the cell holding the start cannot be left out: its exit is what
-                    # fails (e.g. an obstacle in the overlap), so try another next cell
+                if obstacles and k == 0 and start is not None and len(route.cells) > 1:
+                    # around extra obstacles the start cell's exit is what fails (one
+                    # may lie in the overlap): keep the start cell, try another next cell
                     avoid.add(route.cells[1])
                     continue
                 avoid.add(err.cell)
