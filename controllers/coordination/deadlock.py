@@ -16,6 +16,13 @@ progress towards its refuge for twice ``steps`` steps gives the refuge up and
 re-plans to its goal. Every deadlock gets a ``deadlock`` event and
 one of ``reroute`` / ``refuge`` / ``unresolved`` events, and an ``ended``
 event when both robots move again.
+
+Prevention comes first where it can: a robot that no longer acts (parked at
+its goal, or crashed) stays where it is for good, so a robot whose prediction
+meets one re-plans at once with it as an obstacle of its abstraction (a
+``parked`` event; :meth:`DeadlockResolver._avoid_parked`), and later re-plans
+(re-routes, the way home from a refuge, recovery) keep planning around it.
+In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
 """
 
 from __future__ import annotations

@@ -17,6 +17,11 @@ of new cells are synthesised on demand (and cached). If no route avoids
 them, it retreats to the nearest free cell off the blocker's remaining route
 (a refuge), waits there until the blocker has gone by, and re-plans to its
 goal. Each deadlock and how it ended is in the event log.
+
+Before it comes to that (``reservations``, ``separate``, ``deadlock``): robots
+packed closer than the cells resolve step apart, a robot that ends standing
+asks the lower-priority robots in its way to make way, and a robot whose
+prediction meets a robot that no longer acts re-plans around it at once.
 """
 
 from __future__ import annotations
