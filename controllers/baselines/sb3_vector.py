@@ -166,28 +166,30 @@ class VectorVecEnv(VecEnv):
         raw = obs.reshape(-1, v.obs_dim)
         reached = info["reached"].reshape(-1)[flat]
         zero = np.zeros(self._dim, dtype=np.float32)
+        need = np.flatnonzero(finish | new_real)  # one features call for both uses
+        feats = self._features(raw[flat[need]]) if len(need) else out[:0]
+        row = np.empty(s, dtype=np.intp)
+        row[need] = np.arange(len(need))
         idx = np.flatnonzero(finish)
-        if len(idx):
-            feats = self._features(raw[flat[idx]])
-            for q, i in enumerate(idx.tolist()):
-                c = self.slot_copy[i]
-                infos[i] = {
-                    "TimeLimit.truncated": bool(trunc_s[i]) and not bool(term_s[i]),
-                    "is_success": bool(reached[i]),
-                    "episode": {
-                        "r": float(self.ret[i]),
-                        "l": int(self.length[i]),
-                        "t": round(now - self.t0[c], 6),
-                    },
-                    "terminal_observation": feats[q],
-                }
-            self.ret[idx] = 0.0
-            self.length[idx] = 0
+        for i in idx.tolist():
+            c = self.slot_copy[i]
+            infos[i] = {
+                "TimeLimit.truncated": bool(trunc_s[i]) and not bool(term_s[i]),
+                "is_success": bool(reached[i]),
+                "episode": {
+                    "r": float(self.ret[i]),
+                    "l": int(self.length[i]),
+                    "t": round(now - self.t0[c], 6),
+                },
+                "terminal_observation": feats[row[i]],
+            }
+        self.ret[idx] = 0.0
+        self.length[idx] = 0
         for i in np.flatnonzero(pad_end).tolist():
             infos[i] = {"terminal_observation": zero.copy()}
         keep = np.flatnonzero(new_real)
         if len(keep):
-            out[keep] = self._features(raw[flat[keep]])
+            out[keep] = feats[row[keep]]
         self.real = new_real
         over = v.a.n_rows == 0  # copies whose episode is over: fresh starts
         if over.any():
