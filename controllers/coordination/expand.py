@@ -82,4 +82,23 @@ def expand_boxes(
     return par[:m], inp[:m], kc[:m], kept[:m]
 
 
-__all__ = ["expand_boxes"]
+@njit(cache=True)
+def stage_cost(best, ci, cj, ck, value, oi, oj, worst_exit, big):  # pragma: no cover - compiled
+    """Lower ``best`` ``(m,)`` int64 in place to the cost to go of common-grid cells
+    ``(ci, cj, ck)`` ``(m,)`` under one stage: its value ``(n_theta, n_y, n_x)`` on its
+    window at offset ``(oi, oj)``, plus ``worst_exit``; cells outside the window or
+    losing (value < 0) give ``big`` (what ``LocalSearch._cost`` does per stage)."""
+    ny, nx = value.shape[1], value.shape[2]
+    for m in range(best.shape[0]):
+        li = ci[m] - oi
+        lj = cj[m] - oj
+        c = big
+        if 0 <= li < nx and 0 <= lj < ny:
+            v = value[ck[m], lj, li]
+            if v >= 0:
+                c = v + worst_exit
+        if c < best[m]:
+            best[m] = c
+
+
+__all__ = ["expand_boxes", "stage_cost"]

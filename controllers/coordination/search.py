@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.constraints import Capsules, Constraints
-from controllers.coordination.expand import expand_boxes
+from controllers.coordination.expand import expand_boxes, stage_cost
 from controllers.coordination.geometry import (
     quantise,
     segment_distance,
@@ -100,6 +100,8 @@ def _warm_up() -> None:
             1.0,
             1.0,
         )
+        one = np.zeros(1, np.int64)
+        stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, BIG)
         _WARM[0] = True
 
 
@@ -207,16 +209,13 @@ class LocalSearch:
         """Cost to go of common-grid cells: every stage is a window of the common grid,
         so a cell's local index is an integer offset away (no float work per stage)."""
         best = np.full(ci.shape, BIG, dtype=np.int64)
+        flat = [np.ascontiguousarray(a, dtype=np.int64).reshape(-1) for a in (ci, cj, ck)]
+        out = best.reshape(-1)
         last = min(len(self.plan.stages), stage + 1 + self.lookahead)
         for s in range(stage, last):
             st = self.plan.stages[s]
             value = st.controller.value_tyx  # (nt, ny_local, nx_local)
-            li = ci - st.offset[0]
-            lj = cj - st.offset[1]
-            inside = (li >= 0) & (li < value.shape[2]) & (lj >= 0) & (lj < value.shape[1])
-            v = np.full(ci.shape, -1, dtype=np.int64)
-            v[inside] = value[ck[inside], lj[inside], li[inside]]
-            np.minimum(best, np.where(v >= 0, v + st.worst_exit, BIG), out=best)
+            stage_cost(out, *flat, value, st.offset[0], st.offset[1], st.worst_exit, BIG)
         return best
 
     def _cells(self, states: NDArray[np.float64]) -> NDArray[np.int64]:

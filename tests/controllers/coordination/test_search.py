@@ -254,3 +254,21 @@ def test_compiled_expansion_equals_the_numpy_constraint_test(setup):
     assert 0 < len(par) < ok.size
     assert np.array_equal(got[0], par) and np.array_equal(got[1], inp)
     assert np.array_equal(got[2], kc[par, inp]) and np.array_equal(got[3], kids[par, inp])
+
+
+def test_cost_to_go_of_cells_matches_the_stage_values(setup):
+    """The compiled per-stage cost equals reading each stage's value window by hand."""
+    _scenario, planner, plan, search, _half = setup
+    rng = np.random.default_rng(5)
+    nx, ny, nt = planner.grid.shape
+    ci, cj = rng.integers(-5, nx + 5, 4000), rng.integers(-5, ny + 5, 4000)
+    ck = rng.integers(0, nt, 4000)
+    got = search._cost(ci, cj, ck, 0)
+    want = np.full(4000, BIG)
+    for st in plan.stages[: 1 + search.lookahead]:
+        value = st.controller.value_tyx
+        for m in range(4000):
+            li, lj = ci[m] - st.offset[0], cj[m] - st.offset[1]
+            if 0 <= li < value.shape[2] and 0 <= lj < value.shape[1] and value[ck[m], lj, li] >= 0:
+                want[m] = min(want[m], int(value[ck[m], lj, li]) + st.worst_exit)
+    assert np.array_equal(got, want) and (got < BIG).any()
