@@ -62,7 +62,6 @@ def test_lru_pinned_entries_stay_and_do_not_count():
 )
 def test_lru_budget_invariant(ops):
     lru = ByteLRU(100)
-    sizes, pinned = {}, set()
     for op, key, size, pin in ops:
         if op == "put":
             lru.put(key, key, size, pinned=pin)
@@ -75,7 +74,6 @@ def test_lru_budget_invariant(ops):
         held = [k for k in range(10) if k in lru]
         assert lru.nbytes <= 100
         assert lru.nbytes == sum(lru._data[k][1] for k in held if k not in lru._pinned)
-    del sizes, pinned
 
 
 # -- the planner ----------------------------------------------------------------------------
