@@ -5,9 +5,11 @@ For each scenario the offline stage is built first (and cached), then
 of every robot is timed: its prediction, message handling, detection and, for
 DET, the local search of problem (11). REG is "a step without search", DET "a
 step with a search" (the complete fallback search included, when the beam found
-nothing). The fallback's own runs are reported apart: how many, and their p99
-and max wall time. Targets: REG median <= 0.2 ms per robot; DET p99 <= 30 ms
-and max below tau (300 ms), fallback included. Prints a table and writes
+nothing). The fallback's own runs are reported apart: how many, how many found a
+plan and how many hit the budget, their p99 and max wall time, and their p99
+CPU time (the search's own cost, without the waits of a shared machine).
+Targets: REG median <= 0.2 ms per robot; DET p99 <= 30 ms and max below tau
+(300 ms), fallback included. Prints a table and writes
 benchmarks/results/online_latency.json.
 
 Usage::
@@ -49,6 +51,7 @@ def main() -> int:
         reg: list[float] = []
         det: list[float] = []
         fallback: list[float] = []
+        fallback_cpu: list[float] = []
         found = rejected = timeouts = 0
         steps = 0
         for ep in range(args.episodes):
@@ -58,11 +61,14 @@ def main() -> int:
             det.extend(policy.log.timing("DET"))
             fallback.extend(policy.log.timing("FALLBACK"))
             found += sum(ag.search.fallback_found for ag in policy.agents.values())
+            for ag in policy.agents.values():
+                fallback_cpu.extend(ag.search.fallback_cpu_seconds)
             rejected += sum(ag.search.rejected for ag in policy.agents.values())
             timeouts += sum(ag.search.fallback_timeouts for ag in policy.agents.values())
         r = np.asarray(reg) * 1e3
         d = np.asarray(det) * 1e3
         f = np.asarray(fallback) * 1e3
+        fc = np.asarray(fallback_cpu) * 1e3
         row = {
             "scenario": name,
             "episodes": args.episodes,
@@ -80,13 +86,15 @@ def main() -> int:
             "fallback_timeouts": timeouts,
             "fallback_p99_ms": float(np.percentile(f, 99)) if len(f) else None,
             "fallback_max_ms": float(f.max()) if len(f) else None,
+            "fallback_cpu_p99_ms": float(np.percentile(fc, 99)) if len(fc) else None,
+            "fallback_cpu_max_ms": float(fc.max()) if len(fc) else None,
             "rejected_plans": rejected,
         }
         rows.append(row)
     print(
         f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7} {'max':>7}   "
         f"{'DET n':>6} {'median':>8} {'p99':>7} {'max':>7}   "
-        f"{'fb n':>5} {'found':>5} {'t/o':>4} {'p99':>7} {'max':>7}   [ms]"
+        f"{'fb n':>5} {'found':>5} {'t/o':>4} {'p99':>7} {'max':>7} {'cpu p99':>8}   [ms]"
     )
     for r in rows:
         if r["det_n"]:
@@ -98,9 +106,10 @@ def main() -> int:
         reg += f"{r['reg_p99_ms']:>7.2f} {r['reg_max_ms']:>7.2f}"
         fb = f"{r['fallback_n']:>5} {r['fallback_found']:>5} {r['fallback_timeouts']:>4} "
         if r["fallback_n"]:
-            fb += f"{r['fallback_p99_ms']:>7.2f} {r['fallback_max_ms']:>7.2f}"
+            fb += f"{r['fallback_p99_ms']:>7.2f} {r['fallback_max_ms']:>7.2f} "
+            fb += f"{r['fallback_cpu_p99_ms']:>8.2f}"
         else:
-            fb += f"{'-':>7} {'-':>7}"
+            fb += f"{'-':>7} {'-':>7} {'-':>8}"
         print(f"{r['scenario']:<17} {reg}   {det}   {fb}")
     RESULTS.mkdir(parents=True, exist_ok=True)
     meta = {

@@ -151,6 +151,8 @@ class LocalSearch:
             owner may replace, e.g. by the event log's bucket).
         fallback_found: how many fallback searches found a plan.
         fallback_timeouts: how many fallback searches ran out of their budget.
+        fallback_cpu_seconds: CPU time [s] of every fallback run (``time.process_time``:
+            what the search itself cost, without the waits of a shared machine).
         rejected: how many candidate plans failed :meth:`verify` (never returned).
     """
 
@@ -167,6 +169,7 @@ class LocalSearch:
     fallback_seconds: list[float] = field(default_factory=list)
     fallback_found: int = 0
     fallback_timeouts: int = 0
+    fallback_cpu_seconds: list[float] = field(default_factory=list)
     rejected: int = 0
     _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
     _seen: NDArray[np.int32] = field(init=False, repr=False)
@@ -255,9 +258,10 @@ class LocalSearch:
         found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, None)
         if found is not None or not cut or self.fallback_budget <= 0:
             return found
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         found, _ = self._search(x0, stage, cons, prefer_motion, None, t0 + self.fallback_budget)
         spent = time.perf_counter() - t0
+        self.fallback_cpu_seconds.append(time.process_time() - c0)
         self.fallback_seconds.append(spent)
         self.fallback_timeouts += spent >= self.fallback_budget
         if found is not None:
