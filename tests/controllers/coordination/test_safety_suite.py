@@ -81,7 +81,7 @@ FAMILIES = ["maze", "doorways", "corridor", "junction", "packed", "staggered"]
 SWEEP = [
     (f"{family}:n_robots={n},seed={layout}", seed)
     for family in FAMILIES
-    for n, layout, seed in ((2, 1, 11), (4, 2, 12), (7, 3, 13))
+    for n, layout, seed in ((2, 1, 11), (4, 2, 12), (6, 3, 13))
 ]
 
 
