@@ -15,8 +15,9 @@ from functools import lru_cache
 from typing import Any
 
 from zonoenv.scenario import Scenario, load
+from zonoenv.scenarios import FAMILIES
 
-SEEDED_GENERATORS = frozenset({"random"})
+SEEDED_GENERATORS = frozenset({"random", *FAMILIES})
 """Generators whose layout follows the episode seed unless the label fixes ``seed=``."""
 
 _SEED_MODULUS = 2**31 - 1  # seeds fit every consumer (numpy, generators, env.reset)
@@ -36,7 +37,8 @@ def episode_seed(seed: int, scenario: str, index: int) -> int:
 def layout_seed(scenario: str, seed: int) -> int | None:
     """The generator seed of ``scenario`` in an episode with seed ``seed``, or None.
 
-    A label ``random:...`` without ``seed=`` gets the episode seed (a new layout
+    A label ``random:...`` or of a family (``maze:...``, see
+    :data:`zonoenv.scenarios.FAMILIES`) without ``seed=`` gets the episode seed (a new layout
     per episode); any other label, or one that fixes ``seed=``, gets None.
     """
     name, _, inline = scenario.partition(":")
