@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -90,6 +91,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ZonoEnvError as err:  # bad input the command did not report itself
         print(f"zonoenv {name}: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`zonoenv scenarios | head`): not an error
+        # point stdout at devnull so the interpreter's final flush does not raise again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

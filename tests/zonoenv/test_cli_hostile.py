@@ -197,3 +197,18 @@ def test_bench_on_an_absurd_file_is_one_typed_line(tmp_path, capsys, old, new, f
     assert cli.main([*args, "--out", str(out), "--quiet", "--no-plots"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{field}:" in err and "Traceback" not in err
+
+
+def test_closed_pipe_is_not_a_traceback():
+    """`zonoenv scenarios | head -1`: the reader leaves before the command writes (closed
+    here before the child has even imported); the command ends quietly, status 0."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "zonoenv.cli", "scenarios"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+    )
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0
+    assert "Traceback" not in err and "BrokenPipeError" not in err
