@@ -2,7 +2,7 @@
 
 Cases, each run in a fresh subprocess so that its peak RSS is its own:
 
-* ``synth_1x1``: ``zonoenv synth`` on the reference problem (shared/reference);
+* ``synth_1x1``: ``zonoenv synth`` on the reference problem (tests/data/reference);
 * ``synth_2x2``: the same problem scaled to 2 x 2 m (same relative obstacle and
   target boxes);
 * ``paper_offline``: the whole offline stage of ``paper`` (covering, graph, all
@@ -10,7 +10,7 @@ Cases, each run in a fresh subprocess so that its peak RSS is its own:
 * ``global_paper`` (stretch, ``--global``): one controller for the whole
   16 x 10 m workspace at the paper's grid (8.1 million cells x 341 inputs).
 
-SCOTS v0.2 on this 2-core machine (shared/reference/README.md and the issue):
+SCOTS v0.2 on this 2-core machine (tests/data/reference/README.md and the issue):
 1 x 1 m 4.7 s / 1.0 GB; 2 x 2 m 30.4 s / 4.3 GB; the global controller would
 need about 170 GB. Prints a table and writes benchmarks/results/synthesis.json.
 

@@ -7,7 +7,7 @@ whose offsets depend only on ``(k, u)``. This module computes those offset
 boxes once, with the exact flow and the sound growth bound of the unicycle;
 nothing per cell is ever stored.
 
-Growth bound (the rule of ``shared/reference/README.md``): with the cell radius
+Growth bound (the rule of ``tests/data/reference/README.md``): with the cell radius
 ``r0 = eta / 2 + eta 1e-10``, the attainable set of a cell under ``u`` over one
 step ``tau`` lies in the box centred at ``flow(centre, u)`` with radius::
 

@@ -18,7 +18,7 @@
     obstacles = [[0.4, 0.6, 0.3, 0.7]]    # boxes xmin, xmax, ymin, ymax
     target = [0.8, 0.95, 0.8, 0.95]
 
-Rounding (the SCOTS convention of ``shared/reference``): a cell is avoided if
+Rounding (the SCOTS convention of ``tests/data/reference``): a cell is avoided if
 its centre lies in an obstacle box grown by ``eta/2 + 1e-10`` in x and y
 (closed; OUTER rounding), and it is a target if its extent, centre ``+- eta/2``
 in x and y, lies inside the target box (INNER rounding). Theta is free in both.
