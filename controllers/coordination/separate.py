@@ -42,43 +42,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.coordination.geometry import quantise, segment_distance
 from controllers.coordination.search import Constraints
 from zonoenv.dynamics import arc_sagitta, flow, wrap_angle
-
-
-def seg_distance(
-    a0: NDArray[np.float64],
-    a1: NDArray[np.float64],
-    b0: NDArray[np.float64],
-    b1: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """Exact distance between segments ``[a0, a1]`` and ``[b0, b1]`` (points ``(..., 2)``,
-    broadcast), correct for zero-length segments: the least of the four end-point to
-    segment distances, or 0 if the segments properly cross."""
-
-    def point_seg(p, s0, s1):
-        d = s1 - s0
-        dd = np.einsum("...i,...i->...", d, d)
-        t = np.einsum("...i,...i->...", p - s0, d)
-        t = np.where(dd > 0, t / np.where(dd > 0, dd, 1.0), 0.0)
-        t = np.clip(t, 0.0, 1.0)
-        q = s0 + d * t[..., None]
-        return np.linalg.norm(p - q, axis=-1)
-
-    best = np.minimum(
-        np.minimum(point_seg(a0, b0, b1), point_seg(a1, b0, b1)),
-        np.minimum(point_seg(b0, a0, a1), point_seg(b1, a0, a1)),
-    )
-
-    def cross(o, p, q):
-        return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (
-            q[..., 0] - o[..., 0]
-        )
-
-    d1, d2 = cross(b0, b1, a0), cross(b0, b1, a1)
-    d3, d4 = cross(a0, a1, b0), cross(a0, a1, b1)
-    proper = (d1 * d2 < 0) & (d3 * d4 < 0)
-    return np.where(proper, 0.0, best)
 
 
 @dataclass(frozen=True)
@@ -99,7 +65,7 @@ def too_close(pose: NDArray[np.float64], cons: Constraints) -> NDArray[np.bool_]
     if cap is None or not cap.segments.shape[1]:
         return np.zeros(0, dtype=bool)
     p = np.broadcast_to(pose[:2], cap.segments[0, :, 0].shape)
-    d = seg_distance(p, p, cap.segments[0, :, 0], cap.segments[0, :, 1])
+    d = segment_distance(p, p, cap.segments[0, :, 0], cap.segments[0, :, 1])
     return d < cons.own_radius + cap.radius
 
 
@@ -141,14 +107,14 @@ def separation_step(
     sag = arc_sagitta(inputs[:, 0], inputs[:, 1], tau)
     p0 = np.broadcast_to(pose[:2], ends[:, :2].shape)
     # exact capsule test, step 0 only
-    d = seg_distance(
+    d = segment_distance(
         p0[:, None, :], ends[:, None, :2], seg0[None, ok_seg, 0], seg0[None, ok_seg, 1]
     )  # (U, M')
     need = radius + sag[:, None] + cap.radius[None, ok_seg]
     admissible = (d >= need).all(axis=1)
     # map: both end cells safe
-    c0 = np.floor((pose[:2] - first) / step + 0.5).astype(np.int64)
-    c1 = np.floor((ends[:, :2] - first) / step + 0.5).astype(np.int64)
+    c0 = quantise(pose[:2], first, step)
+    c1 = quantise(ends[:, :2], first, step)
     nx, ny = safe.shape
     inside = (c1[:, 0] >= 0) & (c1[:, 0] < nx) & (c1[:, 1] >= 0) & (c1[:, 1] < ny)
     c1c = np.clip(c1, 0, [nx - 1, ny - 1])
@@ -213,4 +179,4 @@ def _cost(fn, pose) -> float:
     return float("inf") if c is None else float(c)
 
 
-__all__ = ["Separation", "seg_distance", "separation_step", "too_close"]
+__all__ = ["Separation", "separation_step", "too_close"]

@@ -9,14 +9,12 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
-from hypothesis import strategies as st
 
 import zonoenv
 from controllers import AbstractionController, run_episode
 from controllers.abstraction.store import ControllerCache
 from controllers.coordination.search import Capsules, Constraints
-from controllers.coordination.separate import seg_distance, separation_step, too_close
+from controllers.coordination.separate import separation_step, too_close
 from zonoenv.dynamics import flow
 from zonoenv.scenario import AbstractionParams, Region, RobotSpec, Scenario
 
@@ -69,25 +67,6 @@ def contacts(rec: dict, radii: list[float], tau: float, sub: int = 20) -> list[t
             i, j = np.nonzero(np.triu(d <= r[:, None] + r[None, :], 1))
             out.extend((k, int(a), int(b)) for a, b in zip(i, j, strict=True))
     return out
-
-
-# -- unit: the exact segment distance ------------------------------------------------------
-
-coord = st.floats(-3, 3, allow_nan=False, width=32)
-point = st.tuples(coord, coord)
-
-
-@given(point, point, point, point, st.booleans(), st.booleans())
-def test_seg_distance_matches_shapely_with_degenerate_segments(a0, a1, b0, b1, pa, pb):
-    a1 = a0 if pa else a1  # zero-length segments are the case that matters
-    b1 = b0 if pb else b1
-
-    def geom(p, q):
-        return shapely.Point(p) if p == q else shapely.LineString([p, q])
-
-    want = geom(a0, a1).distance(geom(b0, b1))
-    got = seg_distance(*(np.asarray(p, dtype=np.float64) for p in (a0, a1, b0, b1)))
-    assert got == pytest.approx(want, abs=1e-9)
 
 
 # -- unit: one separating step ------------------------------------------------------------
