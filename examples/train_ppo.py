@@ -98,6 +98,23 @@ class Args:
     """show a progress bar"""
 
 
+# SB3's default Adam for PPO (eps 1e-5), with the update done in one call for all
+# tensors ("foreach"): the same numbers, fewer small-tensor calls per minibatch.
+OPTIMIZER_KWARGS: dict[str, Any] = {"eps": 1e-5, "foreach": True}
+
+
+def fast_torch() -> None:
+    """Turn off torch.distributions' argument checks (on by default in every process).
+
+    SB3 builds a ``Normal`` per forward pass and checks its arguments and samples each
+    time: about 5 % of training, and no number changes (tests/controllers/baselines/
+    test_train_script.py trains with and without these settings and compares weights).
+    """
+    import torch
+
+    torch.distributions.Distribution.set_default_validate_args(False)
+
+
 # ---------------------------------------------------------------------- command line
 
 
@@ -238,6 +255,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(args.threads)
+    fast_torch()
     import stable_baselines3
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -261,12 +279,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
-                ep = info.get("episode")
-                if ep is not None:
-                    episodes.append((self.num_timesteps, ep["r"], float(info["is_success"])))
-            recent = episodes[-args.curve_window :]
+                if info:  # most slots' infos are empty dicts
+                    ep = info.get("episode")
+                    if ep is not None:
+                        episodes.append((self.num_timesteps, ep["r"], float(info["is_success"])))
             post = ""
-            if recent:
+            if args.progress and episodes:  # the bar's text, only when it is shown
+                recent = episodes[-args.curve_window :]
                 r = np.mean([e[1] for e in recent])
                 s = np.mean([e[2] for e in recent])
                 post = f"ep_return={r:.2f} success={s:.2f} episodes={len(episodes)}"
@@ -287,7 +306,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         gae_lambda=args.gae_lambda,
         clip_range=args.clip_range,
         ent_coef=args.ent_coef,
-        policy_kwargs={"net_arch": list(args.net_arch)},
+        policy_kwargs={
+            "net_arch": list(args.net_arch),
+            "optimizer_kwargs": dict(OPTIMIZER_KWARGS),
+        },
         seed=args.seed,  # seeds python's random, numpy and torch, and venv.seed()
         device="cpu",
         verbose=0,

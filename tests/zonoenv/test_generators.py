@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import re
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -256,3 +259,27 @@ def test_start_headings_point_somewhere_sensible():
     s = random_scenario(20, 5, seed=9)
     assert all(-math.pi <= r.start[2] <= math.pi for r in s.robots)
     assert all(Point(r.start[:2]).within(s.workspace) for r in s.robots)
+
+
+FINGERPRINTS = Path(__file__).with_name("random_scenario_fingerprints.json")
+
+
+def _fingerprint(kwargs: dict) -> str:
+    """sha256 of the scenario's TOML (lossless: ``loads(dumps(s)) == s``), or its ValueError."""
+    try:
+        s = random_scenario(**kwargs)
+    except ValueError as e:
+        return f"ValueError: {e}"
+    return hashlib.sha256(dumps(s).encode()).hexdigest()
+
+
+def test_random_scenarios_are_those_of_the_implementation_before_the_speed_up():
+    """202 argument sets (the vector env's seeds, many sizes, failures) against stored hashes.
+
+    The hashes were computed with the generator as it was before its speed-up (commit
+    9e00fbf); the layouts trained on and benchmarked must not change with it.
+    """
+    rows = json.loads(FINGERPRINTS.read_text(encoding="utf-8"))
+    assert len(rows) == 202 and sum(r["sha256"].startswith("ValueError") for r in rows) == 18
+    bad = [r["args"] for r in rows if _fingerprint(r["args"]) != r["sha256"]]
+    assert not bad, f"{len(bad)} layouts changed, e.g. {bad[:3]}"

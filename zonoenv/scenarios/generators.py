@@ -240,13 +240,24 @@ def _goal_centres(obstacles: list[Region], size: float, clearance: float, h: flo
     if not obstacles:
         return area
     corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    grown = [
-        shapely.convex_hull(shapely.MultiPoint((piece[:, None] + corners[None]).reshape(-1, 2)))
-        for o in obstacles
-        for piece in convex_pieces(o.polygon)
-    ]
+    pieces = [piece for o in obstacles for piece in convex_pieces(o.polygon)]
+    pts = np.concatenate([(p[:, None] + corners[None]).reshape(-1, 2) for p in pieces])
+    which = np.repeat(np.arange(len(pieces)), [4 * len(p) for p in pieces])
+    grown = shapely.convex_hull(shapely.multipoints(pts, indices=which))  # one per piece
     blocked = shapely.union_all(grown).buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS)
     return area.difference(blocked)
+
+
+def _far_cheb(px: np.ndarray, py: np.ndarray, pts: list[tuple[float, float]], t: float):
+    """``(m,)`` whether each point is farther than ``t`` from every ``pts`` in the max-norm.
+
+    The same booleans as ``np.all(np.max(np.abs(p[:, None] - q[None]), axis=2) > t, axis=1)``
+    (a max of two values exceeds ``t`` exactly when one of them does), one point at a time.
+    """
+    ok = np.ones(len(px), dtype=bool)
+    for qx, qy in pts:
+        ok &= (np.abs(px - qx) > t) | (np.abs(py - qy) > t)
+    return ok
 
 
 def _place_robots(
@@ -257,44 +268,49 @@ def _place_robots(
     size: float,
     goal_size: float,
 ) -> list[RobotSpec] | None:
+    """Draw starts and goals (see :func:`random_scenario`); None if some robot does not fit.
+
+    Candidates are drawn in batches (256 starts, 512 goals per attempt) and the first
+    one passing every test is kept. Distances are computed per placed robot on
+    coordinate columns, with the same floating-point operations (hence the same
+    choices) as the batched ``np.linalg.norm`` / max-norm expressions they replace.
+    """
     h = goal_size / 2
     if goal_area.is_empty:
         return None
+    shapely.prepare(comp)  # many point-in-polygon queries on the same two geometries
+    shapely.prepare(goal_area)
     starts: list[tuple[float, float]] = []
     goals: list[tuple[float, float]] = []
     min_travel = min(size / 3.0, 4.0)
+    t_start = h + 0.3  # max-norm distance of a start (or goal) from a goal centre
+    t_goal = goal_size + 0.1  # between goal centres
     for _ in range(n):
         placed = False
         for _attempt in range(20):
             cand = rng.uniform(0.0, size, size=(256, 2))
-            ok = shapely.contains_xy(comp, cand[:, 0], cand[:, 1])
-            cand = cand[ok]
-            if starts:
-                s = np.asarray(starts)
-                ok = np.min(np.linalg.norm(cand[:, None] - s[None], axis=2), axis=1) >= 1.0
-                cand = cand[ok]
-            if goals:
-                g = np.asarray(goals)
-                ok = np.all(np.max(np.abs(cand[:, None] - g[None]), axis=2) > h + 0.3, axis=1)
-                cand = cand[ok]
-            if len(cand) == 0:
+            cx, cy = cand[:, 0], cand[:, 1]
+            ok = shapely.contains_xy(comp, cx, cy)
+            for sx, sy in starts:  # >= 1 m from every start (as np.linalg.norm)
+                dx, dy = cx - sx, cy - sy
+                ok &= np.sqrt(dx * dx + dy * dy) >= 1.0
+            ok &= _far_cheb(cx, cy, goals, t_start)
+            first = np.flatnonzero(ok)
+            if len(first) == 0:
                 continue
-            start = cand[0]
+            start = cand[first[0]]
             gc = rng.uniform(0.0, size, size=(512, 2))
-            ok = shapely.contains_xy(goal_area, gc[:, 0], gc[:, 1])
-            ok &= np.linalg.norm(gc - start, axis=1) >= min_travel
-            pts = np.asarray([*starts, start])
-            ok &= np.all(np.max(np.abs(gc[:, None] - pts[None]), axis=2) > h + 0.3, axis=1)
-            if goals:
-                g = np.asarray(goals)
-                ok &= np.all(
-                    np.max(np.abs(gc[:, None] - g[None]), axis=2) > goal_size + 0.1, axis=1
-                )
-            gc = gc[ok]
-            if len(gc) == 0:
+            gx, gy = gc[:, 0], gc[:, 1]
+            ok = shapely.contains_xy(goal_area, gx, gy)
+            dx, dy = gx - start[0], gy - start[1]
+            ok &= np.sqrt(dx * dx + dy * dy) >= min_travel
+            ok &= _far_cheb(gx, gy, [*starts, (start[0], start[1])], t_start)
+            ok &= _far_cheb(gx, gy, goals, t_goal)
+            first = np.flatnonzero(ok)
+            if len(first) == 0:
                 continue
             starts.append((float(start[0]), float(start[1])))
-            goals.append((float(gc[0, 0]), float(gc[0, 1])))
+            goals.append((float(gx[first[0]]), float(gy[first[0]])))
             placed = True
             break
         if not placed:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import re
@@ -10,6 +11,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import torch
+from torch.distributions import Distribution
 
 import zonoenv
 from controllers.baselines import PPOPolicy
@@ -53,3 +56,50 @@ def test_tiny_training_run_writes_checkpoint_curve_and_record(tmp_path: Path) ->
     policy.reset(env_, 0)
     act = policy.act(observations, infos)
     assert set(act) == set(env_.agents)
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("train_ppo_script", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def _train(script, fast: bool) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+    """A short PPO run on the script's env, SB3's defaults or the script's fast settings.
+
+    Returns the policy's parameters before and after learning.
+    """
+    from stable_baselines3 import PPO
+
+    args = script.parse_args(["--scenarios", "crossing", "random:n_robots=3", "--seed", "3"])
+    venv = script.make_vec_env(args)
+    saved = Distribution._validate_args
+    try:
+        kwargs = {"net_arch": [16, 16]}
+        if fast:
+            script.fast_torch()
+            kwargs["optimizer_kwargs"] = dict(script.OPTIMIZER_KWARGS)
+        model = PPO(
+            "MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=3, seed=3,
+            policy_kwargs=kwargs, device="cpu",
+        )  # fmt: skip
+        before = [p.detach().clone() for p in model.policy.parameters()]
+        model.learn(total_timesteps=2 * 32 * venv.num_envs)
+    finally:
+        Distribution.set_default_validate_args(saved)
+    assert Distribution._validate_args == saved
+    return before, [p.detach().clone() for p in model.policy.parameters()]
+
+
+def test_speed_settings_learn_exactly_what_sb3_defaults_learn() -> None:
+    """The script's torch settings (no argument checks, foreach Adam) change no weight."""
+    torch.set_num_threads(1)
+    script = _load_script()
+    start, default = _train(script, fast=False)
+    _, fast = _train(script, fast=True)
+    assert len(default) == len(fast)
+    assert all(torch.equal(a, b) for a, b in zip(default, fast, strict=True))
+    # the comparison has teeth: every weight matrix moved during those updates
+    assert all(not torch.equal(a, b) for a, b in zip(start, default, strict=True) if a.ndim == 2)
