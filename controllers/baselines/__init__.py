@@ -8,7 +8,11 @@
 * :class:`PPOPolicy` — one stable-baselines3 PPO network shared by all robots,
   trained by ``examples/train_ppo.py`` through
   :class:`~controllers.baselines.vec_env.ParallelVecEnv`
-  (:mod:`controllers.baselines.ppo`).
+  (:mod:`controllers.baselines.ppo`);
+* :class:`ORCAPolicy` — RVO2's ORCA velocities (``pyrvo``, extra ``baselines``)
+  tracked by a heading controller (:mod:`controllers.baselines.orca`);
+* :class:`SafePPO` — ``PPOPolicy``'s actions through the CBF filter (``ppo+cbf``,
+  :mod:`controllers.baselines.safe_ppo`).
 
 The names load lazily, so ``import controllers.baselines`` imports neither
 torch nor stable-baselines3 (and ``PPOPolicy`` with its ``.npz`` checkpoint
@@ -23,15 +27,19 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from controllers.baselines.cbf import CBFController
     from controllers.baselines.gotogoal import GoToGoal
+    from controllers.baselines.orca import ORCAPolicy
     from controllers.baselines.ppo import PPOPolicy
+    from controllers.baselines.safe_ppo import SafePPO
 
 _WHERE = {
     "GoToGoal": "controllers.baselines.gotogoal",
     "CBFController": "controllers.baselines.cbf",
     "PPOPolicy": "controllers.baselines.ppo",
+    "ORCAPolicy": "controllers.baselines.orca",
+    "SafePPO": "controllers.baselines.safe_ppo",
 }
 
-__all__ = ["CBFController", "GoToGoal", "PPOPolicy"]
+__all__ = ["CBFController", "GoToGoal", "ORCAPolicy", "PPOPolicy", "SafePPO"]
 
 
 def __getattr__(name: str) -> Any:

@@ -9,6 +9,8 @@ optional keyword arguments. Built-in names:
 ``gotogoal``    :class:`controllers.baselines.GoToGoal`
 ``cbf``         :class:`controllers.baselines.CBFController`
 ``ppo``         :class:`controllers.baselines.PPOPolicy`
+``orca``        :class:`controllers.baselines.ORCAPolicy` (needs the ``baselines`` extra)
+``ppo+cbf``     :class:`controllers.baselines.SafePPO` (PPO through the CBF filter)
 =============  ==============================================================
 
 Other forms:
@@ -79,6 +81,8 @@ POLICIES: dict[str, PolicyEntry] = {
     "gotogoal": PolicyEntry("controllers.baselines", "GoToGoal"),
     "cbf": PolicyEntry("controllers.baselines", "CBFController"),
     "ppo": PolicyEntry("controllers.baselines", "PPOPolicy"),
+    "orca": PolicyEntry("controllers.baselines", "ORCAPolicy"),
+    "ppo+cbf": PolicyEntry("controllers.baselines", "SafePPO"),
 }
 """Built-in policy names (the order of the default ``--policies``)."""
 
