@@ -39,7 +39,8 @@ velocity into an input of the robot's box U. Per step:
    heading ``theta + omega tau / 2``, is usually not ``w`` and may leave ORCA's
    half-planes (RVO2's ``orcaLines``, read back from the library). ``v`` is
    lowered to the largest speed in ``[v_min, v]`` whose mean velocity satisfies
-   them all (or violates them least, when none does). Only the speed changes.
+   them all; when none does, by ``infeasible``: the speed violating them least
+   (``"least"``, default) or ``v_min`` (``"stop"``). Only the speed changes.
 
 ORCA's guarantee holds for holonomic agents; a unicycle can only move along
 (about) its heading, so where every admissible velocity points sideways it
@@ -47,8 +48,10 @@ cannot keep to the lines, and contacts remain possible. ``margin`` (default
 0.1 m, one robot radius on the shipped scenarios) widens every robot in ORCA to
 absorb part of that tracking error. Measured (``tests/controllers/baselines/
 test_orca.py`` and the README section): no contact on ``crossing`` and
-``circle_swap:n=8``; with ``start_noise=0.02`` on ``circle_swap:n=8``, 2 of 10
-episodes had one. Without step 5, or with ``margin=0``, contacts are frequent.
+``circle_swap:n=8`` as shipped; with the benchmark's start noise and start-time
+jitter some episodes have one (``"least"``), or robots stop for good where
+ORCA itself deadlocks (``"stop"``, no contact). Without step 5, or with
+``margin=0``, contacts are frequent.
 Robots that have not started get zero (clipped into U).
 
 The simulator keeps one agent per robot for the whole episode (see
@@ -128,12 +131,18 @@ class ORCAPolicy:
         lookahead: [m] carrot distance on the route path (as :class:`GoToGoal`).
         window: [m] path projection window (as :class:`GoToGoal`).
         max_neighbors: at most this many neighbours per agent (None: all robots).
+        respect_lines: lower the tracked speed to keep to ORCA's lines (step 5).
+        infeasible: where no speed along the heading keeps to the lines: ``"least"``
+            takes the speed violating them least (ORCA's own rule for an infeasible
+            program), ``"stop"`` the lowest speed (``v_min``); see the README for
+            what each costs.
 
     Attributes:
         route: the :class:`GoToGoal` whose route paths and progress give the
             preferred velocities.
         orca_velocity: ``(n, 2)`` [m/s] each robot's last ORCA velocity (NaN before one).
         rebuilds: how many times this episode the simulator was rebuilt.
+        infeasible_steps: this episode's robot-steps where no speed kept to the lines.
 
     Raises:
         DependencyNotInstalled: ``pyrvo`` is missing (``pip install 'zonoenv[baselines]'``).
@@ -150,6 +159,7 @@ class ORCAPolicy:
         window: float = 0.6,
         max_neighbors: int | None = None,
         respect_lines: bool = True,
+        infeasible: str = "least",
     ):
         self._rvo = import_pyrvo()
         self.time_horizon = _positive("time_horizon", time_horizon)
@@ -170,9 +180,15 @@ class ORCAPolicy:
             )
         self.max_neighbors = max_neighbors
         self.respect_lines = bool(respect_lines)
+        if infeasible not in ("least", "stop"):
+            raise ValueError(
+                f"ORCAPolicy: infeasible must be 'least' or 'stop', got {infeasible!r}"
+            )
+        self.infeasible = infeasible
         self.route = GoToGoal(lookahead=lookahead, heading_gain=heading_gain, window=window)
         self.orca_velocity = np.zeros((0, 2))
         self.rebuilds = 0
+        self.infeasible_steps = 0
         self._scenario: Scenario | None = None
         self._sim: Any = None
 
@@ -197,6 +213,7 @@ class ORCAPolicy:
         self._v_prev = np.zeros(n)
         self.orca_velocity = np.full((n, 2), np.nan)
         self.rebuilds = 0
+        self.infeasible_steps = 0
         self._static_key: tuple | None = None
         (x0, x1), (y0, y1) = scenario.bounds
         far = 10.0 * (x1 - x0 + y1 - y0) + 100.0 * self._neighbor_dist
@@ -225,8 +242,11 @@ class ORCAPolicy:
         return dict(zip(agents, u, strict=True))
 
     def episode_stats(self) -> dict[str, int]:
-        """This episode's simulator rebuilds, for the benchmark's per-episode rows."""
-        return {"orca_rebuilds": int(self.rebuilds)}
+        """This episode's simulator rebuilds and robot-steps with no speed keeping to the lines."""
+        return {
+            "orca_rebuilds": int(self.rebuilds),
+            "infeasible_steps": int(self.infeasible_steps),
+        }
 
     # ------------------------------------------------------------------ pieces
 
@@ -310,8 +330,8 @@ class ORCAPolicy:
         sinc(omega tau / 2)`` along the chord heading ``theta + omega tau / 2``.
         Among :data:`LINE_SAMPLES` speeds from ``v_low`` to the tracked ``v`` the
         largest whose mean velocity satisfies all the agent's ORCA lines is kept;
-        if none does (ORCA's own program was infeasible), the largest of those
-        violating them least.
+        if none does, by ``infeasible``: the largest of those violating them least,
+        or ``v_low``.
         """
         out = u[:, 0].copy()
         half = 0.5 * u[:, 1] * self.tau
@@ -327,6 +347,10 @@ class ORCAPolicy:
             d, p = lines[:, 0], lines[:, 1]  # (k, 2)
             rel = p[None] - x[:, None]  # (S, k, 2)
             viol = (d[None, :, 0] * rel[..., 1] - d[None, :, 1] * rel[..., 0]).max(axis=1)
+            self.infeasible_steps += int(viol.min() > 1e-6)
+            if viol.min() > 1e-6 and self.infeasible == "stop":
+                out[q] = v_low[q]
+                continue
             best = max(float(viol.min()), 0.0) + 1e-6
             out[q] = speeds[int(np.argmax(viol <= best))]
         return out

@@ -25,8 +25,10 @@ pyrvo = pytest.importorskip("pyrvo")
 ROOT = Path(__file__).resolve().parents[3]
 
 
-def _episode(scenario: str, seed: int, noise: float = 0.0, **kw) -> tuple[dict, object, object]:
-    env = zonoenv.parallel_env(scenario, start_noise=noise)
+def _episode(
+    scenario: str, seed: int, noise: float = 0.0, jitter: float = 0.0, **kw
+) -> tuple[dict, object, object]:
+    env = zonoenv.parallel_env(scenario, start_noise=noise, start_time_jitter=jitter)
     rec = run_episode(env, ORCAPolicy(**kw), seed=seed)
     report = find_contacts(env.scenario, rec["poses"], rec["actions"], env.start_times)
     return rec, report, env
@@ -126,6 +128,14 @@ def test_circle_swap_no_contact_and_tracking_cost(capsys) -> None:
             print(f"unicycle seed {seed}: 8/8 arrived in {t:.1f} s, min sep {sep:.3f} m")
 
 
+@pytest.mark.parametrize("scenario", ["crossing", "circle_swap:n=8"])
+def test_stop_when_infeasible_has_no_contact_under_bench_variation(scenario: str) -> None:
+    """The bench's start noise and start-time jitter: with ``infeasible="stop"``, no contact."""
+    for seed in range(3):
+        _, report, _ = _episode(scenario, seed, noise=0.02, jitter=0.5, infeasible="stop")
+        assert report.safe, (seed, report.contacts)
+
+
 def test_agents_sense_what_the_env_reports() -> None:
     """Each ORCA agent's neighbours are exactly the env's moving neighbours within R."""
     env = zonoenv.parallel_env("circle_swap:n=8")
@@ -190,7 +200,13 @@ def test_actions_inside_the_input_box() -> None:
 
 @pytest.mark.parametrize(
     "kw",
-    [{"margin": -0.1}, {"time_horizon": 0.0}, {"heading_gain": 1.5}, {"max_neighbors": 0}],
+    [
+        {"margin": -0.1},
+        {"time_horizon": 0.0},
+        {"heading_gain": 1.5},
+        {"max_neighbors": 0},
+        {"infeasible": "brake"},
+    ],
 )
 def test_bad_parameters(kw: dict) -> None:
     with pytest.raises(ValueError, match=next(iter(kw))):
