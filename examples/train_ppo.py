@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import gc
 import itertools
 import json
 import platform
@@ -314,6 +315,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         device="cpu",
         verbose=0,
     )
+    # Everything built so far (torch, SB3, the envs) lives for the whole run: keep it out
+    # of the cyclic collector's scans, which otherwise took ~8 % of training.
+    gc.collect()
+    gc.freeze()
     t0, cpu0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=args.total_timesteps, callback=Record())
     wall = time.perf_counter() - t0
