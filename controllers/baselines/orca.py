@@ -45,13 +45,15 @@ velocity into an input of the robot's box U. Per step:
 ORCA's guarantee holds for holonomic agents; a unicycle can only move along
 (about) its heading, so where every admissible velocity points sideways it
 cannot keep to the lines, and contacts remain possible. ``margin`` (default
-0.1 m, one robot radius on the shipped scenarios) widens every robot in ORCA to
+0.15 m, 1.5 robot radii on the shipped scenarios) widens every robot in ORCA to
 absorb part of that tracking error. Measured (``tests/controllers/baselines/
 test_orca.py`` and the README section): no contact on ``crossing`` and
 ``circle_swap:n=8`` as shipped; with the benchmark's start noise and start-time
-jitter some episodes have one (``"least"``), or robots stop for good where
-ORCA itself deadlocks (``"stop"``, no contact). Without step 5, or with
-``margin=0``, contacts are frequent.
+jitter a few episodes have one (``"least"``), or robots stop for good where
+ORCA itself deadlocks (``"stop"``, no contact). A smaller margin (0.1) has
+more contacts on ``circle_swap:n=8``; a larger one more four-way deadlocks on
+``crossing`` with start noise alone. Without step 5, or with ``margin=0``,
+contacts are frequent.
 Robots that have not started get zero (clipped into U).
 
 The simulator keeps one agent per robot for the whole episode (see
@@ -153,7 +155,7 @@ class ORCAPolicy:
         self,
         time_horizon: float = 2.0,
         time_horizon_obst: float = 1.0,
-        margin: float = 0.1,
+        margin: float = 0.15,
         heading_gain: float = 0.8,
         lookahead: float = 0.35,
         window: float = 0.6,

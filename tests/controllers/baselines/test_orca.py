@@ -45,7 +45,8 @@ def _min_separation(poses: np.ndarray) -> float:
 
 @pytest.mark.parametrize(("seed", "noise"), [(0, 0.0), (1, 0.02), (2, 0.02), (3, 0.02)])
 def test_crossing_no_contact_and_all_arrive(seed: int, noise: float) -> None:
-    rec, report, env = _episode("crossing", seed, noise)
+    """As shipped, and with the bench's start noise and start-time jitter."""
+    rec, report, env = _episode("crossing", seed, noise, jitter=0.5 if noise else 0.0)
     assert report.safe, report.contacts
     assert not report.mismatches
     assert all(f["reached"] for f in rec["final"].values())
