@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import shapely
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from controllers.abstraction.grid import state_grid
@@ -66,7 +66,9 @@ def segment_pairs(draw):
         b0 = a1
     if kind in ("parallel", "collinear"):
         off = (0.0, 0.0) if kind == "collinear" else draw(point)
-        s, t = draw(st.floats(-2, 2)), draw(st.floats(-2, 2))
+        # rounded like ``coord``: an unrounded t of 1e-207 made a segment whose squared
+        # length underflows, where GEOS itself returns inf (a CI example)
+        s, t = (draw(st.floats(-2, 2).map(lambda v: round(v, 6))) for _ in range(2))
         d = (a1[0] - a0[0], a1[1] - a0[1])
         b0 = (a0[0] + s * d[0] + off[0], a0[1] + s * d[1] + off[1])
         b1 = (a0[0] + t * d[0] + off[0], a0[1] + t * d[1] + off[1])
@@ -126,6 +128,7 @@ def test_nan_segments_never_meet():
 
 
 @given(segment_pairs(), st.floats(0, 2), st.floats(0, 2))
+@example(seg=((0.0, 0.0), (0.0, 1.0), (0.0, 0.0), (0.0, 1e-6)), ra=0.0, rb=1.0)
 def test_capsules_meet_matches_shapely(seg, ra, rb):
     a0, a1, b0, b1 = seg
     d = shapely.distance(_geom(a0, a1), _geom(b0, b1))
