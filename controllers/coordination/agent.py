@@ -63,7 +63,13 @@ from controllers.coordination.cells import point_boxes
 from controllers.coordination.geometry import boxes_meet_one, quantise, span_box_one
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.prediction import Prediction, predict, shift
-from controllers.coordination.reservations import make_way_constraints, push_targets, pushers
+from controllers.coordination.reservations import (
+    HOLD_STEPS,
+    make_way_constraints,
+    passage_holder,
+    push_targets,
+    pushers,
+)
 from controllers.coordination.search import Capsules, Constraints, LocalSearch
 from controllers.coordination.separate import Separation, separation_step
 from zonoenv.dynamics import arc_sagitta
@@ -124,6 +130,8 @@ class CoordinationAgent:
     push: frozenset[str] = frozenset()  # lower robots asked to make way (reservations)
     make_way: bool = True  # whether to ask and to answer such requests
     ask_ahead: bool = False  # also ask lower robots in conflict while moving (no gain measured)
+    zones: list = field(default_factory=list)  # narrow passages of the map (reservations)
+    held: int = 0  # steps held in a row before a narrow passage
     _wanted: NDArray[np.float64] | None = None
     _pred: Prediction | None = None
     _pose: NDArray[np.float64] | None = None
@@ -385,6 +393,17 @@ class CoordinationAgent:
             action = np.zeros(2)
         elif way is not None:
             action = way
+        elif (holder := self._passage_hold(pred, neighbours)) is not None:
+            # a narrow passage ahead is in use the other way: stand (see reservations)
+            if self.held == 1:
+                log.event(now, self.name, "hold", holder)
+            self.mode = "WAIT"
+            self.local = None
+            pred = predict(
+                self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
+            )
+            self._pred = pred
+            action = np.zeros(2)
         elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode == "STOP"):
             if self.mode == "STOP" and not conflicts:
                 log.event(now, self.name, "resume")
@@ -477,6 +496,14 @@ class CoordinationAgent:
             self._wanted = mine if self.push else None
         self.searched = searched
         return np.asarray(action, dtype=np.float64)
+
+    def _passage_hold(self, pred: Prediction, neighbours: list[Neighbour]) -> str | None:
+        """The neighbour to wait for before a narrow passage, or None (counts ``held``)."""
+        holder = None
+        if self.zones and neighbours and self.held < HOLD_STEPS:
+            holder = passage_holder(pred.states, self.zones, neighbours)
+        self.held = self.held + 1 if holder is not None else 0
+        return holder
 
     def _make_way(
         self, pred: Prediction, cons: Constraints | None, asks: list, now: float, log: EventLog

@@ -40,6 +40,7 @@ from controllers.coordination.agent import CoordinationAgent, Neighbour, cells_h
 from controllers.coordination.deadlock import DeadlockResolver
 from controllers.coordination.messages import EventLog, Message
 from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
+from controllers.coordination.reservations import narrow_passages
 from controllers.coordination.search import LocalSearch
 from controllers.errors import ControllerError
 from zonoenv.scenario import AbstractionParams
@@ -201,6 +202,9 @@ class AbstractionController:
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
                 **({"v_cap": v_cap} if capped else {}),
             )
+        zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
+        for agent in self.agents.values():
+            agent.zones = zones  # narrow passages: hold outside while in use (reservations)
         self._env = env
         self._resolver = DeadlockResolver(
             planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau

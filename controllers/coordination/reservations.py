@@ -21,7 +21,20 @@ what PIBT's priority inheritance does instead, within one control period:
    ``make_way`` event). If none exists it decides as before; it may in turn ask
    the robots in its own way (the request is inherited down the priority order).
 
-Only constraints are added, never removed, so everything that keeps robots apart
+**Narrow passages** (:func:`narrow_passages`, :func:`passage_holder`). Where the
+free space is too narrow for two robots to pass at the abstraction's resolution
+(corridors, the arms and crossing of a junction), two robots that meet inside
+stand nose to nose, and a crossing fills up until nothing moves. So a robot
+outside such a passage does not enter it while a robot it hears (a neighbour's
+message) is inside it going another way (not within 60 degrees of its own
+direction: robots in file may follow each other), or while a higher-priority
+neighbour's final decision enters it; it stands where it is (mode ``WAIT``, a
+``hold`` event) instead, for at most ``HOLD_STEPS`` steps in a row. A robot
+inside never holds. Lower-priority robots decide after the higher ones and see
+their final messages, so of two robots about to enter the lower one holds.
+
+Only constraints are added, never removed (a hold is a stop, and a robot that
+stops is avoided by everyone), so everything that keeps robots apart
 (``agent``'s induction over the priority order) holds unchanged.
 """
 
@@ -30,7 +43,9 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
 
 from controllers.coordination.messages import Message
 from controllers.coordination.search import Constraints
@@ -82,4 +97,73 @@ def make_way_constraints(
     return replace(cons, boxes=boxes)
 
 
-__all__ = ["make_way_constraints", "push_targets", "pushers"]
+PASSAGE_WIDTH = 1.6  # [m] free width below which two robots are taken not to pass
+HOLD_STEPS = 40  # a robot holds at most this many steps in a row, then enters anyway
+
+
+def narrow_passages(
+    bounds: tuple, obstacles: BaseGeometry | None, width: float = PASSAGE_WIDTH
+) -> list[BaseGeometry]:
+    """Parts of the free space narrower than ``width`` [m] (prepared polygons).
+
+    The free space minus its morphological opening by a square of side ``width``
+    (mitre joins: box-shaped rooms open back exactly); parts under ``width**2 / 2``
+    [m^2] (door gaps in thin walls, slivers) are dropped.
+
+    Args:
+        bounds: ``((x0, x1), (y0, y1))`` of the workspace [m].
+        obstacles: the union of the obstacles, or None.
+    """
+    (x0, x1), (y0, y1) = bounds
+    free = shapely.box(x0, y0, x1, y1)
+    if obstacles is not None and not obstacles.is_empty:
+        free = free.difference(obstacles)
+    h = width / 2
+    wide = free.buffer(-h, join_style="mitre").buffer(h, join_style="mitre")
+    narrow = free.difference(wide)
+    parts = [p for p in shapely.get_parts(narrow) if p.area >= width * width / 2]
+    for p in parts:
+        shapely.prepare(p)
+    return parts
+
+
+def _inside(zone: BaseGeometry, pts: NDArray[np.float64]) -> NDArray[np.bool_]:
+    return shapely.contains_xy(zone, pts[:, 0], pts[:, 1])
+
+
+def passage_holder(states: NDArray[np.float64], zones: list, neighbours: list) -> str | None:
+    """The neighbour for which a robot about to enter a narrow passage must wait, or None.
+
+    Args:
+        states: ``(N + 1, 3)`` the robot's predicted poses (its intention).
+        zones: :func:`narrow_passages` of the map.
+        neighbours: this step's :class:`~controllers.coordination.agent.Neighbour` list.
+    """
+    pts = np.asarray(states)[:, :2]
+    for zone in zones:
+        inside = _inside(zone, pts)
+        if inside[0] or not inside[1:].any():
+            continue  # already inside (never holds), or not entering this one
+        mine = pts[-1] - pts[0]
+        for nb in neighbours:
+            msg = nb.message
+            if msg is None:
+                continue
+            q = np.asarray(msg.states)[:, :2]
+            theirs = _inside(zone, q)
+            if not theirs[0] and not (nb.higher and msg.final and theirs[1:].any()):
+                continue
+            d = q[-1] - q[0]
+            norm = float(np.hypot(*d) * np.hypot(*mine))
+            if norm <= 0.0 or float(d @ mine) < 0.5 * norm:
+                return nb.name
+    return None
+
+
+__all__ = [
+    "make_way_constraints",
+    "narrow_passages",
+    "passage_holder",
+    "push_targets",
+    "pushers",
+]

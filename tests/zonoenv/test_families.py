@@ -271,3 +271,24 @@ def test_the_layout_check_rejects_what_the_families_promise_to_avoid():
     assert layout_problem(lay([(0.05, 1, 0)], [(5, 1)]), 0.6) == (
         "a start disk leaves the workspace"
     )
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_corridor_goals_lie_deeper_in_their_room_than_the_starts(seed):
+    """A robot parked next to the corridor's mouth would close it (the controller plans
+    around a parked robot as a box of about 1.1 m): goals take the slots farthest
+    from the mouth, starts the others."""
+    s = corridor(4, seed=seed)
+    (_, length), _ = s.bounds
+    lows = sorted(s.obstacles, key=lambda o: o.coords[2])
+    room, yc = lows[0].coords[0], (lows[0].coords[3] + lows[1].coords[2]) / 2
+    for side, mouth in ((True, (room, yc)), (False, (length - room, yc))):
+
+        def far(x, y, m=mouth):
+            return math.hypot(x - m[0], y - m[1])
+
+        here = [r for r in s.robots if (r.start[0] < room) == side]
+        centres = [r.goal.polygon.centroid for r in s.robots]
+        goals = [g for g in centres if (g.x < room) == side]
+        starts = [far(*r.start[:2]) for r in here]
+        assert min(far(g.x, g.y) for g in goals) >= max(starts) - 1e-9

@@ -12,11 +12,16 @@ open-space families (packed and staggered starts) are in
 Walls are 0.2 m boxes. In rooms (doorways, corridor, junction) starts and goals
 sit on slots 1.5 m apart (a parked robot's goal box grown by its radius then
 leaves the 0.6 m a passing robot needs at the 0.3 m margin) at least 0.45 m from
-the walls, as ``random`` keeps them; in a maze each start and goal has a cell
-of its own, within 0.1 m of its centre. Every family's ``[abstraction]`` table
-is the shipped one (eps 0.2 m, horizon 3) and its sensing radius 1.5 m, as in
-``random``, ``circle_swap`` and ``corridor_swap`` (above the 0.8 m that the
-controller's sensing precondition needs at radius 0.1 m, 1 m/s, tau 0.3 s).
+the walls, as ``random`` keeps them; in the end rooms of corridor and junction the
+goals take the slots farthest from the room's mouth and the starts the nearest,
+because the controller plans around a parked robot as a box of about 1.1 m (its
+eps-box grown by the margin, see ``DeadlockResolver._avoid_parked``): one parked
+next to the mouth of a 1 m corridor closes it for the robots still to come. In a
+maze each start and goal has a cell of its own, within 0.1 m of its centre. Every
+family's ``[abstraction]`` table is the shipped one (eps 0.2 m, horizon 3) and its
+sensing radius 1.5 m, as in ``random``, ``circle_swap`` and ``corridor_swap`` (above
+the 0.8 m that the controller's sensing precondition needs at radius 0.1 m, 1 m/s,
+tau 0.3 s).
 """
 
 from __future__ import annotations
@@ -270,7 +275,7 @@ def corridor(
             obstacles.append(box(room, size - room, yc + width / 2, height))
         rooms = [room_slots(0.0, room, 0.0, height), room_slots(size - room, size, 0.0, height)]
         sides = [i % 2 for i in range(n_robots)]
-        got = assign_rooms(rng, rooms, n_robots, sides)
+        got = assign_rooms(rng, rooms, n_robots, sides, mouths=[(room, yc), (size - room, yc)])
         if got is None:
             return None
         starts, goals = np.array(got[0]), np.array(got[1])
@@ -352,9 +357,11 @@ def junction(
         for p in shapely.get_parts(shapely.normalize(solid))
     ]
     slots = [room_slots(*b) for b in rooms_box]
+    mouths = [(room, c), (size - room, c), (c, room), (c, size - room)][:arms]
 
     def draw(rng: np.random.Generator) -> Layout | None:
-        got = assign_rooms(rng, slots, n_robots, list(rng.permutation(n_robots) % arms))
+        sides = list(rng.permutation(n_robots) % arms)
+        got = assign_rooms(rng, slots, n_robots, sides, mouths=mouths)
         if got is None:
             return None
         starts, goals = np.array(got[0]), np.array(got[1])

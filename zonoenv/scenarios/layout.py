@@ -324,21 +324,49 @@ def room_slots(x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
 
 
 def assign_rooms(
-    rng: np.random.Generator, rooms: list[np.ndarray], n: int, start_rooms: list[int] | None = None
+    rng: np.random.Generator,
+    rooms: list[np.ndarray],
+    n: int,
+    start_rooms: list[int] | None = None,
+    mouths: list[tuple[float, float]] | None = None,
 ) -> tuple[list, list] | None:
-    """Start and goal slots, each robot from one room to a different one; None if full."""
+    """Start and goal slots, each robot from one room to a different one; None if full.
+
+    With ``mouths`` (one point [m] per room: where its passage opens), the goals
+    take the room's slots farthest from the mouth (ties in random order) and the
+    starts random slots of those left: a robot parked in its goal then stands deep
+    in the room, out of the way of the robots still to pass through the mouth.
+    Without, slots are drawn at random.
+    """
     order = [rng.permutation(len(s)) for s in rooms]
     used = [0] * len(rooms)
-    starts, goals = [], []
+    pairs = []
     for i in range(n):
         a = start_rooms[i] if start_rooms is not None else int(rng.integers(len(rooms)))
         others = [r for r in range(len(rooms)) if r != a and used[r] < len(rooms[r])]
         if used[a] >= len(rooms[a]) or not others:
             return None
         b = others[int(rng.integers(len(others)))]
-        for r, out in ((a, starts), (b, goals)):
-            out.append(rooms[r][order[r][used[r]]])
-            used[r] += 1
+        pairs.append((a, b))
+        used[a] += 1
+        used[b] += 1
+    if mouths is None:
+        taken = [0] * len(rooms)
+        starts, goals = [], []
+        for a, b in pairs:
+            for r, out in ((a, starts), (b, goals)):
+                out.append(rooms[r][order[r][taken[r]]])
+                taken[r] += 1
+        return starts, goals
+    goal_slots, start_slots = [], []
+    for r, (s, m) in enumerate(zip(rooms, mouths, strict=True)):
+        d = np.hypot(s[order[r], 0] - m[0], s[order[r], 1] - m[1])
+        deep = order[r][np.argsort(-np.round(d, 6), kind="stable")]  # farthest first
+        k = sum(b == r for _, b in pairs)
+        goal_slots.append(list(deep[:k]))
+        start_slots.append(list(rng.permutation(deep[k:])))
+    starts = [rooms[a][start_slots[a].pop()] for a, _ in pairs]
+    goals = [rooms[b][goal_slots[b].pop(0)] for _, b in pairs]
     return starts, goals
 
 
