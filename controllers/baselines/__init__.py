@@ -30,6 +30,8 @@ if TYPE_CHECKING:
     from controllers.baselines.orca import ORCAPolicy
     from controllers.baselines.ppo import PPOPolicy
     from controllers.baselines.safe_ppo import SafePPO
+    from controllers.baselines.sb3_vector import VectorVecEnv
+    from controllers.baselines.vec_env import ParallelVecEnv
 
 _WHERE = {
     "GoToGoal": "controllers.baselines.gotogoal",
@@ -37,9 +39,19 @@ _WHERE = {
     "PPOPolicy": "controllers.baselines.ppo",
     "ORCAPolicy": "controllers.baselines.orca",
     "SafePPO": "controllers.baselines.safe_ppo",
+    "ParallelVecEnv": "controllers.baselines.vec_env",
+    "VectorVecEnv": "controllers.baselines.sb3_vector",
 }
 
-__all__ = ["CBFController", "GoToGoal", "ORCAPolicy", "PPOPolicy", "SafePPO"]
+__all__ = [
+    "CBFController",
+    "GoToGoal",
+    "ORCAPolicy",
+    "PPOPolicy",
+    "ParallelVecEnv",
+    "SafePPO",
+    "VectorVecEnv",
+]
 
 
 def __getattr__(name: str) -> Any:
