@@ -52,7 +52,6 @@ that ends out of that path (:mod:`reservations`, priority inheritance).
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +61,7 @@ from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.cells import point_boxes
 from controllers.coordination.geometry import boxes_meet_one, quantise, span_box_one
 from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction, predict, shift
 from controllers.coordination.reservations import (
     HOLD_STEPS,
@@ -116,7 +116,7 @@ class CoordinationAgent:
     v_max: float = 1.0
     w_max: float = 1.5
     stop_rank: int = 0
-    mode: str = "REG"
+    mode: Mode = Mode.REG
     searched: bool = False  # whether the last decision ran the local search
     stage: int = 0
     local: NDArray[np.float64] | None = None  # rest of a DET plan
@@ -156,6 +156,23 @@ class CoordinationAgent:
         """Priority key: smaller decides first (see the module docstring)."""
         return (self.stop_rank, self.index)
 
+    @property
+    def pose(self) -> NDArray[np.float64] | None:
+        """``(3,)`` the exact pose of this step (from :meth:`intend`); None before the first."""
+        return self._pose
+
+    @property
+    def prediction(self) -> Prediction | None:
+        """This step's N-step prediction: the intention after :meth:`intend`, the
+        decision after :meth:`decide`; None before the first step or after a re-plan."""
+        return self._pred
+
+    @property
+    def next_pose(self) -> NDArray[np.float64] | None:
+        """``(3,)`` the pose after this step's decided action (the prediction's second
+        state; the current pose when there is no prediction)."""
+        return self._pred.states[1] if self._pred is not None else self._pose
+
     def route_cells(self) -> frozenset[int]:
         """Covering cells of the remaining route."""
         key = (id(self.plan), self.stage)
@@ -167,7 +184,7 @@ class CoordinationAgent:
     def replace_plan(self, plan: RobotPlan, pose: NDArray[np.float64] | None = None) -> None:
         """Switch to a new offline controller (after a re-route), from ``pose`` on."""
         self.plan = plan
-        self.search.plan = plan
+        self.search.use_plan(plan)
         pose = self._pose if pose is None else pose
         found = plan.stage_of(pose, 0, lookahead=len(plan.stages)) if pose is not None else None
         self.stage = found or 0
@@ -197,7 +214,7 @@ class CoordinationAgent:
         moved = last is None or last[0] != pose[0] or last[1] != pose[1]
         if (
             wait == 0
-            and self.mode == "REG"
+            and self.mode is Mode.REG
             and self.local is None
             and self._pred is not None
             and _close(self._pred.states[1], pose)
@@ -264,7 +281,7 @@ class CoordinationAgent:
             radius=self.radius,
             sagitta=self.sagitta,
             stationary=stationary,
-            standing=self.mode in ("STOP", "WAIT", "IDLE") or self.stationary_steps >= 1,
+            standing=self.mode.standing or self.stationary_steps >= 1,
             swept=swept,
             box0=box0,
             wanted=self._wanted if final else None,
@@ -389,7 +406,7 @@ class CoordinationAgent:
             searched = True
             way = self._make_way(pred, cons, asks, now, log)
         if idle:
-            self.mode = "IDLE"
+            self.mode = Mode.IDLE
             action = np.zeros(2)
         elif way is not None:
             action = way
@@ -397,24 +414,24 @@ class CoordinationAgent:
             # a narrow passage ahead is in use the other way: stand (see reservations)
             if self.held == 1:
                 log.event(now, self.name, "hold", holder)
-            self.mode = "WAIT"
+            self.mode = Mode.WAIT
             self.local = None
             pred = predict(
                 self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
             )
             self._pred = pred
             action = np.zeros(2)
-        elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode == "STOP"):
-            if self.mode == "STOP" and not conflicts:
+        elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode is Mode.STOP):
+            if self.mode is Mode.STOP and not conflicts:
                 log.event(now, self.name, "resume")
-            self.mode = "DET" if self.local is not None else "REG"
+            self.mode = Mode.DET if self.local is not None else Mode.REG
             action = pred.inputs[0]
             self._advance_local()
         else:
             searched = True
-            if not pred.on_plan and self.mode not in ("DET", "STOP", "WAIT", "SEPARATE"):
+            if not pred.on_plan and not self.mode.searching:
                 log.event(now, self.name, "off_plan")
-            elif self.mode not in ("DET", "STOP", "WAIT", "SEPARATE"):
+            elif not self.mode.searching:
                 for j in conflicts or [nb.name for nb in neighbours]:
                     log.event(now, self.name, "detect", j)
             # Right of way: blocked only by robots that yield to us and stand still,
@@ -435,7 +452,7 @@ class CoordinationAgent:
                 self._pred = pred
                 action = pred.inputs[0]
                 self._advance_local()
-                new_mode = "DET" if moving else "WAIT"
+                new_mode = Mode.DET if moving else Mode.WAIT
                 if new_mode != self.mode:
                     kind = "resolve" if moving else "stop"
                     log.event(
@@ -451,7 +468,7 @@ class CoordinationAgent:
                 sep = self._separate(pred, cons)
                 if sep is not None:
                     # closer than the cells resolve: one exact step apart (see separate)
-                    if self.mode != "SEPARATE":
+                    if self.mode is not Mode.SEPARATE:
                         log.event(
                             now,
                             self.name,
@@ -459,7 +476,7 @@ class CoordinationAgent:
                             ",".join(conflicts) or None,
                             distance=round(sep.before, 4),
                         )
-                    self.mode = "SEPARATE"
+                    self.mode = Mode.SEPARATE
                     self.local = None
                     pred = predict(
                         self.plan,
@@ -473,9 +490,9 @@ class CoordinationAgent:
                     self._pred = pred
                     action = sep.input
                 else:
-                    if self.mode != "STOP":
+                    if self.mode is not Mode.STOP:
                         log.event(now, self.name, "stop", ",".join(conflicts) or None)
-                    self.mode = "STOP"
+                    self.mode = Mode.STOP
                     self.local = None
                     pred = predict(
                         self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
@@ -484,12 +501,12 @@ class CoordinationAgent:
                     action = np.zeros(2)
         self._track_progress(conflicts, step)
         self.conflicts = conflicts
-        standing = self.mode in ("STOP", "WAIT")
+        standing = self.mode in (Mode.STOP, Mode.WAIT)
         self.push, self._wanted = frozenset(), None
         if self.make_way and standing:
             self.push = push_targets(intent, neighbours)
             self._wanted = intent if self.push else None
-        elif self.make_way and self.ask_ahead and conflicts and self.mode in ("REG", "DET"):
+        elif self.make_way and self.ask_ahead and conflicts and self.mode in (Mode.REG, Mode.DET):
             mine = self._boxes()[0]  # the decided path: ask lower robots in conflict
             lower = [nb for nb in neighbours if nb.name in conflicts]
             self.push = push_targets(mine, lower)
@@ -529,7 +546,7 @@ class CoordinationAgent:
             cost=found.cost,
             expanded=found.expanded,
         )
-        self.mode = "DET"
+        self.mode = Mode.DET
         action = self._pred.inputs[0]
         self._advance_local()
         return action
@@ -555,7 +572,7 @@ class CoordinationAgent:
 
     def _track_progress(self, conflicts: list[str], step: int) -> None:
         """Count steps without progress (the cost to go not improving) while blocked."""
-        if self.mode == "IDLE":
+        if self.mode is Mode.IDLE:
             return
         cost = self.plan.cost_to_go(self._pose, self.stage)
         if cost is not None and (self.best_cost is None or cost < self.best_cost):
@@ -599,4 +616,4 @@ def cells_half(eps: float, eta: NDArray[np.float64]) -> tuple[float, float]:
     return (float(eps / eta[0]), float(eps / eta[1]))
 
 
-__all__ = ["CoordinationAgent", "Neighbour", "cells_half", "math", "route_overlaps"]
+__all__ = ["CoordinationAgent", "Neighbour", "cells_half", "route_overlaps"]

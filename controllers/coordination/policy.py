@@ -39,6 +39,7 @@ from controllers.abstraction.store import ControllerCache
 from controllers.coordination.agent import CoordinationAgent, Neighbour, cells_half, route_overlaps
 from controllers.coordination.deadlock import DeadlockResolver
 from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.modes import Mode
 from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
 from controllers.coordination.reservations import narrow_passages
 from controllers.coordination.search import LocalSearch
@@ -278,9 +279,9 @@ class AbstractionController:
             bucket = self.log.decision_seconds.setdefault(a, {"REG": [], "DET": []})
             bucket["DET" if agent.searched else "REG"].append(spent[a])
             actions[a] = u
-            modes[a] = agent.mode
+            modes[a] = agent.mode.value  # the log keeps the names as plain text
         self._resolver.update(now, live, infos)
-        modes.update({a: "NOPLAN" for a in idle})
+        modes.update({a: Mode.NOPLAN.value for a in idle})
         self.log.modes.append(modes)
         self.log.times.append(now)
         self._step += 1

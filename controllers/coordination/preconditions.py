@@ -196,7 +196,7 @@ class CappedAgent(CoordinationAgent):
             parent()
         if not isinstance(self.plan, CappedPlan):
             self.plan = CappedPlan(self.plan, self.v_cap)
-        self.search.plan = self.plan
+        self.search.use_plan(self.plan)
 
     def replace_plan(self, plan: RobotPlan, pose: NDArray[np.float64] | None = None) -> None:
         """Switch to a new offline controller, capped (see ``CoordinationAgent.replace_plan``)."""

@@ -194,6 +194,11 @@ class LocalSearch:
         self._grid_xy = (float(g.first[0]), float(g.first[1]), float(g.step[0]), float(g.step[1]))
         _warm_up()
 
+    def use_plan(self, plan: RobotPlan) -> None:
+        """Search against a new offline controller from now on (after a re-route): its
+        winning domains and values rank and accept the plans."""
+        self.plan = plan
+
     def cost_to_go(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
         """``(...)`` upper bound on steps to the goal, ``BIG`` outside the winning domains."""
         flat = states.reshape(-1, 3)
