@@ -1,0 +1,183 @@
+"""The shortest route in the crossing digraph, and its waypoints and path.
+
+The cost of a route is the length of the waypoint polyline (start, the
+representative point of each crossing, a point of the goal) plus the hop costs
+of :mod:`.crossings`. Ties are broken by networkx's Dijkstra in our fixed node
+order: routes are deterministic. A route may visit a cell twice (two different
+components, e.g. two corridors of a maze that cross one cell), never twice in a
+row. A route that stays in the start's component (it meets the goal) is no
+path of the digraph and is compared separately.
+
+The waypoints of the chosen route are then straightened: each moves, within
+the inner part of its exit, onto the segment between its neighbours or as near
+it as it can (coordinate descent on the polyline's length), so a route across
+open space is a straight line rather than a walk through overlap centroids.
+Waypoints alone can still cut a wall's end where a route turns around it inside
+one cell, so :attr:`Route.path` inserts there the shortest polyline inside the
+region (a visibility graph of its vertices); the path stays in the free space.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from itertools import pairwise
+
+import networkx as nx
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from controllers.abstraction.graph.crossings import crossing_key, start_edges
+from controllers.abstraction.graph.free_space import SLACK
+from controllers.abstraction.graph.layer import Layer
+from controllers.abstraction.graph.route import Route
+
+
+def shortest_components(
+    robot: int,
+    layer: Layer,
+    point: NDArray[np.float64],
+    start_components: Sequence[int] | None,
+    hidden_cells: NDArray[np.bool_],
+) -> list[int] | None:
+    """The components of the cheapest route of ``robot``, or None if there is none.
+
+    Args:
+        robot: robot index.
+        layer: the robot's layer.
+        point: ``(2,)`` [m] the start point.
+        start_components: the components holding ``point`` when it is not the robot's
+            own start (the start edges are then rebuilt on a copy of the digraph);
+            None for the robot's start.
+        hidden_cells: ``(M,)`` cells the route must not use.
+    """
+    s_node, t_node = ("start", robot), ("goal", robot)
+    own_start = start_components is None
+    starts = layer.start_components[robot] if own_start else start_components
+    hidden_components = hidden_cells[layer.component_cell]
+    hidden: set[tuple[int, int]] = set()
+    if hidden_cells.any():
+        for u, v in layer.crossings:
+            if hidden_components[u] or hidden_components[v]:
+                hidden.update([(u, v), (v, u)])
+    view = nx.restricted_view(layer.digraph, hidden, [])
+    if not own_start:
+        view = nx.DiGraph(view)
+        view.remove_edges_from(list(view.out_edges(s_node)))
+        for node, w in start_edges(layer.crossings, layer.neighbours, starts, point):
+            view.add_edge(s_node, node, weight=w)
+    best: tuple[float, list[int]] | None = None
+    try:
+        length, path = nx.single_source_dijkstra(view, s_node, t_node, weight="weight")
+        best = (length, [path[1][0]] + [node[1] for node in path[1:-1]])
+    except nx.NetworkXNoPath:
+        pass
+    goals = layer.goals[robot]
+    for u in starts:  # one-cell routes: the start's component meets the goal
+        if u in goals and not hidden_cells[layer.component_cell[u]]:
+            d = float(np.linalg.norm(goals[u][1] - point))
+            if best is None or d <= best[0]:
+                best = (d, [u])
+    return None if best is None else best[1]
+
+
+def make_route(
+    robot: int,
+    layer: Layer,
+    components: Sequence[int],
+    start: NDArray[np.float64],
+    eps: float,
+    min_width: float,
+) -> Route:
+    """The :class:`Route` through ``components`` from ``start`` ``(2,)`` [m].
+
+    The first entry is the start's eps-box (L-infinity ball of radius ``eps`` [m])
+    within its region; the waypoints are straightened and the path detours around
+    walls inside a region, ``min_width / 2`` inside it where possible.
+    """
+    regions = tuple(layer.components[u] for u in components)
+    overlaps = [layer.crossings[crossing_key(u, v)] for u, v in pairwise(components)]
+    goal_geom, goal_point = layer.goals[robot][components[-1]]
+    box = shapely.box(*(start - eps), *(start + eps)).intersection(regions[0])
+    exits = (*(x.overlap for x in overlaps), goal_geom)
+    points = np.array([start] + [x.point for x in overlaps] + [goal_point])
+    r = min_width / 2
+    points = straighten(points, [x.inner for x in overlaps])
+    path = [points[:1]]
+    for k, region in enumerate(regions):
+        path.append(region_path(region, points[k], points[k + 1], r)[1:])
+    return Route(
+        robot,
+        tuple(int(layer.component_cell[u]) for u in components),
+        regions,
+        (box, *exits[:-1]),
+        exits,
+        points,
+        np.concatenate(path),
+    )
+
+
+def straighten(
+    points: NDArray[np.float64], inner: list[BaseGeometry], sweeps: int = 100, tol: float = 1e-3
+) -> NDArray[np.float64]:
+    """Shorten the polyline ``points`` ``(n + 1, 2)`` by moving ``points[1:-1]`` within ``inner``.
+
+    Coordinate descent on the length, odd then even points (each half at once):
+    a point goes to the middle of the chord that the segment between its
+    neighbours cuts from its set, or to the point of the set nearest that
+    segment. The ends stay. ``tol`` [m] is the largest move of a converged sweep.
+    """
+    pts = points.copy()
+    sets = np.array([None, *inner, None], dtype=object)
+    for _ in range(sweeps):
+        moved = 0.0
+        for first in (1, 2):
+            k = np.arange(first, len(pts) - 1, 2)
+            if len(k) == 0:
+                continue
+            seg = shapely.linestrings(np.stack([pts[k - 1], pts[k + 1]], axis=1))
+            chord = shapely.intersection(sets[k], seg)
+            lineal = np.isin(shapely.get_type_id(chord), (1, 5)) & (shapely.length(chord) > 0)
+            new = shapely.get_coordinates(shapely.get_point(shapely.shortest_line(sets[k], seg), 0))
+            if lineal.any():
+                mid = shapely.line_interpolate_point(chord[lineal], 0.5, normalized=True)
+                new[lineal] = shapely.get_coordinates(mid)
+            moved = max(moved, float(np.abs(new - pts[k]).max()))
+            pts[k] = new
+        if moved < tol:
+            break
+    return pts
+
+
+def region_path(
+    region: Polygon, a: NDArray[np.float64], b: NDArray[np.float64], r: float
+) -> NDArray[np.float64]:
+    """``(p, 2)``: a shortest polyline from ``a`` to ``b`` in ``region``, ``r`` inside if possible.
+
+    A visibility graph over the vertices of the region eroded by ``r`` (then of
+    the region itself); the straight segment if it already lies inside, or if no
+    polyline is found.
+    """
+    straight = np.array([a, b])
+    if region.buffer(1e-7).covers(shapely.LineString(straight)):
+        return straight
+    for shrink in (r - SLACK, 0.0):
+        inner = region.buffer(-shrink, join_style="mitre") if shrink > 0 else region
+        inner = inner.buffer(1e-7, join_style="mitre")
+        if not (inner.covers(Point(a)) and inner.covers(Point(b))):
+            continue
+        rings = [np.asarray(ring.coords)[:-1] for ring in shapely.get_rings(inner)]
+        nodes = np.concatenate([straight, *rings])
+        i, j = np.triu_indices(len(nodes), k=1)
+        lines = shapely.linestrings(np.stack([nodes[i], nodes[j]], axis=1))
+        ok = shapely.covers(inner, lines)
+        g = nx.Graph()
+        for u, v in zip(i[ok], j[ok], strict=True):
+            g.add_edge(int(u), int(v), weight=float(np.linalg.norm(nodes[u] - nodes[v])))
+        try:
+            return nodes[nx.shortest_path(g, 0, 1, weight="weight")]
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            continue
+    return straight
