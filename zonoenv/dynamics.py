@@ -18,7 +18,7 @@ special case. Every function here is that one formula: :func:`flow` and
 :func:`displacement` on ``(..., 3)`` states and ``(..., 2)`` inputs that
 broadcast, :func:`flow_arrays` on separate arrays and :func:`flow_complex` on
 complex positions ``x + i y``, :func:`flow_one` on floats (the controllers'
-per-robot path); ``zonoenv.kernels.advance`` compiles the same formula for the
+per-robot path); ``zonoenv.sim.kernels.advance`` compiles the same formula for the
 environment's step. They agree to rounding.
 """
 

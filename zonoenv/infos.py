@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from zonoenv.collision import BOUNDARY, OBSTACLE
+from zonoenv.sim.contacts import BOUNDARY, OBSTACLE
 
 _OTHER = {OBSTACLE: "obstacle", BOUNDARY: "boundary"}
 _EMPTY_POSES = np.zeros((0, 3))

@@ -101,11 +101,18 @@ def available() -> list[str]:
     return sorted(set(files) | set(_GENERATORS))
 
 
+def find_generator(name: str) -> Callable[..., Scenario] | None:
+    """The generator registered under ``name``, or None."""
+    _ensure_generators()
+    return _GENERATORS.get(name)
+
+
 def _ensure_generators() -> None:
     import zonoenv.scenarios  # noqa: F401  (registers the shipped generators once)
 
 
-def _parse_params(text: str) -> dict[str, Any]:
+def parse_params(text: str) -> dict[str, Any]:
+    """The inline parameters of a spec, ``"n=4,seed=1"`` -> ``{"n": 4, "seed": 1}``."""
     params: dict[str, Any] = {}
     for item in filter(None, text.split(",")):
         if "=" not in item:
@@ -143,7 +150,7 @@ def load(name_or_path: str | os.PathLike[str] | Scenario, **params: Any) -> Scen
         content = read_text(text, limits.current().max_file_bytes)
         return loads(content, source=text)
     name, _, inline = text.partition(":")
-    params = {**_parse_params(inline), **params}
+    params = {**parse_params(inline), **params}
     _ensure_generators()
     if name in _GENERATORS:
         try:
@@ -173,9 +180,11 @@ __all__ = [
     "check_counts",
     "dump",
     "dumps",
+    "find_generator",
     "from_dict",
     "load",
     "loads",
+    "parse_params",
     "register_generator",
     "to_dict",
 ]

@@ -8,7 +8,7 @@ their number of robots: arrays are padded to ``N = max_robots`` robots, robot
 every copy (motion, broad phase, rewards) and one senses them all
 (neighbours, lidar); the swept pymunk narrow phase runs only for the copies
 whose broad phase flags a possible contact. Dynamics, collisions, rewards and
-observations are those of :class:`zonoenv.env.ZonoEnv`, bit for bit: copy
+observations are those of :class:`zonoenv.environment.ZonoEnv`, bit for bit: copy
 ``c`` seeded ``s`` follows ``parallel_env(scenario, **options)`` reset with
 ``seed=s`` (then ``reset()`` after each episode), given the same actions.
 
@@ -76,12 +76,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
 from zonoenv.errors import EnvStateError, ScenarioError
-from zonoenv.kernels import FLAG_NEAR, FLAG_PAIRS
+from zonoenv.sim.kernels import FLAG_NEAR, FLAG_PAIRS
 from zonoenv.vector_kernels import advance_copies, sense_copies, settle, update_live
 from zonoenv.vector_layouts import Layouts
 from zonoenv.vector_state import CopyArrays, check_actions, new_buffers
 
-_START_EPS = 1e-9  # as zonoenv.env
 _NO_CONTACT = -3
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
 
@@ -114,7 +113,7 @@ class VectorZonoEnv(VectorEnv):
             )
         self.layouts = Layouts(scenario, num_envs, options)
         first = self.layouts.envs[0]
-        counts = [e._n for e in self.layouts.envs]
+        counts = [e.layout.n for e in self.layouts.envs]
         n_max = max(counts) if max_robots is None else int(max_robots)
         if n_max < max(counts):
             raise ValueError(
@@ -130,10 +129,10 @@ class VectorZonoEnv(VectorEnv):
         self.max_cycles = first.max_cycles
         self.k_neighbors, self.n_lidar = first.k_neighbors, first.n_lidar
         self.lidar_range = first.lidar_range
-        self.obs_dim = first._obs_dim
+        self.obs_dim = first.sensors.obs_dim
         self.collision_penalty, self.goal_reward = first.collision_penalty, first.goal_reward
         self.start_noise, self.start_time_jitter = first.start_noise, first.start_time_jitter
-        self._ray_c, self._ray_s = first._ray_c, first._ray_s
+        self._sensors = first.sensors
         self.a = CopyArrays(self.num_envs, n_max, self.obs_dim)
         for c, env in enumerate(self.layouts.envs):
             self.a.install(c, env)
@@ -232,17 +231,17 @@ class VectorZonoEnv(VectorEnv):
             if self.layouts.generator[c]:
                 episode_seed = self.layouts.next_layout(c)
                 env = self.layouts.envs[c]
-                if env._n > self.max_robots:
+                if env.layout.n > self.max_robots:
                     raise ScenarioError(
                         "<n_robots>",
-                        env._n,
+                        env.layout.n,
                         f"copy {c}'s layout exceeds max_robots={self.max_robots}",
                     )
                 self._rngs[c] = seeding.np_random(episode_seed)[0]
                 a.install(c, env)
             env = self.layouts.envs[c]
             rng = self._rngs[c]
-            a.start_episode(c, env, rng, self.start_noise, self.start_time_jitter, _START_EPS)
+            a.start_episode(c, env, rng, self.start_noise, self.start_time_jitter)
         self._advance(copies, out, a.t_zero, np.zeros_like(a.lo), check=False, reset=True)
         self._sense(copies, out, obs)
 
@@ -349,7 +348,7 @@ class VectorZonoEnv(VectorEnv):
         for c in flagged.tolist():
             n = int(a.n[c])
             sl = slice(0, n)
-            sweep = self.layouts.envs[c]._world.sweep(
+            sweep = self.layouts.envs[c].world.sweep(
                 a.poses[c, sl],
                 out["u"][c, sl],
                 float(a.params[c, 0]),
@@ -402,11 +401,11 @@ class VectorZonoEnv(VectorEnv):
                 getattr(a, k)[copies] = out[k][copies]
 
     def _sense(self, copies: NDArray[np.intp], out: dict, obs: NDArray[np.float32]) -> None:
-        a = self.a
+        a, sens = self.a, self._sensors
         sense_copies(
             copies, out["poses"], a.rows, a.n_rows, a.n, out["dist"], a.radii, a.target,
-            a.edges, self._ray_c, self._ray_s, a.sensing_radius, self.lidar_range,
-            self.k_neighbors, not self.terminate_on_collision, a.bounds4, obs,
+            a.edges, sens.ray_cos, sens.ray_sin, a.sensing_radius, sens.lidar_range,
+            sens.k_neighbors, sens.inside_only, a.bounds4, obs,
             out["nb_count"], out["nb_idx"],
         )  # fmt: skip
 

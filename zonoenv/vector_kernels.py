@@ -1,6 +1,6 @@
 """Compiled loops of the vector env (:mod:`zonoenv.vector`): every copy in one call.
 
-Each kernel runs the per-copy kernels of :mod:`zonoenv.kernels` (the very
+Each kernel runs the per-copy kernels of :mod:`zonoenv.sim.kernels` (the very
 functions the ParallelEnv calls, so the arithmetic is the same, bit for bit)
 over a list of copies, on padded per-copy arrays:
 
@@ -9,7 +9,7 @@ over a list of copies, on padded per-copy arrays:
   first ``n * n`` entries (so that its view is contiguous);
 * the live robots of copy ``c`` (the ParallelEnv's ``rows``, increasing):
   ``rows[c, :n_rows[c]]``;
-* edges: ``(C, 5, E)`` in the normal form of :class:`zonoenv.sensors.StaticScene`,
+* edges: ``(C, 5, E)`` in the normal form of :class:`zonoenv.sim.sensing.StaticScene`,
   obstacle edges first, then inert padding edges (line offset ``inf``: they
   never change a minimum and are never in lidar range), the four walls last.
 
@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from zonoenv.kernels import advance, sense
+from zonoenv.sim.kernels import advance, sense
+from zonoenv.sim.rewards import contact_reward
 
 
 @njit(cache=True, error_model="numpy")
@@ -78,7 +79,7 @@ def advance_copies(
     reached,
     flags,
 ):  # pragma: no cover - compiled
-    """:func:`zonoenv.kernels.advance` for every copy in ``copies``.
+    """:func:`zonoenv.sim.kernels.advance` for every copy in ``copies``.
 
     Args:
         copies: ``(q,)`` the copies to advance.
@@ -86,7 +87,7 @@ def advance_copies(
         rows, n_rows, n_robots: the live robots per copy, and the robot counts.
         t: ``(C, N)`` how long each robot moves [s]; k: ``(C,)`` step index.
         live, start_step, radii, goal_box, goal_dist0, free0_obs, free0_wall:
-            per robot, as for :func:`~zonoenv.kernels.advance`.
+            per robot, as for :func:`~zonoenv.sim.kernels.advance`.
         edges: ``(C, 5, E)``; n_obs_edges ``(C,)``; dist0 ``(C, N * N)``;
             params ``(C, 5)``; small_turns ``(C,)``; check: run the broad phase.
         u, poses1, dist1, free1_obs, free1_wall, goal_dist1, near_wall, near_obs:
@@ -163,13 +164,13 @@ def sense_copies(
     nb_count,
     nb_idx,
 ):  # pragma: no cover - compiled
-    """:func:`zonoenv.kernels.sense` for every copy in ``copies``, scattered by robot.
+    """:func:`zonoenv.sim.kernels.sense` for every copy in ``copies``, scattered by robot.
 
     Args:
         copies: ``(q,)``; poses ``(C, N, 3)``; rows, n_rows, n_robots as above.
         dist: ``(C, N * N)``; radii ``(C, N)``; target ``(C, N, 2)``; edges ``(C, 5, E)``.
         ray_c, ray_s: ``(L,)``; sensing_radius ``(C,)``; lidar_range, k_neighbors,
-            inside_only: as for :func:`~zonoenv.kernels.sense`; bounds ``(C, 4)``.
+            inside_only: as for :func:`~zonoenv.sim.kernels.sense`; bounds ``(C, 4)``.
         obs: ``(C, N, D)`` float32 output; the rows' entries are overwritten
             (the others are left as they are).
         nb_count: ``(C, N)`` output, neighbours within R of each row robot.
@@ -236,8 +237,9 @@ def settle(
 ):  # pragma: no cover - compiled
     """The end of a step for ``copies`` (``ZonoEnv.step`` after the motion), in place.
 
-    Per live robot: ``reward -= penalty`` after a contact (``hit``), and with
-    ``terminate`` no goal after a contact (``reward -= goal``, not reached); it
+    Per live robot: the contact part of the reward
+    (:func:`zonoenv.sim.rewards.contact_reward`: ``reward -= penalty`` after a
+    contact (``hit``), and with ``terminate`` no goal after a contact); it
     terminates when it reached its goal or (``terminate``) had a contact; every
     live robot of a copy is truncated when its step count reaches ``max_steps``
     or ``max_cycles`` (-1: none). Increments ``step_count``; sets ``collided``,
@@ -253,14 +255,8 @@ def settle(
             if not live[c, i]:
                 continue
             h = hit[c, i]
-            r = reward[c, i] - penalty * (1.0 if h else 0.0)
-            rc = reached[c, i]
-            if terminate:
-                r = r - goal * (1.0 if (rc and h) else 0.0)
-                rc = rc and not h
-                t = rc or h
-            else:
-                t = rc
+            r, rc = contact_reward(reward[c, i], reached[c, i], h, terminate, penalty, goal)
+            t = (rc or h) if terminate else rc
             reward[c, i] = r
             reached[c, i] = rc
             if h:

@@ -4,9 +4,10 @@ A copy's scenario is either *fixed* (a shipped name such as ``"paper"``, a
 path, a :class:`~zonoenv.scenario.Scenario`, or a generator with its ``seed``
 given) or a *generator* with no ``seed`` (``"random:n_robots=10"``): such a
 copy gets a new layout at every reset. Each layout is held by a
-:class:`~zonoenv.env.ZonoEnv` (never stepped) whose derived arrays (start
-poses, bounds, edges in normal form, goals, the pymunk world) the vector env
-reads, so that both share one definition of every quantity.
+:class:`~zonoenv.environment.ZonoEnv` (never stepped) whose
+:class:`~zonoenv.sim.state.FleetLayout` (start poses, bounds, edges in normal
+form, goals) and pymunk world the vector env reads, so that both share one
+definition of every quantity.
 
 Seeds of a generator copy: its reset seed ``s`` (see
 :meth:`zonoenv.vector.VectorZonoEnv.reset`) seeds ``np.random.default_rng(s)``;
@@ -25,7 +26,7 @@ import numpy as np
 
 from zonoenv.environment import ZonoEnv
 from zonoenv.errors import ScenarioError
-from zonoenv.scenario import _GENERATORS, Scenario, _ensure_generators, _parse_params
+from zonoenv.scenario import Scenario, find_generator, parse_params
 
 _SEED_HIGH = 2**31 - 1
 
@@ -35,11 +36,10 @@ def is_generator(spec: str | Scenario) -> bool:
     if not isinstance(spec, str):
         return False
     name, _, inline = spec.partition(":")
-    _ensure_generators()
-    fn = _GENERATORS.get(name)
+    fn = find_generator(name)
     if fn is None or "seed" not in inspect.signature(fn).parameters:
         return False
-    return "seed" not in _parse_params(inline)
+    return "seed" not in parse_params(inline)
 
 
 def seeded(spec: str, seed: int) -> str:
@@ -90,7 +90,7 @@ class Layouts:
         env = self._fixed.get(key)
         if env is None:
             env = ZonoEnv(spec, None, **self.options)
-            env._world.reset()  # the pymunk space, for start-noise redraws and sweeps
+            env.world.reset()  # the pymunk space, for start-noise redraws and sweeps
             self._fixed[key] = env
         return env
 
@@ -109,7 +109,7 @@ class Layouts:
             env = ZonoEnv(spec, None, **self.options)
         except ScenarioError:
             raise
-        env._world.reset()
+        env.world.reset()
         self.envs[c] = env
         return episode_seed
 

@@ -1,7 +1,7 @@
 """The padded per-copy arrays of the vector env (:mod:`zonoenv.vector`) and their upkeep.
 
 Layout data (radii, goals, edges, input bounds) is copied in from the
-:class:`~zonoenv.env.ZonoEnv` that holds a copy's layout; episode state
+:class:`~zonoenv.environment.ZonoEnv` that holds a copy's layout (its ``layout``); episode state
 (poses, geometry, live robots, flags) is kept here. Shapes: ``C`` copies,
 ``N`` robots (padding after each copy's ``n``), ``E`` edges (see
 :mod:`zonoenv.vector_kernels` for the edge padding).
@@ -14,9 +14,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from zonoenv.collision import TOL
 from zonoenv.environment import ZonoEnv
 from zonoenv.errors import ActionError
+from zonoenv.sim.contacts import TOL
+from zonoenv.sim.rewards import motion_rewards, step_params
+from zonoenv.sim.starts import noisy_starts, start_steps, start_times
 from zonoenv.validation import FIELD, UNIT
 from zonoenv.vector_kernels import first_bad_action
 
@@ -64,18 +66,19 @@ class CopyArrays:
 
     def install(self, c: int, env: ZonoEnv) -> None:
         """Copy the layout of ``env`` into copy ``c`` (growing the edge arrays if needed)."""
-        n = env._n
+        lay = env.layout
+        n = lay.n
         self.n[c] = n
         self.exists[c] = np.arange(self.n_max) < n
         for name in ("radii", "goal_box", "target", "t_full", "lo", "hi", "check_lo", "check_hi"):
             getattr(self, name)[c] = 0.0
-        self.radii[c, :n] = env._radii
-        self.goal_box[c, :n] = env._goal_box
-        self.target[c, :n] = env._target_xy
-        self.t_full[c, :n] = env.tau
-        self.lo[c, :n], self.hi[c, :n] = env._u_low, env._u_high
-        self.check_lo[c, :n], self.check_hi[c, :n] = env._u_check_low, env._u_check_high
-        e5, k = env._edges, env._n_obs_edges
+        self.radii[c, :n] = lay.radii
+        self.goal_box[c, :n] = lay.goal_box
+        self.target[c, :n] = lay.target
+        self.t_full[c, :n] = lay.tau
+        self.lo[c, :n], self.hi[c, :n] = lay.u_low, lay.u_high
+        self.check_lo[c, :n], self.check_hi[c, :n] = lay.u_check_low, lay.u_check_high
+        e5, k = lay.edges, lay.n_obstacle_edges
         if k + 4 > self.edges.shape[2]:
             grown = _inert_edges(self.c, k + 4)
             old = self.edges.shape[2]
@@ -86,32 +89,23 @@ class CopyArrays:
         self.edges[c, :, :k] = e5[:, :k]
         self.edges[c, :, -4:] = e5[:, k:]
         self.n_obs_edges[c] = k
-        self.small_turns[c] = env._small_turns
-        self.bounds4[c] = env._bounds4
-        self.sensing_radius[c] = env.scenario.sensing_radius
-        self.tau[c] = env.tau
-        self.max_steps[c] = env._max_steps
-        self.has_poly[c] = env._goals.poly_idx.size > 0
+        self.small_turns[c] = lay.small_turns
+        self.bounds4[c] = lay.bounds
+        self.sensing_radius[c] = lay.sensing_radius
+        self.tau[c] = lay.tau
+        self.max_steps[c] = lay.max_steps
+        self.has_poly[c] = lay.has_polygon_goals
 
     def start_episode(
-        self,
-        c: int,
-        env: ZonoEnv,
-        rng: np.random.Generator,
-        noise: NDArray,
-        jitter: float,
-        eps: float,
+        self, c: int, env: ZonoEnv, rng: np.random.Generator, noise: NDArray, jitter: float
     ) -> None:
         """Draw copy ``c``'s start poses and times from ``rng`` (as ``ZonoEnv.reset``)."""
-        n = env._n
-        poses = env._nominal_starts.copy()
+        lay = env.layout
+        n = lay.n
+        poses = lay.nominal_starts.copy()
         if noise.any():
-            env.np_random = rng
-            poses = env._noisy_starts()
-        start_times = env._nominal_start_times.copy()
-        if jitter > 0.0:
-            start_times = np.maximum(start_times + rng.uniform(-jitter, jitter, n), 0.0)
-        step = np.maximum(np.ceil((start_times - eps) / env.tau), 0.0).astype(np.int64)
+            poses = noisy_starts(lay, env.world, rng, noise)
+        step = start_steps(lay, start_times(lay, rng, jitter))
         self.start_poses[c] = 0.0
         self.start_poses[c, :n] = poses
         self.start_step[c] = _NEVER
@@ -122,11 +116,13 @@ class CopyArrays:
         self.live[c] = self.exists[c]
         self.rows[c, :n] = np.arange(n)
         self.n_rows[c] = n
-        self.params[c] = [env.tau, TOL, env.progress_reward, env.time_penalty, env.goal_reward]
+        self.params[c] = step_params(
+            env.tau, TOL, env.progress_reward, env.time_penalty, env.goal_reward
+        )
 
     def polygon_goals(self, c: int, env: ZonoEnv, out: dict, goal0: NDArray) -> None:
-        """Exact distances and rewards of copy ``c``'s polygon goals (as ``ZonoEnv``)."""
-        goals = env._goals
+        """Exact distances and motion rewards of copy ``c``'s polygon goals (as ``ZonoEnv``)."""
+        goals = env.layout.goals
         idx = goals.poly_idx
         n = int(self.n[c])
         poses, d_goal = out["poses"][c, :n], out["goal_dist"][c, :n]
@@ -136,12 +132,10 @@ class CopyArrays:
         if not len(pos):
             return
         i = rows[pos]
-        p = self.params[c]
-        active = self.start_step[c, i] <= self.step_count[c]
-        hit = (d_goal[i] == 0.0) & active
-        gain = p[2] * (goal0[c, i] - d_goal[i]) - p[3]
-        out["reward"][c, i] = np.where(active, gain + p[4] * hit, 0.0)
-        out["reached"][c, i] = hit
+        started = self.start_step[c, i] <= self.step_count[c]
+        rew, hit = np.empty(len(i)), np.empty(len(i), dtype=bool)
+        motion_rewards(self.params[c], goal0[c, i], d_goal[i], started, rew, hit)
+        out["reward"][c, i], out["reached"][c, i] = rew, hit
 
 
 def check_actions(

@@ -80,7 +80,7 @@ def test_noisy_starts_are_valid():
         obstacles=[(1.0, 1.5, 4.0, 6.0)],
     )
     env = zonoenv.parallel_env(s, start_noise=0.3)
-    world = env._world
+    world = env.world
     for seed in range(20):
         env.reset(seed=seed)
         p = env.poses
@@ -229,7 +229,7 @@ def test_collision_terminates_at_the_pose_of_first_contact(start, u, other):
     clearance = (
         min(x - 0.1, 10 - x - 0.1, y - 0.1, 10 - y - 0.1)
         if other == "boundary"
-        else env._world.obstacle_distance(x, y) - 0.1
+        else env.world.obstacle_distance(x, y) - 0.1
     )
     assert -1e-12 <= clearance < 1e-9
     assert rew["robot_0"] < -5.0  # collision penalty

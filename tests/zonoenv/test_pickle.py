@@ -34,7 +34,7 @@ def test_round_trip_mid_episode_gives_identical_steps(dumps, name):
     for _ in range(4):
         env.step(random_actions(env, rng))
     clone = pickle.loads(dumps(env))
-    assert clone._world.space is not env._world.space  # rebuilt, not shared
+    assert clone.world.space is not env.world.space  # rebuilt, not shared
     assert data_equivalence(_continue(clone, 1, 60), _continue(env, 1, 60))
 
 

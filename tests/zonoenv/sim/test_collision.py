@@ -12,12 +12,13 @@ from hypothesis import strategies as st
 
 import zonoenv
 from zonoenv import dynamics
-from zonoenv.collision import TOL, CollisionWorld, _segment_first_hit
 from zonoenv.dynamics import flow_arrays, flow_complex
 from zonoenv.errors import ScenarioError
 from zonoenv.scenario import Region, RobotSpec
+from zonoenv.sim.collision import CollisionWorld, _segment_first_hit
+from zonoenv.sim.contacts import TOL
 
-from .env_helpers import box_scenario, clearance_reference, dense_path
+from ..env_helpers import box_scenario, clearance_reference, dense_path
 
 # numerical trouble (overflow, division by zero, invalid values) is a bug here
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
@@ -194,7 +195,7 @@ def test_crowd_never_tunnels(terminate):
             d = np.hypot(*(env.poses[:, None, :2] - env.poses[None, :, :2]).transpose(2, 0, 1))
             np.fill_diagonal(d, np.inf)
             assert d.min() >= 0.2 - 1e-12
-    assert env._world.stalls == 0
+    assert env.world.stalls == 0
     del checked
 
 
@@ -210,14 +211,14 @@ def test_concave_obstacles_are_not_their_convex_hull():
 def test_a_fresh_unthreaded_space_on_every_reset():
     env = zonoenv.parallel_env("paper")
     env.reset(seed=0)
-    first = env._world.space
+    first = env.world.space
     env.reset(seed=0)
-    assert env._world.space is not first
-    assert isinstance(env._world.space, pymunk.Space) and env._world.space.threaded is False
+    assert env.world.space is not first
+    assert isinstance(env.world.space, pymunk.Space) and env.world.space.threaded is False
     # obstacles are convex pieces: the union of the pieces is the obstacle union
     import shapely
 
-    pieces = shapely.union_all([shapely.Polygon(p) for p in env._world.pieces])
+    pieces = shapely.union_all([shapely.Polygon(p) for p in env.world.pieces])
     assert pieces.symmetric_difference(env.scenario.obstacle_union).area < 1e-9
 
 

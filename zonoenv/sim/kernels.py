@@ -8,15 +8,15 @@ kernels do a whole step's geometry in one call each:
   :mod:`zonoenv.dynamics`), the centre distances, the clearances to the
   obstacle edges and the walls, the distances to the box goals, and the broad
   phase of the swept collision test (which robots need the narrow phase of
-  :mod:`zonoenv.collision`).
+  :mod:`zonoenv.sim.collision`).
 * :func:`sense`: the observation rows (pose, goal in the robot frame, the K
   nearest neighbours within R, L lidar rays against edges, walls and disks)
   and the neighbour lists for the infos.
 
 They compute the same quantities as the numpy reference implementations in
-:mod:`zonoenv.sensors` and :mod:`zonoenv.dynamics` (tests compare them), with
+:mod:`zonoenv.sim.sensing` and :mod:`zonoenv.dynamics` (tests compare them), with
 the same conventions: positions [m], angles [rad], edges in the normal form of
-:class:`zonoenv.sensors.StaticScene` (the walls are its last four edges).
+:class:`zonoenv.sim.sensing.StaticScene` (the walls are its last four edges).
 Division follows IEEE rules (``error_model="numpy"``), like numpy's.
 """
 
@@ -26,6 +26,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from zonoenv.sim.rewards import motion_reward
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -37,7 +39,7 @@ FLAG_REACHED = 4  # some robot is in its goal after the step
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _wrap(theta: float) -> float:
-    """Wrap to ``[-pi, pi)``, angles already there unchanged (as ``zonoenv.env._wrap``)."""
+    """Wrap to ``[-pi, pi)``, angles already there unchanged (as ``sim.state.wrap_headings``)."""
     if abs(theta) >= _PI:
         return (theta + _PI) % _TWO_PI - _PI
     return theta
@@ -57,7 +59,7 @@ def in_bounds(u, lo, hi):  # pragma: no cover - compiled
 def loose_pairs(dist, u, tau, radii, check_mask, tol, out):  # pragma: no cover - compiled
     """Pairs ``i < j``, one of them checked, whose disks can meet within a step.
 
-    The same test as ``zonoenv.collision.CollisionWorld._loose_pairs`` (in the
+    The same test as ``zonoenv.sim.pairs.RobotPairs.loose_pairs`` (in the
     same floating-point order): with ``span = |v| tau + r``, a pair is loose when
     ``dist[i, j] < span_i + span_j + tol``.
 
@@ -132,7 +134,8 @@ def advance(
         free0_obs, free0_wall: ``(n,)`` clearances minus radius at ``poses0`` [m].
         dist0: ``(n, n)`` centre distances at ``poses0``, ``inf`` on the diagonal.
         params: ``(5,)`` ``tau`` (the step the broad phase assumes) [s], contact
-            tolerance [m], progress reward, time penalty, goal reward.
+            tolerance [m], progress reward, time penalty, goal reward
+            (:func:`zonoenv.sim.rewards.step_params`).
         small_turns: every ``|omega| tau <= pi`` (sagitta bound ``s |omega| tau / 8``).
         check: run the broad phase (False when only the geometry is wanted).
         u, poses1, dist1, free1_obs, free1_wall, goal_dist1, near_wall, near_obs:
@@ -141,8 +144,8 @@ def advance(
             of robots that are not live are copied from ``free0``), goal distances,
             and the broad phase's masks.
         reward, reached: ``(m,)`` outputs for the rows: the step's reward without
-            collision terms, and whether the robot is in its goal (robots not started
-            get 0 and False).
+            collision terms (:func:`zonoenv.sim.rewards.motion_reward`), and whether
+            the robot is in its goal (robots not started get 0 and False).
 
     Returns:
         ``FLAG_NEAR | FLAG_PAIRS`` bits: whether the narrow phase is needed, and
@@ -197,10 +200,9 @@ def advance(
     for a in range(rows.shape[0]):
         i = rows[a]
         if start_step[i] <= k:
-            reward[a] = params[2] * (goal_dist0[i] - goal_dist1[i]) - params[3]
             reached[a] = goal_dist1[i] == 0.0
+            reward[a] = motion_reward(params, goal_dist0[i], goal_dist1[i], reached[a])
             if reached[a]:
-                reward[a] += params[4]
                 flags |= FLAG_REACHED
         else:
             reward[a] = 0.0

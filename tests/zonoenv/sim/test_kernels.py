@@ -10,10 +10,11 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import zonoenv
-from zonoenv import kernels
-from zonoenv.collision import TOL, CollisionWorld
 from zonoenv.dynamics import flow_arrays, wrap_angle
-from zonoenv.sensors import Goals, Neighbours, StaticScene, disk_ray_ranges
+from zonoenv.sim import kernels
+from zonoenv.sim.collision import CollisionWorld
+from zonoenv.sim.contacts import TOL
+from zonoenv.sim.sensing import Goals, Neighbours, StaticScene, disk_ray_ranges
 
 SCENARIO = zonoenv.random_scenario(6, 8, seed=3)
 WORLD = CollisionWorld(SCENARIO)
@@ -136,7 +137,7 @@ def test_advance_broad_phase_never_misses_a_contact(poses, inputs):
     for c in sweep.contacts:
         if c.other >= 0:
             assert flags & kernels.FLAG_PAIRS
-        elif c.other == zonoenv.collision.BOUNDARY:
+        elif c.other == zonoenv.sim.contacts.BOUNDARY:
             assert res[6][c.robot]
         else:
             assert res[7][c.robot]
@@ -205,7 +206,7 @@ def test_loose_pairs_matches_numpy(poses, inputs, live):
     dist = _distances(p)
     out = np.empty((N, N), dtype=bool)
     found = kernels.loose_pairs(dist, u, 0.3, RADII, mask, TOL, out)
-    expected = WORLD._loose_pairs(dist, np.abs(u[:, 0]) * 0.3, mask)
+    expected = WORLD.pairs.loose_pairs(dist, np.abs(u[:, 0]) * 0.3, mask)
     assert np.array_equal(out, expected) and found == bool(expected.any())
     # on the boundary of the test: a distance exactly at span_i + span_j + TOL is not loose
     span = np.abs(u[:, 0]) * 0.3 + RADII

@@ -11,11 +11,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import zonoenv
-from zonoenv import sensors
 from zonoenv.scenario import Region, RobotSpec
-from zonoenv.sensors import Goals, Neighbours, StaticScene, disk_ray_ranges
+from zonoenv.sim import sensing as sensors
+from zonoenv.sim.sensing import Goals, Neighbours, StaticScene, disk_ray_ranges
 
-from .env_helpers import box_scenario, random_actions
+from ..env_helpers import box_scenario, random_actions
 
 # numerical trouble (overflow, division by zero, invalid values) is a bug here
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
@@ -55,7 +55,7 @@ def test_lidar_matches_shapely(dense_limit, monkeypatch):
     monkeypatch.setattr(sensors, "_DENSE_LIMIT", dense_limit)
     s = zonoenv.random_scenario(8, 10, seed=4)
     env = zonoenv.parallel_env(s, n_lidar=24, lidar_range=4.0, k_neighbors=0)
-    scene = StaticScene(zonoenv.collision.CollisionWorld(s).edges, s.bounds)
+    scene = StaticScene(zonoenv.sim.collision.CollisionWorld(s).edges, s.bounds)
     radii = np.array([r.radius for r in s.robots])
     rays = np.exp(2j * np.pi * np.arange(24) / 24)
     rng = np.random.default_rng(0)
@@ -99,7 +99,7 @@ def test_lidar_sees_into_a_concave_notch():
 @given(st.lists(st.tuples(st.floats(0, 10), st.floats(0, 10)), min_size=1, max_size=20))
 def test_clearance_matches_shapely(points):
     s = zonoenv.random_scenario(5, 8, seed=1)
-    scene = StaticScene(zonoenv.collision.CollisionWorld(s).edges, s.bounds)
+    scene = StaticScene(zonoenv.sim.collision.CollisionWorld(s).edges, s.bounds)
     pts = np.array(points)
     z = pts[:, 0] + 1j * pts[:, 1]
     dl, du = scene.prelude(z)

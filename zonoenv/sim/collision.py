@@ -31,12 +31,13 @@ How (and what is exact):
   the contact is reported at the current certified time: conservative, never
   a miss; ``CollisionWorld.stalls`` counts such cases (none in the tests).
 * **Walls** are lines: the same certified advancement in scalar arithmetic
-  (exact geometry, no pymunk). **Robot pairs** (both moving, or one standing)
-  are vectorised over the pairs in numpy.
-* **Broad phase.** The env (:meth:`zonoenv.env.ZonoEnv._collide`) calls
-  :meth:`CollisionWorld.sweep` only for robots whose swept capsule may reach
-  something, and the obstacle search starts with one pymunk capsule query of
-  the whole step (chord, radius ``r`` + sagitta bound).
+  (exact geometry, no pymunk; :func:`zonoenv.sim.contacts.line_contact`). **Robot
+  pairs** (both moving, or one standing) are vectorised over the pairs in numpy
+  (:mod:`zonoenv.sim.pairs`).
+* **Broad phase.** The env calls :meth:`CollisionWorld.sweep` only for
+  robots whose swept capsule may reach something (the broad phase of
+  :func:`zonoenv.sim.kernels.advance`), and the obstacle search starts with one
+  pymunk capsule query of the whole step (chord, radius ``r`` + sagitta bound).
 
 The pymunk space (a fresh ``pymunk.Space(threaded=False)`` per :meth:`reset`)
 holds the obstacles as static convex polygons; the robots' kinematic disks are
@@ -48,83 +49,24 @@ pairs are checked in numpy, moving or not).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
-from zonoenv.dynamics import flow_arrays, flow_one
+from zonoenv.dynamics import flow_one
 from zonoenv.geometry import convex_pieces, polygon_edges
-from zonoenv.kernels import loose_pairs
 from zonoenv.scenario import Scenario
+from zonoenv.sim.contacts import BOUNDARY, MAX_ITER, OBSTACLE, TOL, Contact, Sweep, line_contact
+from zonoenv.sim.kernels import loose_pairs
+from zonoenv.sim.pairs import RobotPairs
 
-TOL = 1e-9  # [m] clearance below which a contact is reported
-MAX_ITER = 200  # iterations of one certified search before the conservative fallback
 _MIN_QUERY_LENGTH = 1e-2  # [m] shortest pymunk segment query (see _segment_first_hit)
-
-OBSTACLE = -1  # ``other`` of a contact with an obstacle
-BOUNDARY = -2  # ``other`` of a contact with the workspace boundary
 
 _OBSTACLE_CAT = 0b01
 _ROBOT_CAT = 0b10
 _OBSTACLE_FILTER = pymunk.ShapeFilter(mask=_OBSTACLE_CAT)
 _ROBOT_FILTER = pymunk.ShapeFilter(mask=_ROBOT_CAT)
-
-_WALL_NX = np.array([1.0, -1.0, 0.0, 0.0])
-_WALL_NY = np.array([0.0, 0.0, 1.0, -1.0])
-
-
-# --------------------------------------------------------------------------- motion
-
-
-_scalar_state = flow_one  # centre and heading after t, for one robot, in floats
-
-
-def _first_root(c: NDArray, beta: NDArray, alpha: NDArray) -> NDArray:
-    """Smallest positive root of ``alpha s^2 + 2 beta s + c`` where ``c > 0``, else inf."""
-    disc = beta * beta - alpha * c
-    ok = disc >= 0.0
-    den = -beta + np.sqrt(np.where(ok, disc, 0.0))
-    ok &= den > 0.0
-    return np.where(ok, c / np.where(ok, den, 1.0), np.inf)
-
-
-# --------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class Contact:
-    """A first contact within one step.
-
-    Attributes:
-        robot: index of the robot.
-        other: index of the other robot, or :data:`OBSTACLE` / :data:`BOUNDARY`.
-        time: ``[s]`` since the start of the step.
-    """
-
-    robot: int
-    other: int
-    time: float
-
-
-@dataclass(frozen=True)
-class Sweep:
-    """What :meth:`CollisionWorld.sweep` found for one step.
-
-    Attributes:
-        stop_time: ``(n,)`` [s] how long each robot moves in the step (``tau``, or the
-            first contact time where collisions stop robots).
-        contacts: first contacts, each listed once per robot involved (a
-            robot-robot contact appears for both robots).
-        obstacle_mask: ``(n,)`` whether the robot touched an obstacle in the step.
-        boundary_mask: ``(n,)`` whether the robot touched the boundary in the step.
-    """
-
-    stop_time: NDArray[np.float64]
-    contacts: tuple[Contact, ...]
-    obstacle_mask: NDArray[np.bool_]
-    boundary_mask: NDArray[np.bool_]
 
 
 # --------------------------------------------------------------------------- world
@@ -156,10 +98,16 @@ class CollisionWorld:
             self.edges = polygon_edges(scenario.obstacle_union)
         else:
             self.edges = np.zeros((0, 2, 2))
-        self.stalls = 0
+        self.pairs = RobotPairs(self.radii)
+        self._stalls = 0  # walls and obstacles; the pairs keep their own count
         self.space: pymunk.Space | None = None
         self._robot_bodies: list[pymunk.Body] = []
         self._robot_shapes: dict = {}
+
+    @property
+    def stalls(self) -> int:
+        """Searches that hit :data:`~zonoenv.sim.contacts.MAX_ITER` (see the module docstring)."""
+        return self._stalls + self.pairs.stalls
 
     # -- pymunk space ----------------------------------------------------------------
 
@@ -323,13 +271,15 @@ class CollisionWorld:
         contacts: list[Contact] = []
         early = stop_on_contact and (t_wall or t_obs)  # some robots stop early
         if pairs_possible or early:
-            loose = np.empty((n, n), dtype=bool)  # compiled test, as _loose_pairs
+            loose = np.empty((n, n), dtype=bool)  # compiled test, as RobotPairs.loose_pairs
             any_loose = loose_pairs(centre_distance, u, float(tau), radii, check_mask, TOL, loose)
             if any_loose and stop_on_contact:
-                self._resolve_in_time_order(poses, u, tau, stop, loose, pairs_possible, contacts)
+                self.pairs.resolve_in_time_order(
+                    poses, u, tau, stop, loose, pairs_possible, contacts
+                )
             elif any_loose:
                 pair_i, pair_j = np.nonzero(loose)
-                t_pair = self._pair_contacts(poses, u, stop, pair_i, pair_j)
+                t_pair = self.pairs.contacts(poses, u, stop, pair_i, pair_j)
                 for k in np.flatnonzero(np.isfinite(t_pair)).tolist():
                     i, j, t = int(pair_i[k]), int(pair_j[k]), float(t_pair[k])
                     contacts.append(Contact(i, j, t))
@@ -367,8 +317,8 @@ class CollisionWorld:
             reach = abs(v) * tau + TOL
             for nx, ny, b in walls:
                 if nx * x + ny * y - b - r < reach:
-                    t, converged = _line_contact(x, y, th, v, w, tau, nx, ny, b + r)
-                    self.stalls += not converged
+                    t, converged = line_contact(x, y, th, v, w, tau, nx, ny, b + r)
+                    self._stalls += not converged
                     out[k] = min(out[k], t)
         return np.array(out)
 
@@ -392,7 +342,7 @@ class CollisionWorld:
             info = space.point_query_nearest((x, y), r + 2 * TOL, _OBSTACLE_FILTER)
             return 0.0 if info is not None and info.distance - r < TOL else math.inf
         # Mid phase: the swept disk lies in the capsule of the chord, radius r + sagitta.
-        x1, y1, _ = _scalar_state(x, y, th, v, w, tau)
+        x1, y1, _ = flow_one(x, y, th, v, w, tau)
         phi = abs(w) * tau
         sag = speed * tau * (phi / 8.0 if phi <= math.pi else 0.5)
         dx, dy = x1 - x, y1 - y
@@ -407,7 +357,7 @@ class CollisionWorld:
         hint = tau
         for _ in range(MAX_ITER):
             remaining = tau - t
-            cx, cy, ct = _scalar_state(x, y, th, v, w, t)
+            cx, cy, ct = flow_one(x, y, th, v, w, t)
             info = space.point_query_nearest(
                 (cx, cy), r + speed * remaining + 2 * TOL, _OBSTACLE_FILTER
             )
@@ -433,142 +383,8 @@ class CollisionWorld:
             else:
                 t += s
                 hint = 2.0 * s
-        self.stalls += 1
+        self._stalls += 1
         return t
-
-    # -- robot pairs -----------------------------------------------------------------------
-
-    def _loose_pairs(self, dist: NDArray, reach: NDArray, check_mask: NDArray) -> NDArray:
-        """``(n, n)`` mask of pairs ``i < j``, one of them checked, whose disks can meet.
-
-        The numpy reference of :func:`zonoenv.kernels.loose_pairs`, which
-        :meth:`sweep` calls (a test compares them).
-
-        The centres start ``dist`` apart and each moves at most ``reach`` [m] along
-        any part of its path, so a pair is skipped when
-        ``dist >= r_i + r_j + reach_i + reach_j + TOL``.
-        """
-        span = reach + self.radii
-        near = dist < (span[:, None] + span[None, :] + TOL)
-        near &= check_mask[:, None] | check_mask[None, :]
-        return np.triu(near, 1)
-
-    def _pair_contacts(
-        self, poses: NDArray, u: NDArray, stop: NDArray, pi: NDArray, pj: NDArray
-    ) -> NDArray[np.float64]:
-        """First contact time [s] of each robot pair ``(pi, pj)``, ``(p,)``, inf if none.
-
-        Robot ``i`` moves by the exact flow until ``stop[i]`` and stands still
-        after. Certified advancement, vectorised over the pairs: with relative
-        position ``p``, velocity ``q`` and acceleration bound ``A = |v_i w_i| +
-        |v_j w_j|``, over ``[t, t + s]``, ``s <= h`` (no robot stopping inside),
-        ``|p(t + s)| >= |p + q s| - (A h / 2) s``; time advances to the first
-        root of ``|p + q s| = r_i + r_j + (A h / 2) s`` (a quadratic), with ``h``
-        twice the straight-motion contact time (or doubled after a full step).
-        """
-        radii = self.radii
-        x, y, th = poses[:, 0], poses[:, 1], poses[:, 2]
-        v, w = u[:, 0], u[:, 1]
-        acc_all = np.abs(v * w)
-        m = len(pi)
-        rsum_all = radii[pi] + radii[pj]
-        total = np.maximum(stop[pi], stop[pj])
-        t = np.zeros(m)
-        hint = total.copy()
-        result = np.full(m, np.inf)
-        active = np.ones(m, dtype=bool)
-        for _ in range(MAX_ITER):
-            idx = np.flatnonzero(active)
-            if len(idx) == 0:
-                return result
-            ti, i, j = t[idx], pi[idx], pj[idx]
-            si, sj = stop[i], stop[j]
-            mi, mj = ti < si, ti < sj  # still moving
-            xi, yi, ci = flow_arrays(x[i], y[i], th[i], v[i], w[i], np.minimum(ti, si))
-            xj, yj, cj = flow_arrays(x[j], y[j], th[j], v[j], w[j], np.minimum(ti, sj))
-            vi, vj = np.where(mi, v[i], 0.0), np.where(mj, v[j], 0.0)
-            px, py = xi - xj, yi - yj
-            qx, qy = vi * np.cos(ci) - vj * np.cos(cj), vi * np.sin(ci) - vj * np.sin(cj)
-            rsum = rsum_all[idx]
-            pp = px * px + py * py
-            hit = np.sqrt(pp) - rsum < TOL
-            result[idx[hit]] = ti[hit]
-            end = np.minimum(
-                total[idx], np.minimum(np.where(mi, si, np.inf), np.where(mj, sj, np.inf))
-            )
-            remaining = end - ti
-            active[idx[hit | (remaining <= 0.0)]] = False
-            go = ~hit & (remaining > 0.0)
-            if not go.any():
-                continue
-            idx, ti, end, remaining = idx[go], ti[go], end[go], remaining[go]
-            pp, rsum = pp[go], rsum[go]
-            pv = (px * qx + py * qy)[go]
-            vv = (qx * qx + qy * qy)[go]
-            a = (np.where(mi, acc_all[i], 0.0) + np.where(mj, acc_all[j], 0.0))[go]
-            c0 = pp - rsum * rsum
-            s_lin = _first_root(c0, pv, vv)
-            hmax = np.minimum(remaining, np.where(np.isfinite(s_lin), 2.0 * s_lin, hint[idx]))
-            k = 0.5 * a * hmax
-            s = _first_root(c0, pv - rsum * k, vv - k * k)
-            full = s >= hmax
-            adv = np.where(full, hmax, s)
-            t[idx] = np.where(full & (hmax == remaining), end, ti + adv)
-            hint[idx] = 2.0 * adv
-        idx = np.flatnonzero(active)  # conservative fallback: a contact where not converged
-        self.stalls += len(idx)
-        result[idx] = t[idx]
-        return result
-
-    def _resolve_in_time_order(
-        self,
-        poses: NDArray,
-        u: NDArray,
-        tau: float,
-        stop: NDArray,
-        loose: NDArray,
-        pairs_possible: bool,
-        contacts: list[Contact],
-    ) -> None:
-        """Robot contacts, earliest first; each stops both robots (updates ``stop``).
-
-        The pairs searched are the ``loose`` ones (all of them if
-        ``pairs_possible``, else those of robots that stop early); a robot that
-        stops brings in its pairs, since others may now run into it.
-        """
-        included = loose.copy() if pairs_possible else np.zeros_like(loose)
-        if not pairs_possible:
-            early = stop < tau
-            included = loose & (early[:, None] | early[None, :])
-        pi, pj = np.nonzero(included)
-        t_pair = self._pair_contacts(poses, u, stop, pi, pj) if len(pi) else np.zeros(0)
-        done = np.zeros(len(pi), dtype=bool)
-        while len(pi):
-            pending = np.where(done, np.inf, t_pair)
-            k = int(np.argmin(pending))
-            te = float(pending[k])
-            if not math.isfinite(te):
-                return
-            done[k] = True
-            i, j = int(pi[k]), int(pj[k])
-            contacts.append(Contact(i, j, te))
-            contacts.append(Contact(j, i, te))
-            changed = [r for r in (i, j) if stop[r] > te]
-            if not changed:
-                continue
-            stop[changed] = te
-            hit = np.zeros(len(stop), dtype=bool)
-            hit[changed] = True
-            redo = np.flatnonzero(~done & (hit[pi] | hit[pj]))
-            if len(redo):
-                t_pair[redo] = self._pair_contacts(poses, u, stop, pi[redo], pj[redo])
-            new = loose & ~included & (hit[:, None] | hit[None, :])
-            if np.count_nonzero(new):
-                included |= new
-                ni, nj = np.nonzero(new)
-                pi, pj = np.concatenate([pi, ni]), np.concatenate([pj, nj])
-                t_pair = np.concatenate([t_pair, self._pair_contacts(poses, u, stop, ni, nj)])
-                done = np.concatenate([done, np.zeros(len(ni), dtype=bool)])
 
 
 def _segment_first_hit(
@@ -597,39 +413,3 @@ def _segment_first_hit(
         return math.inf
     s = q.alpha * reach
     return s if s <= h else math.inf
-
-
-def _line_contact(
-    x: float, y: float, th: float, v: float, w: float, tau: float, nx: float, ny: float, b: float
-) -> tuple[float, bool]:
-    """First time [s] in ``[0, tau]`` at which ``n . c(t) - b`` drops below :data:`TOL`.
-
-    Certified advancement in scalar arithmetic: over ``[t, t + s]``, ``s <= h``,
-    the clearance is at least ``g + g1 s - (|v w| h / 2) s``.
-
-    Returns:
-        ``(time, converged)``: time is inf without contact; without convergence
-        it is the last certified time (a conservative contact).
-    """
-    acc = abs(v * w)
-    t = 0.0
-    hint = tau
-    for _ in range(MAX_ITER):
-        cx, cy, ct = _scalar_state(x, y, th, v, w, t)
-        g = nx * cx + ny * cy - b
-        if g < TOL:
-            return t, True
-        remaining = tau - t
-        if remaining <= 0.0:
-            return math.inf, True
-        g1 = v * (nx * math.cos(ct) + ny * math.sin(ct))
-        hmax = min(remaining, 2.0 * g / -g1 if g1 < 0.0 else hint)
-        closing = 0.5 * acc * hmax - g1
-        s = g / closing if closing > 0.0 else math.inf
-        if s >= hmax:
-            t = tau if hmax == remaining else t + hmax
-            hint = 2.0 * hmax
-        else:
-            t += s
-            hint = 2.0 * s
-    return t, False

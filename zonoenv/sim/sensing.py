@@ -1,6 +1,6 @@
 """Sensors, vectorised with numpy: static clearance, lidar, neighbours, goal geometry.
 
-The environment's step uses the compiled kernels of :mod:`zonoenv.kernels`
+The environment's step uses the compiled kernels of :mod:`zonoenv.sim.kernels`
 for the same quantities; these numpy versions are the reference they are
 tested against (and what other code may call on whole arrays).
 
