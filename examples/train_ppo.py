@@ -25,6 +25,7 @@ import dataclasses
 import gc
 import itertools
 import json
+import os
 import platform
 import shlex
 import sys
@@ -35,30 +36,53 @@ from typing import Any
 
 import numpy as np
 
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as a script from anywhere
+    sys.path.insert(0, str(ROOT))
+
+from controllers.baselines.ppo_curve import (  # noqa: E402
+    atomic_write_bytes,
+    learning_curve,
+    plot_curves,
+    write_heldout_csv,
+    write_train_csv,
+)
+from controllers.baselines.ppo_eval import evaluate, pooled  # noqa: E402
+from controllers.baselines.ppo_split import (  # noqa: E402
+    EVAL_ROBOTS,
+    HELD_OUT_FAMILIES,
+    TRAIN_FAMILIES,
+    TRAIN_ROBOTS,
+    TRAIN_SEEDS,
+    draw_layouts_from,
+    eval_specs,
+    split_record,
+    train_specs,
+)
+
 
 @dataclass
 class Args:
     exp_name: str = "ppo_zonoenv"
     """name of the run: the stem of every file written"""
     seed: int = 1
-    """seed of python, numpy, torch, the episode seeds and the random layouts"""
-    total_timesteps: int = 2_000_000
+    """seed of python, numpy, torch, the episode seeds and the layout streams"""
+    total_timesteps: int = 3_000_000
     """robot-steps of experience (one per robot slot per env step)"""
-    scenarios: tuple[str, ...] = (
-        "paper",
-        "crossing",
-        "corridor_swap",
-        "circle_swap:n=4",
-        "circle_swap",
-        "random:n_robots=4",
-        "random:n_robots=10",
-    )
-    """the training mix, one parallel env per entry; a `random:...` entry gets a new layout
-    every episode, its generator seed drawn from [1e6, 2e6) by a generator seeded with --seed"""
+    families: tuple[str, ...] = TRAIN_FAMILIES
+    """generators trained on: one copy per family and robot count, a new layout (seed in
+    [2**31, 2**32), disjoint from the bench's) every episode"""
+    robots: tuple[int, ...] = TRAIN_ROBOTS
+    """robot counts of the training copies"""
+    held_out: tuple[str, ...] = HELD_OUT_FAMILIES
+    """generators never trained on, evaluated during training"""
+    scenarios: tuple[str, ...] = ()
+    """more training entries as given (fixed scenarios such as `crossing`, or generators,
+    which then also draw their layouts from the training seeds)"""
     copies: int = 1
-    """copies of every scenario in the batch (1: one per entry, the shipped recipe's slots)"""
-    max_cycles: int = 300
-    """truncate an episode after this many steps (90 s at tau = 0.3 s)"""
+    """copies of every training entry in the batch"""
+    max_cycles: int = 0
+    """truncate an episode after this many steps (0: at the scenario's max_time, as the bench)"""
     start_noise: float = 0.1
     """[m] std of the start-position noise (and [rad] of the heading noise, times 3)"""
     start_time_jitter: float = 1.0
@@ -75,7 +99,7 @@ class Args:
     """Adam step size"""
     n_steps: int = 256
     """rollout length per slot between updates"""
-    batch_size: int = 1024
+    batch_size: int = 2048
     """minibatch size of the PPO update"""
     n_epochs: int = 5
     """passes over each rollout"""
@@ -93,8 +117,17 @@ class Args:
     """torch threads (one is fastest for a network this small; two measured 10x slower)"""
     out_dir: str = "runs/ppo"
     """where the files go"""
-    curve_window: int = 200
-    """episodes in the moving average of the learning curve"""
+    curve_window: int = 500
+    """episodes in the moving average of the training curve"""
+    eval_every: int = 250_000
+    """robot-steps between held-out evaluations (also one before training and one at the end)"""
+    eval_robots: tuple[int, ...] = EVAL_ROBOTS
+    """robot counts of the held-out evaluation layouts"""
+    eval_layouts: int = 3
+    """held-out layouts per family and robot count (seeds 2**32 + k)"""
+    time_limit_s: float = 0.0
+    """stop training at the first rollout end after this many seconds (0: no limit); the
+    record says how many robot-steps were done"""
     progress: bool = True
     """show a progress bar"""
 
@@ -156,11 +189,26 @@ def parse_args(argv: list[str] | None = None) -> Args:
             parser.add_argument(flag, type=type(default), default=default, help=helptext)
     ns = parser.parse_args(argv)
     values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(Args)}
-    values["scenarios"] = tuple(values["scenarios"])
-    values["net_arch"] = tuple(values["net_arch"])
+    for f in dataclasses.fields(Args):
+        if isinstance(f.default, tuple):
+            values[f.name] = tuple(values[f.name])
     args = Args(**values)
     if args.total_timesteps < 1 or args.n_steps < 1 or args.batch_size < 1:
         parser.error("total-timesteps, n-steps and batch-size must be positive")
+    if args.eval_every < 1 or args.eval_layouts < 1 or args.max_cycles < 0:
+        parser.error("eval-every and eval-layouts must be positive, max-cycles >= 0")
+    if not args.families and not args.scenarios:
+        parser.error("give at least one of --families, --scenarios")
+    both = sorted(set(args.families) & set(args.held_out))
+    if both:
+        parser.error(f"--held-out families {both} are also in --families")
+    from controllers.evaluation.episodes import SEEDED_GENERATORS
+
+    for name in (*args.families, *args.held_out):
+        if name not in SEEDED_GENERATORS:
+            parser.error(f"{name!r} is not a seeded scenario generator (see zonoenv list)")
+    if any(n < 1 for n in (*args.robots, *args.eval_robots)):
+        parser.error("--robots and --eval-robots must be positive counts")
     return args
 
 
@@ -168,9 +216,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
 
 
 def env_options(args: Args) -> dict[str, Any]:
-    """The zonoenv options of every training env."""
-    return {
-        "max_cycles": args.max_cycles,
+    """The zonoenv options of every training (and held-out evaluation) env."""
+    options: dict[str, Any] = {
         "start_noise": [args.start_noise, args.start_noise, 3.0 * args.start_noise],
         "start_time_jitter": args.start_time_jitter,
         "progress_reward": args.progress_reward,
@@ -178,80 +225,47 @@ def env_options(args: Args) -> dict[str, Any]:
         "collision_penalty": args.collision_penalty,
         "time_penalty": args.time_penalty,
     }
+    if args.max_cycles:
+        options["max_cycles"] = args.max_cycles
+    return options
+
+
+def training_specs(args: Args) -> list[str]:
+    """Every training entry: one per family and robot count, then ``--scenarios``."""
+    return [*train_specs(args.families, args.robots), *args.scenarios]
 
 
 def make_vec_env(args: Args) -> Any:
-    """The training batch: ``args.copies`` copies of every entry of ``args.scenarios``.
+    """The training batch: ``args.copies`` copies of every entry of :func:`training_specs`.
 
     One :func:`zonoenv.vector_env` steps every copy in one compiled call per
     phase; :class:`~controllers.baselines.sb3_vector.VectorVecEnv` gives each
-    robot a slot. A ``random:...`` entry (no ``seed``) draws a new layout every
-    episode; copy ``c``'s layouts come from its own seed, ``args.seed + c``.
+    robot a slot. A generator entry (no ``seed``) draws a new layout every
+    episode, its seed in ``TRAIN_SEEDS`` (:func:`~controllers.baselines.ppo_split.
+    draw_layouts_from`); copy ``c``'s stream is seeded ``args.seed + c``.
     """
     import zonoenv
     from controllers.baselines.ppo import ObservationFeatures
     from controllers.baselines.sb3_vector import VectorVecEnv
 
-    specs = [name for name in args.scenarios for _ in range(args.copies)]
+    specs = [name for name in training_specs(args) for _ in range(args.copies)]
     batch = zonoenv.vector_env(specs, len(specs), autoreset_mode="disabled", **env_options(args))
+    draw_layouts_from(batch.layouts, TRAIN_SEEDS)
     features = ObservationFeatures.for_env(batch)
     return VectorVecEnv(batch, features=features, seed=args.seed)
 
 
-# ---------------------------------------------------------------------- curve and record
+def heldout_specs(args: Args) -> list[str]:
+    """The fixed held-out layouts: training families and held-out families, seeds in EVAL."""
+    fams = [f for f in (*args.families, *args.held_out)]
+    return eval_specs(fams, args.eval_robots, args.eval_layouts)
 
 
-def learning_curve(rows: np.ndarray, window: int, points: int = 500) -> np.ndarray:
-    """Moving averages over robot episodes, at most ``points`` rows.
-
-    Args:
-        rows: ``(E, 3)`` per finished robot episode: timestep, return, success.
-        window: episodes per average.
-        points: most rows kept (evenly spaced).
-
-    Returns:
-        ``(k, 3)``: timestep, mean return, success rate of the ``window`` episodes
-        ending there.
-    """
-    if not len(rows):
-        return np.zeros((0, 3))
-    w = max(1, min(window, len(rows)))
-    kernel = np.ones(w) / w
-    curve = np.stack(
-        [
-            rows[w - 1 :, 0],
-            np.convolve(rows[:, 1], kernel, mode="valid"),
-            np.convolve(rows[:, 2], kernel, mode="valid"),
-        ],
-        axis=1,
-    )
-    keep = np.unique(np.linspace(0, len(curve) - 1, min(points, len(curve))).round().astype(int))
-    return curve[keep]
-
-
-def plot_curve(curve: np.ndarray, path: Path, window: int, title: str) -> None:
-    """The learning curve (return and success rate over timesteps) as a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(curve[:, 0], curve[:, 1], color="C0")
-    ax2 = ax.twinx()
-    ax2.plot(curve[:, 0], curve[:, 2], color="C1")
-    ax2.set_ylabel("success rate", color="C1")
-    ax2.set_ylim(0, 1)
-    ax.set_xlabel("timesteps (robot-steps)")
-    ax.set_ylabel(f"episode return (mean of {window} robot episodes)", color="C0")
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+# ---------------------------------------------------------------------- main
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    """Train, save the checkpoint, the curve and the run record; return the record."""
+    """Train, save the checkpoint, the curves and the run record; return the record."""
     args = parse_args(argv)
     import torch
 
@@ -261,24 +275,60 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from controllers.baselines.ppo import export_actor
+    from controllers.baselines.ppo import actor_from_sb3, export_actor
     from zonoenv.progress import Progress
 
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    stem = out / args.exp_name
 
     venv = make_vec_env(args)
     features = venv.features
     episodes: list[tuple[int, float, float]] = []
+    evals: list[list[float]] = []
+    eval_s = [0.0]
+    ev_specs = heldout_specs(args)
+    ev_options = env_options(args)
+    clock = [time.perf_counter()]
+    stopped = [False]
+
+    def evaluate_now(step: int, model: Any) -> None:
+        t = time.perf_counter()
+        scores = evaluate(actor_from_sb3(model), features, ev_specs, ev_options, seed=args.seed)
+        inside = pooled(scores, args.families)
+        outside = pooled(scores, args.held_out)
+        evals.append(
+            [
+                step,
+                t - clock[0] - eval_s[0],
+                inside["robot_success"],
+                outside["robot_success"],
+                inside["success"],
+                outside["success"],
+            ]
+        )
+        eval_s[0] += time.perf_counter() - t
+        write_heldout_csv(evals, Path(str(stem) + "_heldout.csv"))
+        print(
+            f"train_ppo: held-out at {step} steps: robot success {inside['robot_success']:.3f} "
+            f"(training families, held-out seeds), {outside['robot_success']:.3f} "
+            f"(held-out families); {time.perf_counter() - t:.1f} s",
+            file=sys.stderr,
+            flush=True,
+        )
 
     class Record(BaseCallback):
-        """Collects per-robot episodes and drives the progress bar."""
+        """Collects per-robot episodes, evaluates on held-out layouts, drives the bar."""
 
         def __init__(self) -> None:
             super().__init__()
             self.bar = Progress(args.total_timesteps, "train_ppo", "steps", enabled=args.progress)
+            self.next_eval = args.eval_every
 
-        def _on_step(self) -> bool:
+        def _on_training_start(self) -> None:
+            evaluate_now(0, self.model)
+
+        def _collect(self) -> None:
             for info in self.locals["infos"]:
                 if info:  # most slots' infos are empty dicts
                     ep = info.get("episode")
@@ -291,7 +341,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 s = np.mean([e[2] for e in recent])
                 post = f"ep_return={r:.2f} success={s:.2f} episodes={len(episodes)}"
             self.bar.update(venv.num_envs, post)
-            return True
+
+        def _on_rollout_end(self) -> None:
+            # between rollouts the weights are those of the last update: evaluate them
+            if self.num_timesteps >= self.next_eval:
+                evaluate_now(self.num_timesteps, self.model)
+                while self.next_eval <= self.num_timesteps:
+                    self.next_eval += args.eval_every
+            if args.time_limit_s and time.perf_counter() - clock[0] >= args.time_limit_s:
+                stopped[0] = True
+
+        def _on_step(self) -> bool:
+            self._collect()
+            return not stopped[0]
 
         def _on_training_end(self) -> None:
             self.bar.close()
@@ -320,27 +382,49 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     gc.collect()
     gc.freeze()
     t0, cpu0 = time.perf_counter(), time.process_time()
+    clock[0] = t0
     model.learn(total_timesteps=args.total_timesteps, callback=Record())
+    if not evals or evals[-1][0] != model.num_timesteps:
+        evaluate_now(int(model.num_timesteps), model)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - cpu0  # robust to other processes taking the cores
     venv.close()
+    train_wall = wall - eval_s[0]
 
     rows = np.array(episodes, dtype=np.float64).reshape(-1, 3)
     tail = rows[-args.curve_window :]
     final_return = float(tail[:, 1].mean()) if len(tail) else float("nan")
     final_success = float(tail[:, 2].mean()) if len(tail) else float("nan")
+    last = evals[-1]
     command = "python examples/train_ppo.py " + shlex.join(sys.argv[1:] if argv is None else argv)
+    split = split_record(args.families, args.held_out, args.robots, args.eval_robots)
+    split["train_scenarios"] = list(args.scenarios)
+    split["eval_layouts_per_pair"] = args.eval_layouts
     record = {
         "command": command.strip(),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "seed": args.seed,
         "args": {k: list(v) if isinstance(v, tuple) else v for k, v in vars(args).items()},
+        "split": split,
         "timesteps": int(model.num_timesteps),
+        "stopped_by_time_limit": stopped[0],
         "episodes": len(rows),
         "wall_time_s": round(wall, 1),
+        "train_wall_time_s": round(train_wall, 1),
+        "eval_wall_time_s": round(eval_s[0], 1),
         "cpu_time_s": round(cpu, 1),
+        "robot_steps_per_s": round(model.num_timesteps / max(train_wall, 1e-9), 1),
         "final_mean_return": round(final_return, 3),
         "final_success_rate": round(final_success, 3),
         "final_window_episodes": len(tail),
+        "final_heldout": {
+            "timestep": int(last[0]),
+            "train_family_robot_success": round(last[2], 4),
+            "held_out_family_robot_success": round(last[3], 4),
+            "train_family_success": round(last[4], 4),
+            "held_out_family_success": round(last[5], 4),
+            "episodes": len(ev_specs),
+        },
         "num_slots": venv.num_envs,
         "features": dataclasses.asdict(features),
         "action_map": "mean action clipped to [-1, 1], mapped affinely onto each robot's U",
@@ -352,25 +436,29 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         },
         "machine": f"{platform.machine()}, torch threads {args.threads}",
     }
-    stem = out / args.exp_name
-    model.save(str(stem) + ".zip")
-    export_actor(model, str(stem) + ".npz", features, meta=record)
+    # every file through a temporary name, then renamed: a killed run leaves whole files
+    tmp_zip = out / f".{args.exp_name}.partial.zip"
+    model.save(str(tmp_zip))
+    os.replace(tmp_zip, str(stem) + ".zip")
+    tmp_npz = out / f".{args.exp_name}.partial.npz"
+    export_actor(model, tmp_npz, features, meta=record)
+    os.replace(tmp_npz, str(stem) + ".npz")
     curve = learning_curve(rows, args.curve_window)
-    np.savetxt(
-        str(stem) + "_curve.csv",
-        curve,
-        delimiter=",",
-        header="timestep,mean_return,success_rate",
-        fmt=["%d", "%.4f", "%.4f"],
+    write_train_csv(curve, Path(str(stem) + "_curve.csv"))
+    fams = ", ".join(args.families)
+    title = (
+        f"PPO shared by all robots, trained on {fams} ({len(args.robots)} robot counts), "
+        f"seed {args.seed}\nheld out: {', '.join(args.held_out)}; "
+        f"{args.eval_layouts * len(args.eval_robots)} layouts per family"
     )
-    title = f"PPO, shared by all robots, on {len(args.scenarios)} scenarios (seed {args.seed})"
-    plot_curve(curve, Path(str(stem) + "_curve.png"), args.curve_window, title)
-    Path(str(stem) + ".json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    plot_curves(curve, np.asarray(evals), Path(str(stem) + "_curve.png"), args.curve_window, title)
+    atomic_write_bytes(Path(str(stem) + ".json"), (json.dumps(record, indent=2) + "\n").encode())
     print(
-        f"train_ppo: {record['timesteps']} steps in {wall:.0f} s (CPU {cpu:.0f} s), "
-        f"final mean return {final_return:.2f}, success {final_success:.2f} "
-        f"(last {len(tail)} robot episodes); "
-        f"wrote {stem}.{{zip,npz,json}} and {stem}_curve.png"
+        f"train_ppo: {record['timesteps']} steps in {train_wall:.0f} s of training "
+        f"({record['robot_steps_per_s']:.0f} robot-steps/s) + {eval_s[0]:.0f} s of held-out "
+        f"evaluation (CPU {cpu:.0f} s); held-out robot success {last[2]:.3f} (training "
+        f"families), {last[3]:.3f} (held-out families); training success {final_success:.2f}; "
+        f"wrote {stem}.{{zip,npz,json}}, {stem}_curve.{{png,csv}}, {stem}_heldout.csv"
     )
     return record
 

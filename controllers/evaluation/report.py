@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from controllers.evaluation.splits import IN_DISTRIBUTION, split_of, training_of
 from controllers.evaluation.stats import Estimate, mean_interval, wilson_interval
 
 # (column, heading) of the three tables; each column is an episode metric or timing.
@@ -58,6 +59,9 @@ class GroupSummary:
         episodes: episodes that ran to the end.
         errors: episodes that failed.
         estimates: metric -> :class:`Estimate`.
+        split: the row's training split for the policy (:func:`~.splits.split_of`:
+            ``not learned``, ``in-distribution family, held-out seeds``, ``held-out
+            family``, ...).
     """
 
     scenario: str
@@ -65,6 +69,7 @@ class GroupSummary:
     episodes: int
     errors: int
     estimates: dict[str, Estimate] = field(default_factory=dict)
+    split: str = ""
 
 
 def _value(record: dict[str, Any], key: str) -> Any:
@@ -84,6 +89,7 @@ def summarize(
             mine = [r for r in records if r["scenario"] == scenario and r["policy"] == policy]
             ok = [r for r in mine if r.get("status") == "ok"]
             g = GroupSummary(scenario, policy, len(ok), len(mine) - len(ok))
+            g.split = split_of(scenario, training_of(policy))
             g.estimates["success"] = wilson_interval(
                 sum(bool(_value(r, "success")) for r in ok), len(ok)
             )
@@ -140,7 +146,7 @@ def _table(
 ) -> list[str]:
     head = ["scenario", "policy", *(["episodes"] if extra else []), *(h for _, h in cols)]
     if extra:
-        head.append("errors")
+        head += ["errors", "training split"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in groups:
         cells = [f"`{g.scenario}`", g.policy]
@@ -151,6 +157,7 @@ def _table(
             cells.append(format_estimate(g.estimates[key], of))
         if extra:
             cells.append(str(g.errors) if g.errors else "0")
+            cells.append(f"**{g.split}**" if g.split in IN_DISTRIBUTION else g.split)
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -166,6 +173,32 @@ def error_lines(records: Sequence[dict[str, Any]], limit: int = 50) -> list[str]
     if len(failed) > limit:
         lines.append(f"- ... and {len(failed) - limit} more (see the episode files)")
     return lines
+
+
+def split_lines(groups: Sequence[GroupSummary]) -> list[str]:
+    """One Markdown bullet per policy: what it was trained on (``not learned`` if nothing)."""
+    lines = []
+    for policy in dict.fromkeys(g.policy for g in groups):
+        t = training_of(policy)
+        lines.append(f"- {policy}: {t.describe() if t is not None else 'not learned'}")
+    return lines
+
+
+def training_meta(groups: Sequence[GroupSummary]) -> dict[str, Any]:
+    """Per learned policy, its training split as plain data (for ``summary.json``)."""
+    out: dict[str, Any] = {}
+    for policy in dict.fromkeys(g.policy for g in groups):
+        t = training_of(policy)
+        if t is not None:
+            out[policy] = {
+                "checkpoint": t.checkpoint,
+                "train_families": list(t.families),
+                "train_scenarios": list(t.scenarios),
+                "held_out_families": list(t.held_out),
+                "train_seeds": list(t.train_seeds) if t.train_seeds else None,
+                "seeds_disjoint_from_bench": t.seeds_disjoint,
+            }
+    return out
 
 
 def markdown(
@@ -188,6 +221,14 @@ def markdown(
         "Units of every table column: `columns.csv`; definitions: "
         "`controllers/evaluation/metrics.py`.",
         "",
+        "## Training splits",
+        "",
+        *split_lines(groups),
+        "",
+        "The `training split` column of the outcomes: **bold** rows are in-distribution for "
+        "that policy (a family it trained on, on layout seeds it never saw, or a fixed "
+        "scenario it trained on); `held-out family` / `held-out scenario` rows it never saw.",
+        "",
         "## Outcomes",
         "",
         *_table(groups, OUTCOMES, extra=True),
@@ -209,7 +250,11 @@ def markdown(
 
 def summary_json(groups: Sequence[GroupSummary], meta: dict[str, Any]) -> str:
     """The summary as JSON (``summary.json``), for scripts."""
-    data = {"meta": meta, "groups": [asdict(g) for g in groups]}
+    data = {
+        "meta": meta,
+        "training": training_meta(groups),
+        "groups": [asdict(g) for g in groups],
+    }
     return json.dumps(data, indent=2, allow_nan=False) + "\n"
 
 
@@ -218,6 +263,8 @@ __all__ = [
     "error_lines",
     "format_estimate",
     "markdown",
+    "split_lines",
     "summarize",
     "summary_json",
+    "training_meta",
 ]
