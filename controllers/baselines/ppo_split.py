@@ -26,8 +26,6 @@ from typing import Any
 
 import numpy as np
 
-import zonoenv
-
 BENCH_SEEDS = (0, 2**31 - 1)
 """``[lo, hi)`` of the layout seeds of ``zonoenv bench`` (its episode seeds)."""
 TRAIN_SEEDS = (2**31, 2**32)
@@ -80,14 +78,29 @@ def eval_specs(
     ]
 
 
-def seeded(spec: str, seed: int) -> str:
-    """The generator spec with its seed inline: ``"maze:n_robots=4"`` -> ``"...,seed=7"``."""
-    return f"{spec}{',' if ':' in spec else ':'}seed={int(seed)}"
-
-
 def layout_seed_of(env: Any) -> int | None:
     """The generator seed a copy's current layout was made with (None for a fixed one)."""
     return getattr(env, "_split_layout_seed", None)
+
+
+class _ShiftedLayoutSeeds:
+    """A copy's layout stream whose first draw of each pair lands in ``[lo, hi)``.
+
+    ``Layouts.next_layout`` draws ``(layout_seed, episode_seed)`` with one
+    ``integers(0, high, 2)`` call; this wrapper makes the same draw from the wrapped
+    generator and moves the layout seed to ``lo + layout_seed % (hi - lo)``.
+    """
+
+    def __init__(self, rng: np.random.Generator, lo: int, hi: int) -> None:
+        self.rng, self.lo, self.hi = rng, lo, hi
+        self.last: int | None = None
+
+    def integers(self, low: int, high: int, size: int) -> np.ndarray:
+        pair = self.rng.integers(low, high, size)
+        self.last = self.lo + int(pair[0]) % (self.hi - self.lo)
+        out = pair.astype(object)
+        out[0] = self.last
+        return out
 
 
 def draw_layouts_from(layouts: Any, seeds: tuple[int, int] = TRAIN_SEEDS) -> None:
@@ -95,9 +108,10 @@ def draw_layouts_from(layouts: Any, seeds: tuple[int, int] = TRAIN_SEEDS) -> Non
 
     ``layouts`` is a :class:`zonoenv.vector_layouts.Layouts` (``venv.layouts``). Each
     reset of a generator copy draws ``(layout_seed, episode_seed)`` from the copy's
-    stream as before, and the layout seed is then moved into ``[lo, hi)``:
-    ``lo + layout_seed % (hi - lo)``. The seed of each layout is kept on its env
-    (:func:`layout_seed_of`) so that tests can check the range.
+    stream as before (the vector env's own ``next_layout`` makes the layout), and the
+    layout seed is moved into ``[lo, hi)``: ``lo + layout_seed % (hi - lo)``. The seed
+    of each layout is kept on its env (:func:`layout_seed_of`) so that tests can check
+    the range.
 
     Raises:
         ValueError: an empty range or one reaching below :data:`BENCH_SEEDS`'s end.
@@ -105,17 +119,21 @@ def draw_layouts_from(layouts: Any, seeds: tuple[int, int] = TRAIN_SEEDS) -> Non
     lo, hi = int(seeds[0]), int(seeds[1])
     if not lo < hi or lo < BENCH_SEEDS[1]:
         raise ValueError(f"draw_layouts_from: seeds {seeds!r} must be [lo, hi) with lo >= 2**31-1")
+    original = layouts.next_layout
 
     def next_layout(c: int) -> int:
         rng = layouts.rngs[c]
         if rng is None:
-            rng = layouts.rngs[c] = np.random.default_rng()
-        raw, episode_seed = (int(x) for x in rng.integers(0, BENCH_SEEDS[1], 2))
-        layout_seed = lo + raw % (hi - lo)
-        env = zonoenv.ZonoEnv(seeded(layouts.specs[c], layout_seed), None, **layouts.options)
-        env._world.reset()
-        env._split_layout_seed = layout_seed
-        layouts.envs[c] = env
+            rng = np.random.default_rng()
+        shifted = _ShiftedLayoutSeeds(rng, lo, hi)
+        layouts.rngs[c] = shifted
+        try:
+            episode_seed = original(c)
+        finally:
+            layouts.rngs[c] = rng
+        if shifted.last is None:
+            raise RuntimeError("draw_layouts_from: the vector env drew no layout seed")
+        layouts.envs[c]._split_layout_seed = shifted.last
         return episode_seed
 
     layouts.next_layout = next_layout
@@ -153,7 +171,6 @@ __all__ = [
     "draw_layouts_from",
     "eval_specs",
     "layout_seed_of",
-    "seeded",
     "split_record",
     "train_specs",
 ]
