@@ -4,7 +4,10 @@ Runs the training script (its defaults: the shipped recipe) for ``--total-timest
 robot-steps, ``--repeats`` times, in the source tree ``--tree`` (default: this one;
 give an exported older commit, e.g. ``git archive HEAD~3 | tar -x -C /tmp/old``, to
 time "before" and "after" one after the other), and prints the ``learn`` wall and CPU
-time of each run (the run record's ``wall_time_s`` and ``cpu_time_s``) per robot-step.
+time of each run (the run record's ``train_wall_time_s``, which leaves out the held-out
+evaluations, or ``wall_time_s`` for older trees, and ``cpu_time_s``, which includes
+them) per robot-step. For the shipped run's own figures and held-out curve see
+``benchmarks/ppo_learning_curve.py``.
 
     python benchmarks/train_ppo_speed.py --repeats 2
     python benchmarks/train_ppo_speed.py --tree /tmp/old --repeats 2
@@ -46,9 +49,10 @@ def main(argv: list[str] | None = None) -> None:
     for _ in range(a.repeats):
         r = run_once(a.tree.resolve(), a.total_timesteps, a.extra)
         n = r["timesteps"]
+        wall = r.get("train_wall_time_s", r["wall_time_s"])  # without held-out evaluations
         print(
-            f"{a.tree}: {n} robot-steps, learn wall {r['wall_time_s']} s "
-            f"({1e6 * r['wall_time_s'] / n:.0f} us/step), CPU {r['cpu_time_s']} s "
+            f"{a.tree}: {n} robot-steps, learn wall {wall} s "
+            f"({1e6 * wall / n:.0f} us/step), CPU {r['cpu_time_s']} s "
             f"({1e6 * r['cpu_time_s'] / n:.0f} us/step), final return {r['final_mean_return']}",
             flush=True,
         )
