@@ -1,18 +1,33 @@
-"""Train the shared-parameter PPO baseline on a mix of zonoenv scenarios (CleanRL's shape).
+"""Train the shared-parameter PPO baseline on a distribution of maps, scored on held-out ones.
 
 One network drives every robot (one vector slot per robot, see
-``controllers/baselines/sb3_vector.py``: every scenario copy is stepped by one
-batched :func:`zonoenv.vector_env`); stable-baselines3 PPO trains it on the
-scenarios in ``--scenarios`` at once, ``random:...`` entries drawing a new
-layout every episode. Writes to ``--out-dir``: ``<exp-name>.zip`` (the SB3
-model), ``<exp-name>.npz`` (the actor that ``PPOPolicy`` loads),
-``<exp-name>.json`` (the exact command, seed, steps, wall time, final mean
-return, versions), ``<exp-name>_curve.png`` and ``<exp-name>_curve.csv`` (the
-plotted curve: timestep, moving-average return and success over robot
-episodes, at most 500 rows).
+``controllers/baselines/sb3_vector.py``: every copy is stepped by one batched
+:func:`zonoenv.vector_env`); stable-baselines3 PPO trains it, with the env's
+observation (through ``ObservationFeatures``) and reward, on one copy per
+training family and robot count (``--families random maze corridor packed``,
+``--robots 2 4 6 8 10``), each copy drawing a new layout every episode.
 
-    python examples/train_ppo.py                                  # the shipped checkpoint
-    python examples/train_ppo.py --total-timesteps 3000 --out-dir /tmp/ppo   # a smoke run
+The split (``controllers/baselines/ppo_split.py``): training layout seeds lie in
+``[2**31, 2**32)``, the held-out evaluation's in ``[2**32, 2**32 + 2**20)``, and
+``zonoenv bench``'s layout seeds (its episode seeds) in ``[0, 2**31 - 1)``: disjoint
+by construction. The ``--held-out`` families (``doorways junction staggered``) are
+never trained on. Before training, every ``--eval-every`` robot-steps (at the next
+rollout end) and at the end, the current actor (numpy, as ``PPOPolicy`` acts) runs
+one episode on each fixed held-out layout (``--eval-layouts`` per family and
+``--eval-robots`` count) of the training families and of the held-out families.
+
+Writes to ``--out-dir``, each file atomically: ``<exp-name>.zip`` (the SB3 model),
+``<exp-name>.npz`` (the actor that ``PPOPolicy`` loads), ``<exp-name>.json`` (the exact
+command, date, seed, robot-steps, wall time, robot-steps/s, the split, the final
+held-out success, versions), ``<exp-name>_heldout.csv`` (one row per held-out
+evaluation, rewritten after each), ``<exp-name>_curve.csv`` (training episodes'
+moving averages) and ``<exp-name>_curve.png`` (both curves).
+
+    python examples/train_ppo.py --total-timesteps 30000000 --time-limit-s 3600 \\
+        --eval-every 1500000 --eval-layouts 4 --out-dir controllers/baselines/checkpoints \\
+        --no-progress                                                # the shipped checkpoint
+    python examples/train_ppo.py --total-timesteps 3000 --robots 2 3 --eval-robots 2 \\
+        --eval-layouts 1 --out-dir /tmp/ppo                          # a smoke run
 
 ``python examples/train_ppo.py --help`` lists every option.
 """

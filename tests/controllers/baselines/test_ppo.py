@@ -59,6 +59,25 @@ def test_shipped_checkpoint_records_how_it_was_trained() -> None:
     assert meta["seed"] == record["seed"] and features == ObservationFeatures(**record["features"])
 
 
+def test_shipped_checkpoint_was_trained_on_a_distribution_and_scored_on_held_out_maps() -> None:
+    from controllers.evaluation.episodes import _SEED_MODULUS
+
+    stem = str(DEFAULT_CHECKPOINT.with_suffix(""))
+    record = json.loads(DEFAULT_CHECKPOINT.with_suffix(".json").read_text())
+    split = record["split"]
+    assert len(split["held_out_families"]) >= 3 and split["train_families"]
+    assert not set(split["train_families"]) & set(split["held_out_families"])
+    assert split["train_seeds"][0] >= _SEED_MODULUS  # above every bench layout seed
+    assert min(split["train_robots"]) == 2 and max(split["train_robots"]) == 10
+    held = np.loadtxt(stem + "_heldout.csv", delimiter=",", ndmin=2)
+    assert held[0, 0] == 0 and held[-1, 0] == record["timesteps"] and len(held) >= 5
+    final = record["final_heldout"]
+    assert final["held_out_family_robot_success"] == pytest.approx(held[-1, 3], abs=1e-4)
+    assert final["train_family_robot_success"] == pytest.approx(held[-1, 2], abs=1e-4)
+    assert record["robot_steps_per_s"] > 0 and "--out-dir" in record["command"]
+    assert Path(stem + "_curve.png").read_bytes()[:4] == b"\x89PNG"
+
+
 def test_numpy_actor_matches_sb3_predict() -> None:
     import torch
 
@@ -84,6 +103,10 @@ def test_acting_imports_neither_torch_nor_sb3() -> None:
         "obs, infos = env.reset(seed=0)\n"
         "p = b.PPOPolicy(); p.reset(env, 0)\n"
         "p.act(obs, infos)\n"
+        "env = zonoenv.parallel_env('doorways:n_robots=4,seed=3')  # a held-out family\n"
+        "obs, infos = env.reset(seed=0); p.reset(env, 0)\n"
+        "while env.agents:\n"
+        "    obs, _, _, _, infos = env.step(p.act(obs, infos))\n"
         "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
