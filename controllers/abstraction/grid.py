@@ -168,3 +168,31 @@ def state_grid(
 def input_grid(lower: Sequence[float], upper: Sequence[float], eta: Sequence[float]) -> UniformGrid:
     """The (v, omega) input grid."""
     return UniformGrid(tuple(lower), tuple(upper), tuple(eta), (False, False))
+
+
+def window_over(
+    grid: UniformGrid, bounds: tuple[float, float, float, float]
+) -> tuple[UniformGrid, tuple[int, int]]:
+    """The window of an (x, y, theta) ``grid`` over a box, and the index of its first cell.
+
+    Args:
+        grid: the common grid.
+        bounds: ``(xmin, ymin, xmax, ymax)`` [m], e.g. a cell's ``polygon.bounds``.
+
+    Returns:
+        ``(window, (i0, j0))``: the grid of the cells of ``grid`` whose centres cover
+        the box (clipped to ``grid``), every orientation, and the (x, y) index of its
+        first cell in ``grid``.
+    """
+    xmin, ymin, xmax, ymax = bounds
+    nx, ny, _ = grid.shape
+    i0 = max(0, math.floor((xmin - grid.first[0]) / grid.step[0]))
+    i1 = min(nx - 1, math.ceil((xmax - grid.first[0]) / grid.step[0]))
+    j0 = max(0, math.floor((ymin - grid.first[1]) / grid.step[1]))
+    j1 = min(ny - 1, math.ceil((ymax - grid.first[1]) / grid.step[1]))
+    lower = (grid.first[0] + i0 * grid.step[0], grid.first[1] + j0 * grid.step[1], grid.lower[2])
+    upper = (grid.first[0] + i1 * grid.step[0], grid.first[1] + j1 * grid.step[1], grid.upper[2])
+    window = UniformGrid(lower, upper, tuple(grid.eta), grid.periodic)
+    if window.shape != (i1 - i0 + 1, j1 - j0 + 1, grid.shape[2]):  # pragma: no cover - guard
+        raise RuntimeError(f"window_over: window over {bounds} misaligned: {window.shape}")
+    return window, (i0, j0)

@@ -138,6 +138,43 @@ def check_memory(
         raise MemoryLimitError(field, value, estimate, cap, source)
 
 
+def check_offline_memory(
+    shape: tuple[int, int, int],
+    n_inputs: list[int],
+    windows: list[tuple[int, int, int]] | None,
+    etas: tuple[object, object],
+    source: str | None = None,
+) -> None:
+    """Refuse an offline stage whose grids would exceed the memory limit.
+
+    Args:
+        shape: ``(nx, ny, nt)`` of the common grid.
+        n_inputs: the number of inputs of each distinct input set.
+        windows: the grid shapes of the cells' windows; None before the covering
+            exists (then the common grid's (x, y) masks are counted instead of the
+            largest window's synthesis).
+        etas: ``(state_eta, input_eta)``, named in the message: ``input_eta`` when the
+            estimate fits with one input per set (the inputs alone make it too large).
+        source: what the parameters belong to (named in the message).
+
+    Raises:
+        MemoryLimitError: naming ``abstraction.state_eta`` or ``abstraction.input_eta``.
+    """
+    nx, ny, nt = shape
+
+    def estimate_for(counts: list[int]) -> int:
+        posts = sum(posts_bytes(nt, n) for n in counts)
+        if windows is None:
+            return plane_bytes(nx, ny) + posts
+        return posts + max((synthesis_bytes(w, max(counts)) for w in windows), default=0)
+
+    estimate = estimate_for(n_inputs)
+    field, value = "abstraction.state_eta", etas[0]
+    if estimate_for([1]) <= memory_limit():
+        field, value = "abstraction.input_eta", etas[1]
+    check_memory(estimate, field, value, source=source)
+
+
 MAX_POST_SPAN = 63  # [cells] the solver shifts 64-bit words by at most one word
 
 
@@ -145,6 +182,7 @@ __all__ = [
     "ENV_VAR",
     "MAX_POST_SPAN",
     "check_memory",
+    "check_offline_memory",
     "format_bytes",
     "memory_limit",
     "parse_bytes",

@@ -20,21 +20,18 @@ For every robot (Section III-D, eqs. (7)-(8)):
 The robot's start must lie in the first cell's winning domain (checked, with
 a :class:`~controllers.errors.RealisabilityError` naming the robot and cell).
 
-Every local controller is cached on disk by a hash of exactly what determines
-it (grid window, inputs, tau, the target and avoid cells, the code version), so
-a second run of a scenario loads instead of recomputing, and re-routes that
-reuse a cell reuse its controller.
+Every local controller is described by its *producer* (grid window, inputs,
+tau, the target and avoid cells) and keyed by the producer's hash (with the code
+version), the same key in memory and on disk: a second run of a scenario loads
+instead of recomputing, and re-routes that reuse a cell reuse its controller.
+Plans are keyed by the request that determines them (:class:`PlanKey`).
 
-Precision requirements (checked by :func:`check_precision`): eps >= v_max tau / 2
-makes inter-sample safety follow from the sampled one (a point of the step's
-arc is within v tau / 2 of an end point, whose cell keeps radius + eps from
-every obstacle), and eps >= radius + eta / 2 + sagitta makes the eps-boxes of
-the online collision check contain the robot's swept disk.
+The precision conditions the guarantees rely on are in :mod:`.precision`; a
+plan's data (:class:`RobotPlan`, :class:`Stage`, :class:`PlanKey`) in :mod:`.plan`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
@@ -46,125 +43,35 @@ from numpy.typing import ArrayLike, NDArray
 from controllers.abstraction.controller import StaticController
 from controllers.abstraction.covering import Covering, cover_scenario
 from controllers.abstraction.graph import Route, RouteGraph
-from controllers.abstraction.grid import UniformGrid, input_grid, state_grid
-from controllers.abstraction.limits import (
-    MAX_POST_SPAN,
-    check_memory,
-    memory_limit,
-    plane_bytes,
-    posts_bytes,
-    synthesis_bytes,
-)
+from controllers.abstraction.grid import UniformGrid, input_grid, state_grid, window_over
+from controllers.abstraction.limits import MAX_POST_SPAN, check_offline_memory
+from controllers.abstraction.local_problem import local_problem
 from controllers.abstraction.lru import ByteLRU
+from controllers.abstraction.plan import PlanKey, RobotPlan, Stage, winning_in_window, worst_entry
 from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
-from controllers.abstraction.regions import avoid_mask, centres_in, inner, lift
-from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.precision import check_precision
+from controllers.abstraction.store import ControllerCache, producer_hash
 from controllers.abstraction.synthesis import solve_reach_avoid
 from controllers.errors import ControllerError, RealisabilityError
-from zonoenv.dynamics import arc_sagitta
-from zonoenv.errors import ScenarioError
 from zonoenv.progress import Progress
-from zonoenv.scenario import AbstractionParams, Region, RobotSpec, Scenario
+from zonoenv.scenario import AbstractionParams, Scenario
 
 # [bytes] budgets of the in-memory caches of local controllers and of re-routed plans
 # (least recently used first out; the scenario's own plans are never dropped)
 STAGE_CACHE_BYTES = 256 * 2**20
 PLAN_CACHE_BYTES = 256 * 2**20
 
+MAX_REROUTES = 3
+"""How many times :meth:`OfflinePlanner.plan` routes again when a local controller fails.
 
-def check_precision(params: AbstractionParams, robot: RobotSpec, tau: float) -> list[str]:
-    """The precision conditions the offline and online guarantees rely on; problems found.
-
-    Returns:
-        Human-readable violations (empty when eps is large enough).
-    """
-    v_max = max(abs(robot.v_range[0]), abs(robot.v_range[1]))
-    w_max = max(abs(robot.omega_range[0]), abs(robot.omega_range[1]))
-    eta = max(params.state_eta[0], params.state_eta[1])
-    out = []
-    if params.eps < v_max * tau / 2:
-        out.append(
-            f"eps {params.eps} < v_max tau / 2 = {v_max * tau / 2:.3g} (inter-sample safety)"
-        )
-    need = robot.radius + eta / 2 + float(arc_sagitta(v_max, w_max, tau))
-    if params.eps < need:
-        out.append(f"eps {params.eps} < radius + eta/2 + sagitta = {need:.3g} (online cells)")
-    return out
-
-
-@dataclass(eq=False)
-class Stage:
-    """One route cell's local controller.
-
-    Attributes:
-        cell: covering cell id.
-        offset: ``(i0, j0)`` index of the local window's first cell in the common grid.
-        controller: the local reach-avoid controller (on the window's grid).
-        worst_exit: worst-case steps left after this stage's target is reached
-            (sum over the later stages), used to compare costs across stages.
-    """
-
-    cell: int
-    offset: tuple[int, int]
-    controller: StaticController
-    worst_exit: int = 0
-
-
-@dataclass(eq=False)
-class RobotPlan:
-    """A robot's offline controller: its route and one local controller per route cell.
-
-    :meth:`control` follows the stages in order; a state that reaches the target
-    of stage ``s`` (value 0) moves on to stage ``s + 1``, and a state already
-    inside a later stage's winning domain jumps ahead.
-    """
-
-    robot: int
-    route: Route
-    stages: list[Stage]
-    grid: UniformGrid
-
-    def stage_of(self, x: ArrayLike, current: int = 0, lookahead: int = 2) -> int | None:
-        """The stage that drives state ``x`` from stage ``current`` on, None if none wins.
-
-        Takes the last stage in ``current .. current + lookahead`` whose winning
-        domain contains ``x`` and that is not already finished (value 0 before
-        the last stage). One step moves a robot by at most ``v_max tau``, far
-        less than a cell, so looking two stages ahead is enough.
-        """
-        found = None
-        last = len(self.stages) - 1
-        for s in range(min(last, current + lookahead), current - 1, -1):
-            v = self.stages[s].controller.value_at(x)
-            if v > 0 or (v == 0 and s == last):
-                return s
-            if v == 0 and found is None:
-                found = s + 1
-        return found
-
-    def control(self, x: ArrayLike, current: int = 0) -> tuple[NDArray[np.float64] | None, int]:
-        """The offline input at ``x`` and the stage it belongs to.
-
-        Returns:
-            ``(u, stage)``; ``u`` is None when ``x`` is outside every remaining
-            stage's winning domain (the robot has been pushed off its plan).
-        """
-        s = self.stage_of(x, current)
-        if s is None:
-            return None, current
-        return self.stages[s].controller.peek_control(x), s
-
-    def cost_to_go(self, x: ArrayLike, current: int = 0) -> int | None:
-        """Upper bound on the steps to the goal from ``x`` (None outside the plan)."""
-        s = self.stage_of(x, current)
-        if s is None:
-            return None
-        v = self.stages[s].controller.value_at(x)
-        return v + self.stages[s].worst_exit if v >= 0 else None
-
-    def at_goal(self, x: ArrayLike) -> bool:
-        """Whether ``x`` lies in the last stage's target cells."""
-        return self.stages[-1].controller.value_at(x) == 0
+A route can pass Lemma 1 and still fail at synthesis (a cell's winning domain is
+empty, or the start lies outside the first one, since the controller rounds
+targets inward and obstacles outward). Each retry excludes the failing cell (and
+maybe its successor, whose small domain may be the cause) and asks the graph for
+the next route; after ``MAX_REROUTES`` retries, ``1 + MAX_REROUTES`` routes in
+all, the last error is raised. Each retry costs up to a route's worth of
+syntheses, so the bound is small.
+"""
 
 
 @dataclass(eq=False)
@@ -177,6 +84,10 @@ class OfflinePlanner:
             table, or :class:`AbstractionParams` defaults).
         cache: controller cache (default: the user cache directory).
         progress: show progress (None: follow ``ZONOENV_PROGRESS``).
+
+    Attributes:
+        errors: after :meth:`plan_all` with ``strict=False``, the error of each robot
+            whose task is not realisable (empty before).
     """
 
     scenario: Scenario
@@ -186,11 +97,12 @@ class OfflinePlanner:
     covering: Covering = field(init=False)
     graph: RouteGraph = field(init=False)
     grid: UniformGrid = field(init=False)
+    errors: dict[int, RealisabilityError] = field(default_factory=dict, init=False)
     _posts: dict[tuple, UnicyclePosts] = field(default_factory=dict, init=False, repr=False)
-    _stages: ByteLRU[Stage] = field(
+    _stages: ByteLRU[Stage] = field(  # keyed by producer hash
         default_factory=lambda: ByteLRU(STAGE_CACHE_BYTES), init=False, repr=False
     )
-    _plans: ByteLRU[RobotPlan] = field(
+    _plans: ByteLRU[RobotPlan] = field(  # keyed by PlanKey
         default_factory=lambda: ByteLRU(PLAN_CACHE_BYTES), init=False, repr=False
     )
 
@@ -237,26 +149,22 @@ class OfflinePlanner:
             MemoryLimitError: naming ``abstraction.state_eta`` (or ``input_eta``).
             ControllerError: a step moves further than 63 cells in x.
         """
-        nx, ny, nt = self.grid.shape
         sizes = {}
         for r in self.scenario.robots:
             key = (r.v_range, r.omega_range)
             if key not in sizes:
                 lo, hi = (r.v_range[0], r.omega_range[0]), (r.v_range[1], r.omega_range[1])
                 sizes[key] = UniformGrid(lo, hi, self.params.input_eta).size
-
-        def estimate_for(n_inputs: list[int]) -> int:
-            posts = sum(posts_bytes(nt, n) for n in n_inputs)
-            if covering is None:
-                return plane_bytes(nx, ny) + posts
+        windows = None
+        if covering is not None:
             windows = [self.window(c)[0].shape for c in range(len(covering.polygons))]
-            return posts + max((synthesis_bytes(w, max(n_inputs)) for w in windows), default=0)
-
-        estimate = estimate_for(list(sizes.values()))
-        field_, value = "abstraction.state_eta", self.params.state_eta
-        if estimate_for([1]) <= memory_limit():  # the inputs alone make it too large
-            field_, value = "abstraction.input_eta", self.params.input_eta
-        check_memory(estimate, field_, value, source=f"scenario {self.scenario.name!r}")
+        check_offline_memory(
+            self.grid.shape,
+            list(sizes.values()),
+            windows,
+            (self.params.state_eta, self.params.input_eta),
+            source=f"scenario {self.scenario.name!r}",
+        )
         if covering is None:
             return
         for i in range(self.scenario.n_robots):
@@ -295,64 +203,45 @@ class OfflinePlanner:
 
     def window(self, cell: int) -> tuple[UniformGrid, tuple[int, int]]:
         """The common grid's window over a cell's bounding box: ``(grid, (i0, j0))``."""
-        poly = self.covering.polygons[cell]
-        xmin, ymin, xmax, ymax = poly.bounds
-        g = self.grid
-        nx, ny, _ = g.shape
-        i0 = max(0, math.floor((xmin - g.first[0]) / g.step[0]))
-        i1 = min(nx - 1, math.ceil((xmax - g.first[0]) / g.step[0]))
-        j0 = max(0, math.floor((ymin - g.first[1]) / g.step[1]))
-        j1 = min(ny - 1, math.ceil((ymax - g.first[1]) / g.step[1]))
-        lower = (g.first[0] + i0 * g.step[0], g.first[1] + j0 * g.step[1], g.lower[2])
-        upper = (g.first[0] + i1 * g.step[0], g.first[1] + j1 * g.step[1], g.upper[2])
-        sub = UniformGrid(lower, upper, tuple(g.eta), g.periodic)
-        if sub.shape != (i1 - i0 + 1, j1 - j0 + 1, g.shape[2]):  # pragma: no cover - guard
-            raise RuntimeError(f"OfflinePlanner: window of cell {cell} misaligned: {sub.shape}")
-        return sub, (i0, j0)
+        return window_over(self.grid, self.covering.polygons[cell].bounds)
 
     def _stage(
         self,
         robot: int,
         cell: int,
-        region: Any,
         exit_region: Any,
         nxt: Stage | None,
         obstacles: Any = None,
     ) -> Stage:
+        """The local controller of ``cell`` toward ``exit_region`` (then ``nxt``'s domain).
+
+        Args:
+            robot: robot index (its inputs and margin).
+            cell: covering cell id.
+            exit_region: the exit overlap (the goal for the last cell), rounded inward.
+            nxt: the next cell's stage (None for the last cell).
+            obstacles: the obstacle union to avoid instead of the map's (shapely).
+        """
         sub, (i0, j0) = self.window(cell)
-        nt = sub.shape[2]
         scenario = self.scenario
-        union = scenario.obstacle_union if obstacles is None else obstacles
-        avoid2 = avoid_mask(sub, union, scenario.workspace, self.margin(robot))
-        avoid2 |= ~centres_in(sub, self.covering.polygons[cell])
-        target3 = lift(inner(sub, exit_region) & ~avoid2, nt)
-        if nxt is not None:
-            target3 &= _winning_in_window(nxt, sub.shape, (i0, j0))
-        avoid3 = lift(avoid2, nt)
-        posts = replace(self.posts_for(robot), grid=sub)
-        producer = {
-            "kind": "local reach-avoid",
-            "grid": sub.to_dict(),
-            "inputs": posts.inputs.to_dict(),
-            "tau": posts.tau,
-            "exact_rest": posts.exact_rest,
-            "target": _mask_digest(target3),
-            "avoid": _mask_digest(avoid3),
-        }
+        problem = local_problem(
+            replace(self.posts_for(robot), grid=sub),
+            scenario.obstacle_union if obstacles is None else obstacles,
+            scenario.workspace,
+            self.margin(robot),
+            self.covering.polygons[cell],
+            exit_region,
+            None if nxt is None else winning_in_window(nxt, sub.shape, (i0, j0)),
+        )
+        posts = problem.posts
 
         def build() -> StaticController:
-            result = solve_reach_avoid(posts, target3, avoid3)
+            result = solve_reach_avoid(posts, problem.target, problem.avoid_cells)
             meta = {"cell": cell, "levels": result.levels, "seconds": round(result.seconds, 4)}
             return StaticController(posts=posts, value_tyx=result.value_tyx, meta=meta)
 
-        key = (
-            producer["target"],
-            producer["avoid"],
-            producer["grid"]["lower"][0],
-            producer["grid"]["lower"][1],
-            posts.inputs.lower,
-            posts.inputs.upper,
-        )
+        producer = problem.producer
+        key = producer_hash(producer)  # the disk cache's key too
         stage = self._stages.get(key)
         if stage is None:
             ctrl = self.cache.get_or_build(producer, build)
@@ -364,7 +253,7 @@ class OfflinePlanner:
                 cell=cell,
                 offset=stage.offset,
                 controller=stage.controller,
-                worst_exit=nxt.worst_exit + _worst_entry(stage, nxt),
+                worst_exit=nxt.worst_exit + worst_entry(stage, nxt),
             )
         return stage
 
@@ -391,30 +280,27 @@ class OfflinePlanner:
             RealisabilityError: no admissible route, an empty local winning domain,
                 or a start outside the first controller's winning domain.
         """
-        exclude = tuple(sorted(set(int(c) for c in exclude)))
-        pose = np.asarray(
-            self.scenario.robots[robot].start if start is None else start, dtype=np.float64
-        )
-        obstacles = tuple(sorted(tuple(float(v) for v in b) for b in obstacles))
-        key = (robot, exclude, None if start is None else tuple(pose))
-        if obstacles:
-            key = (*key, obstacles)
+        key = PlanKey.of(robot, exclude, start, obstacles)
         cached = self._plans.get(key)
         if cached is not None:
             return cached
+        pose = np.asarray(
+            self.scenario.robots[robot].start if start is None else start, dtype=np.float64
+        )
+        obstacles = key.obstacles
         plan = None
-        avoid = set(exclude)
-        for _attempt in range(4):
+        avoid = set(key.exclude)
+        for attempt in range(MAX_REROUTES + 1):
             route = self.graph.route(
                 robot, exclude=sorted(avoid), start=None if start is None else pose[:2]
             )
             try:
-                plan = self._plan_route(robot, route, pose, obstacles=obstacles)
+                plan = self.plan_route(robot, route, pose, obstacles=obstacles)
                 break
             except RealisabilityError as err:
                 # A cell whose local controller fails (empty winning domain, or a
                 # start it cannot win from): try the next route without it.
-                if err.cell is None or err.cell in avoid or _attempt == 3:
+                if err.cell is None or err.cell in avoid or attempt == MAX_REROUTES:
                     raise
                 k = route.cells.index(err.cell)
                 if obstacles and k == 0 and start is not None and len(route.cells) > 1:
@@ -429,65 +315,10 @@ class OfflinePlanner:
         # the scenario's own plans are kept for good; re-routes are forgotten least
         # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
         nbytes = sum(_controller_bytes(st.controller) for st in plan.stages)
-        self._plans.put(key, plan, nbytes, pinned=not exclude and start is None)
+        self._plans.put(key, plan, nbytes, pinned=not key.exclude and start is None)
         return plan
 
-    def plan_refuge(
-        self,
-        robot: int,
-        start: ArrayLike,
-        avoid_cells: Iterable[int],
-        exclude: Iterable[int] = (),
-        tries: int = 6,
-        check_start: bool = True,
-    ) -> RobotPlan:
-        """A plan from ``start`` to the nearest free cell not in ``avoid_cells`` (a refuge).
-
-        The refuge's target is a square of about 0.6 m inside the cell's free part
-        (the plan's last stage reaches it and the robot waits there). The way there
-        may cross ``avoid_cells`` but not ``exclude`` (the cells holding the blocker).
-        With ``check_start=False`` the start may lie outside the first controller's
-        winning domain (the online local search then steers the robot into it).
-
-        Raises:
-            RealisabilityError: no refuge is reachable.
-        """
-        pose = np.asarray(start, dtype=np.float64)
-        avoid = set(int(c) for c in avoid_cells)
-        blocked = sorted(set(int(c) for c in exclude))
-        graph_nodes = set(self.graph.graph.nodes)
-        centres = self.covering.centers
-        order = np.argsort(np.linalg.norm(centres - pose[:2], axis=1), kind="stable")
-        last_err: Exception | None = None
-        tried = 0
-        for c in order:
-            c = int(c)
-            if c in avoid or c in blocked or c not in graph_nodes:
-                continue
-            parts = self.graph.free_parts(c, robot)
-            if not parts:
-                continue
-            region = max(parts, key=lambda g: g.area)
-            core = region.buffer(-0.3)
-            if core.is_empty:
-                continue
-            p = core.representative_point()
-            goal = Region.box(p.x - 0.3, p.x + 0.3, p.y - 0.3, p.y + 0.3)
-            robots = list(self.scenario.robots)
-            robots[robot] = replace(robots[robot], goal=goal)
-            try:
-                scenario = self.scenario.replace(robots=tuple(robots))
-                graph = RouteGraph(scenario, self.covering, min_width=self.graph.min_width)
-                route = graph.route(robot, exclude=blocked, start=pose[:2])
-                return self._plan_route(robot, route, pose, check_start=check_start)
-            except (RealisabilityError, ScenarioError) as err:
-                last_err = err
-            tried += 1
-            if tried >= tries:
-                break
-        raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
-
-    def _plan_route(
+    def plan_route(
         self,
         robot: int,
         route: Route,
@@ -495,6 +326,20 @@ class OfflinePlanner:
         check_start: bool = True,
         obstacles: tuple[tuple[float, float, float], ...] = (),
     ) -> RobotPlan:
+        """The local controllers along ``route``, synthesised backward from its goal.
+
+        Args:
+            robot: robot index.
+            route: a route of this planner's covering (of any scenario on the same map
+                and robots, e.g. one whose goal was moved to a refuge).
+            pose: ``(3,)`` the pose the plan starts from.
+            check_start: raise if ``pose`` lies outside every stage's winning domain.
+            obstacles: extra squares ``(x, y, half-width)`` [m], as in :meth:`plan`.
+
+        Raises:
+            RealisabilityError: an empty local winning domain (naming its cell), or a
+                start outside the winning domains.
+        """
         union = None
         if obstacles:
             import shapely
@@ -504,9 +349,7 @@ class OfflinePlanner:
         stages: list[Stage] = []
         nxt = None
         for k in range(len(route.cells) - 1, -1, -1):
-            stage = self._stage(
-                robot, route.cells[k], route.regions[k], route.exits[k], nxt, obstacles=union
-            )
+            stage = self._stage(robot, route.cells[k], route.exits[k], nxt, obstacles=union)
             if stage.controller.n_winning == 0:
                 raise RealisabilityError(
                     robot, route.cells[k], "the local controller's winning domain is empty"
@@ -537,7 +380,7 @@ class OfflinePlanner:
             self.scenario.n_robots, desc="offline controllers", unit="robots", enabled=self.progress
         )
         plans: list[RobotPlan | None] = []
-        self.errors: dict[int, RealisabilityError] = {}
+        self.errors = {}
         for i in range(self.scenario.n_robots):
             try:
                 plans.append(self.plan(i))
@@ -558,45 +401,11 @@ def _controller_bytes(ctrl: StaticController) -> int:
     return 3 * int(ctrl.value_tyx.nbytes)
 
 
-def _mask_digest(mask: NDArray[np.bool_]) -> str:
-    return hashlib.sha256(np.packbits(mask).tobytes() + str(mask.shape).encode()).hexdigest()
-
-
-def _into_window(
-    values: NDArray,
-    values_offset: tuple[int, int],
-    shape: tuple[int, int, int],
-    offset: tuple[int, int],
-    fill: object,
-) -> NDArray:
-    """Copy ``values`` (a window of the common grid at ``values_offset``) into a new
-    array for the window of ``shape`` at ``offset``; cells outside it get ``fill``."""
-    out = np.full(shape, fill, dtype=values.dtype)
-    a0, b0 = offset
-    c0, d0 = values_offset
-    x_lo, x_hi = max(a0, c0), min(a0 + shape[0], c0 + values.shape[0])
-    y_lo, y_hi = max(b0, d0), min(b0 + shape[1], d0 + values.shape[1])
-    if x_lo < x_hi and y_lo < y_hi:
-        out[x_lo - a0 : x_hi - a0, y_lo - b0 : y_hi - b0] = values[
-            x_lo - c0 : x_hi - c0, y_lo - d0 : y_hi - d0
-        ]
-    return out
-
-
-def _winning_in_window(
-    stage: Stage, shape: tuple[int, int, int], offset: tuple[int, int]
-) -> NDArray[np.bool_]:
-    """``shape`` bool: which cells of a window at ``offset`` lie in ``stage``'s winning domain."""
-    return _into_window(stage.controller.winning, stage.offset, shape, offset, False)
-
-
-def _worst_entry(stage: Stage, nxt: Stage) -> int:
-    """Worst value of ``nxt`` over ``stage``'s target cells (steps left after the stage)."""
-    target = stage.controller.value == 0
-    if not target.any():
-        return 0
-    vals = _into_window(nxt.controller.value, nxt.offset, target.shape, stage.offset, 0)
-    return int(vals[target].max())
-
-
-__all__ = ["OfflinePlanner", "RobotPlan", "Stage", "check_precision"]
+__all__ = [
+    "MAX_REROUTES",
+    "OfflinePlanner",
+    "PlanKey",
+    "RobotPlan",
+    "Stage",
+    "check_precision",
+]

@@ -35,6 +35,7 @@ import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.coordination.messages import EventLog
+from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
 
 
@@ -186,8 +187,13 @@ class DeadlockResolver:
             if name != loser:
                 their |= set(ref.cells)
         try:
-            plan = self.planner.plan_refuge(
-                ag.index, _next_pose(ag), avoid_cells=their, exclude=holding, check_start=False
+            plan = plan_refuge(
+                self.planner,
+                ag.index,
+                _next_pose(ag),
+                avoid_cells=their,
+                exclude=holding,
+                check_start=False,
             )
         except ControllerError:
             return False

@@ -1,0 +1,102 @@
+"""Refuges: where a robot that yields in a deadlock goes to wait, and its plan there.
+
+When two robots block each other for good (:mod:`controllers.coordination.deadlock`),
+the one that yields leaves the other's way: it drives to the nearest free cell off
+the other's remaining route and waits there until the way is clear. The refuge
+is a goal like any other, so the plan to it is an offline plan (a route that
+passes Lemma 1 and local reach-avoid controllers along it): the robot keeps the
+offline guarantees on its way there.
+
+The refuge's goal is a square of side ``2 * REFUGE_HALF_SIDE`` centred on a point
+at least ``REFUGE_HALF_SIDE`` inside the cell's largest free part, so the whole
+square lies in the free part: a target of about a robot's footprint plus the
+precision eps on the shipped maps, large enough to hold posts of the common
+grid and small enough to fit the cells of the families' rooms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from controllers.abstraction.graph import RouteGraph
+from controllers.abstraction.planner import OfflinePlanner, RobotPlan
+from controllers.errors import RealisabilityError
+from zonoenv.errors import ScenarioError
+from zonoenv.scenario import Region
+
+REFUGE_HALF_SIDE = 0.3  # [m] half the side of a refuge's goal square, and its depth in the cell
+REFUGE_TRIES = 6  # candidate cells tried, nearest first, before giving up
+
+
+def plan_refuge(
+    planner: OfflinePlanner,
+    robot: int,
+    start: ArrayLike,
+    avoid_cells: Iterable[int],
+    exclude: Iterable[int] = (),
+    tries: int = REFUGE_TRIES,
+    check_start: bool = True,
+) -> RobotPlan:
+    """A plan from ``start`` to the nearest free cell not in ``avoid_cells`` (a refuge).
+
+    Candidate cells are taken by the distance of their centre from ``start``; each
+    gets a goal square (see the module docstring) and a route in a route graph of
+    the scenario with that goal. The way there may cross ``avoid_cells`` but not
+    ``exclude`` (the cells holding the blocker). With ``check_start=False`` the
+    start may lie outside the first controller's winning domain (the online local
+    search then steers the robot into it).
+
+    Args:
+        planner: the scenario's offline stage (covering, graph, local controllers).
+        robot: robot index.
+        start: ``(3,)`` the pose to start from.
+        avoid_cells: cells the refuge must not be (the other robot's route).
+        exclude: cells the way there must not use.
+        tries: how many candidate cells with a free square to try.
+        check_start: as in :meth:`OfflinePlanner.plan_route`.
+
+    Raises:
+        RealisabilityError: no refuge is reachable (the message holds the last reason).
+    """
+    pose = np.asarray(start, dtype=np.float64)
+    avoid = set(int(c) for c in avoid_cells)
+    blocked = sorted(set(int(c) for c in exclude))
+    graph_nodes = set(planner.graph.graph.nodes)
+    centres = planner.covering.centers
+    order = np.argsort(np.linalg.norm(centres - pose[:2], axis=1), kind="stable")
+    half = REFUGE_HALF_SIDE
+    last_err: Exception | None = None
+    tried = 0
+    for c in order:
+        c = int(c)
+        if c in avoid or c in blocked or c not in graph_nodes:
+            continue
+        parts = planner.graph.free_parts(c, robot)
+        if not parts:
+            continue
+        region = max(parts, key=lambda g: g.area)
+        core = region.buffer(-half)
+        if core.is_empty:
+            continue
+        p = core.representative_point()
+        goal = Region.box(p.x - half, p.x + half, p.y - half, p.y + half)
+        robots = list(planner.scenario.robots)
+        robots[robot] = replace(robots[robot], goal=goal)
+        try:
+            scenario = planner.scenario.replace(robots=tuple(robots))
+            graph = RouteGraph(scenario, planner.covering, min_width=planner.graph.min_width)
+            route = graph.route(robot, exclude=blocked, start=pose[:2])
+            return planner.plan_route(robot, route, pose, check_start=check_start)
+        except (RealisabilityError, ScenarioError) as err:
+            last_err = err
+        tried += 1
+        if tried >= tries:
+            break
+    raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
+
+
+__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "plan_refuge"]
