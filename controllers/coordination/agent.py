@@ -25,10 +25,10 @@ Each step a robot
      obstacle for the others, and it retries the next step.
 
 **Priority (who yields).** The robot with the smaller key
-``(stop_rank, index)`` goes first; ``stop_rank`` is 0 for every robot unless a
-deadlock re-route raised it, so by default the lower robot index has priority.
-Both robots of a conflict hold both keys (they are in the messages), so they
-agree who yields without another exchange.
+``(stop_rank, index)`` (:attr:`CoordinationAgent.priority`) goes first;
+``stop_rank`` is 0 unless the narrow-passage claims set it between steps, so by
+default the lower robot index has priority. Both robots of a conflict hold both
+keys (they are in the messages), so they agree who yields without another exchange.
 
 **Why stopping is always safe.** By induction over steps: every robot's step
 avoids the current cells of the lower-priority robots and the whole plans of
@@ -47,52 +47,53 @@ robot takes one exact step apart (:mod:`separate`), then decides again.
 **Make way.** A robot that ends its decision standing asks the lower-priority
 robots in its wanted path to leave it; an asked robot first searches for a plan
 that ends out of that path (:mod:`reservations`, priority inheritance).
+
+The modes are :class:`~controllers.coordination.modes.Mode`; detection and the
+constraints live in :mod:`detection`, the decision's data in :mod:`decision`.
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from controllers.abstraction.planner import RobotPlan
-from controllers.coordination.cells import point_boxes
-from controllers.coordination.geometry import boxes_meet_one, quantise, span_box_one
-from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.constraints import Constraints
+from controllers.coordination.decision import Decision, Event, Move, RobotState
+from controllers.coordination.det_mode import make_way, predict_from, resolve, rest_of
+from controllers.coordination.detection import (
+    AgentCache,
+    PredictionBoxes,
+    detect,
+    meets_constraints,
+    step_constraints,
+)
+from controllers.coordination.messages import Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction, predict, shift
 from controllers.coordination.reservations import (
     HOLD_STEPS,
-    make_way_constraints,
     passage_holder,
     push_targets,
     pushers,
 )
-from controllers.coordination.search import Capsules, Constraints, LocalSearch
-from controllers.coordination.separate import Separation, separation_step
+from controllers.coordination.search import LocalSearch
 from zonoenv.dynamics import arc_sagitta
-
-
-@dataclass
-class Neighbour:
-    """What a robot knows of one neighbour this step."""
-
-    name: str
-    message: Message | None  # None: a robot that no longer acts (only its pose is sensed)
-    pose: NDArray[np.float64]
-    radius: float
-    higher: bool  # decides before us (its message is final)
 
 
 @dataclass(eq=False)
 class CoordinationAgent:
     """The REG/DET controller of one robot.
 
+    Each step: :meth:`intend` (predict), :meth:`message` (broadcast the
+    intention), :meth:`decide` (Alg. 4; changes nothing), :meth:`commit` (apply
+    the decision), :meth:`message` again (broadcast the decision).
+
     Args:
         name: agent name.
-        index: robot index.
+        index: robot index (with ``stop_rank``, the priority).
         plan: its offline controller.
         search: its local search (problem (11)).
         horizon: N.
@@ -101,6 +102,24 @@ class CoordinationAgent:
         radius: disk radius [m].
         start_step: first step at which the robot may move.
         route_overlap: ``(M, M)`` bool, which covering cells overlap.
+        v_max, w_max: bounds on ``|v|`` [m/s] and ``|omega|`` [rad/s].
+        make_way: whether to ask and to answer requests to make way (reservations).
+        ask_ahead: also ask lower robots in conflict while moving (no gain measured).
+        zones: the map's narrow passages (reservations).
+        stop_rank: the first part of the priority key (0 unless set between steps).
+
+    Attributes:
+        mode: the mode of the last decision.
+        stage: the plan stage the robot is in.
+        local: ``(K, 2)`` the rest of a local plan, or None.
+        searched: whether the last decision ran the local search.
+        conflicts: the last decision's detections (Alg. 3).
+        held: steps held in a row before a narrow passage.
+        push: lower robots asked to make way by the last decision.
+        stationary_steps: steps in a row without moving in position.
+        best_cost, no_progress, blocked_by: the best cost to go so far, the steps
+            since it improved, and the neighbours in conflict meanwhile (deadlocks).
+        parked: robots that no longer act, planned around: name -> (x, y, half) [m].
     """
 
     name: str
@@ -115,34 +134,27 @@ class CoordinationAgent:
     route_overlap: NDArray[np.bool_]
     v_max: float = 1.0
     w_max: float = 1.5
+    make_way: bool = True
+    ask_ahead: bool = False
+    zones: list = field(default_factory=list)
     stop_rank: int = 0
     mode: Mode = Mode.REG
-    searched: bool = False  # whether the last decision ran the local search
     stage: int = 0
-    local: NDArray[np.float64] | None = None  # rest of a DET plan
+    local: NDArray[np.float64] | None = None
+    searched: bool = False
+    conflicts: list[str] = field(default_factory=list)
+    held: int = 0
+    push: frozenset[str] = frozenset()
     stationary_steps: int = 0
-    blocked_by: set[str] = field(default_factory=set)
     best_cost: int | None = None
     no_progress: int = 0
-    conflicts: list[str] = field(default_factory=list)  # this step's detections (Alg. 3)
-    # robots that no longer act and that this one plans around: name -> (x, y, half) [m]
+    blocked_by: set[str] = field(default_factory=set)
     parked: dict[str, tuple[float, float, float]] = field(default_factory=dict)
-    push: frozenset[str] = frozenset()  # lower robots asked to make way (reservations)
-    make_way: bool = True  # whether to ask and to answer such requests
-    ask_ahead: bool = False  # also ask lower robots in conflict while moving (no gain measured)
-    zones: list = field(default_factory=list)  # narrow passages of the map (reservations)
-    held: int = 0  # steps held in a row before a narrow passage
-    _wanted: NDArray[np.float64] | None = None
-    _pred: Prediction | None = None
-    _pose: NDArray[np.float64] | None = None
-    _sagitta: float | None = None
-    _active: bool | None = None
-    _route_key: tuple | None = None
-    _route_cells: frozenset[int] = frozenset()
-    _boxes_of: Prediction | None = None
-    _shared_key: tuple | None = None
-    _shared: frozenset[int] = frozenset()
-    _boxes_val: tuple = ()
+    cache: AgentCache = field(default_factory=AgentCache, repr=False)
+    _pose: NDArray[np.float64] | None = field(default=None, repr=False)
+    _pred: Prediction | None = field(default=None, repr=False)
+    _wanted: NDArray[np.float64] | None = field(default=None, repr=False)
+    _sagitta: float | None = field(default=None, repr=False)
 
     @property
     def sagitta(self) -> float:
@@ -152,7 +164,7 @@ class CoordinationAgent:
         return self._sagitta
 
     @property
-    def priority(self) -> tuple:
+    def priority(self) -> tuple[int, int]:
         """Priority key: smaller decides first (see the module docstring)."""
         return (self.stop_rank, self.index)
 
@@ -164,7 +176,7 @@ class CoordinationAgent:
     @property
     def prediction(self) -> Prediction | None:
         """This step's N-step prediction: the intention after :meth:`intend`, the
-        decision after :meth:`decide`; None before the first step or after a re-plan."""
+        decision after :meth:`commit`; None before the first step or after a re-plan."""
         return self._pred
 
     @property
@@ -175,11 +187,7 @@ class CoordinationAgent:
 
     def route_cells(self) -> frozenset[int]:
         """Covering cells of the remaining route."""
-        key = (id(self.plan), self.stage)
-        if self._route_key != key:
-            self._route_key = key
-            self._route_cells = frozenset(st.cell for st in self.plan.stages[self.stage :])
-        return self._route_cells
+        return self.cache.route_cells(self.plan, self.stage)
 
     def replace_plan(self, plan: RobotPlan, pose: NDArray[np.float64] | None = None) -> None:
         """Switch to a new offline controller (after a re-route), from ``pose`` on."""
@@ -196,20 +204,13 @@ class CoordinationAgent:
 
     # -- step 1: intention ------------------------------------------------------------
 
-    def intend(self, pose: NDArray[np.float64], step: int, active: bool | None = None) -> None:
-        """Predict the next N steps from the current intention (see :meth:`message`).
-
-        Args:
-            pose: ``(3,)`` exact pose.
-            step: the env step.
-            active: whether the env applies this step's action (``infos["active"]``);
-                None: from the robot's start time.
-        """
-        pose = np.asarray(pose, dtype=np.float64)
-        wait = max(0, self.start_step - step)
-        if active is not None:
-            wait = 0 if active else max(1, wait)
-            self._active = bool(active)
+    def intend(self, state: RobotState) -> Prediction:
+        """Predict the next N steps from the current intention: the rest of a local
+        plan, then the offline controller (or standing, before the start time)."""
+        pose = np.asarray(state.pose, dtype=np.float64)
+        wait = max(0, self.start_step - state.step)
+        if state.active is not None:
+            wait = 0 if state.active else max(1, wait)
         last = self._pose
         moved = last is None or last[0] != pose[0] or last[1] != pose[1]
         if (
@@ -240,37 +241,17 @@ class CoordinationAgent:
         self.stationary_steps = 0 if moved else self.stationary_steps + 1
         self._pose = pose
         self._pred = pred
+        return pred
 
-    def _boxes(self) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
-        """Swept eps-boxes ``(N, 4)`` and current box ``(4,)`` of the prediction, and
-        whether it stays in one cell; computed once per prediction (scalar arithmetic,
-        the same values as :func:`swept_boxes` and :func:`point_boxes`)."""
-        pred = self._pred
-        if self._boxes_of is not pred:
-            hx, hy = self.half
-            c = pred.cells.tolist()
-            swept = np.array(
-                [
-                    (
-                        min(a[0], b[0]) - hx,
-                        max(a[0], b[0]) + hx,
-                        min(a[1], b[1]) - hy,
-                        max(a[1], b[1]) + hy,
-                    )
-                    for a, b in itertools.pairwise(c)
-                ],
-                dtype=np.float64,
-            ).reshape(-1, 4)
-            box0 = np.array([c[0][0] - hx, c[0][0] + hx, c[0][1] - hy, c[0][1] + hy])
-            self._boxes_val = (swept, box0, all(q == c[0] for q in c))
-            self._boxes_of = pred
-        return self._boxes_val
+    def boxes(self, pred: Prediction) -> PredictionBoxes:
+        """The eps-boxes of one of this robot's predictions (computed once)."""
+        return self.cache.boxes_of_prediction(pred, self.half)
 
     def message(self, final: bool) -> Message:
         """This robot's broadcast of its current prediction (its intention before
-        :meth:`decide`, its decision after it)."""
+        :meth:`commit`, its decision after it)."""
         pred = self._pred
-        swept, box0, stationary = self._boxes()
+        swept, box0, stationary = self.boxes(pred)
         return Message(
             sender=self.name,
             priority=self.priority,
@@ -290,291 +271,97 @@ class CoordinationAgent:
 
     # -- step 2: decision -------------------------------------------------------------
 
-    def constraints(self, neighbours: list[Neighbour]) -> Constraints:
-        """What this step's motion must avoid, from the neighbours' messages."""
-        n = self.horizon
-        boxes: list[list[NDArray[np.float64]]] = [[] for _ in range(n)]
-        segs: list[NDArray[np.float64]] = []
-        radii: list[float] = []
-        mine0 = self._box0()
-        for nb in neighbours:
-            msg = nb.message
-            if msg is None or not nb.higher:
-                # A robot that no longer acts, or a lower-priority one: its current
-                # cell, over the whole horizon if it stands still (a static obstacle),
-                # else at step 0 only (it will move on, or yield to us).
-                box = msg.box0 if msg is not None else point_boxes(self._cell(nb.pose), self.half)
-                p0 = msg.states[0, :2] if msg is not None else nb.pose[:2]
-                static = msg is None or msg.standing
-                if _meet(mine0, box):
-                    seg = np.zeros((n, 2, 2))
-                    seg[:] = p0
-                    if not static:
-                        seg[1:] = np.nan  # constrains step 0 only
-                    segs.append(seg)
-                    radii.append(nb.radius + 1e-6)
-                else:
-                    for h in range(n) if static else range(1):
-                        boxes[h].append(box)
-            elif _meet(mine0, msg.box0):
-                seg = np.stack([msg.states[:-1, :2], msg.states[1:, :2]], axis=1)
-                segs.append(seg)
-                radii.append(msg.radius + msg.sagitta + 1e-6)
-            else:
-                for h in range(n):
-                    boxes[h].append(msg.swept[h])
-        out = [np.asarray(b).reshape(-1, 4) for b in boxes]
-        caps = None
-        if segs:
-            caps = Capsules(segments=np.stack(segs, axis=1), radius=np.asarray(radii))
-        return Constraints(boxes=out, capsules=caps, own_radius=self.radius + self.sagitta)
+    def detect(self, pred: Prediction, neighbours: list[Neighbour]) -> list[str]:
+        """Alg. 3: neighbours on joint cells whose predictions meet ``pred`` (condition (9))."""
+        shared = self.cache.shared_cells(self.plan, self.stage, self.route_overlap)
+        return detect(self.boxes(pred).swept, shared, neighbours, self.plan.grid, self.half)
 
-    def _box0(self) -> NDArray[np.float64]:
-        return self._boxes()[1]
-
-    def _cell(self, pose: NDArray[np.float64]) -> NDArray[np.int64]:
-        g = self.plan.grid
-        return quantise(pose[:2], g.first[:2], g.step[:2])
-
-    def _ok(self, pred: Prediction, cons: Constraints) -> bool:
-        """Whether this one predicted path meets every constraint (scalar arithmetic)."""
-        hx, hy = self.half
-        c = pred.cells.tolist()
-        for h in range(self.horizon):
-            (i0, j0), (i1, j1) = c[h], c[h + 1]
-            mine = span_box_one(i0, j0, i1, j1, hx, hy)
-            for box in cons.boxes[h].tolist():
-                if boxes_meet_one(mine, box):
-                    return False
-        if cons.capsules is not None:
-            for h in range(self.horizon):
-                hit = cons.violated(
-                    h,
-                    pred.states[h][None],
-                    pred.states[h + 1][None],
-                    pred.cells[h][None],
-                    pred.cells[h + 1][None],
-                    self.half,
-                )
-                if hit[0]:
-                    return False
-        return True
-
-    def detect(self, neighbours: list[Neighbour]) -> list[str]:
-        """Alg. 3: neighbours on joint cells whose predictions meet ours (condition (9))."""
-        mine = self._boxes()[0].tolist()
-        shared = self._shared_cells()
-        out = []
-        for nb in neighbours:
-            msg = nb.message
-            if msg is None:
-                box = point_boxes(self._cell(nb.pose), self.half).tolist()
-                theirs = [box] * self.horizon
-            else:
-                if msg.route_cells and shared.isdisjoint(msg.route_cells):
-                    continue  # no joint vertex
-                theirs = msg.swept.tolist()
-            for a, b in zip(mine, theirs, strict=True):  # condition (9), step by step
-                if boxes_meet_one(a, b):
-                    out.append(nb.name)
-                    break
-        return out
-
-    def _shared_cells(self) -> frozenset[int]:
-        """Covering cells that overlap one of our next three route cells (joint vertices)."""
-        key = (id(self.plan), self.stage)
-        if self._shared_key != key:
-            near = [st.cell for st in self.plan.stages[self.stage : self.stage + 3]]
-            mask = self.route_overlap[near].any(axis=0)
-            self._shared_key = key
-            self._shared = frozenset(np.flatnonzero(mask).tolist())
-        return self._shared
+    def constraints(self, pred: Prediction, neighbours: list[Neighbour]) -> Constraints:
+        """What this step's motion from ``pred``'s first state must avoid."""
+        return step_constraints(
+            self.boxes(pred).box0,
+            neighbours,
+            self.horizon,
+            self.plan.grid,
+            self.half,
+            self.radius + self.sagitta,
+        )
 
     def decide(
-        self, neighbours: list[Neighbour], step: int, now: float, log: EventLog
-    ) -> NDArray[np.float64]:
-        """Alg. 4 for this step: the action (the final broadcast is :meth:`message`)."""
-        pred = self._pred
-        conflicts = self.detect(neighbours) if neighbours else []
-        cons = self.constraints(neighbours) if neighbours else None
+        self, state: RobotState, prediction: Prediction, neighbours: list[Neighbour]
+    ) -> Decision:
+        """Alg. 4 for this step, from the intention ``prediction`` (see the module
+        docstring); the agent is not changed (:meth:`commit` applies the decision)."""
+        conflicts = self.detect(prediction, neighbours) if neighbours else []
+        cons = self.constraints(prediction, neighbours) if neighbours else None
+        idle = (not state.active) if state.active is not None else state.step < self.start_step
+        events: list[Event] = []
         searched = False
-        idle = (not self._active) if self._active is not None else step < self.start_step
-        asks = pushers(self.name, neighbours) if neighbours and self.make_way else []
-        intent = self._boxes()[0]
-        way = None
-        if asks and not idle:
-            searched = True
-            way = self._make_way(pred, cons, asks, now, log)
+        held = self.held
+        move = None
         if idle:
-            self.mode = Mode.IDLE
-            action = np.zeros(2)
-        elif way is not None:
-            action = way
-        elif (holder := self._passage_hold(pred, neighbours)) is not None:
-            # a narrow passage ahead is in use the other way: stand (see reservations)
-            if self.held == 1:
-                log.event(now, self.name, "hold", holder)
-            self.mode = Mode.WAIT
-            self.local = None
-            pred = predict(
-                self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
-            )
-            self._pred = pred
-            action = np.zeros(2)
-        elif (cons is None or self._ok(pred, cons)) and (pred.on_plan or self.mode is Mode.STOP):
-            if self.mode is Mode.STOP and not conflicts:
-                log.event(now, self.name, "resume")
-            self.mode = Mode.DET if self.local is not None else Mode.REG
-            action = pred.inputs[0]
-            self._advance_local()
-        else:
+            move = Move(Mode.IDLE, np.zeros(2), prediction, self.local)
+        elif asks := (pushers(self.name, neighbours) if neighbours and self.make_way else []):
             searched = True
-            if not pred.on_plan and not self.mode.searching:
-                log.event(now, self.name, "off_plan")
-            elif not self.mode.searching:
-                for j in conflicts or [nb.name for nb in neighbours]:
-                    log.event(now, self.name, "detect", j)
-            # Right of way: blocked only by robots that yield to us and stand still,
-            # waiting would never end, so prefer plans that move (around them).
-            blockers = [nb for nb in neighbours if nb.name in conflicts] or neighbours
-            right_of_way = all(
-                nb.message is None or (nb.message.standing and not nb.higher) for nb in blockers
-            )
-            if cons is None:  # off plan with nobody near: only the map constrains the search
-                cons = Constraints(boxes=[np.zeros((0, 4))] * self.horizon)
-            found = self.search.solve(pred.states[0], self.stage, cons, prefer_motion=right_of_way)
-            if found is not None:
-                moving = bool(np.any(found.inputs[:, 0] > 0))
-                self.local = found.inputs
-                pred = predict(
-                    self.plan, pred.states[0], self.stage, self.horizon, self.tau, prefix=self.local
-                )
-                self._pred = pred
-                action = pred.inputs[0]
-                self._advance_local()
-                new_mode = Mode.DET if moving else Mode.WAIT
-                if new_mode != self.mode:
-                    kind = "resolve" if moving else "stop"
-                    log.event(
-                        now,
-                        self.name,
-                        kind,
-                        ",".join(conflicts) or None,
-                        cost=found.cost,
-                        expanded=found.expanded,
-                    )
-                self.mode = new_mode
+            move = make_way(self, prediction, cons, asks, events)
+        if move is None:
+            holder = None
+            # (a passage view with claims holds a robot that hears nobody too)
+            if self.zones and (neighbours or hasattr(self.zones, "holder")) and held < HOLD_STEPS:
+                holder = passage_holder(prediction.states, self.zones, neighbours)
+            held = held + 1 if holder is not None else 0
+            if holder is not None:
+                # a narrow passage ahead is in use the other way: stand (see reservations)
+                if held == 1:
+                    events.append(Event("hold", holder))
+                move = Move(Mode.WAIT, np.zeros(2), predict_from(self, prediction), None)
+            elif (cons is None or meets_constraints(prediction, cons, self.half)) and (
+                prediction.on_plan or self.mode is Mode.STOP
+            ):
+                if self.mode is Mode.STOP and not conflicts:
+                    events.append(Event("resume"))
+                mode = Mode.DET if self.local is not None else Mode.REG
+                move = Move(mode, prediction.inputs[0], prediction, rest_of(self.local))
             else:
-                sep = self._separate(pred, cons)
-                if sep is not None:
-                    # closer than the cells resolve: one exact step apart (see separate)
-                    if self.mode is not Mode.SEPARATE:
-                        log.event(
-                            now,
-                            self.name,
-                            "separate",
-                            ",".join(conflicts) or None,
-                            distance=round(sep.before, 4),
-                        )
-                    self.mode = Mode.SEPARATE
-                    self.local = None
-                    pred = predict(
-                        self.plan,
-                        pred.states[0],
-                        self.stage,
-                        self.horizon,
-                        self.tau,
-                        prefix=sep.input[None],
-                        hold_after_prefix=True,
-                    )
-                    self._pred = pred
-                    action = sep.input
-                else:
-                    if self.mode is not Mode.STOP:
-                        log.event(now, self.name, "stop", ",".join(conflicts) or None)
-                    self.mode = Mode.STOP
-                    self.local = None
-                    pred = predict(
-                        self.plan, pred.states[0], self.stage, self.horizon, self.tau, stopped=True
-                    )
-                    self._pred = pred
-                    action = np.zeros(2)
-        self._track_progress(conflicts, step)
-        self.conflicts = conflicts
-        standing = self.mode in (Mode.STOP, Mode.WAIT)
-        self.push, self._wanted = frozenset(), None
-        if self.make_way and standing:
-            self.push = push_targets(intent, neighbours)
-            self._wanted = intent if self.push else None
-        elif self.make_way and self.ask_ahead and conflicts and self.mode in (Mode.REG, Mode.DET):
-            mine = self._boxes()[0]  # the decided path: ask lower robots in conflict
-            lower = [nb for nb in neighbours if nb.name in conflicts]
-            self.push = push_targets(mine, lower)
-            self._wanted = mine if self.push else None
-        self.searched = searched
-        return np.asarray(action, dtype=np.float64)
-
-    def _passage_hold(self, pred: Prediction, neighbours: list[Neighbour]) -> str | None:
-        """The neighbour to wait for before a narrow passage, or None (counts ``held``)."""
-        holder = None
-        if self.zones and neighbours and self.held < HOLD_STEPS:
-            holder = passage_holder(pred.states, self.zones, neighbours)
-        self.held = self.held + 1 if holder is not None else 0
-        return holder
-
-    def _make_way(
-        self, pred: Prediction, cons: Constraints | None, asks: list, now: float, log: EventLog
-    ) -> NDArray[np.float64] | None:
-        """Answer requests to make way (:mod:`reservations`): the first input of a
-        moving plan that ends out of the askers' wanted paths, or None (decide as usual;
-        also when the intention already leaves their way)."""
-        way = make_way_constraints(cons, asks, self.horizon)
-        if pred.on_plan and self.local is None and self._ok(pred, way):
-            return None  # the offline controller already drives out of the way
-        found = self.search.solve(pred.states[0], self.stage, way, prefer_motion=True)
-        if found is None or not np.any(found.inputs[:, 0] > 0):
-            return None
-        self.local = found.inputs
-        self._pred = predict(
-            self.plan, pred.states[0], self.stage, self.horizon, self.tau, prefix=self.local
-        )
-        log.event(
-            now,
-            self.name,
-            "make_way",
-            ",".join(m.sender for m in asks),
-            cost=found.cost,
-            expanded=found.expanded,
-        )
-        self.mode = Mode.DET
-        action = self._pred.inputs[0]
-        self._advance_local()
-        return action
-
-    def _separate(self, pred: Prediction, cons: Constraints) -> Separation | None:
-        """A step apart from neighbours closer than the close-range constraint allows
-        even standing still (see :mod:`separate`), or None."""
-        if cons.capsules is None:
-            return None
-        g = self.plan.grid
-        return separation_step(
-            pred.states[0],
-            self.radius,
-            self.search.inputs,
-            self.tau,
-            cons,
-            self.search.safe,
-            g.first[:2],
-            g.step[:2],
-            self.half,
-            cost_to_go=lambda x: self.plan.cost_to_go(x, self.stage),
+                searched = True
+                move = resolve(self, prediction, cons, conflicts, neighbours, events)
+        push, wanted = frozenset(), None
+        if self.make_way and move.mode in (Mode.STOP, Mode.WAIT):
+            intent = self.boxes(prediction).swept
+            push = push_targets(intent, neighbours)
+            wanted = intent if push else None
+        elif self.make_way and self.ask_ahead and conflicts and move.mode in (Mode.REG, Mode.DET):
+            mine = self.boxes(move.prediction).swept  # the decided path: ask lower robots
+            push = push_targets(mine, [nb for nb in neighbours if nb.name in conflicts])
+            wanted = mine if push else None
+        return Decision(
+            action=np.asarray(move.action, dtype=np.float64),
+            mode=move.mode,
+            prediction=move.prediction,
+            local=move.local,
+            searched=searched,
+            conflicts=conflicts,
+            held=held,
+            push=push,
+            wanted=wanted,
+            events=tuple(events),
         )
 
-    def _track_progress(self, conflicts: list[str], step: int) -> None:
+    def commit(self, decision: Decision) -> None:
+        """Apply a decision of :meth:`decide`: mode, plan, broadcast, progress count."""
+        self.mode = decision.mode
+        self.local = decision.local
+        self._pred = decision.prediction
+        self.held = decision.held
+        self.conflicts = decision.conflicts
+        self.push, self._wanted = decision.push, decision.wanted
+        self.searched = decision.searched
+        if decision.mode is not Mode.IDLE:
+            self._track_progress(decision.prediction.states[0], decision.conflicts)
+
+    def _track_progress(self, pose: NDArray[np.float64], conflicts: list[str]) -> None:
         """Count steps without progress (the cost to go not improving) while blocked."""
-        if self.mode is Mode.IDLE:
-            return
-        cost = self.plan.cost_to_go(self._pose, self.stage)
+        cost = self.plan.cost_to_go(pose, self.stage)
         if cost is not None and (self.best_cost is None or cost < self.best_cost):
             self.best_cost = cost
             self.no_progress = 0
@@ -584,36 +371,10 @@ class CoordinationAgent:
             if conflicts:
                 self.blocked_by = set(conflicts)
 
-    def _advance_local(self) -> None:
-        if self.local is not None:
-            self.local = self.local[1:] if len(self.local) > 1 else None
-
-
-def _meet(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
-    """Whether two closed boxes ``(4,)`` meet (scalar arithmetic)."""
-    return bool(boxes_meet_one(a, b))
-
 
 def _close(a: NDArray[np.float64], b: NDArray[np.float64], tol: float = 1e-9) -> bool:
     """Whether two poses agree to ``tol`` (scalar arithmetic: 3 numbers)."""
     return abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol and abs(a[2] - b[2]) <= tol
 
 
-def route_overlaps(polygons) -> NDArray[np.bool_]:
-    """``(M, M)`` which covering cells overlap (their polygons intersect)."""
-    import shapely
-
-    tree = shapely.STRtree(polygons)
-    a, b = tree.query(polygons, predicate="intersects")
-    m = len(polygons)
-    out = np.zeros((m, m), dtype=bool)
-    out[a, b] = True
-    return out
-
-
-def cells_half(eps: float, eta: NDArray[np.float64]) -> tuple[float, float]:
-    """eps in grid units (x, y)."""
-    return (float(eps / eta[0]), float(eps / eta[1]))
-
-
-__all__ = ["CoordinationAgent", "Neighbour", "cells_half", "route_overlaps"]
+__all__ = ["CoordinationAgent", "Neighbour"]

@@ -47,6 +47,11 @@ def point_boxes(q: NDArray[np.int64], half: tuple[float, float]) -> NDArray[np.f
     )
 
 
+def cells_half(eps: float, eta: NDArray[np.float64]) -> tuple[float, float]:
+    """eps in grid units ``(eps / eta_x, eps / eta_y)``: the half-widths of ``C(q)``."""
+    return (float(eps / eta[0]), float(eps / eta[1]))
+
+
 def conflict_steps(mine: NDArray[np.float64], theirs: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Condition (9) per step: ``(H,)`` True where the swept boxes of step ``h`` meet.
 
@@ -57,4 +62,4 @@ def conflict_steps(mine: NDArray[np.float64], theirs: NDArray[np.float64]) -> ND
     return boxes_meet(mine, theirs)
 
 
-__all__ = ["boxes_meet", "conflict_steps", "point_boxes", "swept_boxes"]
+__all__ = ["boxes_meet", "cells_half", "conflict_steps", "point_boxes", "swept_boxes"]

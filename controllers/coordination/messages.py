@@ -58,6 +58,26 @@ class Message:
 
 
 @dataclass
+class Neighbour:
+    """What a robot knows of one neighbour this step.
+
+    Attributes:
+        name: the neighbour's agent name.
+        message: its latest broadcast this step (final if ``higher``), or None for a
+            robot that no longer acts (only its pose is sensed).
+        pose: ``(3,)`` its sensed pose (``infos[agent]["neighbor_poses"]``).
+        radius: its disk radius [m].
+        higher: it decides before us (its message is final).
+    """
+
+    name: str
+    message: Message | None
+    pose: NDArray[np.float64]
+    radius: float
+    higher: bool
+
+
+@dataclass
 class EventLog:
     """Every robot's mode per step and every event, for plots and benchmarks.
 

@@ -36,9 +36,12 @@ from controllers.abstraction.offline_policy import OfflineController
 from controllers.abstraction.planner import OfflinePlanner, check_precision
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
-from controllers.coordination.agent import CoordinationAgent, Neighbour, cells_half, route_overlaps
+from controllers.coordination.agent import CoordinationAgent
+from controllers.coordination.cells import cells_half
 from controllers.coordination.deadlock import DeadlockResolver
-from controllers.coordination.messages import EventLog, Message
+from controllers.coordination.decision import RobotState
+from controllers.coordination.detection import route_overlaps
+from controllers.coordination.messages import EventLog, Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
 from controllers.coordination.reservations import narrow_passages
@@ -145,6 +148,12 @@ class AbstractionController:
         overlap = route_overlaps(planner.covering.polygons)
         self.agents = {}
         self._tau = scenario.tau
+        # what the env and the scenario declare, read once: robot indices and radii by
+        # name, and whether a contact ends a robot (then its info says ``collided``)
+        self._radius = {
+            name: scenario.robots[i].radius for i, name in enumerate(env.possible_agents)
+        }
+        self._contact_ends = bool(getattr(env, "terminate_on_collision", True))
         # the env may jitter start times at reset: each robot knows its own
         start_times = np.asarray(
             getattr(env, "start_times", [r.start_time for r in scenario.robots]), dtype=float
@@ -206,7 +215,6 @@ class AbstractionController:
         zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
         for agent in self.agents.values():
             agent.zones = zones  # narrow passages: hold outside while in use (reservations)
-        self._env = env
         self._resolver = DeadlockResolver(
             planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau
         )
@@ -237,7 +245,7 @@ class AbstractionController:
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         """One control period of the whole fleet (see the module docstring)."""
-        alive = set(getattr(self._env, "agents", observations))
+        alive = {a for a in observations if not self._finished(infos.get(a, {}))}
         live = [a for a in observations if a in self.agents and a in alive]
         idle = {a: np.zeros(2) for a in observations if a in alive and a not in self.agents}
         if not live:
@@ -246,9 +254,12 @@ class AbstractionController:
         now = float(infos[live[0]].get("time", step * self._tau))
         first: dict[str, Message] = {}
         spent: dict[str, float] = {}
+        states: dict[str, RobotState] = {}
         for a in live:
             t0 = time.perf_counter()
-            self.agents[a].intend(np.asarray(infos[a]["pose"]), step, infos[a].get("active"))
+            pose = np.asarray(infos[a]["pose"])
+            states[a] = RobotState(pose, step, now, infos[a].get("active"))
+            self.agents[a].intend(states[a])
             if infos[a].get("neighbors"):  # only robots within R of someone are heard
                 first[a] = self.agents[a].message(final=False)
             spent[a] = time.perf_counter() - t0
@@ -269,10 +280,13 @@ class AbstractionController:
                         Neighbour(b, msg, poses[k], nb_agent.radius, higher=b in final)
                     )
                 else:  # no longer acts: a static obstacle, sensed
-                    r = self._offline.planner.scenario.robots[int(b.rsplit("_", 1)[1])].radius
-                    neighbours.append(Neighbour(b, None, poses[k], r, higher=True))
+                    neighbours.append(Neighbour(b, None, poses[k], self._radius[b], higher=True))
             t0 = time.perf_counter()
-            u = agent.decide(neighbours, step, now, self.log)
+            decision = agent.decide(states[a], agent.prediction, neighbours)
+            agent.commit(decision)
+            for ev in decision.events:
+                self.log.event(now, a, ev.kind, ev.neighbour, **ev.detail)
+            u = decision.action
             if a in first:
                 final[a] = agent.message(final=True)
             spent[a] += time.perf_counter() - t0
@@ -287,6 +301,10 @@ class AbstractionController:
         self._step += 1
         actions.update(idle)
         return actions
+
+    def _finished(self, info: dict) -> bool:
+        """Whether the env's info says the robot no longer acts (it left ``env.agents``)."""
+        return bool(info.get("reached")) or (self._contact_ends and bool(info.get("collided")))
 
     def outcomes(self, final_infos: dict[str, dict]) -> dict[str, str]:
         """How each robot's episode ended: ``reached``, ``collided``, ``unrealisable``

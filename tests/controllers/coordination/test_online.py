@@ -78,10 +78,10 @@ def test_messages_only_between_robots_within_R(cache, monkeypatch):
     heard = []
     original = agent_module.CoordinationAgent.decide
 
-    def spy(self, neighbours, step, now, log):
+    def spy(self, state, prediction, neighbours):
         for nb in neighbours:
-            heard.append((self._pose[:2].copy(), nb.pose[:2].copy()))
-        return original(self, neighbours, step, now, log)
+            heard.append((state.pose[:2].copy(), nb.pose[:2].copy()))
+        return original(self, state, prediction, neighbours)
 
     monkeypatch.setattr(agent_module.CoordinationAgent, "decide", spy)
     run_episode(env, AbstractionController(cache=cache, progress=False), seed=0)

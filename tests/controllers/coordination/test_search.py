@@ -11,9 +11,9 @@ from controllers import AbstractionController
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
-from controllers.coordination.agent import Neighbour, cells_half
-from controllers.coordination.cells import point_boxes
-from controllers.coordination.messages import EventLog
+from controllers.coordination.cells import cells_half, point_boxes
+from controllers.coordination.decision import RobotState
+from controllers.coordination.messages import Neighbour
 from controllers.coordination.prediction import cells_of, predict
 from controllers.coordination.search import BIG, Constraints, LocalSearch, segment_distance
 from zonoenv.dynamics import flow
@@ -207,13 +207,12 @@ def test_close_range_standing_neighbour_is_a_point_the_chord_must_clear(setup, c
     me, other = policy.agents["robot_0"], policy.agents["robot_1"]
     pose = np.asarray(env.scenario.robots[0].start, dtype=float)
     ahead = pose + np.array([0.35 * np.cos(pose[2]), 0.35 * np.sin(pose[2]), 0.0])
-    log = EventLog()
-    other.intend(ahead, 0, active=False)
-    other.decide([], 0, 0.0, log)  # not started: it stands (IDLE)
+    still = RobotState(ahead, 0, active=False)
+    other.commit(other.decide(still, other.intend(still), []))  # not started: IDLE
     msg = other.message(final=True)
     assert msg.standing
-    me.intend(pose, 0, active=True)
-    cons = me.constraints([Neighbour("robot_1", msg, ahead, other.radius, higher=False)])
+    mine = me.intend(RobotState(pose, 0, active=True))
+    cons = me.constraints(mine, [Neighbour("robot_1", msg, ahead, other.radius, higher=False)])
     assert cons.capsules is not None  # close range: the eps-boxes meet
     u = np.array([1.0, 0.0])  # straight on, through the standing robot
     child = flow(pose, u, env.scenario.tau)
