@@ -3,11 +3,14 @@
 Generators: ``circle_swap`` and ``random`` (:mod:`.generators`), and the
 families ``maze``, ``doorways``, ``corridor``, ``junction``
 (:mod:`.families`), ``packed`` and ``staggered`` (:mod:`.crowds`).
+
+The generators import only :mod:`zonoenv.scenario.model` and
+:mod:`zonoenv.scenario.parts`; the catalog (:mod:`zonoenv.scenario.catalog`) reads
+:data:`GENERATORS` on first use, so that nothing imports in a circle.
 """
 
 from __future__ import annotations
 
-from zonoenv.scenario import register_generator
 from zonoenv.scenarios.crowds import packed, staggered
 from zonoenv.scenarios.families import corridor, doorways, junction, maze
 from zonoenv.scenarios.generators import circle_swap, random_scenario
@@ -22,13 +25,12 @@ FAMILIES = {
 }
 """The scenario families of issue 9, by the name they load under."""
 
-register_generator("circle_swap", circle_swap)
-register_generator("random", random_scenario)
-for _name, _fn in FAMILIES.items():
-    register_generator(_name, _fn)
+GENERATORS = {"circle_swap": circle_swap, "random": random_scenario, **FAMILIES}
+"""Every shipped generator by the name it loads under (:func:`zonoenv.scenario.load`)."""
 
 __all__ = [
     "FAMILIES",
+    "GENERATORS",
     "circle_swap",
     "corridor",
     "doorways",

@@ -31,7 +31,7 @@ import math
 import numpy as np
 import shapely
 
-from zonoenv.scenario import Scenario
+from zonoenv.scenario.model import Scenario
 from zonoenv.scenarios.generators import _check_int, _check_real
 from zonoenv.scenarios.layout import (
     CLEARANCE,

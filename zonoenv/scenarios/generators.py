@@ -15,7 +15,8 @@ from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from zonoenv.geometry import convex_pieces
-from zonoenv.scenario import AbstractionParams, Region, RobotDefaults, RobotSpec, Scenario
+from zonoenv.scenario.model import Scenario
+from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
 
 _RADIUS = 0.1  # [m] every generated robot's radius
 _DEFAULTS = RobotDefaults(radius=_RADIUS, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))

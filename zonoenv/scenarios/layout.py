@@ -31,7 +31,7 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from zonoenv.geometry import free_space
-from zonoenv.scenario import AbstractionParams, Region, RobotSpec, Scenario
+from zonoenv.scenario.model import AbstractionParams, Region, RobotSpec, Scenario
 from zonoenv.scenarios.generators import _DEFAULTS, _RADIUS, _check_int, _check_real, _robot_kw
 
 EPS = 0.2  # [m] the abstraction's precision in every family (as in paper.toml)

@@ -494,7 +494,7 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
     ("bool-radius", _set("robots.1.radius", False), "robots[1].radius", "False"),
     ("str-radius", _set("robot_defaults.radius", "big"), "robot_defaults.radius", "'big'"),
     ("str-start", _set("robots.0.start", "home"), "robots[0].start", "'home'"),
-    ("short-start", _set("robots.0.start", [1.0, 1.0]), "robots[0].start", "[1.0, 1.0]"),
+    ("short-start", _set("robots.0.start", [1.0, 1.0]), "robots[0].start", "(1.0, 1.0)"),
     ("str-coordinate", _set("robots.0.start", [1.0, "1", 0.0]), "robots[0].start[1]", "'1'"),
     (
         "bool-bound",
@@ -512,7 +512,7 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
         "bounds-not-pairs",
         _set("workspace.bounds", [0.0, 10.0, 0.0, 10.0]),
         "workspace.bounds",
-        "[0.0, 10.0, 0.0, 10.0]",
+        "(0.0, 10.0, 0.0, 10.0)",
     ),
     ("obstacles-a-table", _set("obstacles", {"box": [4.0, 6.0, 0.0, 4.0]}), "obstacles", "'box'"),
     ("robots-a-table", _set("robots", {"start": [1.0, 1.0, 0.0]}), "robots", "'start'"),
@@ -524,12 +524,12 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
         "robots[0].goal",
         "[8.0, 9.0",
     ),
-    ("box-of-3", _set("obstacles.0.box", [4.0, 6.0, 0.0]), "obstacles[0].box", "[4.0, 6.0, 0.0]"),
+    ("box-of-3", _set("obstacles.0.box", [4.0, 6.0, 0.0]), "obstacles[0].box", "(4.0, 6.0, 0.0)"),
     (
         "vertex-of-3",
         _set("obstacles.1.polygon", [[7.0, 6.0, 0.0], [9.0, 6.0], [8.0, 8.0]]),
         "obstacles[1].polygon[0]",
-        "[7.0, 6.0, 0.0]",
+        "(7.0, 6.0, 0.0)",
     ),
     # degenerate and self-intersecting polygons
     (
@@ -542,7 +542,7 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
         "two-vertices",
         _set("obstacles.1.polygon", [[7.0, 6.0], [9.0, 6.0]]),
         "obstacles[1].polygon",
-        "[[7.0, 6.0], [9.0, 6.0]]",
+        "((7.0, 6.0), (9.0, 6.0))",
     ),
     (
         "repeated-vertex",
@@ -705,7 +705,7 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
         "v-range-of-3",
         _set("robots.0.v_range", [0.0, 0.5, 1.0]),
         "robots[0].v_range",
-        "[0.0, 0.5, 1.0]",
+        "(0.0, 0.5, 1.0)",
     ),
     # abstraction
     ("zero-eps", _set("abstraction.eps", 0.0), "abstraction.eps", "0.0"),
@@ -713,7 +713,7 @@ FILE_CASES: list[tuple[str, Mutation, str, str | None]] = [
         "short-state-eta",
         _set("abstraction.state_eta", [0.05, 0.05]),
         "abstraction.state_eta",
-        "[0.05, 0.05]",
+        "(0.05, 0.05)",
     ),
     (
         "zero-input-eta",
@@ -1172,10 +1172,11 @@ def test_files_are_utf8(tmp_path):
     assert load(path) == s
 
 
-def test_register_generator(monkeypatch):
-    monkeypatch.setitem(sc._GENERATORS, "tiny", lambda k=1: circle_swap(2 + k))
-    assert "tiny" in available()
-    assert load("tiny:k=2") == circle_swap(4)
+def test_register_generator():
+    sc.register_generator("test_tiny", lambda k=1: circle_swap(2 + k))
+    assert "test_tiny" in available()
+    assert sc.find_generator("test_tiny") is not None
+    assert load("test_tiny:k=2") == circle_swap(4)
 
 
 @settings(max_examples=20)

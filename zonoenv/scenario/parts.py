@@ -1,27 +1,24 @@
-"""The scenario dataclasses: :class:`Region`, :class:`RobotDefaults`, :class:`RobotSpec`,
-:class:`AbstractionParams` and :class:`Scenario` (the manual and the file schema are in
-:mod:`zonoenv.scenario`, which re-exports them).
+"""The parts of a scenario: :class:`Region`, :class:`RobotDefaults`, :class:`RobotSpec`
+and :class:`AbstractionParams` (the whole is :class:`zonoenv.scenario.model.Scenario`;
+the manual and the file schema are in :mod:`zonoenv.scenario`, which re-exports them).
 
 Each dataclass normalises what it is given (ints, numpy values and lists become
-floats and tuples); :class:`Scenario` is validated on construction by
-:func:`zonoenv.scenario_checks.validate`.
+floats and tuples) and never raises; the validation of the scenario that holds
+them (:mod:`zonoenv.scenario.validate`) rejects what does not convert.
 """
 
 from __future__ import annotations
 
-import hashlib
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
-import shapely
 from shapely.geometry import Point, Polygon
-from shapely.geometry.base import BaseGeometry
 
-from zonoenv.geometry import box_polygon, free_space
+from zonoenv.geometry import box_polygon
 
 # --------------------------------------------------------------------------- normalisation
 # The dataclasses convert what they are given into one canonical form (floats,
@@ -200,82 +197,4 @@ class AbstractionParams:
         )
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """A multi-robot reach-avoid scenario. Validated on construction.
-
-    Attributes:
-        name: short identifier.
-        description: free text.
-        tau: control period ``[s]``; one env step.
-        max_time: episode limit ``[s]``.
-        sensing_radius: ``[m]`` R: robots within this distance sense each other.
-        bounds: ``((xmin, xmax), (ymin, ymax))`` of the rectangular workspace [m].
-        obstacles: obstacle regions.
-        robots: the robots.
-        robot_defaults: the file's defaults table (kept so that dump round-trips).
-        abstraction: optional controller parameters.
-    """
-
-    name: str
-    tau: float
-    max_time: float
-    sensing_radius: float
-    bounds: tuple[tuple[float, float], tuple[float, float]]
-    robots: tuple[RobotSpec, ...]
-    obstacles: tuple[Region, ...] = ()
-    description: str = ""
-    robot_defaults: RobotDefaults | None = None
-    abstraction: AbstractionParams | None = None
-
-    def __post_init__(self) -> None:
-        seq = (list, tuple)
-        _set(
-            self,
-            tau=_num(self.tau),
-            max_time=_num(self.max_time),
-            sensing_radius=_num(self.sensing_radius),
-            bounds=_mat(self.bounds),
-            robots=tuple(self.robots) if isinstance(self.robots, seq) else self.robots,
-            obstacles=tuple(self.obstacles) if isinstance(self.obstacles, seq) else self.obstacles,
-        )
-        from zonoenv.scenario_checks import validate  # (it needs these classes)
-
-        validate(self)
-
-    # -- derived geometry -------------------------------------------------------------
-
-    @property
-    def n_robots(self) -> int:
-        """Number of robots."""
-        return len(self.robots)
-
-    @cached_property
-    def workspace(self) -> Polygon:
-        """The workspace rectangle."""
-        (x0, x1), (y0, y1) = self.bounds
-        return shapely.box(x0, y0, x1, y1)
-
-    @cached_property
-    def obstacle_union(self) -> BaseGeometry:
-        """The union of all obstacles (may be empty)."""
-        if not self.obstacles:
-            return shapely.GeometryCollection()
-        return shapely.union_all([o.polygon for o in self.obstacles])
-
-    def free_space(self, margin: float) -> BaseGeometry:
-        """Disk centres of radius ``margin`` [m] clear of the obstacles and the boundary."""
-        return free_space(self.workspace, self.obstacle_union, margin)
-
-    def fingerprint(self) -> str:
-        """A SHA-256 of the canonical file form, for caches keyed by scenario."""
-        from zonoenv.scenario_toml import dumps
-
-        return hashlib.sha256(dumps(self).encode()).hexdigest()
-
-    def replace(self, **changes: Any) -> Scenario:
-        """A validated copy with some fields changed (``dataclasses.replace``)."""
-        return replace(self, **changes)
-
-
-__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec", "Scenario"]
+__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec"]

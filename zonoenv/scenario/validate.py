@@ -1,13 +1,18 @@
-"""Validation of a :class:`~zonoenv.scenario_model.Scenario` (the rules are listed in
-:mod:`zonoenv.scenario`): every failure is a :class:`~zonoenv.errors.ScenarioError`
-naming the field path and the value, raised before anything large is built
-(sizes first, against :mod:`zonoenv.limits`).
+"""The one validator of a :class:`~zonoenv.scenario.model.Scenario` (the rules are
+listed in :mod:`zonoenv.scenario`): every failure is a
+:class:`~zonoenv.errors.ScenarioError` naming the field path and the value, raised
+before anything large is built (sizes first, against :mod:`zonoenv.limits`).
+
+A scenario from a file and one built in code both arrive here (the file reader,
+:mod:`zonoenv.scenario.toml_read`, checks only the file's tables and keys), so a
+bad value gets the same message either way. The scenario is read through its
+attributes; this module needs only the classes of its parts.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 import shapely
@@ -17,10 +22,10 @@ from shapely.geometry.base import BaseGeometry
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import polygon_problem
-from zonoenv.scenario_model import AbstractionParams, Region, RobotDefaults, RobotSpec, Scenario
+from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
 
-# The messages of type and shape errors are the parser's own, word for word, so
-# that a bad value gives the same error from a file and from code.
+if TYPE_CHECKING:  # (the model calls validate on construction)
+    from zonoenv.scenario.model import Scenario
 
 _NUMBER = "must be a number"
 _FINITE = "must be finite (no NaN or inf)"
