@@ -29,8 +29,6 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-OMEGA_EPS = 0.0  # kept for compatibility: the sinc form needs no straight-line case
-
 
 def flow(state: ArrayLike, u: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
     """Exact unicycle flow: the state reached after time ``t`` under input ``u``.

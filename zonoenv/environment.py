@@ -27,7 +27,8 @@ from zonoenv.infos import array_infos, dict_infos
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
 from zonoenv.sim.contacts import TOL, Contact
-from zonoenv.sim.rewards import contact_rewards, step_params
+from zonoenv.sim.outcome import settle
+from zonoenv.sim.rewards import step_params
 from zonoenv.sim.starts import noisy_starts, start_steps, start_times
 from zonoenv.sim.state import FleetLayout, FleetState
 from zonoenv.sim.step import Motion, Schedule, SensorConfig, advance, sense
@@ -398,44 +399,31 @@ class ZonoEnv(ParallelEnv):
         self._install(motion.state)
         self.step_count = k + 1
 
-        reward, reached = motion.reward, motion.reached
-        terminated = reached
-        n_done = 1 if motion.any_reached else 0
-        events: list[tuple[int, int, float]] = []
-        if contacts:
-            collided = np.zeros(self.layout.n, dtype=bool)
-            t0 = k * self.tau
-            live = schedule.live_mask
-            for c in contacts:
-                if live[c.robot]:
-                    events.append((c.robot, c.other, t0 + c.time))
-                    collided[c.robot] = True
-            self._collided |= collided
-            collided = collided[rows]
-            terminate = self.terminate_on_collision
-            contact_rewards(
-                reward, reached, collided, terminate, self.collision_penalty, self.goal_reward
-            )
-            if terminate:
-                terminated = reached | collided
-            n_done = np.count_nonzero(terminated)
-        if n_done:
-            self._reached[rows[reached]] = True
+        out = settle(
+            motion, contacts, rows, schedule.live_mask, k * self.tau,
+            terminate=self.terminate_on_collision,
+            collision_penalty=self.collision_penalty, goal_reward=self.goal_reward,
+        )  # fmt: skip
+        if out.collided is not None:
+            self._collided |= out.collided
+        terminated = out.terminated
+        if out.any_done:
+            self._reached[rows[out.reached]] = True
             self._finished[rows[terminated]] = True
         truncate = self.step_count >= self.layout.max_steps or (
             self.max_cycles is not None and self.step_count >= self.max_cycles
         )
 
         obs, neighbours = sense(self.layout, motion.state, rows, self.sensors)
-        infos = self._infos(rows, clipped, events, neighbours)
+        infos = self._infos(rows, clipped, out.events, neighbours)
         names = self._actions.agents
         observations = dict(zip(names, obs, strict=True))
-        rewards = dict(zip(names, reward.tolist(), strict=True))
+        rewards = dict(zip(names, out.reward.tolist(), strict=True))
         terminations = dict(zip(names, terminated.tolist(), strict=True))
         truncations = dict.fromkeys(names, truncate)
         if truncate:
             self._set_live(rows[:0])
-        elif n_done:
+        elif out.any_done:
             self._set_live(rows[~terminated])
         if self.render_mode == "human":
             self.render()
