@@ -23,6 +23,11 @@ meets one re-plans at once with it as an obstacle of its abstraction (a
 ``parked`` event; :meth:`DeadlockResolver._avoid_parked`), and later re-plans
 (re-routes, the way home from a refuge, recovery) keep planning around it.
 In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
+
+On a map with narrow passages the resolver also keeps the fleet's passage claims
+(:class:`~controllers.coordination.passages.PassageBoard`, updated after each step;
+``claim`` / ``grant`` / ``release`` events), and a robot that holds for a grant is
+waiting its turn, not deadlocked: it is never made a deadlock's loser for that.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.coordination.messages import EventLog
+from controllers.coordination.passages import PassageBoard, passage_mouths
 from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
 
@@ -58,6 +64,20 @@ class DeadlockResolver:
     active: dict[tuple[str, str], dict] = field(default_factory=dict)
     refuges: dict[str, _Refuge] = field(default_factory=dict)
     attempts: dict[tuple[str, str], int] = field(default_factory=dict)
+    claims: bool = True  # passage claims over the sensing graph (:mod:`passages`)
+    board: PassageBoard | None = None
+
+    def __post_init__(self) -> None:
+        zones = next((ag.zones for ag in self.agents.values() if ag.zones), None)
+        if not self.claims or not zones:
+            return
+        sc = self.planner.scenario
+        polys = self.planner.covering.polygons
+        centres = np.array([(p.centroid.x, p.centroid.y) for p in polys], dtype=np.float64)
+        mouths = passage_mouths(list(zones), sc.bounds, sc.obstacle_union)
+        self.board = PassageBoard(list(zones), mouths, centres.reshape(-1, 2), self.log)
+        for name, ag in self.agents.items():
+            ag.zones = self.board.view(name, list(zones))
 
     def _stands(self, name: str, live: set[str]) -> bool:
         if name not in live:
@@ -76,6 +96,8 @@ class DeadlockResolver:
             ag = self.agents[a]
             if ag.no_progress < self.steps or not ag.blocked_by or a in self.refuges:
                 continue
+            if self.board is not None and ag.held > 0:
+                continue  # waits for a passage grant (first come first served), not stuck
             for b in sorted(ag.blocked_by):
                 if not self._stands(b, live_set):
                     continue
@@ -85,6 +107,8 @@ class DeadlockResolver:
                     continue
                 if self._resolve(now, pair, a, b, live_set, infos, state):
                     break
+        if self.board is not None:
+            self.board.update(round(now / self._tau), now, self.agents, live, infos)
 
     def _resolve(
         self, now: float, pair: tuple, a: str, b: str, live: set[str], infos: dict, state
@@ -144,7 +168,7 @@ class DeadlockResolver:
         polys = self.planner.covering.polygons
         eps = self.planner.params.eps
         box = shapely.box(pose[0] - eps, pose[1] - eps, pose[0] + eps, pose[1] + eps)
-        me = shapely.Point(ag._pose[0], ag._pose[1])
+        me = shapely.Point(ag.pose[0], ag.pose[1])
         cells = {st.cell for st in ag.plan.stages[ag.stage :]}
         return sorted(c for c in cells if polys[c].intersects(box) and not polys[c].covers(me))
 
@@ -158,12 +182,12 @@ class DeadlockResolver:
             plan = self.planner.plan(
                 ag.index,
                 exclude=exclude,
-                start=_next_pose(ag),
+                start=ag.next_pose,
                 obstacles=tuple(sorted(ag.parked.values())),
             )
         except ControllerError:
             return "unresolved"
-        ag.replace_plan(plan, _next_pose(ag))
+        ag.replace_plan(plan, ag.next_pose)
         self.log.event(now, loser, "reroute", other, excluded=exclude, cells=list(plan.route.cells))
         return "reroute"
 
@@ -190,14 +214,14 @@ class DeadlockResolver:
             plan = plan_refuge(
                 self.planner,
                 ag.index,
-                _next_pose(ag),
+                ag.next_pose,
                 avoid_cells=their,
                 exclude=holding,
                 check_start=False,
             )
         except ControllerError:
             return False
-        ag.replace_plan(plan, _next_pose(ag))
+        ag.replace_plan(plan, ag.next_pose)
         self.refuges[loser] = _Refuge(blocker=other, since=now, cells=(plan.route.cells[-1],))
         self.log.event(now, loser, "refuge", other, cells=list(plan.route.cells))
         return True
@@ -208,12 +232,12 @@ class DeadlockResolver:
                 del self.refuges[name]
                 continue
             ag = self.agents[name]
-            if not ag.plan.at_goal(ag._pose):
+            if not ag.plan.at_goal(ag.pose):
                 if ag.no_progress < 2 * self.steps:
                     continue  # still on the way to the refuge
                 plan = self._plan_home(ag)  # stuck on the way: give the refuge up
                 if plan is not None:
-                    ag.replace_plan(plan, _next_pose(ag))
+                    ag.replace_plan(plan, ag.next_pose)
                     del self.refuges[name]
                     self.log.event(now, name, "resume", ref.blocker, detail="refuge unreachable")
                 continue
@@ -230,12 +254,12 @@ class DeadlockResolver:
                     if ag.priority > oa.priority:
                         continue
                 else:
-                    start = plan.stage_of(_next_pose(ag), 0, lookahead=len(plan.stages)) or 0
+                    start = plan.stage_of(ag.next_pose, 0, lookahead=len(plan.stages)) or 0
                     mine = {st.cell for st in plan.stages[start:]}  # the way home from here
                     theirs = {st.cell for st in oa.plan.stages[oa.stage :]}
                     if mine & theirs:
                         continue  # the blocker still needs cells of our way home
-            ag.replace_plan(plan, _next_pose(ag))
+            ag.replace_plan(plan, ag.next_pose)
             del self.refuges[name]
             self.log.event(now, name, "resume", ref.blocker, detail="left the refuge")
 
@@ -243,9 +267,9 @@ class DeadlockResolver:
         """A robot whose next pose lies outside every remaining winning domain re-plans."""
         for name in live:
             ag = self.agents[name]
-            if ag._pred is None or name in self.refuges or ag.local is not None:
+            if ag.prediction is None or name in self.refuges or ag.local is not None:
                 continue  # mid local plan, the robot may be between winning domains
-            pose = _next_pose(ag)
+            pose = ag.next_pose
             if ag.plan.stage_of(pose, ag.stage) is not None:
                 continue
             plan = self._plan_home(ag)
@@ -283,7 +307,7 @@ class DeadlockResolver:
             if plan is None:
                 detail["unresolved"] = True
             else:
-                ag.replace_plan(plan, _next_pose(ag))
+                ag.replace_plan(plan, ag.next_pose)
                 detail["cells"] = list(plan.route.cells)
             self.log.event(now, name, "parked", ",".join(new), **detail)
 
@@ -296,7 +320,7 @@ class DeadlockResolver:
         """A plan to the robot's own goal from where it stands, around the robots it
         knows to be parked: its first plan if that still wins from here, else a new
         route."""
-        pose = _next_pose(ag)
+        pose = ag.next_pose
         boxes = tuple(sorted(ag.parked.values()))
         if not boxes:
             first = self.planner.plan(ag.index)
@@ -328,10 +352,3 @@ class DeadlockResolver:
                     lasted=round(now - info["since"], 3),
                 )
                 del self.active[pair]
-
-
-def _next_pose(ag) -> np.ndarray:
-    """The pose the robot will have after this step's (already decided) action."""
-    if ag._pred is not None:
-        return ag._pred.states[1]
-    return ag._pose

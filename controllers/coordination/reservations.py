@@ -33,6 +33,12 @@ neighbour's final decision enters it; it stands where it is (mode ``WAIT``, a
 inside never holds. Lower-priority robots decide after the higher ones and see
 their final messages, so of two robots about to enter the lower one holds.
 
+When the deadlock resolver has a :class:`~controllers.coordination.passages.PassageBoard`
+(every map with a narrow passage), ``zones`` is a robot's
+:class:`~controllers.coordination.passages.PassageView` and the hold follows the whole
+passage's claims instead (:mod:`passages`: first come first served, relayed over the
+sensing graph, so a passage longer than R is reserved too).
+
 Only constraints are added, never removed (a hold is a stop, and a robot that
 stops is avoided by everyone), so everything that keeps robots apart
 (``agent``'s induction over the priority order) holds unchanged.
@@ -98,7 +104,7 @@ def make_way_constraints(
 
 
 PASSAGE_WIDTH = 1.6  # [m] free width below which two robots are taken not to pass
-HOLD_STEPS = 40  # a robot holds at most this many steps in a row, then enters anyway
+HOLD_STEPS = 100  # a robot holds at most this many steps in a row, then enters anyway
 
 
 def narrow_passages(
@@ -139,6 +145,9 @@ def passage_holder(states: NDArray[np.float64], zones: list, neighbours: list) -
         zones: :func:`narrow_passages` of the map.
         neighbours: this step's :class:`~controllers.coordination.agent.Neighbour` list.
     """
+    claims = getattr(zones, "holder", None)
+    if claims is not None:  # the whole passage is reserved (:mod:`passages`)
+        return claims(states)
     pts = np.asarray(states)[:, :2]
     for zone in zones:
         inside = _inside(zone, pts)

@@ -1,0 +1,347 @@
+"""Passage claims: one-way traffic through narrow passages, announced over the sensing graph
+(beyond the paper).
+
+A narrow passage (:func:`~controllers.coordination.reservations.narrow_passages`:
+a corridor, the arms and crossing of a junction) is too narrow for two robots to
+pass. :func:`~controllers.coordination.reservations.passage_holder` lets a robot
+wait only for the robots it hears, within R; a passage longer than R (a 6 m
+junction cross, an 8 m corridor) defeats it: a robot at one mouth cannot hear a
+robot coming the other way deep inside. Here the whole passage is reserved:
+
+* **Mouths and traversals.** At reset every passage gets its mouths (where it
+  opens into the wide free space). A robot's *traversal* of a passage is the
+  pair ``(entry, exit)`` of mouths its route uses (``exit = -1``: its route
+  ends inside).
+* **Claims.** A robot whose route enters a passage within ``REQUEST_AHEAD``
+  route cells *requests* it, with the key ``(since, index)``: the step of its
+  request, then its index. It is *granted* when, for ``PROPAGATE`` steps since
+  the request, it knows of no conflicting granted claim and no conflicting
+  request with a smaller key. Two traversals ``(a, b)`` and ``(c, d)`` conflict
+  when ``a == d`` or ``b == c`` (they would use one arm both ways); robots that
+  enter at one mouth follow each other, and robots from different arms that
+  merge or cross go together (every arm then carries one-way traffic, and the
+  local REG/DET layer keeps them apart). A granted robot that is inside is
+  ``inside``; one that has left (or whose route no longer enters) releases.
+  The key is fixed at the request and smaller for the older request, so
+  waiting robots are served first come first served: the order cannot cycle.
+* **Announced over the sensing graph.** Each robot keeps a table of the claims
+  it knows, one entry per robot with the step at which that robot issued it
+  (its own entry is re-issued every step). Each step it merges the tables of
+  the robots it hears (one hop per control period, the newest entry of each
+  robot wins), so a claim travels along any chain of robots within R of each
+  other, and a release overtakes the claim it ends. Entries not refreshed for
+  ``FORGET_STEPS`` steps are dropped.
+* **Hold.** A robot whose prediction enters a passage without a grant stands
+  outside (mode ``WAIT``, a ``hold`` event naming the claim it waits for) --
+  the agent's ``_passage_hold`` asks :meth:`PassageView.holder`.
+* **Right of way inside.** A robot with a grant has ``stop_rank = -1`` (it
+  decides before the robots without one): robots coming out of a passage go
+  first, and a robot waiting in their way is asked to make way
+  (:mod:`reservations`).
+
+Only waits are added and the priority order stays one total order per step
+(``stop_rank`` changes between steps only), so the safety argument of
+:mod:`agent` (the induction over the priority order) holds unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from controllers.coordination.messages import EventLog
+
+REQUEST_AHEAD = 6  # route cells ahead within which a robot requests a passage
+PROPAGATE = 3  # steps a request waits before it may be granted (its announcement spreads)
+FORGET_STEPS = 40  # steps after which an entry not refreshed is dropped
+APRON = 1.0  # [m] radius around each mouth kept clear by robots waiting for a grant
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One robot's claim on one passage, as announced.
+
+    Attributes:
+        robot: the claimant's name.
+        index: its index (second part of the key).
+        issued: step at which the claimant issued this entry (the newest wins).
+        passage: index of the passage, or -1: no claim (a release).
+        entry, exit: mouths of its traversal (``exit = -1``: its route ends inside).
+        since: step of its request (first part of the key).
+        state: ``"request"``, ``"granted"`` or ``"inside"`` (``""`` for a release).
+    """
+
+    robot: str
+    index: int
+    issued: int
+    passage: int = -1
+    entry: int = -1
+    exit: int = -1
+    since: int = -1
+    state: str = ""
+
+    @property
+    def key(self) -> tuple[int, int]:
+        """Who goes first among conflicting requests: smaller first."""
+        return (self.since, self.index)
+
+    def conflicts(self, other: Claim) -> bool:
+        """Whether the two traversals would use one arm of the passage both ways."""
+        if self.passage < 0 or other.passage != self.passage:
+            return False
+        return self.entry == other.exit or (self.exit == other.entry and self.exit >= 0)
+
+
+def passage_mouths(
+    zones: list[BaseGeometry], bounds: tuple, obstacles: BaseGeometry | None
+) -> list[NDArray[np.float64]]:
+    """Per passage, the ``(K, 2)`` centres [m] of its mouths into the wide free space."""
+    (x0, x1), (y0, y1) = bounds
+    free = shapely.box(x0, y0, x1, y1)
+    if obstacles is not None and not obstacles.is_empty:
+        free = free.difference(obstacles)
+    rest = free.difference(shapely.union_all(zones)) if zones else free
+    out = []
+    for zone in zones:
+        touch = zone.buffer(1e-3).intersection(rest)
+        pts = [p.centroid for p in shapely.get_parts(touch) if p.area > 1e-6]
+        out.append(np.array([(p.x, p.y) for p in pts], dtype=np.float64).reshape(-1, 2))
+    return out
+
+
+@dataclass(eq=False)
+class PassageBoard:
+    """The claims of one fleet: each robot's own table (what it knows) and its own claim.
+
+    Args:
+        zones: the narrow passages (prepared polygons).
+        mouths: :func:`passage_mouths` of them.
+        centres: ``(M, 2)`` centroids [m] of the covering cells.
+        log: the episode's event log (``claim``, ``grant``, ``release`` events).
+    """
+
+    zones: list[BaseGeometry]
+    mouths: list[NDArray[np.float64]]
+    centres: NDArray[np.float64]
+    log: EventLog
+    tables: dict[str, dict[str, Claim]] = field(default_factory=dict)
+    aprons: list[BaseGeometry] = field(default_factory=list)
+    _since: dict[str, tuple[int, int, int]] = field(default_factory=dict)
+    _inside: dict[int, NDArray[np.bool_]] = field(default_factory=dict)
+    _trav: dict[tuple, tuple[int, int, int, int] | None] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.aprons = []
+        for zone, m in zip(self.zones, self.mouths, strict=True):
+            discs = [shapely.Point(p).buffer(APRON) for p in m]
+            apron = zone.union(shapely.union_all(discs)) if discs else zone
+            shapely.prepare(apron)
+            self.aprons.append(apron)
+
+    def cell_inside(self, k: int) -> NDArray[np.bool_]:
+        """``(M,)`` whether each covering cell's centroid lies in passage ``k``."""
+        got = self._inside.get(k)
+        if got is None:
+            c = self.centres
+            got = self._inside[k] = shapely.contains_xy(self.zones[k], c[:, 0], c[:, 1])
+        return got
+
+    def traversal(self, plan, stage: int) -> tuple[int, int, int, int] | None:
+        """The next passage the route enters from ``stage`` on, within ``REQUEST_AHEAD``
+        cells: ``(passage, entry, exit, cells_ahead)``, or None."""
+        key = (id(plan), stage)
+        if key in self._trav:
+            return self._trav[key]
+        cells = np.array([st.cell for st in plan.stages[stage:]], dtype=np.int64)
+        best = None
+        for k in range(len(self.zones)):
+            inside = self.cell_inside(k)[cells]
+            hits = np.flatnonzero(inside)
+            if not len(hits) or hits[0] > REQUEST_AHEAD:
+                continue
+            first = int(hits[0])
+            run_end = first
+            while run_end + 1 < len(inside) and inside[run_end + 1]:
+                run_end += 1
+            m = self.mouths[k]
+            before = self.centres[cells[max(first - 1, 0)]]
+            entry = int(np.argmin(np.hypot(*(m - before).T))) if len(m) else -1
+            if run_end + 1 < len(inside):
+                after = self.centres[cells[run_end + 1]]
+                exit_ = int(np.argmin(np.hypot(*(m - after).T))) if len(m) else -1
+            else:
+                exit_ = -1
+            if best is None or first < best[3]:
+                best = (k, entry, exit_, first)
+        if len(self._trav) > 4096:
+            self._trav.clear()
+        self._trav[key] = best
+        return best
+
+    def own(self, name: str) -> Claim | None:
+        """The robot's own current entry."""
+        return self.tables.get(name, {}).get(name)
+
+    def update(self, step: int, now: float, agents: dict, live: list[str], infos: dict) -> None:
+        """After this step's decisions: merge the tables one hop over the sensing graph,
+        then let each robot update its own claim and its ``stop_rank``."""
+        old = {a: dict(self.tables.get(a, {})) for a in live}
+        for a in live:
+            mine = self.tables.setdefault(a, {})
+            for b in infos.get(a, {}).get("neighbors", ()):
+                for who, c in old.get(b, {}).items():
+                    if who == a:
+                        continue
+                    have = mine.get(who)
+                    if have is None or c.issued > have.issued:
+                        mine[who] = c
+            for who in [w for w, c in mine.items() if w != a and c.issued < step - FORGET_STEPS]:
+                del mine[who]
+        for a in live:
+            self._own_claim(a, agents[a], step, now)
+        for gone in [a for a in self.tables if a not in live]:
+            ag = agents.get(gone)
+            if ag is not None:
+                ag.stop_rank = 0
+            del self.tables[gone]
+
+    def _own_claim(self, name: str, ag, step: int, now: float) -> None:
+        table = self.tables.setdefault(name, {})
+        cur = table.get(name)
+        pose = _pose(ag)
+        inside = [
+            k
+            for k, z in enumerate(self.zones)
+            if pose is not None and shapely.contains_xy(z, pose[0], pose[1])
+        ]
+        new: Claim
+        if cur is not None and cur.passage >= 0 and cur.state in ("granted", "inside"):
+            if cur.passage in inside:
+                new = _with(cur, issued=step, state="inside")
+            elif cur.state == "inside" and shapely.contains_xy(
+                self.aprons[cur.passage], pose[0], pose[1]
+            ):
+                new = _with(cur, issued=step)  # on its way out: keeps the mouth clear
+            elif cur.state == "inside" or self._traversal_of(ag) is None:
+                self.log.event(now, name, "release", None, passage=cur.passage)
+                new = Claim(name, ag.index, step)
+            else:
+                new = _with(cur, issued=step)
+        elif inside:
+            # inside without a grant (entered before this rule, or held too long): say so
+            k = inside[0]
+            trav = self._traversal_of(ag)
+            ex = trav[2] if trav is not None and trav[0] == k else -1
+            m = self.mouths[k]
+            en = int(np.argmin(np.hypot(*(m - pose[:2]).T))) if len(m) else -1
+            new = Claim(name, ag.index, step, k, en, ex, step, "inside")
+            self.log.event(now, name, "claim", None, passage=k, entry=en, exit=ex, state="inside")
+        else:
+            trav = self._traversal_of(ag)
+            if trav is None:
+                if cur is not None and cur.passage >= 0:
+                    self.log.event(now, name, "release", None, passage=cur.passage)
+                new = Claim(name, ag.index, step)
+            else:
+                k, en, ex, _ = trav
+                same = cur is not None and (cur.passage, cur.entry, cur.exit) == (k, en, ex)
+                first = self._since.get(name)
+                keep = first is not None and first[:2] == (k, en)
+                since = first[2] if keep else step
+                self._since[name] = (k, en, since)  # kept over re-plans until granted
+                new = Claim(name, ag.index, step, k, en, ex, since, "request")
+                if not same:
+                    self.log.event(now, name, "claim", None, passage=k, entry=en, exit=ex)
+                if step - cur_since(cur, since) >= PROPAGATE and self.blocker(name, new) is None:
+                    new = _with(new, state="granted")
+                    self._since.pop(name, None)
+                    self.log.event(now, name, "grant", None, passage=k, waited=step - since)
+        table[name] = new
+        ag.stop_rank = -1 if new.state in ("granted", "inside") else 0
+
+    def _traversal_of(self, ag):
+        return self.traversal(ag.plan, ag.stage)
+
+    def blocker(self, name: str, mine: Claim) -> str | None:
+        """A robot whose known claim keeps ``mine`` from a grant, or None."""
+        for who, c in self.tables.get(name, {}).items():
+            if who == name or not mine.conflicts(c):
+                continue
+            if c.state in ("granted", "inside") or (c.state == "request" and c.key < mine.key):
+                return who
+        return None
+
+    def view(self, name: str, zones: list) -> PassageView:
+        """The object a robot's agent keeps as its ``zones``."""
+        return PassageView(zones, self, name)
+
+
+class PassageView(list):
+    """A robot's narrow passages (a list, as ``agent.zones`` was) that also knows the
+    robot's claims: :func:`~controllers.coordination.reservations.passage_holder`
+    asks :meth:`holder` instead of the heard-robots rule."""
+
+    def __init__(self, zones: list, board: PassageBoard, name: str):
+        super().__init__(zones)
+        self.board = board
+        self.name = name
+
+    def holder(self, states: NDArray[np.float64]) -> str | None:
+        """Who the robot waits for if its prediction ``(N + 1, 3)`` enters a passage (or
+        its apron, from farther out) that it holds no grant for (``"passage"`` if it
+        knows no one), else None."""
+        pts = np.asarray(states)[:, :2]
+        mine = self.board.own(self.name)
+        for k, zone in enumerate(self):
+            inside = shapely.contains_xy(zone, pts[:, 0], pts[:, 1])
+            if inside[0]:
+                continue  # already inside: never holds
+            apron = self.board.aprons[k]
+            near = shapely.contains_xy(apron, pts[:, 0], pts[:, 1])
+            if not (inside[1:].any() or (not near[0] and near[1:].any())):
+                continue  # not entering this one (nor its apron from outside)
+            if mine is not None and mine.passage == k and mine.state in ("granted", "inside"):
+                continue
+            if mine is not None and mine.passage == k:
+                return self.board.blocker(self.name, mine) or "passage"
+            if not inside[1:].any():
+                continue  # crossing the apron only: no claim needed
+            # no claim on it (a detour skims it): wait only for a known claim coming out
+            # at the mouth nearest to where the prediction enters
+            m = self.board.mouths[k]
+            if not len(m):
+                continue
+            at = pts[int(np.argmax(inside))]
+            entry = int(np.argmin(np.hypot(*(m - at).T)))
+            for who, c in self.board.tables.get(self.name, {}).items():
+                if who != self.name and c.passage == k and c.exit == entry and c.state:
+                    return who
+        return None
+
+
+def cur_since(cur: Claim | None, since: int) -> int:
+    """Step from which a request has been announced (a kept key may be older than the
+    current announcement: it must still have been announced ``PROPAGATE`` steps)."""
+    if cur is not None and cur.state == "request" and cur.since == since:
+        return since
+    return 10**9  # announced only now
+
+
+def _with(c: Claim, **kw) -> Claim:
+    from dataclasses import replace
+
+    return replace(c, **kw)
+
+
+def _pose(ag) -> NDArray[np.float64] | None:
+    pose = getattr(ag, "pose", None)
+    if pose is None or callable(pose):
+        pose = getattr(ag, "_pose", None)
+    return pose
+
+
+__all__ = ["Claim", "PassageBoard", "PassageView", "passage_mouths"]

@@ -1,0 +1,146 @@
+"""Passage claims (controllers/coordination/passages.py): mouths, conflicts, first come
+first served grants, one-hop relaying over the sensing graph, holds."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import shapely
+
+from controllers.coordination.messages import EventLog
+from controllers.coordination.passages import (
+    FORGET_STEPS,
+    PROPAGATE,
+    Claim,
+    PassageBoard,
+    passage_mouths,
+)
+from controllers.coordination.reservations import narrow_passages, passage_holder
+from zonoenv.scenario import load
+
+
+def test_mouths_of_the_junction_and_the_corridor():
+    """An X junction's one cross-shaped passage has its four arm ends as mouths; a
+    corridor has its two ends (checked against the generator's geometry)."""
+    sc = load("junction:n_robots=10,seed=0")
+    zones = narrow_passages(sc.bounds, sc.obstacle_union)
+    (m,) = passage_mouths(zones, sc.bounds, sc.obstacle_union)
+    size = sc.bounds[0][1]
+    c, room = size / 2, 4.11
+    want = np.array([(c, room), (room, c), (c, size - room), (size - room, c)])
+    got = sorted(map(tuple, np.round(m, 1)))
+    assert got == sorted(map(tuple, np.round(want, 1)))
+    sc = load("corridor:seed=0")
+    zones = narrow_passages(sc.bounds, sc.obstacle_union)
+    (m,) = passage_mouths(zones, sc.bounds, sc.obstacle_union)
+    assert len(m) == 2 and abs(m[0, 1] - m[1, 1]) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "conflict"),
+    [
+        ((0, 1), (1, 0), True),  # head-on through a corridor
+        ((0, 1), (0, 1), False),  # in file
+        ((0, 2), (0, 3), False),  # same entry, different exits: they follow each other
+        ((0, 2), (1, 2), False),  # merge into one exit arm
+        ((0, 2), (1, 3), False),  # cross at the centre, every arm one way
+        ((0, 2), (2, 3), True),  # one arm both ways
+        ((0, -1), (1, 0), True),  # ends inside, the other comes out where it enters
+        ((0, -1), (1, 2), False),
+    ],
+)
+def test_conflicts_are_arms_used_both_ways(a, b, conflict):
+    x = Claim("a", 0, 0, 0, *a)
+    y = Claim("b", 1, 0, 0, *b)
+    assert x.conflicts(y) is conflict
+    assert y.conflicts(x) is conflict
+    assert not x.conflicts(Claim("c", 2, 0, 1, *b))  # another passage
+    assert not x.conflicts(Claim("d", 3, 0))  # a release
+
+
+def _corridor_board():
+    zone = shapely.box(0.0, -0.5, 4.0, 0.5)
+    shapely.prepare(zone)
+    mouths = [np.array([[0.0, 0.0], [4.0, 0.0]])]
+    # covering cells: a row of 1 m cells from x = -2 to 6 (centres)
+    centres = np.column_stack([np.arange(-2.0, 6.5, 1.0), np.zeros(9)])
+    return PassageBoard([zone], mouths, centres, EventLog())
+
+
+def _agent(index, x, cells):
+    stages = [SimpleNamespace(cell=c) for c in cells]
+    plan = SimpleNamespace(stages=stages)
+    return SimpleNamespace(
+        index=index, plan=plan, stage=0, pose=np.array([x, 0.0, 0.0]), stop_rank=0
+    )
+
+
+def test_older_request_wins_and_the_other_waits_until_release():
+    """Two robots at opposite mouths, within R of each other: the first to request is
+    granted after PROPAGATE steps, the other waits (and its hold names the first)
+    until the first has left the passage and its apron."""
+    board = _corridor_board()
+    east = _agent(0, -1.5, [0, 1, 2, 3, 4, 5, 6, 7])  # from x=-2 .. to 5: mouth 0 -> 1
+    west = _agent(1, 5.5, [8, 7, 6, 5, 4, 3, 2, 1])  # the other way
+    agents = {"east": east, "west": west}
+    infos = {"east": {"neighbors": ("west",)}, "west": {"neighbors": ("east",)}}
+    board.update(0, 0.0, {"east": east}, ["east"], {"east": {}})  # east asks first
+    for step in range(1, PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["east", "west"], infos)
+    assert board.own("east").state == "granted" and east.stop_rank == -1
+    assert board.own("west").state == "request" and west.stop_rank == 0
+    view = board.view("west", board.zones)
+    entering = np.array([[5.5, 0.0, 0.0], [4.9, 0.0, 0.0], [4.3, 0.0, 0.0], [3.8, 0.0, 0.0]])
+    assert view.holder(entering) == "east"
+    assert passage_holder(entering, view, []) == "east"  # reservations delegates
+    east.pose = np.array([2.0, 0.0, 0.0])
+    board.update(10, 3.0, agents, ["east", "west"], infos)
+    assert board.own("east").state == "inside"
+    east.pose = np.array([4.8, 0.0, 0.0])  # out, but still in the apron
+    board.update(11, 3.3, agents, ["east", "west"], infos)
+    assert board.own("east").state == "inside"
+    east.pose, east.stage = np.array([6.5, 0.0, 0.0]), 7
+    board.update(12, 3.6, agents, ["east", "west"], infos)
+    assert board.own("east").passage == -1  # released
+    board.update(13, 3.9, agents, ["east", "west"], infos)
+    assert board.own("west").state == "granted"
+    kinds = [e["kind"] for e in board.log.events]
+    assert {"claim", "grant", "release"} <= set(kinds)
+
+
+def test_claims_travel_one_hop_per_step_and_are_forgotten():
+    """A claim reaches a robot two hops away after two steps (not before), and an
+    entry not refreshed for FORGET_STEPS steps is dropped."""
+    board = _corridor_board()
+    a = _agent(0, 2.0, [4, 5, 6])  # inside the passage
+    b = _agent(1, 6.0, [8])  # relays
+    c = _agent(2, 8.0, [8])
+    agents = {"a": a, "b": b, "c": c}
+    chain = {"a": {"neighbors": ("b",)}, "b": {"neighbors": ("a", "c")}, "c": {"neighbors": ("b",)}}
+    board.update(0, 0.0, agents, ["a", "b", "c"], chain)
+    assert board.own("a").state == "inside"
+    assert "a" not in board.tables["c"]
+    board.update(1, 0.3, agents, ["a", "b", "c"], chain)
+    assert "a" in board.tables["b"] and "a" not in board.tables["c"]
+    board.update(2, 0.6, agents, ["a", "b", "c"], chain)
+    assert board.tables["c"]["a"].state == "inside"
+    alone = {n: {} for n in agents}
+    for step in range(3, FORGET_STEPS + 4):
+        board.update(step, step * 0.3, agents, ["a", "b", "c"], alone)
+    assert "a" not in board.tables["c"]
+
+
+def test_a_robot_alone_without_a_grant_holds():
+    """With nobody heard, a robot still holds before the passage until it is granted."""
+    board = _corridor_board()
+    r = _agent(0, -1.5, [0, 1, 2, 3])
+    board.update(0, 0.0, {"r": r}, ["r"], {"r": {}})
+    view = board.view("r", board.zones)
+    entering = np.array([[-1.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    assert view.holder(entering) == "passage"
+    for step in range(1, PROPAGATE + 1):
+        board.update(step, step * 0.3, {"r": r}, ["r"], {"r": {}})
+    assert board.own("r").state == "granted"
+    assert view.holder(entering) is None
