@@ -75,7 +75,7 @@ _GLOBAL = """
 import math, time, numpy as np, zonoenv
 from controllers.abstraction import input_grid, state_grid, unicycle_posts, solve_reach_avoid
 from controllers.abstraction.regions import avoid_mask, inner, lift
-from zonoenv.progress import Progress
+from controllers.progress import Progress
 s = zonoenv.load("paper")
 t = time.perf_counter()
 g = state_grid((0, 0, -math.pi), (16, 10, math.pi), (0.05, 0.05, 0.05))

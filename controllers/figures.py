@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from zonoenv.plotting import _require_matplotlib, draw_scenario, robot_colors
+from zonoenv.plotting import draw_scenario, require_matplotlib, robot_colors
 from zonoenv.scenario import Scenario
 
 _EVENT_STYLE = {
@@ -134,7 +134,7 @@ def figure1(
     dpi: int = 130,
 ) -> Path:
     """Draw the three panels into one PNG at ``path``; returns the path."""
-    _require_matplotlib()
+    require_matplotlib()
     from matplotlib.figure import Figure
 
     (x0, x1), (y0, y1) = scenario.bounds
@@ -156,7 +156,7 @@ def figure1(
 
 def animate(scenario: Scenario, online: dict, path: str | Path, fps: int = 10) -> Path:
     """A GIF of the online run: robots as disks with their trails."""
-    _require_matplotlib()
+    require_matplotlib()
     from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle

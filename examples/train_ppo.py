@@ -291,7 +291,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from stable_baselines3.common.callbacks import BaseCallback
 
     from controllers.baselines.ppo import actor_from_sb3, export_actor
-    from zonoenv.progress import Progress
+    from controllers.progress import Progress
 
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     from ray.tune.registry import register_env
 
     import zonoenv
-    from zonoenv.progress import Progress
+    from controllers.progress import Progress
 
     def make_env(config: dict) -> ParallelPettingZooEnv:
         return ParallelPettingZooEnv(

@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     from controllers import run_episode
     from controllers.baselines.ppo import ObservationFeatures, PPOPolicy, export_actor
     from controllers.baselines.vec_env import ParallelVecEnv
-    from zonoenv.progress import Progress
+    from controllers.progress import Progress
 
     torch.set_num_threads(1)
 

@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     import zonoenv
     from controllers import run_episode
     from controllers.baselines import PPOPolicy
-    from zonoenv.progress import Progress
+    from controllers.progress import Progress
     from zonoenv.wrappers import sb3_vec_env
 
     torch.set_num_threads(1)

@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     from torchrl.modules import MultiAgentMLP, ProbabilisticActor, TanhNormal
     from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
-    from zonoenv.progress import Progress
+    from controllers.progress import Progress
     from zonoenv.wrappers import torchrl_env
 
     torch.set_num_threads(1)

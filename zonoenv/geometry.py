@@ -1,4 +1,4 @@
-"""Shapely helpers: validation, boxes, zonotopes as polygons, convex pieces.
+"""Shapely helpers: validation, boxes, convex pieces, free space, edges.
 
 Coordinates are metres. Boxes are ``(xmin, xmax, ymin, ymax)`` throughout the
 project (the scenario file's order), which is *not* shapely's
@@ -47,34 +47,6 @@ def polygon_problem(vertices: ArrayLike) -> str | None:
     if not poly.is_valid or poly.area <= 1e-12:
         return "is degenerate (zero area or repeated vertices)"
     return None
-
-
-def zonotope_polygon(center: ArrayLike, generators: ArrayLike) -> Polygon:
-    """The 2-D zonotope ``{c + G xi : ||xi||_inf <= 1}`` as a convex polygon.
-
-    Args:
-        center: ``(2,)`` centre ``c`` [m].
-        generators: ``(2, k)`` generator matrix ``G`` (one generator per column).
-
-    Returns:
-        The zonotope, a centrally symmetric convex polygon with up to ``2k`` vertices.
-
-    Raises:
-        ValueError: the generators do not span the plane (the zonotope would be a
-            segment or a point, which is not a usable cell; eq. (4) asks for full rank).
-    """
-    c = np.asarray(center, dtype=np.float64).reshape(2)
-    g = np.asarray(generators, dtype=np.float64).reshape(2, -1)
-    if g.shape[1] == 0 or np.linalg.matrix_rank(g) < 2:
-        raise ValueError(f"zonotope_polygon: generators must have full rank 2, got {g.tolist()}")
-    # Orient every generator into the upper half plane and sort by angle: the
-    # boundary walks the generators once forward and once backward.
-    g = np.where((g[1] < 0) | ((g[1] == 0) & (g[0] < 0)), -g, g)
-    g = g[:, np.argsort(np.arctan2(g[1], g[0]))]
-    start = c - g.sum(axis=1)
-    steps = np.concatenate([2.0 * g, -2.0 * g], axis=1).T
-    verts = start + np.cumsum(np.vstack([np.zeros((1, 2)), steps[:-1]]), axis=0)
-    return shapely.convex_hull(shapely.MultiPoint(verts))
 
 
 def convex_pieces(geom: BaseGeometry) -> list[NDArray[np.float64]]:

@@ -50,7 +50,8 @@ def robot_colors(n: int) -> list[tuple[float, float, float]]:
     return robot_color_values(n)
 
 
-def _require_matplotlib() -> Any:
+def require_matplotlib() -> Any:
+    """The ``matplotlib`` module, or DependencyNotInstalled with the pip command to run."""
     try:
         import matplotlib
     except ImportError as err:
@@ -63,7 +64,7 @@ def _require_matplotlib() -> Any:
 
 def new_figure(scenario: Scenario, width: float = 8.0) -> tuple[Any, Any]:
     """A ``(Figure, Axes)`` sized to the workspace, without pyplot (no global backend)."""
-    _require_matplotlib()
+    require_matplotlib()
     from matplotlib.figure import Figure
 
     (x0, x1), (y0, y1) = scenario.bounds
@@ -92,7 +93,7 @@ def draw_scenario(
             and the obstacles (``O1, O2, ...``).
         colors: one colour per robot (default :func:`robot_colors`).
     """
-    _require_matplotlib()
+    require_matplotlib()
     from matplotlib.patches import Polygon as MplPolygon
     from matplotlib.patches import Rectangle
 
@@ -153,7 +154,7 @@ def draw_trajectories(
         radii: ``(n,)`` robot radii [m] for the final disks (none drawn if None).
         lw: line width.
     """
-    _require_matplotlib()
+    require_matplotlib()
     from matplotlib.patches import Circle
 
     poses = np.asarray(poses, dtype=float)
@@ -174,6 +175,7 @@ __all__ = [
     "draw_scenario",
     "draw_trajectories",
     "new_figure",
+    "require_matplotlib",
     "robot_color_values",
     "robot_colors",
 ]

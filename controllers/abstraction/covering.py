@@ -43,7 +43,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
-from zonoenv.geometry import zonotope_polygon
+from controllers.abstraction.zonotope import zonotope_polygon
 
 if TYPE_CHECKING:
     from zonoenv.scenario import Scenario

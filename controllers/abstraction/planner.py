@@ -53,7 +53,7 @@ from controllers.abstraction.precision import check_precision
 from controllers.abstraction.store import ControllerCache, producer_hash
 from controllers.abstraction.synthesis import solve_reach_avoid
 from controllers.errors import ControllerError, RealisabilityError
-from zonoenv.progress import Progress
+from controllers.progress import Progress
 from zonoenv.scenario import AbstractionParams, Scenario
 
 # [bytes] budgets of the in-memory caches of local controllers and of re-routed plans

@@ -47,7 +47,7 @@ from controllers.abstraction.limits import (
 from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.synthesis import solve_reach_avoid
 from controllers.errors import ProblemError
-from zonoenv.progress import Progress
+from controllers.progress import Progress
 
 try:
     import tomllib

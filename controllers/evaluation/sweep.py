@@ -33,7 +33,7 @@ from controllers.evaluation.lock import folder_lock
 from controllers.evaluation.report import GroupSummary, markdown, summarize, summary_json
 from controllers.evaluation.store import EpisodeStore, atomic_write_text
 from controllers.evaluation.tables import write_tables
-from zonoenv.progress import Progress
+from controllers.progress import Progress
 
 
 @dataclass

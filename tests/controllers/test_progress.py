@@ -1,4 +1,4 @@
-"""zonoenv.progress: the tqdm-backed bar keeps its small API and shows rate and ETA."""
+"""controllers.progress: the tqdm-backed bar keeps its small API and shows rate and ETA."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from zonoenv.progress import Progress, progress_enabled
+from controllers.progress import Progress, progress_enabled
 
 
 class _Tty(io.StringIO):
