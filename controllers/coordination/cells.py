@@ -52,14 +52,4 @@ def cells_half(eps: float, eta: NDArray[np.float64]) -> tuple[float, float]:
     return (float(eps / eta[0]), float(eps / eta[1]))
 
 
-def conflict_steps(mine: NDArray[np.float64], theirs: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Condition (9) per step: ``(H,)`` True where the swept boxes of step ``h`` meet.
-
-    Args:
-        mine: ``(H, 4)`` my swept boxes.
-        theirs: ``(H, 4)`` the neighbour's swept boxes (same steps).
-    """
-    return boxes_meet(mine, theirs)
-
-
-__all__ = ["boxes_meet", "cells_half", "conflict_steps", "point_boxes", "swept_boxes"]
+__all__ = ["boxes_meet", "cells_half", "point_boxes", "swept_boxes"]

@@ -2,25 +2,40 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
+import zonoenv
 from controllers.abstraction import state_grid
+from controllers.abstraction.planner import check_precision
 from controllers.coordination.cells import boxes_meet, point_boxes, swept_boxes
 from controllers.coordination.prediction import cells_of
-from zonoenv.dynamics import arc_sagitta, sample_motion
+from zonoenv.dynamics import sample_motion
+from zonoenv.scenario import AbstractionParams
 
 GRID = state_grid((0, 0, -math.pi), (10, 10, math.pi), (0.05, 0.05, 0.05))
 EPS = 0.2
 RADIUS = 0.1
+TAU = 0.3
 HALF = (EPS / 0.05, EPS / 0.05)
 
 
-def test_precision_condition_holds_for_the_defaults():
-    assert RADIUS + 0.025 + float(arc_sagitta(1.0, 1.5, 0.3)) <= EPS
+def test_the_constants_here_are_a_precision_the_planner_accepts():
+    """The box tests below use the default eps and grid, a 0.1 m robot at 1 m/s and
+    1.5 rad/s, and tau 0.3 s: a setting that check_precision (the planner's own
+    condition) accepts; with no room left for the sagitta it is refused."""
+    params = AbstractionParams()
+    assert params.eps == EPS and params.state_eta[:2] == (0.05, 0.05)
+    robot = dataclasses.replace(
+        zonoenv.load("paper").robots[0], radius=RADIUS, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5)
+    )
+    assert check_precision(params, robot, TAU) == []
+    tight = dataclasses.replace(params, eps=RADIUS + 0.05 / 2)
+    assert any("online cells" in p for p in check_precision(tight, robot, TAU))
 
 
 @given(
@@ -32,7 +47,7 @@ def test_precision_condition_holds_for_the_defaults():
 )
 def test_swept_box_contains_the_disk_along_the_whole_step(x, y, th, v, w):
     x0 = np.array([x, y, th])
-    path = sample_motion(x0, np.array([v, w]), 0.3, 50)
+    path = sample_motion(x0, np.array([v, w]), TAU, 50)
     cells = cells_of(GRID, path[[0, -1]])
     box = swept_boxes(cells[None], HALF)[0, 0]  # grid units
     lo = GRID.first[:2] + np.array([box[0], box[2]]) * 0.05
@@ -60,7 +75,7 @@ def test_disjoint_boxes_mean_no_collision():
     for _ in range(300):
         p = rng.uniform([3, 3, -3], [7, 7, 3], size=(2, 3))
         u = rng.uniform([0, -1.5], [1, 1.5], size=(2, 2))
-        paths = sample_motion(p, u, 0.3, 40)
+        paths = sample_motion(p, u, TAU, 40)
         boxes = [swept_boxes(cells_of(GRID, paths[[0, -1], i])[None], HALF)[0, 0] for i in range(2)]
         if not boxes_meet(boxes[0], boxes[1]):
             checked += 1
