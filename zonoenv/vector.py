@@ -75,13 +75,12 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from zonoenv.errors import EnvStateError, ScenarioError
-from zonoenv.sim.kernels import FLAG_NEAR, FLAG_PAIRS
-from zonoenv.vector_kernels import advance_copies, sense_copies, settle, update_live
+from zonoenv.errors import EnvStateError, OptionError, ScenarioError
+from zonoenv.vector_kernels import sense_copies, settle, update_live
 from zonoenv.vector_layouts import Layouts
 from zonoenv.vector_state import CopyArrays, check_actions, new_buffers
+from zonoenv.vector_sweep import no_contacts, sweep_copies
 
-_NO_CONTACT = -3
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
 
 
@@ -107,7 +106,7 @@ class VectorZonoEnv(VectorEnv):
         **options: Any,
     ) -> None:
         if autoreset_mode not in _MODES:
-            raise ValueError(
+            raise OptionError(
                 f"vector_env: autoreset_mode must be one of {sorted(_MODES)}, "
                 f"got {autoreset_mode!r}"
             )
@@ -116,7 +115,7 @@ class VectorZonoEnv(VectorEnv):
         counts = [e.layout.n for e in self.layouts.envs]
         n_max = max(counts) if max_robots is None else int(max_robots)
         if n_max < max(counts):
-            raise ValueError(
+            raise OptionError(
                 f"vector_env: max_robots={max_robots!r} < a copy's {max(counts)} robots"
             )
         self.num_envs = int(num_envs)
@@ -198,7 +197,7 @@ class VectorZonoEnv(VectorEnv):
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
                 if mask.dtype != bool or mask.shape != (c_all,):
-                    raise ValueError(
+                    raise OptionError(
                         f"VectorZonoEnv.reset: reset_mask must be a ({c_all},) bool array, "
                         f"got {mask.dtype} {mask.shape}"
                     )
@@ -209,7 +208,7 @@ class VectorZonoEnv(VectorEnv):
         else:
             seeds = list(seed)
             if len(seeds) != c_all:
-                raise ValueError(f"VectorZonoEnv.reset: got {len(seeds)} seeds for {c_all} copies")
+                raise OptionError(f"VectorZonoEnv.reset: got {len(seeds)} seeds for {c_all} copies")
         copies = np.flatnonzero(mask)
         for c in copies.tolist():
             if self.layouts.generator[c] and (seeds[c] is not None or self._rngs[c] is None):
@@ -315,74 +314,15 @@ class VectorZonoEnv(VectorEnv):
         reset: bool,
     ) -> dict[str, NDArray]:
         """Move ``copies`` (a step, or a reset's zero-length move) and run the narrow phase."""
-        a = self.a
-        if reset:
-            goal0, free_o, free_w = a.zeros_n, a.inf_n, a.inf_n
-            dist0 = a.inf_nn
-        else:
-            goal0, free_o, free_w, dist0 = a.goal_dist, a.free_obs, a.free_wall, a.dist
-        args = (a.rows, a.n_rows, a.n, t, a.live, a.start_step, a.step_count, a.radii)
-        geo = (a.edges, a.n_obs_edges, a.goal_box, goal0, free_o, free_w, dist0, a.params)
-        outs = ("u", "poses", "dist", "free_obs", "free_wall", "goal_dist", "near_wall")
-        outs += ("near_obs", "reward", "reached", "flags")
-        poses0 = a.start_poses if reset else a.poses
-        advance_copies(
-            copies, poses0, u, *args, *geo, a.small_turns, check, *(out[k] for k in outs)
-        )
-        for c in copies[a.has_poly[copies]].tolist():
-            a.polygon_goals(c, self.layouts.envs[c], out, goal0)
-        shape = (self.num_envs, self.max_robots)
-        hit = np.zeros(shape, dtype=bool)
-        count = np.zeros(shape, dtype=np.int64)
-        other = np.full(shape, _NO_CONTACT, dtype=np.int64)
-        when = np.full(shape, np.nan)
-        result = {"hit": hit, "count": count, "other": other, "time": when}
+        a, envs = self.a, self.layouts.envs
+        a.move(copies, envs, out, t, u, check=check, reset=reset)
         if not check:
-            return result
-        flagged = copies[(out["flags"][copies] & (FLAG_NEAR | FLAG_PAIRS)) != 0]
-        if not self.terminate_on_collision:
-            a.touch_obs[copies] = False
-            a.touch_wall[copies] = False
-        stop_t = a.t_full.copy() if self.terminate_on_collision and len(flagged) else None
-        stopped: list[int] = []  # copies where a contact stopped some robot early
-        for c in flagged.tolist():
-            n = int(a.n[c])
-            sl = slice(0, n)
-            sweep = self.layouts.envs[c].world.sweep(
-                a.poses[c, sl],
-                out["u"][c, sl],
-                float(a.params[c, 0]),
-                near_wall=out["near_wall"][c, sl],
-                near_obstacle=out["near_obs"][c, sl],
-                centre_distance=a.dist[c, : n * n].reshape(n, n),
-                check_mask=a.live[c, sl],
-                stop_on_contact=self.terminate_on_collision,
-                pairs_possible=bool(out["flags"][c] & FLAG_PAIRS),
-            )
-            if not self.terminate_on_collision:
-                a.touch_obs[c, sl] = sweep.obstacle_mask
-                a.touch_wall[c, sl] = sweep.boundary_mask
-            elif sweep.contacts:
-                stop_t[c, sl] = sweep.stop_time
-                stopped.append(c)
-            t0 = float(a.step_count[c]) * float(a.params[c, 0])
-            for ct in sweep.contacts:
-                i = ct.robot
-                if a.live[c, i]:
-                    if count[c, i] == 0:
-                        other[c, i] = ct.other
-                        when[c, i] = t0 + ct.time
-                    count[c, i] += 1
-                    hit[c, i] = True
-        if stopped:  # move those copies again, each robot until its stop time
-            again = np.array(stopped, dtype=np.intp)
-            advance_copies(
-                again, a.poses, u, *args[:3], stop_t, *args[4:], *geo, a.small_turns, False,
-                *(out[k] for k in outs),
-            )  # fmt: skip
-            for c in again[a.has_poly[again]].tolist():
-                a.polygon_goals(c, self.layouts.envs[c], out, goal0)
-        return result
+            return no_contacts(self.num_envs, self.max_robots)
+        sweeps = sweep_copies(copies, a, envs, out, self.terminate_on_collision)
+        if sweeps.stopped:  # move those copies again, each robot until its stop time
+            again = np.array(sweeps.stopped, dtype=np.intp)
+            a.move(again, envs, out, sweeps.stop_time, u, check=False, reset=False)
+        return sweeps.contacts
 
     def _install(self, out: dict, copies: NDArray[np.intp] | None) -> None:
         """Make ``out``'s geometry the current one for ``copies`` (None: every copy).

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from zonoenv.environment import ZonoEnv
-from zonoenv.errors import ScenarioError
+from zonoenv.errors import OptionError, ScenarioError
 from zonoenv.scenario import Scenario, find_generator, parse_params
 
 _SEED_HIGH = 2**31 - 1
@@ -56,21 +56,21 @@ class Layouts:
         options: ZonoEnv options (checked by the ZonoEnv constructor).
 
     Raises:
-        ValueError: ``num_envs`` not a positive integer, or a sequence of the wrong length.
-        ScenarioError: a bad scenario; TypeError / ValueError: bad options.
+        OptionError: ``num_envs`` not a positive integer, or a sequence of the wrong length.
+        ScenarioError: a bad scenario; TypeError / OptionError: bad options.
     """
 
     def __init__(self, scenario: Any, num_envs: int, options: dict[str, Any]) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
-            raise ValueError(f"vector_env: num_envs must be a positive integer, got {num_envs!r}")
+            raise OptionError(f"vector_env: num_envs must be a positive integer, got {num_envs!r}")
         if num_envs < 1:
-            raise ValueError(f"vector_env: num_envs must be a positive integer, got {num_envs!r}")
+            raise OptionError(f"vector_env: num_envs must be a positive integer, got {num_envs!r}")
         if isinstance(scenario, (str, Scenario)) or not isinstance(scenario, Sequence):
             specs = [scenario] * int(num_envs)
         else:
             specs = list(scenario)
             if len(specs) != num_envs:
-                raise ValueError(
+                raise OptionError(
                     f"vector_env: got {len(specs)} scenarios for num_envs={num_envs}; "
                     "give one scenario or one per copy"
                 )

@@ -9,6 +9,7 @@ Layout data (radii, goals, edges, input bounds) is copied in from the
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,7 @@ from zonoenv.sim.contacts import TOL
 from zonoenv.sim.rewards import motion_rewards, step_params
 from zonoenv.sim.starts import noisy_starts, start_steps, start_times
 from zonoenv.validation import FIELD, UNIT
-from zonoenv.vector_kernels import first_bad_action
+from zonoenv.vector_kernels import advance_copies, first_bad_action
 
 _NEVER = np.iinfo(np.int64).max // 4  # start step of padding robots
 
@@ -136,6 +137,42 @@ class CopyArrays:
         rew, hit = np.empty(len(i)), np.empty(len(i), dtype=bool)
         motion_rewards(self.params[c], goal0[c, i], d_goal[i], started, rew, hit)
         out["reward"][c, i], out["reached"][c, i] = rew, hit
+
+    def move(
+        self,
+        copies: NDArray[np.intp],
+        envs: Sequence[ZonoEnv],
+        out: dict[str, NDArray],
+        t: NDArray[np.float64],
+        u: NDArray[np.float64],
+        *,
+        check: bool,
+        reset: bool,
+    ) -> None:
+        """Advance ``copies`` by ``u`` for ``t`` ``(C, N)`` into ``out`` (the one kernel call).
+
+        ``reset``: the zero-length move of a reset, from the start poses with no
+        geometry known yet; ``check``: run the broad phase. Polygon goals get their
+        exact distances and rewards after the kernel (``envs``: each copy's layout).
+        """
+        if reset:
+            poses0, goal0, free_o, free_w, dist0 = (
+                self.start_poses, self.zeros_n, self.inf_n, self.inf_n, self.inf_nn,
+            )  # fmt: skip
+        else:
+            poses0, goal0, free_o, free_w, dist0 = (
+                self.poses, self.goal_dist, self.free_obs, self.free_wall, self.dist,
+            )  # fmt: skip
+        advance_copies(
+            copies, poses0, u, self.rows, self.n_rows, self.n, t, self.live, self.start_step,
+            self.step_count, self.radii, self.edges, self.n_obs_edges, self.goal_box, goal0,
+            free_o, free_w, dist0, self.params, self.small_turns, check,
+            out["u"], out["poses"], out["dist"], out["free_obs"], out["free_wall"],
+            out["goal_dist"], out["near_wall"], out["near_obs"], out["reward"], out["reached"],
+            out["flags"],
+        )  # fmt: skip
+        for c in copies[self.has_poly[copies]].tolist():
+            self.polygon_goals(c, envs[c], out, goal0)
 
 
 def check_actions(

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import zonoenv
-from zonoenv.errors import ActionError, EnvStateError
+from zonoenv.errors import ActionError, EnvStateError, OptionError
 from zonoenv.vector import vector_env
 from zonoenv.vector_layouts import seeded
 
@@ -180,8 +180,12 @@ def test_state_errors_and_disabled_autoreset() -> None:
         venv.step(np.zeros((2, 3, 2)))
     _, info = venv.reset(options={"reset_mask": np.array([True, False])})
     assert info["mask"][0, 0] and not info["mask"][1].any()
-    with pytest.raises(ValueError, match="num_envs"):
+    with pytest.raises(OptionError, match="num_envs must be a positive integer, got 0"):
         vector_env("paper", 0)
+    with pytest.raises(OptionError, match=r"autoreset_mode .* got 'same_step'"):
+        vector_env("paper", 2, autoreset_mode="same_step")
+    with pytest.raises(OptionError, match="max_robots=2 < a copy's 3 robots"):
+        vector_env("paper", 2, max_robots=2)
     with pytest.raises(TypeError):
         vector_env("paper", 2, no_such_option=1)
 
@@ -220,9 +224,9 @@ def test_per_copy_seeds_and_partial_resets() -> None:
         assert all(np.array_equal(first[a], obs[c, _index(a)]) for a in first)
     again, info = venv.reset(seed=[5, 6, 7], options={"reset_mask": np.array([True, False, True])})
     assert np.array_equal(again[0], obs[0]) and not info["mask"][1].any()
-    with pytest.raises(ValueError, match="reset_mask"):
+    with pytest.raises(OptionError, match="reset_mask"):
         venv.reset(options={"reset_mask": [1, 0, 1]})
-    with pytest.raises(ValueError, match="seeds"):
+    with pytest.raises(OptionError, match="seeds"):
         venv.reset(seed=[1, 2])
 
 
