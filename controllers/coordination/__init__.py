@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from controllers._lazy import lazy_exports
 
-_EXPORTS = {"AbstractionController": "controllers.coordination.policy"}
+_EXPORTS = {"AbstractionController": "controllers.policies.abstraction"}
 
 __all__ = sorted(_EXPORTS)
 

@@ -101,6 +101,10 @@ class EventLog:
               (re-planned after leaving the winning domains), ``parked`` (re-planned
               around robots that no longer act; ``obstacles``, ``cells``, or
               ``unresolved``);
+            * passage layer (``passages``, robot-level, neighbour None, detail
+              ``passage``/``entry``/``exit``/``state``/``waited``): ``claim`` (a robot
+              announces its traversal of a narrow passage), ``grant`` (it may enter),
+              ``release`` (it left, or no longer needs it);
             * set-up (``policy``): ``warning``, ``unrealisable``.
         decision_seconds: per agent name, ``{"REG": [...], "DET": [...]}`` the
             wall time [s] of each step's decision (prediction, messages, detection

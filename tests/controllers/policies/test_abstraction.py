@@ -1,4 +1,5 @@
-"""The online REG/DET controller in the environment: no collision, every robot arrives."""
+"""AbstractionController (the online REG/DET controller) in the environment: no collision,
+every robot arrives, messages only within R, whole episodes reproducible."""
 
 from __future__ import annotations
 

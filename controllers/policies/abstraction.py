@@ -1,0 +1,335 @@
+"""``AbstractionController``: the paper's distributed REG/DET coordination as one fleet policy.
+
+It sees the world only through what the env returns (observations and infos)
+and what the scenario declares, read at :meth:`~AbstractionController.reset`:
+robot names and indices from ``env.possible_agents``, radii, start times, and
+whether a contact ends a robot. A robot has finished when its info says so
+(``reached``, or ``collided`` if contacts end robots); it gets no action.
+
+The policy owns one :class:`~controllers.coordination.agent.CoordinationAgent`
+per robot and plays the network: each step it collects every agent's
+broadcast and delivers a message only between robots that the env reports
+within the sensing radius R of each other (``infos[agent]["neighbors"]``).
+Agents decide in priority order, so an agent receives its higher-priority
+neighbours' final decisions of this step; nothing else crosses between agents.
+
+Deadlock (beyond the paper): when a robot has stood still for
+``deadlock_steps`` steps, blocked by neighbours that stand still as well
+(stopped robots, or robots that no longer act), the lower-priority robot of
+the pair (or the blocked one, if the blocker no longer acts) re-routes at
+the graph level: the covering cells holding the blocker are removed from its
+graph, a new route is planned from where it stands, and the local controllers
+of new cells are synthesised on demand (and cached). If no route avoids
+them, it retreats to the nearest free cell off the blocker's remaining route
+(a refuge), waits there until the blocker has gone by, and re-plans to its
+goal. Each deadlock and how it ended is in the event log.
+
+Before it comes to that (``reservations``, ``separate``, ``deadlock``): robots
+packed closer than the cells resolve step apart, a robot that ends standing
+asks the lower-priority robots in its way to make way, and a robot whose
+prediction meets a robot that no longer acts re-plans around it at once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from controllers.abstraction.planner import OfflinePlanner, check_precision
+from controllers.abstraction.regions import avoid_mask
+from controllers.abstraction.store import ControllerCache
+from controllers.coordination.agent import CoordinationAgent
+from controllers.coordination.cells import cells_half
+from controllers.coordination.deadlock import DeadlockResolver
+from controllers.coordination.decision import RobotState
+from controllers.coordination.detection import route_overlaps
+from controllers.coordination.messages import EventLog, Message, Neighbour
+from controllers.coordination.modes import Mode
+from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
+from controllers.coordination.reservations import narrow_passages
+from controllers.coordination.search import LocalSearch
+from controllers.errors import ControllerError
+from controllers.policies.offline import OfflineController
+from zonoenv.scenario import AbstractionParams
+
+
+class AbstractionController:
+    """The abstraction-based REG/DET motion coordination controller, as a Policy.
+
+    Args:
+        params: abstraction parameters (default: the scenario's ``[abstraction]``).
+        cache: controller cache (default: the user cache directory).
+        progress: show offline synthesis progress.
+        beam: cells kept per depth of the local search.
+        deadlock_steps: steps of mutual standstill that count as a deadlock (5: on
+            crossing and circle_swap:n=8 the mean makespan fell by 10-13 % against 10
+            with the same arrivals; 3 lost an episode of crossing).
+        strict: raise if eps is too small for the guarantees, or the sensing radius too
+            small (see :mod:`~controllers.coordination.preconditions`); else only warn
+            in the log.
+        speed_cap: on a map whose sensing radius is too small, cap every robot's forward
+            speed so that it suffices (logged as a ``speed_cap`` event) instead of
+            raising.
+        fallback_budget: wall time [s] per decision of the complete fallback search of
+            problem (11) when the beam finds nothing (0: no fallback).
+        offline: an :class:`OfflineController` whose offline stage to share (e.g. one
+            that just drove the same scenario); default: a new one.
+
+    Attributes:
+        log: the :class:`EventLog` of the current episode.
+        planner: the offline stage (shared across episodes of one scenario).
+    """
+
+    def __init__(
+        self,
+        params: AbstractionParams | None = None,
+        cache: ControllerCache | None = None,
+        progress: bool | None = None,
+        beam: int = 96,
+        deadlock_steps: int = 5,
+        strict: bool = True,
+        offline: OfflineController | None = None,
+        speed_cap: bool = False,
+        fallback_budget: float = 0.05,
+    ):
+        if not isinstance(speed_cap, bool):
+            raise ControllerError(
+                f"AbstractionController: speed_cap must be True or False, got {speed_cap!r}"
+            )
+        if not (isinstance(fallback_budget, (int, float)) and 0 <= fallback_budget < math.inf):
+            raise ControllerError(
+                "AbstractionController: fallback_budget must be a finite number of seconds "
+                f">= 0, got {fallback_budget!r}"
+            )
+        self.speed_cap = speed_cap
+        self.fallback_budget = float(fallback_budget)
+        self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
+        self.beam = beam
+        self.deadlock_steps = deadlock_steps
+        self.strict = strict
+        self.log = EventLog()
+        self.agents: dict[str, CoordinationAgent] = {}
+        self._safe: dict[tuple[str, float], np.ndarray] = {}
+
+    @property
+    def planner(self) -> OfflinePlanner | None:
+        """The offline stage of the current scenario."""
+        return self._offline.planner
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Build (or reuse) the offline stage and fresh agents for a new episode."""
+        scenario = env.scenario
+        params = self._offline.params or scenario.abstraction or AbstractionParams()
+        problems = [
+            f"robot {i}: {p}"
+            for i, r in enumerate(scenario.robots)
+            for p in check_precision(params, r, scenario.tau)
+        ]
+        if problems and self.strict:
+            raise ControllerError(
+                "AbstractionController: the precision eps is too small for the guarantees: "
+                + "; ".join(problems)
+            )
+        v_cap, sensing = self._sensing_precondition(scenario)
+        planner = self._offline.planner_for(scenario)
+        self.log = EventLog()
+        if problems:
+            self.log.event(0.0, "-", "warning", detail="; ".join(problems))
+        if sensing is not None:
+            self.log.event(0.0, "-", "warning", detail=sensing)
+        if v_cap < math.inf:
+            self.log.event(
+                0.0,
+                "-",
+                "speed_cap",
+                detail=f"forward speed capped at {v_cap:.6g} m/s so that sensing_radius "
+                f"{scenario.sensing_radius:g} m suffices (see coordination.preconditions)",
+                v_cap=v_cap,
+            )
+        grid = planner.grid
+        half = cells_half(params.eps, grid.step)
+        overlap = route_overlaps(planner.covering.polygons)
+        self.agents = {}
+        self._tau = scenario.tau
+        # what the env and the scenario declare, read once: robot indices and radii by
+        # name, and whether a contact ends a robot (then its info says ``collided``)
+        self._radius = {
+            name: scenario.robots[i].radius for i, name in enumerate(env.possible_agents)
+        }
+        self._contact_ends = bool(getattr(env, "terminate_on_collision", True))
+        # the env may jitter start times at reset: each robot knows its own
+        start_times = np.asarray(
+            getattr(env, "start_times", [r.start_time for r in scenario.robots]), dtype=float
+        )
+        for i, name in enumerate(env.possible_agents):
+            r = scenario.robots[i]
+            margin = planner.margin(i)
+            key = (scenario.fingerprint(), margin)  # one mask per map and robot margin
+            safe = self._safe.get(key)
+            if safe is None:
+                if len(self._safe) > 8:
+                    self._safe.clear()
+                safe = self._safe[key] = ~avoid_mask(
+                    grid, scenario.obstacle_union, scenario.workspace, margin
+                )
+            plan = self._offline.plans[i]
+            if plan is None:  # not realisable: the robot stands still (see unplanned)
+                self.log.event(0.0, name, "unrealisable", detail=self._offline.unplanned.get(i))
+                continue
+            inputs = planner.posts_for(i).u
+            if v_cap < math.inf:
+                inputs = inputs[np.abs(inputs[:, 0]) <= v_cap]
+                if not np.any(inputs[:, 0] != 0):
+                    raise ControllerError(
+                        f"AbstractionController: speed_cap: no input of robot {i} moves at "
+                        f"|v| <= {v_cap:.6g} m/s (the cap that sensing_radius "
+                        f"{scenario.sensing_radius:g} m needs); refine the input grid"
+                    )
+            stats = {"REG": [], "DET": [], "FALLBACK": []}
+            self.log.decision_seconds[name] = stats
+            search = LocalSearch(
+                plan=plan,
+                grid=grid,
+                safe=safe,
+                inputs=inputs,
+                tau=scenario.tau,
+                horizon=params.horizon,
+                half=half,
+                beam=self.beam,
+                fallback_budget=self.fallback_budget,
+                fallback_seconds=stats["FALLBACK"],  # log.timing("FALLBACK")
+            )
+            capped = v_cap < math.inf
+            self.agents[name] = (CappedAgent if capped else CoordinationAgent)(
+                name=name,
+                index=i,
+                plan=plan,
+                search=search,
+                horizon=params.horizon,
+                tau=scenario.tau,
+                half=half,
+                radius=r.radius,
+                start_step=math.ceil(float(start_times[i]) / scenario.tau - 1e-9),
+                route_overlap=overlap,
+                v_max=min(max(abs(r.v_range[0]), abs(r.v_range[1])), v_cap),
+                w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
+                **({"v_cap": v_cap} if capped else {}),
+            )
+        zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
+        for agent in self.agents.values():
+            agent.zones = zones  # narrow passages: hold outside while in use (reservations)
+        self._resolver = DeadlockResolver(
+            planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau
+        )
+        self._step = 0
+
+    def _sensing_precondition(self, scenario) -> tuple[float, str | None]:
+        """Condition (P) of :mod:`~controllers.coordination.preconditions` on this map:
+        ``(v_cap, warning)``; ``v_cap`` is ``inf`` unless the speed cap is needed and on.
+
+        Raises:
+            ControllerError: (P) fails and neither ``speed_cap`` nor ``strict=False``
+                allows the map, or no positive speed cap helps.
+        """
+        problem = sensing_problem(scenario.robots, scenario.tau, scenario.sensing_radius)
+        if problem is None:
+            return math.inf, None
+        if self.speed_cap:
+            cap = speed_cap(scenario.robots, scenario.tau, scenario.sensing_radius)
+            if cap is None:
+                raise ControllerError(
+                    f"AbstractionController: {problem}; no speed cap helps either: two "
+                    "robots' radii alone reach the sensing radius"
+                )
+            return cap, None
+        if self.strict:
+            raise ControllerError(f"AbstractionController: {problem}")
+        return math.inf, problem
+
+    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        """One control period of the whole fleet (see the module docstring)."""
+        alive = {a for a in observations if not self._finished(infos.get(a, {}))}
+        live = [a for a in observations if a in self.agents and a in alive]
+        idle = {a: np.zeros(2) for a in observations if a in alive and a not in self.agents}
+        if not live:
+            return idle
+        step = self._step
+        now = float(infos[live[0]].get("time", step * self._tau))
+        first: dict[str, Message] = {}
+        spent: dict[str, float] = {}
+        states: dict[str, RobotState] = {}
+        for a in live:
+            t0 = time.perf_counter()
+            pose = np.asarray(infos[a]["pose"])
+            states[a] = RobotState(pose, step, now, infos[a].get("active"))
+            self.agents[a].intend(states[a])
+            if infos[a].get("neighbors"):  # only robots within R of someone are heard
+                first[a] = self.agents[a].message(final=False)
+            spent[a] = time.perf_counter() - t0
+        order = sorted(live, key=lambda a: self.agents[a].priority)
+        final: dict[str, Message] = {}
+        actions: dict[str, np.ndarray] = {}
+        modes: dict[str, str] = {}
+        for a in order:
+            agent = self.agents[a]
+            info = infos[a]
+            neighbours = []
+            poses = np.asarray(info.get("neighbor_poses", np.zeros((0, 3))))
+            for k, b in enumerate(info.get("neighbors", ())):
+                if b in first:
+                    msg = final.get(b, first[b])
+                    nb_agent = self.agents[b]
+                    neighbours.append(
+                        Neighbour(b, msg, poses[k], nb_agent.radius, higher=b in final)
+                    )
+                else:  # no longer acts: a static obstacle, sensed
+                    neighbours.append(Neighbour(b, None, poses[k], self._radius[b], higher=True))
+            t0 = time.perf_counter()
+            decision = agent.decide(states[a], agent.prediction, neighbours)
+            agent.commit(decision)
+            for ev in decision.events:
+                self.log.event(now, a, ev.kind, ev.neighbour, **ev.detail)
+            u = decision.action
+            if a in first:
+                final[a] = agent.message(final=True)
+            spent[a] += time.perf_counter() - t0
+            bucket = self.log.decision_seconds.setdefault(a, {"REG": [], "DET": []})
+            bucket["DET" if agent.searched else "REG"].append(spent[a])
+            actions[a] = u
+            modes[a] = agent.mode.value  # the log keeps the names as plain text
+        self._resolver.update(now, live, infos)
+        modes.update({a: Mode.NOPLAN.value for a in idle})
+        self.log.modes.append(modes)
+        self.log.times.append(now)
+        self._step += 1
+        actions.update(idle)
+        return actions
+
+    def _finished(self, info: dict) -> bool:
+        """Whether the env's info says the robot no longer acts (it left ``env.agents``)."""
+        return bool(info.get("reached")) or (self._contact_ends and bool(info.get("collided")))
+
+    def outcomes(self, final_infos: dict[str, dict]) -> dict[str, str]:
+        """How each robot's episode ended: ``reached``, ``collided``, ``unrealisable``
+        (no admissible route or plan), ``deadlocked`` (blocked without progress at
+        the end), or ``timeout``.
+
+        Args:
+            final_infos: per agent, the last info the env gave (``run_episode``'s ``final``).
+        """
+        out = {}
+        for name, info in final_infos.items():
+            if info.get("reached"):
+                out[name] = "reached"
+            elif info.get("collided"):
+                out[name] = "collided"
+            elif name not in self.agents:
+                out[name] = "unrealisable"
+            elif self.agents[name].no_progress >= self.deadlock_steps:
+                out[name] = "deadlocked"
+            else:
+                out[name] = "timeout"
+        return out
