@@ -19,10 +19,9 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from zonoenv import limits
 from zonoenv import spaces as fleet_spaces
 from zonoenv.actions import LiveActions
-from zonoenv.errors import ActionError, EnvStateError, OptionError, ScenarioError
+from zonoenv.errors import ActionError, EnvStateError, OptionError
 from zonoenv.infos import array_infos, dict_infos
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
@@ -30,11 +29,9 @@ from zonoenv.sim.contacts import TOL, Contact
 from zonoenv.sim.outcome import settle
 from zonoenv.sim.rewards import step_params
 from zonoenv.sim.starts import noisy_starts, start_steps, start_times
-from zonoenv.sim.state import FleetLayout, FleetState
+from zonoenv.sim.state import FleetLayout, FleetState, check_pair_memory
 from zonoenv.sim.step import Motion, Schedule, SensorConfig, advance, sense
 from zonoenv.validation import check_bool, check_float, check_int, check_noise
-
-_PAIR_BYTES = 40  # [bytes] per robot pair in the env's (n, n) arrays (distances, indices)
 
 
 class ZonoEnv(ParallelEnv):
@@ -218,15 +215,7 @@ class ZonoEnv(ParallelEnv):
 
         s = self.scenario
         n = s.n_robots
-        lim = limits.current()
-        if _PAIR_BYTES * n * n > lim.max_env_bytes:
-            raise ScenarioError(
-                "robots",
-                f"<{n} robots>",
-                f"need about {_PAIR_BYTES * n * n / 2**30:.3g} GiB of pairwise arrays in the "
-                f"env, more than the limit of {lim.max_env_bytes / 2**30:.3g} GiB "
-                "(zonoenv.limits max_env_bytes)",
-            )
+        check_pair_memory(n)
         self.tau = float(s.tau)
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self.agent_name_mapping = {a: i for i, a in enumerate(self.possible_agents)}
@@ -239,21 +228,10 @@ class ZonoEnv(ParallelEnv):
         )
         self._t_full = np.full(n, self.tau)
         self._t_zero = np.zeros(n)
-        self._action_spaces = {
-            a: fleet_spaces.action_space(s, i) for i, a in enumerate(self.possible_agents)
-        }
-        self._observation_spaces = {
-            a: fleet_spaces.observation_space(
-                s,
-                i,
-                k_neighbors=self.k_neighbors,
-                n_lidar=self.n_lidar,
-                lidar_range=self.lidar_range,
-                terminate_on_collision=self.terminate_on_collision,
-            )
-            for i, a in enumerate(self.possible_agents)
-        }
-        self.state_space = fleet_spaces.state_space(s, self.terminate_on_collision)
+        self._action_spaces, self._observation_spaces, self.state_space = fleet_spaces.build(
+            s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
+            self.terminate_on_collision,
+        )  # fmt: skip
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self._renderer = None

@@ -61,4 +61,24 @@ def state_space(s: Scenario, terminate_on_collision: bool) -> spaces.Box:
     return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
 
 
-__all__ = ["action_space", "observation_space", "state_space"]
+def build(
+    s: Scenario, agents: list[str], k_neighbors: int, n_lidar: int, lidar_range: float,
+    terminate_on_collision: bool,
+) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]:  # fmt: skip
+    """Every agent's action and observation space (by name) and the state space."""
+    actions = {a: action_space(s, i) for i, a in enumerate(agents)}
+    observations = {
+        a: observation_space(
+            s,
+            i,
+            k_neighbors=k_neighbors,
+            n_lidar=n_lidar,
+            lidar_range=lidar_range,
+            terminate_on_collision=terminate_on_collision,
+        )
+        for i, a in enumerate(agents)
+    }
+    return actions, observations, state_space(s, terminate_on_collision)
+
+
+__all__ = ["action_space", "build", "observation_space", "state_space"]

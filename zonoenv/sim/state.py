@@ -17,10 +17,30 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from zonoenv import limits
 from zonoenv.dynamics import wrap_angle
+from zonoenv.errors import ScenarioError
 from zonoenv.scenario import Scenario
 from zonoenv.sim.collision import CollisionWorld
 from zonoenv.sim.sensing import Goals, StaticScene
+
+PAIR_BYTES = 40  # [bytes] per robot pair in an env's (n, n) arrays (distances, indices)
+
+
+def check_pair_memory(n: int) -> None:
+    """Raise ScenarioError before allocating if ``n`` robots' pairwise arrays exceed the limit.
+
+    About ``40 n^2`` bytes against ``max_env_bytes`` of :mod:`zonoenv.limits`.
+    """
+    lim = limits.current()
+    if PAIR_BYTES * n * n > lim.max_env_bytes:
+        raise ScenarioError(
+            "robots",
+            f"<{n} robots>",
+            f"need about {PAIR_BYTES * n * n / 2**30:.3g} GiB of pairwise arrays in the "
+            f"env, more than the limit of {lim.max_env_bytes / 2**30:.3g} GiB "
+            "(zonoenv.limits max_env_bytes)",
+        )
 
 
 def wrap_headings(theta: NDArray) -> NDArray:
@@ -162,4 +182,4 @@ class FleetState:
         self.free_wall[wall_mask] = -np.inf
 
 
-__all__ = ["FleetLayout", "FleetState", "wrap_headings"]
+__all__ = ["PAIR_BYTES", "FleetLayout", "FleetState", "check_pair_memory", "wrap_headings"]
