@@ -64,7 +64,9 @@ class DeadlockResolver:
     active: dict[tuple[str, str], dict] = field(default_factory=dict)
     refuges: dict[str, _Refuge] = field(default_factory=dict)
     attempts: dict[tuple[str, str], int] = field(default_factory=dict)
-    claims: bool = True  # passage claims over the sensing graph (:mod:`passages`)
+    # passage claims (:mod:`passages`): "manager" (each passage's manager, reached
+    # within R of it, plus robot-to-robot relaying), "relay" (robot to robot only), "" (off)
+    claims: str = "manager"
     board: PassageBoard | None = None
 
     def __post_init__(self) -> None:
@@ -75,7 +77,10 @@ class DeadlockResolver:
         polys = self.planner.covering.polygons
         centres = np.array([(p.centroid.x, p.centroid.y) for p in polys], dtype=np.float64)
         mouths = passage_mouths(list(zones), sc.bounds, sc.obstacle_union)
-        self.board = PassageBoard(list(zones), mouths, centres.reshape(-1, 2), self.log)
+        reach = float(sc.sensing_radius) if self.claims == "manager" else None
+        self.board = PassageBoard(
+            list(zones), mouths, centres.reshape(-1, 2), self.log, reach=reach
+        )
         for name, ag in self.agents.items():
             ag.zones = self.board.view(name, list(zones))
 

@@ -31,6 +31,17 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   robot wins), so a claim travels along any chain of robots within R of each
   other, and a release overtakes the claim it ends. Entries not refreshed for
   ``FORGET_STEPS`` steps are dropped.
+* **The passage's manager** (default; ``DeadlockResolver.claims == "manager"``).
+  Relaying alone cannot reach a robot deep in a passage when nobody stands
+  between (at the start of a junction episode every room is its own component
+  of the sensing graph, and every robot was granted at once). So each passage
+  also has a reservation table of its own, as an intersection manager (Dresser
+  and Stone's AIM) has: every robot within R of the passage talks to it, the
+  tables of those robots are merged each step and a claim a robot makes there
+  is known to all of them at once (the manager serialises the grants). A robot
+  farther than R from the passage needs no claim yet. Measured on
+  ``junction:n_robots=10`` (8 layouts): relay only 4-5 of 8 episodes with every
+  robot arriving, with the manager 8 of 8.
 * **Hold.** A robot whose prediction enters a passage without a grant stands
   outside (mode ``WAIT``, a ``hold`` event naming the claim it waits for) --
   the agent's ``_passage_hold`` asks :meth:`PassageView.holder`.
@@ -122,6 +133,10 @@ class PassageBoard:
         mouths: :func:`passage_mouths` of them.
         centres: ``(M, 2)`` centroids [m] of the covering cells.
         log: the episode's event log (``claim``, ``grant``, ``release`` events).
+        reach: None: claims travel only robot to robot; a distance [m]: each passage
+            also has a manager (a reservation table at the passage, as an intersection
+            manager) that every robot within ``reach`` of the passage talks to, so the
+            robots near one passage share its claims at once.
     """
 
     zones: list[BaseGeometry]
@@ -130,7 +145,9 @@ class PassageBoard:
     log: EventLog
     tables: dict[str, dict[str, Claim]] = field(default_factory=dict)
     aprons: list[BaseGeometry] = field(default_factory=list)
+    reach: float | None = None
     _since: dict[str, tuple[int, int, int]] = field(default_factory=dict)
+    _areas: list[BaseGeometry] = field(default_factory=list)
     _inside: dict[int, NDArray[np.bool_]] = field(default_factory=dict)
     _trav: dict[tuple, tuple[int, int, int, int] | None] = field(default_factory=dict)
 
@@ -201,13 +218,52 @@ class PassageBoard:
                         mine[who] = c
             for who in [w for w, c in mine.items() if w != a and c.issued < step - FORGET_STEPS]:
                 del mine[who]
+        members = self._managed(agents, live)
         for a in live:
             self._own_claim(a, agents[a], step, now)
+            for group in members:
+                if a in group:  # the passage's manager serialises: the others know at once
+                    for b in group:
+                        self.tables[b][a] = self.tables[a][a]
         for gone in [a for a in self.tables if a not in live]:
             ag = agents.get(gone)
             if ag is not None:
                 ag.stop_rank = 0
             del self.tables[gone]
+
+    def _managed(self, agents: dict, live: list[str]) -> list[set[str]]:
+        """With a ``reach``: per passage, the live robots within it (within ``reach`` of
+        the passage), whose tables the passage's manager merges (newest entry wins)."""
+        if self.reach is None:
+            return []
+        groups = []
+        for area in self._reach_areas():
+            group = set()
+            for a in live:
+                pose = _pose(agents[a])
+                if pose is not None and shapely.contains_xy(area, pose[0], pose[1]):
+                    group.add(a)
+            if not group:
+                groups.append(group)
+                continue
+            merged: dict[str, Claim] = {}
+            for a in group:
+                for who, c in self.tables.setdefault(a, {}).items():
+                    have = merged.get(who)
+                    if have is None or c.issued > have.issued:
+                        merged[who] = c
+            for a in group:
+                self.tables[a] = dict(merged)
+            groups.append(group)
+        return groups
+
+    def _reach_areas(self) -> list[BaseGeometry]:
+        if not self._areas:
+            for zone in self.zones:
+                area = zone.buffer(self.reach)
+                shapely.prepare(area)
+                self._areas.append(area)
+        return self._areas
 
     def _own_claim(self, name: str, ag, step: int, now: float) -> None:
         table = self.tables.setdefault(name, {})

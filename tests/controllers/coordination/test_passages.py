@@ -144,3 +144,23 @@ def test_a_robot_alone_without_a_grant_holds():
         board.update(step, step * 0.3, {"r": r}, ["r"], {"r": {}})
     assert board.own("r").state == "granted"
     assert view.holder(entering) is None
+
+
+def test_the_passage_manager_serialises_robots_that_do_not_hear_each_other():
+    """With a reach (the passage's manager), two robots at opposite mouths that hear
+    nobody are not both granted: the older request goes first. Without it (relay only)
+    both are granted, which is the race the manager removes."""
+    for reach, both in ((1.5, False), (None, True)):
+        board = _corridor_board()
+        board.reach = reach
+        east = _agent(0, -0.5, [1, 2, 3, 4, 5, 6, 7])
+        west = _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1])
+        agents = {"east": east, "west": west}
+        deaf = {"east": {}, "west": {}}
+        for step in range(PROPAGATE + 2):
+            board.update(step, step * 0.3, agents, ["east", "west"], deaf)
+        states = {board.own("east").state, board.own("west").state}
+        assert (states == {"granted"}) is both
+        if not both:
+            assert board.own("east").state == "granted"  # index breaks the tie
+            assert board.own("west").state == "request"
