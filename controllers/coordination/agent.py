@@ -291,7 +291,15 @@ class CoordinationAgent:
         self, state: RobotState, prediction: Prediction, neighbours: list[Neighbour]
     ) -> Decision:
         """Alg. 4 for this step, from the intention ``prediction`` (see the module
-        docstring); the agent is not changed (:meth:`commit` applies the decision)."""
+        docstring); the agent is not changed (:meth:`commit` applies the decision).
+
+        Detection (Alg. 3) and this step's constraints first; then the first branch
+        that applies: IDLE before the start time; a plan out of the way of robots
+        that ask for it; WAIT before a narrow passage in use; the intention itself
+        (REG, or the rest of a DET plan) if it meets the constraints; else DET's
+        local search (:func:`~controllers.coordination.det_mode.resolve`). Last, a
+        robot that ends standing asks the lower robots in its way to make way.
+        """
         conflicts = self.detect(prediction, neighbours) if neighbours else []
         cons = self.constraints(prediction, neighbours) if neighbours else None
         idle = (not state.active) if state.active is not None else state.step < self.start_step
@@ -305,10 +313,7 @@ class CoordinationAgent:
             searched = True
             move = make_way(self, prediction, cons, asks, events)
         if move is None:
-            holder = None
-            # (a passage view with claims holds a robot that hears nobody too)
-            if self.zones and (neighbours or hasattr(self.zones, "holder")) and held < HOLD_STEPS:
-                holder = passage_holder(prediction.states, self.zones, neighbours)
+            holder = self._passage_holder(prediction, neighbours)
             held = held + 1 if holder is not None else 0
             if holder is not None:
                 # a narrow passage ahead is in use the other way: stand (see reservations)
@@ -325,15 +330,7 @@ class CoordinationAgent:
             else:
                 searched = True
                 move = resolve(self, prediction, cons, conflicts, neighbours, events)
-        push, wanted = frozenset(), None
-        if self.make_way and move.mode in (Mode.STOP, Mode.WAIT):
-            intent = self.boxes(prediction).swept
-            push = push_targets(intent, neighbours)
-            wanted = intent if push else None
-        elif self.make_way and self.ask_ahead and conflicts and move.mode in (Mode.REG, Mode.DET):
-            mine = self.boxes(move.prediction).swept  # the decided path: ask lower robots
-            push = push_targets(mine, [nb for nb in neighbours if nb.name in conflicts])
-            wanted = mine if push else None
+        push, wanted = self._requests(prediction, move, conflicts, neighbours)
         return Decision(
             action=np.asarray(move.action, dtype=np.float64),
             mode=move.mode,
@@ -346,6 +343,32 @@ class CoordinationAgent:
             wanted=wanted,
             events=tuple(events),
         )
+
+    def _passage_holder(self, pred: Prediction, neighbours: list[Neighbour]) -> str | None:
+        """The robot to wait for before a narrow passage ahead, or None (at most
+        ``HOLD_STEPS`` in a row; a passage view with claims holds a robot that hears
+        nobody too)."""
+        if self.zones and (neighbours or hasattr(self.zones, "holder")) and self.held < HOLD_STEPS:
+            return passage_holder(pred.states, self.zones, neighbours)
+        return None
+
+    def _requests(
+        self, intent: Prediction, move: Move, conflicts: list[str], neighbours: list[Neighbour]
+    ) -> tuple[frozenset[str], NDArray[np.float64] | None]:
+        """Whom to ask to make way and the swept boxes ``(N, 4)`` of the path wanted:
+        standing, the lower robots in the intended path; with ``ask_ahead``, moving, the
+        lower robots in conflict with the decided path (:mod:`reservations`)."""
+        if not self.make_way:
+            return frozenset(), None
+        if move.mode in (Mode.STOP, Mode.WAIT):
+            wanted = self.boxes(intent).swept
+            push = push_targets(wanted, neighbours)
+        elif self.ask_ahead and conflicts and move.mode in (Mode.REG, Mode.DET):
+            wanted = self.boxes(move.prediction).swept
+            push = push_targets(wanted, [nb for nb in neighbours if nb.name in conflicts])
+        else:
+            return frozenset(), None
+        return push, (wanted if push else None)
 
     def commit(self, decision: Decision) -> None:
         """Apply a decision of :meth:`decide`: mode, plan, broadcast, progress count."""
