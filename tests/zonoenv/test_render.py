@@ -38,12 +38,22 @@ def test_rgb_array_frames_show_the_scene():
     env.close()  # idempotent
 
 
-def test_human_mode_is_headless_safe(monkeypatch):
+def test_human_mode_is_headless_safe_and_shows_the_rgb_frame(monkeypatch):
+    """The window (SDL's dummy driver, headless) shows what rgb_array returns."""
+    import pygame
+
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     env = zonoenv.parallel_env("crossing", render_mode="human")
+    ref = zonoenv.parallel_env("crossing", render_mode="rgb_array")
     env.reset(seed=0)  # renders by itself in human mode
+    ref.reset(seed=0)
+    u = {a: np.array([0.5, 0.3], np.float32) for a in env.agents}
+    env.step(u)  # and after every step
+    ref.step(u)
+    frame = ref.render()
+    shown = pygame.surfarray.array3d(pygame.display.get_surface()).transpose(1, 0, 2)
+    assert np.array_equal(shown, frame)
     assert env.render() is None
-    env.step(dict.fromkeys(env.agents, np.zeros(2, np.float32)))
     env.close()
 
 

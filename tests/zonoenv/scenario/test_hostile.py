@@ -148,7 +148,7 @@ def test_only_regular_files_are_read(tmp_path, target):
         load(path)
     assert time.perf_counter() - t0 < 5.0
     assert "not a regular file" in str(info.value) and str(path) in str(info.value)
-    with pytest.raises(ScenarioError):
+    with pytest.raises(ScenarioError, match="not a regular file"):
         zonoenv.parallel_env(path)
 
 

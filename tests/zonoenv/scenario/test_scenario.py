@@ -1116,7 +1116,7 @@ def test_load_generators_by_name_with_parameters():
 def test_load_passes_a_scenario_through():
     s = base_scenario()
     assert load(s) is s
-    with pytest.raises(ScenarioError):
+    with pytest.raises(ScenarioError, match="cannot apply parameters to a Scenario object"):
         load(s, n=3)
 
 
@@ -1154,7 +1154,7 @@ def test_load_a_file_by_path_and_its_errors_name_the_file(tmp_path):
     good = tmp_path / "mine.toml"
     good.write_text(toml_text(base_dict()), encoding="utf-8")
     assert load(good) == load(str(good)) == base_scenario()
-    with pytest.raises(ScenarioError):
+    with pytest.raises(ScenarioError, match="scenario files take no parameters"):
         load(good, n=3)
     d = base_dict()
     d["robots"][0]["start"] = [5.0, 2.0, 0.0]
