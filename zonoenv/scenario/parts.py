@@ -13,10 +13,11 @@ import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from shapely.geometry import Point, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from zonoenv.geometry import box_polygon
 
@@ -197,4 +198,31 @@ class AbstractionParams:
         )
 
 
-__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec"]
+class ScenarioFields(Protocol):
+    """What validation and writing read of a :class:`~zonoenv.scenario.model.Scenario`.
+
+    (Both run inside the Scenario's own construction and methods, so they take this
+    view rather than import the model.)
+    """
+
+    name: str
+    description: str
+    tau: float
+    max_time: float
+    sensing_radius: float
+    bounds: tuple[tuple[float, float], tuple[float, float]]
+    robots: tuple[RobotSpec, ...]
+    obstacles: tuple[Region, ...]
+    robot_defaults: RobotDefaults | None
+    abstraction: AbstractionParams | None
+
+    @property
+    def workspace(self) -> Polygon: ...
+
+    @property
+    def obstacle_union(self) -> BaseGeometry: ...
+
+    def free_space(self, margin: float) -> BaseGeometry: ...
+
+
+__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec", "ScenarioFields"]

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:  # (the model imports this module for its fingerprint)
-    from zonoenv.scenario.model import Scenario
+from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model imports this module)
 
 
 def to_dict(s: Scenario) -> dict[str, Any]:

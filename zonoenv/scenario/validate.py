@@ -12,7 +12,7 @@ attributes; this module needs only the classes of its parts.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NoReturn
+from typing import NoReturn
 
 import numpy as np
 import shapely
@@ -23,9 +23,7 @@ from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import polygon_problem
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
-
-if TYPE_CHECKING:  # (the model calls validate on construction)
-    from zonoenv.scenario.model import Scenario
+from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model calls validate)
 
 _NUMBER = "must be a number"
 _FINITE = "must be finite (no NaN or inf)"
