@@ -25,12 +25,12 @@ from zonoenv.errors import ActionError, EnvStateError, OptionError
 from zonoenv.infos import array_infos, dict_infos
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
-from zonoenv.sim.contacts import TOL, Contact
-from zonoenv.sim.outcome import settle
+from zonoenv.sim.contacts import TOL
+from zonoenv.sim.fleet import Fleet
 from zonoenv.sim.rewards import step_params
-from zonoenv.sim.starts import noisy_starts, start_steps, start_times
+from zonoenv.sim.starts import noisy_starts, start_times
 from zonoenv.sim.state import FleetLayout, FleetState, check_pair_memory
-from zonoenv.sim.step import Motion, Schedule, SensorConfig, advance, sense
+from zonoenv.sim.step import SensorConfig, sense
 from zonoenv.validation import check_bool, check_float, check_int, check_noise
 
 
@@ -226,8 +226,7 @@ class ZonoEnv(ParallelEnv):
         self.sensors = SensorConfig.build(
             self.n_lidar, self.lidar_range, self.k_neighbors, not self.terminate_on_collision
         )
-        self._t_full = np.full(n, self.tau)
-        self._t_zero = np.zeros(n)
+        self._fleet = Fleet(self.layout, self._world)
         self._action_spaces, self._observation_spaces, self.state_space = fleet_spaces.build(
             s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
             self.terminate_on_collision,
@@ -235,8 +234,6 @@ class ZonoEnv(ParallelEnv):
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self._renderer = None
-        self._state: FleetState | None = None
-        self.step_count = 0
 
     # ------------------------------------------------------------------ spaces
 
@@ -260,6 +257,11 @@ class ZonoEnv(ParallelEnv):
         return self._require_reset("poses").poses
 
     @property
+    def step_count(self) -> int:
+        """Steps taken in this episode."""
+        return self._fleet.step_count
+
+    @property
     def time(self) -> float:
         """Current time [s]: ``step_count * tau``."""
         return self.step_count * self.tau
@@ -268,7 +270,7 @@ class ZonoEnv(ParallelEnv):
     def start_times(self) -> NDArray[np.float64]:
         """``(n,)`` this episode's start times [s] (after ``start_time_jitter``)."""
         self._require_reset("start_times")
-        return self._start_times.copy()
+        return self._fleet.start_times.copy()
 
     @property
     def world(self) -> CollisionWorld:
@@ -276,9 +278,9 @@ class ZonoEnv(ParallelEnv):
         return self._world
 
     def _require_reset(self, what: str) -> FleetState:
-        if self._state is None:
+        if self._fleet.state is None:
             raise EnvStateError(f"ZonoEnv: {what} needs reset() first")
-        return self._state
+        return self._fleet.state
 
     # ------------------------------------------------------------------ reset
 
@@ -301,48 +303,27 @@ class ZonoEnv(ParallelEnv):
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         layout = self.layout
-        n = layout.n
         self._world.reset()
         poses = layout.nominal_starts.copy()
         if self.start_noise.any():
             poses = noisy_starts(layout, self._world, self.np_random, self.start_noise)
-        self._start_times = start_times(layout, self.np_random, self.start_time_jitter)
-        self._start_step = start_steps(layout, self._start_times)
-        self._last_start = int(self._start_step.max())
-        self._active_list: list[bool] | None = None
-        self.step_count = 0
-        self._params = step_params(  # the reward weights as of reset
+        times = start_times(layout, self.np_random, self.start_time_jitter)
+        params = step_params(  # the reward weights as of reset
             self.tau, TOL, self.progress_reward, self.time_penalty, self.goal_reward
         )
-        self._finished = np.zeros(n, dtype=bool)
-        self._reached = np.zeros(n, dtype=bool)
-        self._collided = np.zeros(n, dtype=bool)
-        self._set_live(np.arange(n))
-        motion = advance(
-            layout, FleetState.unknown(poses), np.zeros((n, 2)), self._t_zero, self._schedule(),
-            self._params, check=False,
-        )  # fmt: skip
-        self._install(motion.state)
-        obs, neighbours = sense(layout, motion.state, self._rows, self.sensors)
-        infos = self._infos(self._rows, None, [], neighbours)
+        self._fleet.start(poses, times, params)
+        self._active_list: list[bool] | None = None
+        self._set_live(self._fleet.rows)
+        obs, neighbours = sense(layout, self._fleet.state, self._fleet.rows, self.sensors)
+        infos = self._infos(None, [], neighbours)
         observations = dict(zip(self._actions.agents, obs, strict=True))
         if self.render_mode == "human":
             self.render()
         return observations, infos
 
-    def _install(self, state: FleetState) -> None:
-        """Make ``state`` the current one (its poses read-only from now on)."""
-        state.poses.flags.writeable = False
-        self._state = state
-
-    def _schedule(self) -> Schedule:
-        return Schedule(self._rows, self._live_mask, self._start_step, self.step_count)
-
     def _set_live(self, rows: NDArray[np.intp]) -> None:
-        """Cache what depends on the set of live robots."""
-        self._rows = rows
-        self._live_mask = np.zeros(self.layout.n, dtype=bool)
-        self._live_mask[rows] = True
+        """Make ``rows`` the live robots (of the fleet, and their agents and action checks)."""
+        self._fleet.set_live(rows)
         self._actions = LiveActions(
             self.layout, self.possible_agents, self.agent_name_mapping, rows, self.clip_actions
         )
@@ -364,36 +345,26 @@ class ZonoEnv(ParallelEnv):
             EnvStateError: before ``reset`` or after every agent is done.
             ActionError: bad actions (the env is left unchanged).
         """
-        if self._state is None:
+        if self._fleet.state is None:
             raise EnvStateError("ZonoEnv: step() called before reset()")
         if not self.agents:
             raise EnvStateError("ZonoEnv: step() called with no live agents; call reset()")
         u, clipped = self._actions.parse(actions)
         # ---- nothing above this line changes the env
-        k = self.step_count
-        rows = self._rows
-        schedule = self._schedule()
-        motion, contacts = self._move(u, schedule)
-        self._install(motion.state)
-        self.step_count = k + 1
-
-        out = settle(
-            motion, contacts, rows, schedule.live_mask, k * self.tau,
+        rows = self._fleet.rows
+        out = self._fleet.step(
+            u,
             terminate=self.terminate_on_collision,
-            collision_penalty=self.collision_penalty, goal_reward=self.goal_reward,
-        )  # fmt: skip
-        if out.collided is not None:
-            self._collided |= out.collided
+            collision_penalty=self.collision_penalty,
+            goal_reward=self.goal_reward,
+        )
         terminated = out.terminated
-        if out.any_done:
-            self._reached[rows[out.reached]] = True
-            self._finished[rows[terminated]] = True
         truncate = self.step_count >= self.layout.max_steps or (
             self.max_cycles is not None and self.step_count >= self.max_cycles
         )
 
-        obs, neighbours = sense(self.layout, motion.state, rows, self.sensors)
-        infos = self._infos(rows, clipped, out.events, neighbours)
+        obs, neighbours = sense(self.layout, self._fleet.state, rows, self.sensors)
+        infos = self._infos(clipped, out.events, neighbours)
         names = self._actions.agents
         observations = dict(zip(names, obs, strict=True))
         rewards = dict(zip(names, out.reward.tolist(), strict=True))
@@ -407,70 +378,31 @@ class ZonoEnv(ParallelEnv):
             self.render()
         return observations, rewards, terminations, truncations, infos
 
-    def _move(
-        self, u: NDArray[np.float64], schedule: Schedule
-    ) -> tuple[Motion, tuple[Contact, ...]]:
-        """The step's motion with its swept contacts (robots stopped at a first contact).
-
-        Returns the final motion (its state holds ``-inf`` clearances for robots in
-        contact when contacts do not terminate) and this step's contacts.
-        """
-        state, layout = self._state, self.layout
-        motion = advance(layout, state, u, self._t_full, schedule, self._params, check=True)
-        if not motion.needs_narrow_phase:
-            return motion, ()
-        sweep = self._world.sweep(
-            state.poses,
-            motion.u,
-            self.tau,
-            near_wall=motion.near_wall,
-            near_obstacle=motion.near_obstacle,
-            centre_distance=state.dist,
-            check_mask=schedule.live_mask,
-            stop_on_contact=self.terminate_on_collision,
-            pairs_possible=motion.pairs_possible,
-        )
-        if not self.terminate_on_collision:  # robots in contact are checked next step too
-            motion.state.mark_touching(sweep.obstacle_mask, sweep.boundary_mask)
-        elif sweep.contacts:  # some robots stopped early: move them again, up to the contact
-            stop = np.ascontiguousarray(np.broadcast_to(sweep.stop_time, (layout.n,)), dtype=float)
-            motion = advance(layout, state, u, stop, schedule, self._params, check=False)
-        return motion, sweep.contacts
-
     def check_action(self, agent: str, action: Any) -> None:
         """Raise ActionError unless ``action`` is valid for the live ``agent``; changes nothing.
 
         The same checks (and messages) as :meth:`step` makes for one agent; the
         AEC form (:func:`env`) calls it at each agent's own ``step``.
         """
-        if self._state is None:
+        if self._fleet.state is None:
             raise EnvStateError("ZonoEnv: check_action() needs reset() first")
         self._actions.check_one(agent, action)
 
     def _infos(
         self,
-        rows: NDArray[np.intp],
         clipped: NDArray[np.bool_] | None,
         contacts: list[tuple[int, int, float]],
         neighbours: tuple[list[int], NDArray[np.intp]] | None,
     ) -> dict[str, dict]:
-        """Infos of ``rows`` (see :mod:`zonoenv.infos`); ``contacts`` are this step's."""
-        if self.step_count <= self._last_start or self._active_list is None:
-            self._active_list = (self._start_step <= self.step_count).tolist()
+        """Infos of the live robots (see :mod:`zonoenv.infos`); ``contacts`` are this step's."""
+        f = self._fleet
+        if f.step_count <= f.last_start or self._active_list is None:
+            self._active_list = (f.start_step <= f.step_count).tolist()
         build = array_infos if self.array_infos else dict_infos
         return build(
-            self.possible_agents,
-            rows,
-            self._state.poses,
-            self.step_count * self.tau,
-            self._active_list,
-            self._reached,
-            self._collided,
-            self._finished,
-            clipped,
-            neighbours,
-            contacts,
-        )
+            self.possible_agents, f.rows, f.state.poses, f.step_count * self.tau,
+            self._active_list, f.reached, f.collided, f.finished, clipped, neighbours, contacts,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ state, render, close
 
@@ -482,9 +414,10 @@ class ZonoEnv(ParallelEnv):
         out = np.empty((n, 8), dtype=np.float32)
         out[:, :3] = p
         out[:, 3:5] = self.layout.target
-        out[:, 5] = self._start_step <= self.step_count
-        out[:, 6] = self._reached
-        out[:, 7] = self._collided
+        f = self._fleet
+        out[:, 5] = f.start_step <= f.step_count
+        out[:, 6] = f.reached
+        out[:, 7] = f.collided
         return out.reshape(-1)
 
     def render(self) -> NDArray[np.uint8] | None:
@@ -505,7 +438,10 @@ class ZonoEnv(ParallelEnv):
                 self.scenario, self.render_mode, fps=self.metadata["render_fps"]
             )
         return self._renderer.draw(
-            state.poses, finished=self._finished, collided=self._collided, time=self.time
+            state.poses,
+            finished=self._fleet.finished,
+            collided=self._fleet.collided,
+            time=self.time,
         )
 
     def close(self) -> None:
