@@ -3,12 +3,15 @@
 =====================  ==============================================================
 module                 job
 =====================  ==============================================================
+``fleet``              :class:`Fleet`: one episode (state, live robots, start steps,
+                       flags) and its step
 ``state``              :class:`FleetLayout` (the arrays fixed by a scenario) and
                        :class:`FleetState` (the geometry at the current poses)
 ``step``               :func:`advance` and :func:`sense`: the wrappers that build the
                        compiled calls and return a :class:`Motion` / observations
 ``kernels``            the compiled step: flow, clearances, broad phase, sensing
 ``rewards``            the one reward formula (motion part, contact part)
+``outcome``            the end of a step: contact events, contact rewards, terminations
 ``collision``          the swept narrow phase against obstacles and walls (pymunk)
 ``pairs``              the swept narrow phase between robot pairs
 ``contacts``           what a swept check reports; the certified search against a line
@@ -22,7 +25,17 @@ Both :class:`zonoenv.environment.ZonoEnv` and the batched
 
 from __future__ import annotations
 
+from zonoenv.sim.fleet import Fleet
 from zonoenv.sim.state import FleetLayout, FleetState
 from zonoenv.sim.step import Motion, Schedule, SensorConfig, advance, sense
 
-__all__ = ["FleetLayout", "FleetState", "Motion", "Schedule", "SensorConfig", "advance", "sense"]
+__all__ = [
+    "Fleet",
+    "FleetLayout",
+    "FleetState",
+    "Motion",
+    "Schedule",
+    "SensorConfig",
+    "advance",
+    "sense",
+]
