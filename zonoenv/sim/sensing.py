@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from zonoenv.scenario import RobotSpec
 
 # Above this many (edge, robot) pairs the lidar gathers only the edges within range.
-_DENSE_LIMIT = 320
+DENSE_LIMIT = 320
 
 
 class StaticScene:
@@ -91,7 +91,12 @@ class StaticScene:
         return d.min(axis=0), walls
 
     def ray_ranges(
-        self, dirs: NDArray[np.complex128], dl: NDArray, du: NDArray, cap: float
+        self,
+        dirs: NDArray[np.complex128],
+        dl: NDArray,
+        du: NDArray,
+        cap: float,
+        dense_limit: int = DENSE_LIMIT,
     ) -> NDArray[np.float64]:
         """Distance along each ray to the first edge or wall, capped at ``cap``.
 
@@ -99,11 +104,13 @@ class StaticScene:
             dirs: ``(m, L)`` unit ray directions.
             dl, du: the points' :meth:`prelude`.
             cap: range cap [m].
+            dense_limit: above this many (edge, point) pairs only the edges within
+                range are gathered (the same ranges, less memory).
 
         Returns:
             ``(m, L)`` ranges in ``[0, cap]``.
         """
-        if dl.shape[0] * dl.shape[1] <= _DENSE_LIMIT:
+        if dl.shape[0] * dl.shape[1] <= dense_limit:
             q = self.conj_normal[:, None, None] * dirs  # (e, m, L): n . d + i (i n) . d
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 t = dl[:, :, None] / q.real

@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 
 import zonoenv
 from zonoenv.scenario import Region, RobotSpec
-from zonoenv.sim import sensing as sensors
 from zonoenv.sim.sensing import Goals, Neighbours, StaticScene, disk_ray_ranges
 
 from ..env_helpers import box_scenario, random_actions
@@ -50,9 +49,8 @@ def lidar_reference(scenario, poses, i, n_rays, cap):
 
 
 @pytest.mark.parametrize("dense_limit", [10**9, 0])  # the dense and the pruned numpy lidar
-def test_lidar_matches_shapely(dense_limit, monkeypatch):
+def test_lidar_matches_shapely(dense_limit):
     """The env's (compiled) lidar and the numpy reference, both against shapely."""
-    monkeypatch.setattr(sensors, "_DENSE_LIMIT", dense_limit)
     s = zonoenv.random_scenario(8, 10, seed=4)
     env = zonoenv.parallel_env(s, n_lidar=24, lidar_range=4.0, k_neighbors=0)
     scene = StaticScene(zonoenv.sim.collision.CollisionWorld(s).edges, s.bounds)
@@ -65,7 +63,7 @@ def test_lidar_matches_shapely(dense_limit, monkeypatch):
         p = env.poses
         z = p[:, 0] + 1j * p[:, 1]
         dirs = np.exp(1j * p[:, 2])[:, None] * rays
-        numpy_ranges = scene.ray_ranges(dirs, *scene.prelude(z), 4.0)
+        numpy_ranges = scene.ray_ranges(dirs, *scene.prelude(z), 4.0, dense_limit)
         for i in range(len(z)):
             others = np.delete(np.arange(len(z)), i)
             row = slice(i, i + 1)
