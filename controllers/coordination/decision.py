@@ -19,9 +19,11 @@ from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class RobotState:
-    """What a robot knows of itself at one step (its own ``infos[agent]``).
+    """What a robot knows of itself at one step (its own ``infos[agent]``); read-only
+    by convention (not frozen: one is made per robot and step, and frozen dataclasses
+    cost several microseconds to build).
 
     Attributes:
         pose: ``(3,)`` exact pose ``(x [m], y [m], theta [rad])``.
@@ -47,9 +49,9 @@ class Event:
     detail: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Decision:
-    """One robot's decision for one step.
+    """One robot's decision for one step; read-only by convention (see :class:`RobotState`).
 
     Attributes:
         action: ``(2,)`` the input ``(v [m/s], omega [rad/s])`` to apply.
