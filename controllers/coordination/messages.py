@@ -83,8 +83,8 @@ class EventLog:
 
     Attributes:
         modes: per step, ``{agent: "REG" | "DET" | "STOP" | "WAIT" | "SEPARATE" |
-            "IDLE" | "NOPLAN"}``; ``SEPARATE``: a step apart from neighbours closer
-            than the close-range constraint allows even standing (``separate``).
+            "IDLE" | "NOPLAN"}``, the values of :class:`~controllers.coordination.modes.Mode`
+            as plain strings (what each means: the ``modes`` module).
         times: the env time [s] of each entry of ``modes``.
         events: dicts with ``time``, ``robot``, ``kind``, ``neighbour`` (a name,
             several joined by commas, or None) and free-form ``detail``. Kinds:
