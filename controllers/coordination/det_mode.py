@@ -16,11 +16,12 @@ events to log are appended to ``events``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.constraints import Constraints
 from controllers.coordination.decision import Event, Move
 from controllers.coordination.detection import meets_constraints
@@ -28,14 +29,26 @@ from controllers.coordination.messages import Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction, predict
 from controllers.coordination.reservations import make_way_constraints
+from controllers.coordination.search import LocalSearch
 from controllers.coordination.separate import Separation, separation_step
 
-if TYPE_CHECKING:
-    from controllers.coordination.agent import CoordinationAgent
+
+class AgentView(Protocol):
+    """What DET reads of a :class:`~controllers.coordination.agent.CoordinationAgent`."""
+
+    plan: RobotPlan
+    search: LocalSearch
+    stage: int
+    horizon: int
+    tau: float
+    half: tuple[float, float]
+    radius: float
+    mode: Mode
+    local: NDArray[np.float64] | None
 
 
 def predict_from(
-    agent: CoordinationAgent, pred: Prediction, prefix: NDArray[np.float64] | None = None
+    agent: AgentView, pred: Prediction, prefix: NDArray[np.float64] | None = None
 ) -> Prediction:
     """The prediction from ``pred``'s first state: standing, or ``prefix`` then the
     offline controller."""
@@ -46,7 +59,7 @@ def predict_from(
 
 
 def resolve(
-    agent: CoordinationAgent,
+    agent: AgentView,
     pred: Prediction,
     cons: Constraints | None,
     conflicts: list[str],
@@ -98,7 +111,7 @@ def resolve(
 
 
 def make_way(
-    agent: CoordinationAgent,
+    agent: AgentView,
     pred: Prediction,
     cons: Constraints | None,
     asks: list[Message],
@@ -119,7 +132,7 @@ def make_way(
     return Move(Mode.DET, new.inputs[0], new, rest_of(found.inputs))
 
 
-def separate(agent: CoordinationAgent, pred: Prediction, cons: Constraints) -> Separation | None:
+def separate(agent: AgentView, pred: Prediction, cons: Constraints) -> Separation | None:
     """A step apart from neighbours closer than the close-range constraint allows
     even standing still (see :mod:`separate`), or None."""
     if cons.capsules is None:
@@ -144,4 +157,4 @@ def rest_of(local: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
     return local[1:] if local is not None and len(local) > 1 else None
 
 
-__all__ = ["make_way", "predict_from", "resolve", "rest_of", "separate"]
+__all__ = ["AgentView", "make_way", "predict_from", "resolve", "rest_of", "separate"]
