@@ -16,8 +16,8 @@ from __future__ import annotations
 from controllers._lazy import lazy_exports
 
 _EXPORTS = {
-    "AbstractionController": "controllers.coordination.policy",
-    "OfflineController": "controllers.abstraction.offline_policy",
+    "AbstractionController": "controllers.policies",
+    "OfflineController": "controllers.policies",
     "Policy": "controllers.base",
     "run_episode": "controllers.base",
 }

@@ -18,10 +18,9 @@ import sys
 import time
 from pathlib import Path
 
-from controllers.abstraction.offline_policy import OfflineController
 from controllers.base import run_episode
-from controllers.coordination.policy import AbstractionController
 from controllers.figures import animate, figure1
+from controllers.policies import AbstractionController, OfflineController
 from zonoenv.files import output_path
 from zonoenv.scenario import load
 

@@ -4,6 +4,11 @@ Reading order, as in SCOTS: :mod:`grid` (UniformGrid) -> :mod:`posts`
 (the unicycle's offset boxes and growth bound) -> :mod:`synthesis`
 (reach-avoid value function) -> :mod:`controller` (StaticController with
 ``get_control`` / ``peek_control``) -> :mod:`store` (files and cache).
+
+Per robot, the paper's Section III: :mod:`covering` (Alg. 1) -> :mod:`graph`
+(Alg. 2, G-bar, Lemma 1, the route; one step per file) -> :mod:`local_problem`
+(eqs. (7)-(8) for one route cell) -> :mod:`planner` (the chained local
+controllers, :mod:`plan`) -> :class:`controllers.policies.OfflineController`.
 """
 
 from __future__ import annotations

@@ -91,19 +91,19 @@ class Problem:
         nx, ny, nt = self.grid.shape
         xs, ys = self.grid.axis(0), self.grid.axis(1)
         ex, ey = self.grid.step[0] / 2, self.grid.step[1] / 2
-        avoid2 = np.zeros((nx, ny), dtype=bool)
+        avoid_xy = np.zeros((nx, ny), dtype=bool)
         for x0, x1, y0, y1 in self.obstacles:
             mx = (xs >= x0 - ex - 1e-10) & (xs <= x1 + ex + 1e-10)
             my = (ys >= y0 - ey - 1e-10) & (ys <= y1 + ey + 1e-10)
-            avoid2 |= mx[:, None] & my[None, :]
+            avoid_xy |= mx[:, None] & my[None, :]
         x0, x1, y0, y1 = self.target
         tx = (xs - ex >= x0 - INNER_TOL) & (xs + ex <= x1 + INNER_TOL)
         ty = (ys - ey >= y0 - INNER_TOL) & (ys + ey <= y1 + INNER_TOL)
-        target2 = tx[:, None] & ty[None, :]
+        target_xy = tx[:, None] & ty[None, :]
         shape = (nx, ny, nt)
         return (
-            np.broadcast_to(target2[:, :, None], shape).copy(),
-            np.broadcast_to(avoid2[:, :, None], shape).copy(),
+            np.broadcast_to(target_xy[:, :, None], shape).copy(),
+            np.broadcast_to(avoid_xy[:, :, None], shape).copy(),
         )
 
     def to_dict(self) -> dict:

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.base import rollout as episode_steps
 from controllers.evaluation.episodes import EpisodeSpec, resolve_scenario
 from controllers.evaluation.metrics import (
     Contact,
@@ -160,48 +161,39 @@ def _env_for(spec: EpisodeSpec) -> Any:
 
 
 def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
-    """Reset ``env`` and ``policy`` with ``seed`` and run the episode to its end.
-
-    The policy sees the observations and infos of the live agents only.
+    """Run the episode of ``seed`` to its end (:func:`controllers.base.rollout`) and trace it.
 
     Returns:
         The trace and the wall time of ``policy.reset`` [s].
     """
-    observations, infos = env.reset(seed=seed)
-    t0 = time.perf_counter()
-    policy.reset(env, seed=seed)
-    reset_s = time.perf_counter() - t0
     names = list(env.possible_agents)
     index = {a: i for i, a in enumerate(names)}
     n = len(names)
-    poses = [np.array(env.poses, dtype=np.float64)]
+    poses: list[np.ndarray] = []
     actions: list[np.ndarray] = []
     act_seconds: list[float] = []
     contacts: list[Contact] = []
     reached_step = np.full(n, -1, dtype=np.int64)
     truncated = False
-    while env.agents:
-        live = list(env.agents)
-        obs = {a: observations[a] for a in live}
-        info = {a: infos[a] for a in live}
-        t0 = time.perf_counter()
-        act = policy.act(obs, info)
-        act_seconds.append(time.perf_counter() - t0)
-        observations, _, terminations, truncations, infos = env.step(act)  # checks the actions
-        row = np.full((n, 2), np.nan)
-        for a in live:
-            if info[a].get("active", True):
-                row[index[a]] = np.asarray(act[a], dtype=np.float64)
-        step = len(actions) + 1
-        actions.append(row)
+    reset_s = 0.0
+    for step in episode_steps(env, policy, seed):
         poses.append(np.array(env.poses, dtype=np.float64))
-        for a in live:
+        if step.number == 0:
+            reset_s = step.seconds
+            continue
+        act_seconds.append(step.seconds)
+        row = np.full((n, 2), np.nan)
+        for a in step.live:
+            if step.seen_infos[a].get("active", True):
+                row[index[a]] = np.asarray(step.actions[a], dtype=np.float64)
+        actions.append(row)
+        for a in step.live:
             i = index[a]
-            for c in infos[a].get("collisions", ()):
-                contacts.append(Contact(step, i, str(c["other"]), float(c["time"])))
-            if terminations[a] and infos[a].get("reached", False) and reached_step[i] < 0:
-                reached_step[i] = step
-            if truncations[a] and not terminations[a]:
+            for c in step.infos[a].get("collisions", ()):
+                contacts.append(Contact(step.number, i, str(c["other"]), float(c["time"])))
+            if step.terminations[a] and step.infos[a].get("reached", False) and reached_step[i] < 0:
+                reached_step[i] = step.number
+            if step.truncations[a] and not step.terminations[a]:
                 truncated = True
     trace = EpisodeTrace(
         names=names,

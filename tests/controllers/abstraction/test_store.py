@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import struct
 
 import numpy as np
@@ -19,29 +18,7 @@ from controllers.errors import (
     TruncatedControllerError,
 )
 
-PROBLEM = {
-    "grid": {
-        "lower": [0.0, 0.0, -math.pi],
-        "upper": [0.6, 0.6, math.pi],
-        "eta": [0.05, 0.05, 0.1],
-        "periodic": [False, False, True],
-    },
-    "inputs": {"lower": [0.0, -1.0], "upper": [0.6, 1.0], "eta": [0.2, 0.5]},
-    "dynamics": {"model": "unicycle", "tau": 0.3},
-    "spec": {"obstacles": [[0.25, 0.3, 0.0, 0.3]], "target": [0.4, 0.6, 0.4, 0.6]},
-}
-
-
-@pytest.fixture(scope="module")
-def ctrl():
-    return A.synthesize(A.problem_from_dict(PROBLEM), progress=False)
-
-
-@pytest.fixture
-def saved(ctrl, tmp_path):
-    path = tmp_path / "c.zctl"
-    A.save(ctrl, path, producer={"problem": PROBLEM})
-    return path
+from .conftest import PROBLEM
 
 
 def test_round_trip_is_exact(ctrl, saved):

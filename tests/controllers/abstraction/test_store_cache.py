@@ -15,14 +15,9 @@ import pytest
 import controllers.abstraction as A
 from controllers.abstraction import fileio, store
 
-from .test_store import PROBLEM
+from .conftest import PROBLEM
 
 ROOT = Path(__file__).resolve().parents[3]
-
-
-@pytest.fixture(scope="module")
-def ctrl():
-    return A.synthesize(A.problem_from_dict(PROBLEM), progress=False)
 
 
 def _files(root: Path) -> list[str]:

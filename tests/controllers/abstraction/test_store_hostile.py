@@ -30,21 +30,9 @@ from controllers.errors import (
     TruncatedControllerError,
 )
 
-from .test_store import PROBLEM
+from .conftest import PROBLEM
 
 SMALL = 16 * 2**20  # [bytes] tracemalloc peak allowed while refusing a file
-
-
-@pytest.fixture(scope="module")
-def ctrl():
-    return A.synthesize(A.problem_from_dict(PROBLEM), progress=False)
-
-
-@pytest.fixture
-def saved(ctrl, tmp_path):
-    path = tmp_path / "c.zctl"
-    A.save(ctrl, path, producer={"problem": PROBLEM})
-    return path
 
 
 def _split(path):

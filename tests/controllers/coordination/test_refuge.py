@@ -1,0 +1,52 @@
+"""Refuges: the nearest free cell off the other robot's way, and an offline plan to it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Point
+
+import zonoenv
+from controllers.abstraction.planner import OfflinePlanner
+from controllers.abstraction.store import ControllerCache
+from controllers.coordination.refuge import REFUGE_HALF_SIDE, plan_refuge
+from controllers.errors import RealisabilityError
+
+
+@pytest.fixture(scope="module")
+def planner(tmp_path_factory):
+    cache = ControllerCache(tmp_path_factory.mktemp("controllers"))
+    return OfflinePlanner(zonoenv.load("paper"), cache=cache, progress=False)
+
+
+def test_the_refuge_is_the_nearest_free_cell_off_the_avoided_ones(planner):
+    start = np.asarray(planner.scenario.robots[0].start, dtype=np.float64)
+    route = planner.plan(0).route
+    avoid = set(route.cells)
+    plan = plan_refuge(planner, 0, start, avoid_cells=avoid)
+    refuge = plan.route.cells[-1]
+    assert refuge not in avoid
+    # no cell off the avoided ones that holds a free square is nearer (by centre)
+    centres = planner.covering.centers
+    d = np.linalg.norm(centres - start[:2], axis=1)
+    for c in planner.graph.graph.nodes:
+        if c in avoid or d[c] >= d[refuge]:
+            continue
+        parts = planner.graph.free_parts(c, 0)
+        core = max(parts, key=lambda g: g.area).buffer(-REFUGE_HALF_SIDE) if parts else None
+        assert core is None or core.is_empty, c  # such a cell could not take the square
+    # the goal square lies in the refuge cell's free part, and the plan ends in it
+    goal = plan.route.exits[-1]
+    side = 2 * REFUGE_HALF_SIDE
+    assert goal.area <= side * side + 1e-9
+    free = shapely.union_all(planner.graph.free_parts(refuge, 0))
+    assert goal.difference(free.buffer(1e-7)).area < 1e-9
+    assert plan.stage_of(start, 0, lookahead=len(plan.stages)) is not None  # start is won
+    assert Point(plan.route.waypoints[-1]).within(goal.buffer(1e-9))
+
+
+def test_no_refuge_when_every_cell_is_avoided(planner):
+    start = np.asarray(planner.scenario.robots[0].start, dtype=np.float64)
+    with pytest.raises(RealisabilityError, match="no refuge cell reachable"):
+        plan_refuge(planner, 0, start, avoid_cells=range(planner.covering.m))
