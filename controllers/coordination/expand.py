@@ -101,4 +101,28 @@ def stage_cost(best, ci, cj, ck, value, oi, oj, worst_exit, big):  # pragma: no 
             best[m] = c
 
 
-__all__ = ["expand_boxes", "stage_cost"]
+_WARM = [False]
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) the expansion once per process, at
+    the first reset rather than in the first timed decision."""
+    if not _WARM[0]:
+        expand_boxes(
+            np.zeros((1, 1, 3)),
+            np.zeros((1, 2), np.int64),
+            0.0,
+            0.0,
+            1.0,
+            1.0,
+            np.ones((3, 3), bool),
+            np.zeros((0, 4)),
+            1.0,
+            1.0,
+        )
+        one = np.zeros(1, np.int64)
+        stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, 2**30)
+        _WARM[0] = True
+
+
+__all__ = ["expand_boxes", "stage_cost", "warm_up"]

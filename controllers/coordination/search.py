@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.constraints import Capsules, Constraints
-from controllers.coordination.expand import expand_boxes, stage_cost
+from controllers.coordination.expand import expand_boxes, stage_cost, warm_up
 from controllers.coordination.geometry import (
     quantise,
     segment_distance,
@@ -62,7 +62,6 @@ BIG = 2**30
 
 
 _NO_BOXES = np.zeros((0, 4))
-_WARM = [False]
 
 
 def _has_capsules(cons: Constraints, h: int) -> bool:
@@ -82,27 +81,6 @@ def _rest_in_order(order, best, rank):
     only when every one of ``best`` was rejected)."""
     rest = np.setdiff1d(order, best, assume_unique=True)
     yield from rest[np.argsort(rank[rest], kind="stable")]
-
-
-def _warm_up() -> None:
-    """Compile (or load from numba's disk cache) the expansion once per process, at
-    the first reset rather than in the first timed decision."""
-    if not _WARM[0]:
-        expand_boxes(
-            np.zeros((1, 1, 3)),
-            np.zeros((1, 2), np.int64),
-            0.0,
-            0.0,
-            1.0,
-            1.0,
-            np.ones((3, 3), bool),
-            _NO_BOXES,
-            1.0,
-            1.0,
-        )
-        one = np.zeros(1, np.int64)
-        stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, BIG)
-        _WARM[0] = True
 
 
 _SCRATCH: dict[int, NDArray[np.int32]] = {}
@@ -192,7 +170,7 @@ class LocalSearch:
         self._seen = _scratch(self.grid.size)
         g = self.grid
         self._grid_xy = (float(g.first[0]), float(g.first[1]), float(g.step[0]), float(g.step[1]))
-        _warm_up()
+        warm_up()
 
     def use_plan(self, plan: RobotPlan) -> None:
         """Search against a new offline controller from now on (after a re-route): its
