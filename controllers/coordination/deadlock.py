@@ -79,7 +79,7 @@ class DeadlockResolver:
         mouths = passage_mouths(list(zones), sc.bounds, sc.obstacle_union)
         reach = float(sc.sensing_radius) if self.claims == "manager" else None
         self.board = PassageBoard(
-            list(zones), mouths, centres.reshape(-1, 2), self.log, reach=reach
+            list(zones), mouths, centres.reshape(-1, 2), self.log, reach=reach, polygons=polys
         )
         for name, ag in self.agents.items():
             ag.zones = self.board.view(name, list(zones))

@@ -69,6 +69,7 @@ from controllers.coordination.messages import EventLog
 REQUEST_AHEAD = 6  # route cells ahead within which a robot requests a passage
 PROPAGATE = 3  # steps a request waits before it may be granted (its announcement spreads)
 FORGET_STEPS = 40  # steps after which an entry not refreshed is dropped
+CELL_SHARE = 0.1  # a covering cell with this share of its area in a passage is in it
 APRON = 1.0  # [m] radius around each mouth kept clear by robots waiting for a grant
 
 
@@ -104,7 +105,9 @@ class Claim:
         """Whether the two traversals would use one arm of the passage both ways."""
         if self.passage < 0 or other.passage != self.passage:
             return False
-        return self.entry == other.exit or (self.exit == other.entry and self.exit >= 0)
+        if self.exit < 0 or other.exit < 0:  # one stays inside: only followers may come
+            return self.entry != other.entry
+        return self.entry == other.exit or self.exit == other.entry
 
 
 def passage_mouths(
@@ -146,6 +149,7 @@ class PassageBoard:
     tables: dict[str, dict[str, Claim]] = field(default_factory=dict)
     aprons: list[BaseGeometry] = field(default_factory=list)
     reach: float | None = None
+    polygons: list | None = None  # the covering cells (for :meth:`cell_inside`)
     _since: dict[str, tuple[int, int, int]] = field(default_factory=dict)
     _areas: list[BaseGeometry] = field(default_factory=list)
     _inside: dict[int, NDArray[np.bool_]] = field(default_factory=dict)
@@ -160,11 +164,18 @@ class PassageBoard:
             self.aprons.append(apron)
 
     def cell_inside(self, k: int) -> NDArray[np.bool_]:
-        """``(M,)`` whether each covering cell's centroid lies in passage ``k``."""
+        """``(M,)`` whether each covering cell lies in passage ``k``: its centroid does,
+        or at least ``CELL_SHARE`` of its area (the slanted cells of a corridor have
+        their centroids outside it)."""
         got = self._inside.get(k)
         if got is None:
             c = self.centres
-            got = self._inside[k] = shapely.contains_xy(self.zones[k], c[:, 0], c[:, 1])
+            got = shapely.contains_xy(self.zones[k], c[:, 0], c[:, 1])
+            if self.polygons is not None:
+                polys = np.asarray(self.polygons, dtype=object)
+                share = shapely.area(shapely.intersection(polys, self.zones[k]))
+                got = got | (share >= CELL_SHARE * shapely.area(polys))
+            self._inside[k] = got
         return got
 
     def traversal(self, plan, stage: int) -> tuple[int, int, int, int] | None:

@@ -48,7 +48,8 @@ def test_mouths_of_the_junction_and_the_corridor():
         ((0, 2), (1, 3), False),  # cross at the centre, every arm one way
         ((0, 2), (2, 3), True),  # one arm both ways
         ((0, -1), (1, 0), True),  # ends inside, the other comes out where it enters
-        ((0, -1), (1, 2), False),
+        ((0, -1), (1, 2), True),  # ends inside: only robots from its own mouth follow
+        ((0, -1), (0, 2), False),
     ],
 )
 def test_conflicts_are_arms_used_both_ways(a, b, conflict):
