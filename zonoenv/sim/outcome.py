@@ -17,7 +17,7 @@ from zonoenv.sim.rewards import contact_rewards
 from zonoenv.sim.step import Motion
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)  # made every step: slots, not frozen (cheaper)
 class Outcome:
     """What a step did to the live robots ``rows``.
 

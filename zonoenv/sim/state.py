@@ -75,6 +75,7 @@ class FleetLayout:
             roundings (values within float32 rounding of a bound count as the bound).
         nominal_starts: ``(n, 3)`` start poses, heading wrapped to ``[-pi, pi)``.
         nominal_start_times: ``(n,)`` [s].
+        has_polygon_goals: some goal is a polygon (its distance is computed by shapely).
     """
 
     n: int
@@ -95,11 +96,7 @@ class FleetLayout:
     u_check_high: NDArray[np.float64]
     nominal_starts: NDArray[np.float64]
     nominal_start_times: NDArray[np.float64]
-
-    @property
-    def has_polygon_goals(self) -> bool:
-        """Whether some goal is a polygon (its distance is computed by shapely)."""
-        return self.goals.poly_idx.size > 0
+    has_polygon_goals: bool
 
     @classmethod
     def build(cls, s: Scenario, world: CollisionWorld) -> FleetLayout:
@@ -146,10 +143,11 @@ class FleetLayout:
             u_check_high=np.maximum(u_high, u_high.astype(np.float32).astype(np.float64)),
             nominal_starts=starts,
             nominal_start_times=np.array([r.start_time for r in s.robots], dtype=np.float64),
+            has_polygon_goals=goals.poly_idx.size > 0,
         )
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)  # made every step: slots, not frozen (cheaper)
 class FleetState:
     """The geometry of the fleet at its current poses.
 

@@ -21,7 +21,7 @@ from zonoenv.sim.rewards import motion_rewards
 from zonoenv.sim.state import FleetLayout, FleetState
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)  # made every step: slots, not frozen (cheaper)
 class Schedule:
     """Who moves in a step: the live robots and the start times.
 
@@ -38,7 +38,7 @@ class Schedule:
     step: int
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)  # made every step: slots, not frozen (cheaper)
 class Motion:
     """What :func:`advance` returns.
 
