@@ -20,13 +20,13 @@ from collections.abc import Iterable
 from dataclasses import replace
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from controllers.abstraction.graph import RouteGraph
+from controllers.abstraction.graph import Route, RouteGraph
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.errors import RealisabilityError
 from zonoenv.errors import ScenarioError
-from zonoenv.scenario import Region
+from zonoenv.scenario import AbstractionParams, Region, Scenario
 
 REFUGE_HALF_SIDE = 0.3  # [m] half the side of a refuge's goal square, and its depth in the cell
 REFUGE_TRIES = 6  # candidate cells tried, nearest first, before giving up
@@ -44,8 +44,8 @@ def plan_refuge(
     """A plan from ``start`` to the nearest free cell not in ``avoid_cells`` (a refuge).
 
     Candidate cells are taken by the distance of their centre from ``start``; each
-    gets a goal square (see the module docstring) and a route in a route graph of
-    the scenario with that goal. The way there may cross ``avoid_cells`` but not
+    gets a goal square (see the module docstring) and a route to it on the planner's
+    route graph (its free geometry is reused). The way there may cross ``avoid_cells`` but not
     ``exclude`` (the cells holding the blocker). With ``check_start=False`` the
     start may lie outside the first controller's winning domain (the online local
     search then steers the robot into it).
@@ -87,9 +87,8 @@ def plan_refuge(
         robots = list(planner.scenario.robots)
         robots[robot] = replace(robots[robot], goal=goal)
         try:
-            scenario = planner.scenario.replace(robots=tuple(robots))
-            graph = RouteGraph(scenario, planner.covering, min_width=planner.graph.min_width)
-            route = graph.route(robot, exclude=blocked, start=pose[:2])
+            scenario = planner.scenario.replace(robots=tuple(robots))  # checks the goal
+            route = _route_to(planner, scenario, robot, goal, blocked, pose[:2])
             return planner.plan_route(robot, route, pose, check_start=check_start)
         except (RealisabilityError, ScenarioError) as err:
             last_err = err
@@ -97,6 +96,28 @@ def plan_refuge(
         if tried >= tries:
             break
     raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
+
+
+def _route_to(
+    planner: OfflinePlanner,
+    scenario: Scenario,
+    robot: int,
+    goal: Region,
+    exclude: list[int],
+    start: NDArray[np.float64],
+) -> Route:
+    """The route of ``robot`` from ``start`` ``(2,)`` [m] to a refuge's ``goal``.
+
+    On the planner's own route graph (its free geometry and crossings reused, only the
+    goal's overlaps computed) when that graph has the clearance ``scenario`` gives, which
+    is the case unless the planner was made with other abstraction parameters than the
+    scenario's; else on a route graph of ``scenario`` (the same route either way).
+    """
+    eps = float((scenario.abstraction or AbstractionParams()).eps)
+    if eps == planner.graph.eps:
+        return planner.graph.route(robot, exclude=exclude, start=start, goal=goal.polygon)
+    graph = RouteGraph(scenario, planner.covering, min_width=planner.graph.min_width)
+    return graph.route(robot, exclude=exclude, start=start)
 
 
 __all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "plan_refuge"]

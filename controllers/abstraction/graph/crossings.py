@@ -167,6 +167,20 @@ def start_edges(
     return out
 
 
+def goal_edges(
+    crossings: Mapping[tuple[int, int], Crossing],
+    neighbours: Sequence[Sequence[int]],
+    goals: Mapping[int, Goal],
+) -> list[tuple[tuple[int, int], float]]:
+    """The crossings into the goal's components and their cost to the goal's point [m]."""
+    out = []
+    for v, (_, g) in goals.items():
+        for u in neighbours[v]:
+            p = crossings[crossing_key(u, v)].point
+            out.append(((u, v), float(np.linalg.norm(g - p))))
+    return out
+
+
 def add_terminals(
     digraph: nx.DiGraph,
     robot: int,
@@ -185,7 +199,5 @@ def add_terminals(
     digraph.add_nodes_from([s_node, t_node])
     for node, w in start_edges(crossings, neighbours, *start):
         digraph.add_edge(s_node, node, weight=w)
-    for v, (_, g) in goals.items():
-        for u in neighbours[v]:
-            p = crossings[crossing_key(u, v)].point
-            digraph.add_edge((u, v), t_node, weight=float(np.linalg.norm(g - p)))
+    for node, w in goal_edges(crossings, neighbours, goals):
+        digraph.add_edge(node, t_node, weight=w)

@@ -9,13 +9,14 @@ which names the first cell where it fails Lemma 1.
 
 from __future__ import annotations
 
-from collections.abc import Sequence, Set
+from collections.abc import Mapping, Sequence, Set
 
 import networkx as nx
 import numpy as np
 from numpy.typing import NDArray
 
 from controllers.abstraction.errors import RealisabilityError
+from controllers.abstraction.graph.crossings import Goal
 from controllers.abstraction.graph.layer import Layer
 from controllers.abstraction.graph.lemma1 import chain_components, check_adjacent, start_reason
 
@@ -27,6 +28,7 @@ def no_route_error(
     start_components: Sequence[int],
     excluded: Set[int],
     min_width: float,
+    goals: Mapping[int, Goal] | None = None,
 ) -> RealisabilityError:
     """The :class:`RealisabilityError` that explains why ``robot`` has no route.
 
@@ -37,7 +39,9 @@ def no_route_error(
         start_components: the components holding ``point``.
         excluded: cells the route was not to use.
         min_width: [m] the narrowest overlap kept (named in the messages).
+        goals: the goal's components when it is not the robot's own goal region.
     """
+    all_goals = layer.goals[robot] if goals is None else goals
     note = f" (excluding cells {sorted(excluded)})" if excluded else ""
     cell_of = layer.component_cell
     live_starts = [u for u in start_components if cell_of[u] not in excluded]
@@ -48,9 +52,9 @@ def no_route_error(
         return RealisabilityError(
             robot, None, f"every cell holding the start, {cells}, is excluded{note}"
         )
-    goals = [v for v in layer.goals[robot] if cell_of[v] not in excluded]
-    if not goals:
-        what = "is excluded" if layer.goals[robot] else "does not exist"
+    live_goals = [v for v in all_goals if cell_of[v] not in excluded]
+    if not live_goals:
+        what = "is excluded" if all_goals else "does not exist"
         return RealisabilityError(
             robot,
             None,
@@ -60,7 +64,7 @@ def no_route_error(
         )
     graph = nx.restricted_view(layer.graph, excluded, [])
     sources = sorted({int(cell_of[u]) for u in live_starts})
-    targets = sorted({int(cell_of[v]) for v in goals})
+    targets = sorted({int(cell_of[v]) for v in live_goals})
     dist, paths = nx.multi_source_dijkstra(graph, set(sources), weight="weight")
     reached = sorted((dist[c], c) for c in targets if c in paths)
     if not reached:
@@ -73,7 +77,7 @@ def no_route_error(
     path = paths[reached[0][1]]
     try:
         check_adjacent(robot, layer, path)
-        chain_components(robot, layer, path, point, start_components, min_width)
+        chain_components(robot, layer, path, point, start_components, min_width, goals)
     except RealisabilityError as err:
         return err  # the first cell of G-bar's shortest path that fails Lemma 1
     return RealisabilityError(robot, path[-1], "no route passes Lemma 1" + note)

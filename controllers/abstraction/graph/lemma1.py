@@ -17,7 +17,7 @@ no choice does.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from itertools import pairwise
 
 import numpy as np
@@ -26,7 +26,7 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from controllers.abstraction.errors import RealisabilityError
-from controllers.abstraction.graph.crossings import crossing_key
+from controllers.abstraction.graph.crossings import Goal, crossing_key
 from controllers.abstraction.graph.free_space import MIN_AREA, holds_square
 from controllers.abstraction.graph.layer import Layer
 from controllers.abstraction.graph.route import Route
@@ -51,6 +51,7 @@ def chain_components(
     point: NDArray[np.float64],
     start_components: Sequence[int],
     min_width: float,
+    goals: Mapping[int, Goal] | None = None,
 ) -> list[int]:
     """One component per cell of ``cells``, each crossing into the next, the last at the goal.
 
@@ -65,6 +66,7 @@ def chain_components(
         point: ``(2,)`` [m] the start point.
         start_components: the components holding ``point``.
         min_width: [m] named in the messages.
+        goals: the goal's components when it is not the robot's own goal region.
 
     Raises:
         RealisabilityError: naming the first cell where no choice works.
@@ -81,7 +83,7 @@ def chain_components(
         if not nxt:
             raise RealisabilityError(robot, cells[k - 1], chain_reason(cells, k - 1, min_width))
         reach.append(nxt)
-    last = [v for v in reach[-1] if v in layer.goals[robot]]
+    last = [v for v in reach[-1] if v in (layer.goals[robot] if goals is None else goals)]
     if not last:
         raise RealisabilityError(
             robot,

@@ -19,7 +19,7 @@ region (a visibility graph of its vertices); the path stays in the free space.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from itertools import pairwise
 
 import networkx as nx
@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from controllers.abstraction.graph.crossings import crossing_key, start_edges
+from controllers.abstraction.graph.crossings import Goal, crossing_key, goal_edges, start_edges
 from controllers.abstraction.graph.free_space import SLACK
 from controllers.abstraction.graph.layer import Layer
 from controllers.abstraction.graph.route import Route
@@ -41,6 +41,7 @@ def shortest_components(
     point: NDArray[np.float64],
     start_components: Sequence[int] | None,
     hidden_cells: NDArray[np.bool_],
+    goals: Mapping[int, Goal] | None = None,
 ) -> list[int] | None:
     """The components of the cheapest route of ``robot``, or None if there is none.
 
@@ -52,6 +53,9 @@ def shortest_components(
             own start (the start edges are then rebuilt on a copy of the digraph);
             None for the robot's start.
         hidden_cells: ``(M,)`` cells the route must not use.
+        goals: :func:`.crossings.goal_overlaps` of another goal region than the robot's
+            (the goal edges are then rebuilt on a copy of the digraph); None for the
+            robot's own.
     """
     s_node, t_node = ("start", robot), ("goal", robot)
     own_start = start_components is None
@@ -63,18 +67,25 @@ def shortest_components(
             if hidden_components[u] or hidden_components[v]:
                 hidden.update([(u, v), (v, u)])
     view = nx.restricted_view(layer.digraph, hidden, [])
-    if not own_start:
+    if not own_start or goals is not None:
         view = nx.DiGraph(view)
+    if not own_start:
         view.remove_edges_from(list(view.out_edges(s_node)))
         for node, w in start_edges(layer.crossings, layer.neighbours, starts, point):
             view.add_edge(s_node, node, weight=w)
+    if goals is not None:
+        view.remove_edges_from(list(view.in_edges(t_node)))
+        for node, w in goal_edges(layer.crossings, layer.neighbours, goals):
+            if node not in hidden:
+                view.add_edge(node, t_node, weight=w)
+    else:
+        goals = layer.goals[robot]
     best: tuple[float, list[int]] | None = None
     try:
         length, path = nx.single_source_dijkstra(view, s_node, t_node, weight="weight")
         best = (length, [path[1][0]] + [node[1] for node in path[1:-1]])
     except nx.NetworkXNoPath:
         pass
-    goals = layer.goals[robot]
     for u in starts:  # one-cell routes: the start's component meets the goal
         if u in goals and not hidden_cells[layer.component_cell[u]]:
             d = float(np.linalg.norm(goals[u][1] - point))
@@ -90,16 +101,18 @@ def make_route(
     start: NDArray[np.float64],
     eps: float,
     min_width: float,
+    goals: Mapping[int, Goal] | None = None,
 ) -> Route:
     """The :class:`Route` through ``components`` from ``start`` ``(2,)`` [m].
 
     The first entry is the start's eps-box (L-infinity ball of radius ``eps`` [m])
     within its region; the waypoints are straightened and the path detours around
-    walls inside a region, ``min_width / 2`` inside it where possible.
+    walls inside a region, ``min_width / 2`` inside it where possible. ``goals``: as in
+    :func:`shortest_components`.
     """
     regions = tuple(layer.components[u] for u in components)
     overlaps = [layer.crossings[crossing_key(u, v)] for u, v in pairwise(components)]
-    goal_geom, goal_point = layer.goals[robot][components[-1]]
+    goal_geom, goal_point = (layer.goals[robot] if goals is None else goals)[components[-1]]
     box = shapely.box(*(start - eps), *(start + eps)).intersection(regions[0])
     exits = (*(x.overlap for x in overlaps), goal_geom)
     points = np.array([start] + [x.point for x in overlaps] + [goal_point])

@@ -27,8 +27,10 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
 
 from controllers.abstraction.covering import Covering
+from controllers.abstraction.graph.crossings import goal_overlaps
 from controllers.abstraction.graph.diagnosis import no_route_error
 from controllers.abstraction.graph.free_space import components_at
 from controllers.abstraction.graph.layer import Layer, build_layer
@@ -150,7 +152,12 @@ class RouteGraph:
         return self._extended[robot]
 
     def route(
-        self, robot: int, exclude: Iterable[int] = (), *, start: ArrayLike | None = None
+        self,
+        robot: int,
+        exclude: Iterable[int] = (),
+        *,
+        start: ArrayLike | None = None,
+        goal: BaseGeometry | None = None,
     ) -> Route:
         """The shortest route of ``robot`` to its goal that passes Lemma 1.
 
@@ -160,6 +167,9 @@ class RouteGraph:
                 ``networkx.restricted_view``, no copy).
             start: ``(2,)`` [m] start point instead of the robot's (e.g. its position
                 when re-routing); this costs one copy of the crossing graph.
+            goal: a region (shapely polygon) to go to instead of the robot's goal
+                region (e.g. a refuge); the free geometry is reused, only the goal's
+                overlaps are computed, and the crossing graph is copied once.
 
         Raises:
             RealisabilityError: if no route exists; it names the robot and the cell
@@ -172,13 +182,19 @@ class RouteGraph:
         point, start_components = self._start(robot, layer, start)
         hidden_cells = np.zeros(self.covering.m, dtype=bool)
         hidden_cells[list(excluded)] = True
+        goals = None if goal is None else goal_overlaps(layer.components, goal, self.min_width / 2)
         components = shortest_components(
-            robot, layer, point, None if start is None else start_components, hidden_cells
+            robot, layer, point, None if start is None else start_components, hidden_cells, goals
         )
         if components is None:
-            raise no_route_error(robot, layer, point, start_components, excluded, self.min_width)
-        route = make_route(robot, layer, components, point, self.eps, self.min_width)
-        self.check_realisable(route)
+            raise no_route_error(
+                robot, layer, point, start_components, excluded, self.min_width, goals
+            )
+        route = make_route(robot, layer, components, point, self.eps, self.min_width, goals)
+        if goal is None:
+            self.check_realisable(route)
+        else:
+            check_route(route, layer, self.covering.polygons, goal, self.min_width)
         return route
 
     def route_through(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
@@ -10,7 +12,7 @@ from shapely.geometry import Point
 from controllers.abstraction.covering import cover_scenario
 from controllers.abstraction.graph import RouteGraph
 from controllers.abstraction.graph.path import region_path, straighten
-from zonoenv.scenario import load
+from zonoenv.scenario import Region, load
 
 from .scenes import KEYS, check_route, graph_of
 
@@ -100,3 +102,20 @@ def test_region_path_goes_around_a_wall_inside_the_region():
     assert shapely.LineString(path).length == pytest.approx(expect, abs=1e-5)
     straight = region_path(u_shape, a, np.array([0.5, 2.5]), r)
     np.testing.assert_array_equal(straight, [[0.5, 0.5], [0.5, 2.5]])
+
+
+def test_a_route_to_another_goal_is_the_route_of_the_scenario_with_that_goal():
+    scenario, rg = graph_of("paper")
+    goal = Region.box(8.6, 9.4, 4.6, 5.4)  # between the obstacle pairs, off its own goal
+    robots = list(scenario.robots)
+    robots[0] = replace(robots[0], goal=goal)
+    moved = scenario.replace(robots=tuple(robots))
+    fresh = RouteGraph(moved, rg.covering)
+    start = rg.route(0).waypoints[2]
+    for exclude in ((), rg.route(0).cells[2:3]):
+        a = fresh.route(0, exclude=exclude, start=start)
+        b = rg.route(0, exclude=exclude, start=start, goal=goal.polygon)
+        assert a.cells == b.cells
+        np.testing.assert_array_equal(a.path, b.path)
+        assert goal.polygon.covers(Point(b.waypoints[-1]))
+    assert rg.route(0).cells != b.cells  # the robot's own route is unchanged
