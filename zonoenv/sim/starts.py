@@ -61,8 +61,8 @@ def start_times(
 
 def start_steps(layout: FleetLayout, times: NDArray[np.float64]) -> NDArray[np.int64]:
     """``(n,)`` the first step each robot moves in; ``max_steps + 1`` (never) past the end."""
-    steps = np.ceil((times - START_EPS) / layout.tau)
-    return np.clip(steps, 0.0, layout.max_steps + 1.0).astype(np.int64)
+    steps = np.ceil((times - START_EPS) / layout.tau)  # (np.clip costs more at small n)
+    return np.minimum(np.maximum(steps, 0.0), layout.max_steps + 1.0).astype(np.int64)
 
 
 __all__ = ["MAX_START_TRIES", "START_EPS", "noisy_starts", "start_steps", "start_times"]
