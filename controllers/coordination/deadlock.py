@@ -40,6 +40,7 @@ import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.coordination.messages import EventLog
+from controllers.coordination.modes import Mode
 from controllers.coordination.passages import PassageBoard, passage_mouths
 from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
@@ -88,7 +89,7 @@ class DeadlockResolver:
         if name not in live:
             return True
         ag = self.agents[name]
-        return ag.no_progress >= max(1, self.steps // 2) or ag.mode == "IDLE"
+        return ag.no_progress >= max(1, self.steps // 2) or ag.mode is Mode.IDLE
 
     def update(self, now: float, live: list[str], infos: dict) -> None:
         """Check for deadlocks after this step's decisions and act on them."""
