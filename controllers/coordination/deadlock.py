@@ -114,7 +114,29 @@ class DeadlockResolver:
                 if self._resolve(now, pair, a, b, live_set, infos, state):
                     break
         if self.board is not None:
+            self._clear_exits(now, live_set, infos)
             self.board.update(round(now / self._tau), now, self.agents, live, infos)
+
+    def _clear_exits(self, now: float, live: set[str], infos: dict) -> None:
+        """A robot that waits for a passage grant inside a mouth's apron, for a robot that
+        comes out at that mouth, stands in its way: it takes refuge off that robot's
+        route (and comes back when it has gone by, see :meth:`_leave_refuges`)."""
+        board = self.board
+        for name in sorted(live):
+            ag = self.agents[name]
+            mine = board.own(name)
+            if ag.held <= 0 or name in self.refuges or mine is None or mine.passage < 0:
+                continue
+            pose = ag.pose
+            if pose is None or not board.in_apron(mine.passage, pose):
+                continue
+            who = board.blocker(name, mine)
+            other = board.tables.get(name, {}).get(who)
+            if who not in live or other is None or other.exit != mine.entry:
+                continue
+            if who not in infos.get(name, {}).get("neighbors", ()):
+                continue  # not near yet
+            self._take_refuge(now, name, who, infos)
 
     def _resolve(
         self, now: float, pair: tuple, a: str, b: str, live: set[str], infos: dict, state

@@ -45,6 +45,10 @@ robot coming the other way deep inside. Here the whole passage is reserved:
 * **Hold.** A robot whose prediction enters a passage without a grant stands
   outside (mode ``WAIT``, a ``hold`` event naming the claim it waits for) --
   the agent's ``_passage_hold`` asks :meth:`PassageView.holder`.
+* **Out of the exits.** A robot that waits for a grant inside a mouth's apron
+  (it started there, or was pushed there) for a robot it hears coming out at
+  that mouth takes refuge off that robot's route
+  (``DeadlockResolver._clear_exits``), and comes back when it has gone by.
 * **Right of way inside.** A robot with a grant has ``stop_rank = -1`` (it
   decides before the robots without one): robots coming out of a passage go
   first, and a robot waiting in their way is asked to make way
@@ -162,6 +166,12 @@ class PassageBoard:
             apron = zone.union(shapely.union_all(discs)) if discs else zone
             shapely.prepare(apron)
             self.aprons.append(apron)
+
+    def in_apron(self, k: int, pose: NDArray[np.float64]) -> bool:
+        """Whether ``pose`` lies in passage ``k``'s apron but not in the passage."""
+        x, y = float(pose[0]), float(pose[1])
+        near = shapely.contains_xy(self.aprons[k], x, y)
+        return bool(near and not shapely.contains_xy(self.zones[k], x, y))
 
     def cell_inside(self, k: int) -> NDArray[np.bool_]:
         """``(M,)`` whether each covering cell lies in passage ``k``: its centroid does,

@@ -165,3 +165,11 @@ def test_the_passage_manager_serialises_robots_that_do_not_hear_each_other():
         if not both:
             assert board.own("east").state == "granted"  # index breaks the tie
             assert board.own("west").state == "request"
+
+
+def test_the_apron_is_around_the_mouths_and_outside_the_passage():
+    board = _corridor_board()
+    assert board.in_apron(0, np.array([-0.5, 0.0, 0.0]))  # 0.5 m before mouth 0
+    assert board.in_apron(0, np.array([4.9, 0.3, 0.0]))
+    assert not board.in_apron(0, np.array([2.0, 0.0, 0.0]))  # inside the passage
+    assert not board.in_apron(0, np.array([-1.5, 0.0, 0.0]))  # farther than APRON
