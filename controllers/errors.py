@@ -9,6 +9,16 @@ from __future__ import annotations
 from zonoenv.errors import ZonoEnvError
 
 
+def format_bytes(n: float) -> str:
+    """``n`` bytes in words: ``"1.5 GiB"`` (memory-limit messages)."""
+    n = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover
+
+
 class ControllerError(ZonoEnvError):
     """Base class of the controllers package's errors."""
 
@@ -62,7 +72,6 @@ class MemoryLimitError(ControllerError, ValueError):
     def __init__(
         self, field: str, value: object, estimate: int, limit: int, source: str | None = None
     ):
-        from controllers.abstraction.limits import format_bytes
 
         self.field = field
         self.value = value

@@ -23,7 +23,7 @@ import math
 import os
 import re
 
-from controllers.errors import ControllerError, MemoryLimitError
+from controllers.errors import ControllerError, MemoryLimitError, format_bytes
 
 ENV_VAR = "ZONOENV_MEMORY_LIMIT"
 FALLBACK_LIMIT = 8 * 2**30  # [bytes] when the physical memory cannot be read
@@ -75,16 +75,6 @@ def memory_limit(limit: int | None = None) -> int:
             raise ControllerError(str(err)) from None
     phys = physical_memory()
     return int(0.75 * phys) if phys else FALLBACK_LIMIT
-
-
-def format_bytes(n: float) -> str:
-    """``n`` bytes in words: ``"1.5 GiB"``."""
-    n = float(n)
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
-        if abs(n) < 1024 or unit == "PiB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
-        n /= 1024
-    return f"{n:.3g} PiB"  # pragma: no cover
 
 
 def posts_bytes(n_theta: int, n_inputs: int) -> int:
