@@ -21,8 +21,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.coordination.geometry import quantise
-
 _SNAP = 1e-9  # relative slack when deciding whether a bound is itself a grid point
 MAX_POINTS_PER_DIM = 1e12  # a size check, far above any memory (sizes stay exact integers)
 
@@ -31,6 +29,25 @@ def _points(lower: float, upper: float, eta: float) -> tuple[float, int]:
     k0 = math.ceil(lower / eta - _SNAP)
     k1 = math.floor(upper / eta + _SNAP)
     return k0 * eta, k1 - k0 + 1
+
+
+def quantise(x: ArrayLike, first: ArrayLike, step: ArrayLike) -> NDArray[np.int64]:
+    """Cell indices of coordinates: the nearest grid point ``first + i step``.
+
+    Args:
+        x: ``(..., d)`` coordinates (or any shape broadcasting with ``first``).
+        first: ``(d,)`` the first grid point per dimension.
+        step: ``(d,)`` the grid step per dimension.
+
+    Returns:
+        ``(..., d)`` int64 indices (not wrapped, not clipped to the grid).
+    """
+    return np.floor((np.asarray(x) - first) / step + 0.5).astype(np.int64)
+
+
+def quantise_one(x: float, first: float, step: float) -> int:
+    """:func:`quantise` of one coordinate, in scalar arithmetic."""
+    return math.floor((x - first) / step + 0.5)
 
 
 @dataclass(frozen=True)

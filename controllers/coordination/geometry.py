@@ -5,7 +5,9 @@ these functions, so that each exists once and is checked once (against shapely,
 degenerate inputs included, in ``tests/controllers/coordination/test_geometry.py``):
 
 * :func:`quantise` / :func:`quantise_one`: the cell of the common grid holding a
-  coordinate, ``floor((x - first) / step + 0.5)`` (the nearest grid point);
+  coordinate, ``floor((x - first) / step + 0.5)`` (the nearest grid point); defined
+  with the grid in :mod:`controllers.abstraction.grid` (so the offline half never
+  imports the online one) and re-exported here;
 * :func:`point_segment_distance`, :func:`segment_distance`: Euclidean distances
   in the plane, exact for zero-length segments (a standing or turning robot's
   step is a single point) and for parallel or collinear ones;
@@ -27,32 +29,14 @@ constrain some steps only).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from controllers.abstraction.grid import quantise, quantise_one
+
 _TINY = 1e-300  # guards the division for zero-length segments (their t is then 0)
-
-
-def quantise(x: ArrayLike, first: ArrayLike, step: ArrayLike) -> NDArray[np.int64]:
-    """Cell indices of coordinates: the nearest grid point ``first + i step``.
-
-    Args:
-        x: ``(..., d)`` coordinates (or any shape broadcasting with ``first``).
-        first: ``(d,)`` the first grid point per dimension.
-        step: ``(d,)`` the grid step per dimension.
-
-    Returns:
-        ``(..., d)`` int64 indices (not wrapped, not clipped to the grid).
-    """
-    return np.floor((np.asarray(x) - first) / step + 0.5).astype(np.int64)
-
-
-def quantise_one(x: float, first: float, step: float) -> int:
-    """:func:`quantise` of one coordinate, in scalar arithmetic."""
-    return math.floor((x - first) / step + 0.5)
 
 
 def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
