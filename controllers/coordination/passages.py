@@ -61,7 +61,7 @@ Only waits are added and the priority order stays one total order per step
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import shapely
@@ -409,8 +409,6 @@ def cur_since(cur: Claim | None, since: int) -> int:
 
 
 def _with(c: Claim, **kw) -> Claim:
-    from dataclasses import replace
-
     return replace(c, **kw)
 
 
