@@ -31,7 +31,12 @@ __version__ = "0.1.0"
 # The environment (gymnasium, pettingzoo, pymunk) is imported on first use, so
 # that importing the package (and the CLI) stays light.
 # No submodule is named like an export, so importing one never rebinds a name here.
-_ENV_EXPORTS = ("ZonoAECEnv", "ZonoEnv", "env", "parallel_env")
+_ENV_EXPORTS = {
+    "ZonoEnv": "zonoenv.environment",
+    "parallel_env": "zonoenv.environment",
+    "ZonoAECEnv": "zonoenv.aec",
+    "env": "zonoenv.aec",
+}
 _VECTOR_EXPORTS = ("VectorZonoEnv", "vector_env")  # the batched env, zonoenv.vector
 
 
@@ -39,7 +44,7 @@ def __getattr__(name: str) -> object:
     if name in _ENV_EXPORTS:
         import importlib
 
-        value = getattr(importlib.import_module("zonoenv.environment"), name)
+        value = getattr(importlib.import_module(_ENV_EXPORTS[name]), name)
         globals()[name] = value
         return value
     if name in _VECTOR_EXPORTS:

@@ -1,8 +1,8 @@
 """The zonoenv PettingZoo environment: a fleet of unicycles with reach-avoid tasks.
 
 :class:`ZonoEnv` is a :class:`pettingzoo.ParallelEnv`; :func:`parallel_env`
-makes one and :func:`env` wraps it as an AEC env with PettingZoo's own
-conversion. The class docstring is the manual. The simulation itself (motion,
+makes one (:mod:`zonoenv.aec` wraps it as an AEC env with PettingZoo's own
+conversion). The class docstring is the manual. The simulation itself (motion,
 swept contacts, rewards, sensing) is :mod:`zonoenv.sim`; this module is the
 PettingZoo contract around it: options, spaces, agents, dicts.
 """
@@ -15,13 +15,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from numpy.typing import NDArray
-from pettingzoo import AECEnv, ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec_wrapper
-from pettingzoo.utils.wrappers import OrderEnforcingWrapper
+from pettingzoo import ParallelEnv
 
 from zonoenv import spaces as fleet_spaces
 from zonoenv.actions import LiveActions
-from zonoenv.errors import ActionError, EnvStateError, OptionError
+from zonoenv.errors import EnvStateError, OptionError
 from zonoenv.infos import array_infos, dict_infos
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
@@ -469,30 +467,4 @@ def parallel_env(
     return ZonoEnv(scenario, render_mode, **options)
 
 
-class ZonoAECEnv(parallel_to_aec_wrapper):
-    """PettingZoo's ``parallel_to_aec`` conversion of :class:`ZonoEnv`, checking each
-    agent's action at its own ``step``.
-
-    A bad action raises :class:`~zonoenv.errors.ActionError` at once, for the
-    agent that gave it, and is not stored: the env is unchanged and the same
-    agent may retry. A finished agent's action must be ``None``.
-    """
-
-    def step(self, action: Any) -> None:
-        agent = self.agent_selection
-        if self.terminations.get(agent) or self.truncations.get(agent):
-            if action is not None:
-                raise ActionError(f"{agent}: is finished; its action must be None, got {action!r}")
-        else:
-            self.env.check_action(agent, action)
-        super().step(action)
-
-
-def env(
-    scenario: str | Scenario = "paper", render_mode: str | None = None, **options: Any
-) -> AECEnv:
-    """The environment as a PettingZoo AEC env (:class:`ZonoAECEnv` of :class:`ZonoEnv`)."""
-    return OrderEnforcingWrapper(ZonoAECEnv(ZonoEnv(scenario, render_mode, **options)))
-
-
-__all__ = ["ZonoAECEnv", "ZonoEnv", "env", "parallel_env"]
+__all__ = ["ZonoEnv", "parallel_env"]

@@ -11,6 +11,7 @@ import pytest
 from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, render_test
 
 import zonoenv
+import zonoenv.aec
 from zonoenv.scenario import available
 
 from .env_helpers import env_module
@@ -150,7 +151,8 @@ def test_env_name_is_the_factory():
     """``zonoenv.env`` is the AEC factory (import orders: test_env_hostile.py)."""
     aec = zonoenv.env("paper")
     assert aec.possible_agents == ["robot_0", "robot_1", "robot_2"]
-    assert zonoenv.env is env_module.env
+    assert zonoenv.env is zonoenv.aec.env
+    assert isinstance(aec.env, zonoenv.aec.ZonoAECEnv)
     assert env_module.ZonoEnv is zonoenv.ZonoEnv
 
 

@@ -81,6 +81,7 @@ _ORDERS = {
     "from the old module": "from zonoenv.env import ZonoEnv, parallel_env; import zonoenv",
     "from the package": "from zonoenv import env; import zonoenv.env; assert env is zonoenv.env",
     "module of the env": "import zonoenv.environment; import zonoenv",
+    "module of the AEC form": "import zonoenv.aec; import zonoenv",
 }
 
 
@@ -88,7 +89,7 @@ _ORDERS = {
 def test_zonoenv_env_is_the_factory_in_every_import_order(order):
     code = (
         _ORDERS[order]
-        + "\nimport types, pydoc, zonoenv.environment as m"
+        + "\nimport types, pydoc, zonoenv.aec as m"
         + "\nassert zonoenv.env is m.env, zonoenv.env"
         + "\nassert isinstance(zonoenv.env, types.FunctionType)"
         + "\ndoc = pydoc.render_doc(zonoenv.env)"
