@@ -2,9 +2,11 @@
 
 All geometry is in the plane of the robot's *centre* [m]: the obstacles and the
 workspace boundary are grown by a clearance (default: the robot's radius plus
-the precision eps, what the abstraction avoids), with mitre joins, which
-contains both the Euclidean and the L-infinity growth by the same distance, so
-every free part here is free for either reading. ``blocked`` is everything that
+the precision eps, what the abstraction avoids), with mitre joins cut at
+``MITRE_LIMIT`` clearances from a vertex: that contains the Euclidean growth by
+the same distance, and the L-infinity growth along axis-parallel edges and at
+their right-angle corners (kept exact), so every free part here is free for the
+Euclidean reading. ``blocked`` is everything that
 is not free (grown obstacles, and the band along and outside the boundary).
 
 The free part of a cell is ``Zbar_i minus blocked``, with everything thinner
@@ -36,6 +38,12 @@ if TYPE_CHECKING:
 MIN_AREA = 1e-9  # [m^2] pieces smaller than this are numerical dust
 SLACK = 1e-9  # [m] erosions stop this short, so an overlap exactly min_width wide survives
 _POLYGON = 3  # shapely's type id of a Polygon
+# mitre corners are cut at this many clearances from the vertex: a right angle keeps its
+# exact corner (mitre ratio sqrt 2), while an acute vertex (a sliver triangle of ``random``)
+# no longer grows a spike of up to 5 clearances (shapely's default), which swallowed a
+# start the generator had placed 0.61 m from the triangle; any limit >= 1 still contains
+# the Euclidean growth
+MITRE_LIMIT = 1.5
 
 
 def free_space(
@@ -59,7 +67,10 @@ def free_space(
         else scenario.workspace
     )
     if not scenario.obstacle_union.is_empty:
-        free = free.difference(scenario.obstacle_union.buffer(clearance, join_style="mitre"))
+        grown = scenario.obstacle_union.buffer(
+            clearance, join_style="mitre", mitre_limit=MITRE_LIMIT
+        )
+        free = free.difference(grown)
     x0, y0, x1, y1 = shapely.total_bounds(cells)
     blocked = shapely.box(x0 - 1, y0 - 1, x1 + 1, y1 + 1).difference(free)
     return blocked, shapely.intersection(cells, free)

@@ -37,14 +37,16 @@ def graph_of(key: object) -> tuple[Scenario, RouteGraph]:
 
 
 def blocked_set(scenario: Scenario, clearance: float):
-    """Everything a robot centre must avoid: grown obstacles and a band around the workspace."""
+    """Everything a robot centre must avoid: the obstacles grown by ``clearance`` (Euclidean:
+    points closer than it) and a band around the workspace. The code grows obstacles with
+    cut mitre corners, which contain this growth; so what it calls free is free here."""
     (x0, x1), (y0, y1) = scenario.bounds
     outside = shapely.box(x0 - 5, y0 - 5, x1 + 5, y1 + 5).difference(
         scenario.workspace.buffer(-clearance, join_style="mitre")
     )
     if scenario.obstacle_union.is_empty:
         return outside
-    return outside.union(scenario.obstacle_union.buffer(clearance, join_style="mitre"))
+    return outside.union(scenario.obstacle_union.buffer(clearance, quad_segs=64))
 
 
 def pieces(geom) -> int:

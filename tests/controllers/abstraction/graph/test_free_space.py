@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
@@ -15,6 +17,7 @@ from controllers.abstraction.graph.free_space import (
     opening,
     split_components,
 )
+from zonoenv.scenario import Region
 
 from .scenes import wall_scenario
 
@@ -65,3 +68,23 @@ def test_blocked_is_within_the_clearance_of_an_obstacle_or_the_boundary():
             assert blocked.covers(p) and not cell_free[0].covers(p)
         if far:
             assert not blocked.covers(p) and cell_free[0].covers(p)
+
+
+def test_an_acute_corner_blocks_little_beyond_its_growth():
+    """Regression (random:n_robots=10, episode seed 2030814889): a sliver triangle's apex,
+    grown with shapely's default mitre limit (5 clearances), swallowed a start 0.61 m away
+    that the generator had placed 0.45 m clear, and the robot was refused as unrealisable."""
+    tri = Region.from_polygon([(7.8285, 2.878), (8.4879, 2.878), (7.9949, 4.7471)])
+    scenario = replace(wall_scenario(), bounds=((0.0, 12.0), (0.0, 12.0)), obstacles=(tri,))
+    cells = np.array([shapely.box(0, 0, 12, 12)], dtype=object)
+    blocked, cell_free = free_space(scenario, cells, 0.3)
+    assert cell_free[0].covers(Point(8.1018, 5.3467))
+    apex = Point(7.9949, 4.7471)
+    rng = np.random.default_rng(1)
+    for x, y in rng.uniform(-1.0, 1.0, size=(400, 2)) + np.array([apex.x, apex.y]):
+        p = Point(x, y)
+        d = tri.polygon.distance(p)
+        if d < 0.3:  # the Euclidean growth stays blocked
+            assert blocked.covers(p)
+        if d > 0.3 * 2:  # the cut mitre reaches 0.50 m here, the default one 1.50 m
+            assert not blocked.covers(p)
