@@ -309,8 +309,11 @@ class OfflinePlanner:
                     avoid.add(route.cells[1])
                     continue
                 avoid.add(err.cell)
-                if k + 1 < len(route.cells) and route.cells[k + 1] not in route.cells[: k + 1]:
-                    # an empty domain may come from the next cell's small winning domain
+                if k + 2 < len(route.cells) and route.cells[k + 1] not in route.cells[: k + 1]:
+                    # an empty domain may come from the next cell's small winning domain;
+                    # never the last cell, though: it holds the goal, and without it there
+                    # may be no route at all (around a robot parked next to the goal, the
+                    # cell before it failed and another way into the goal's cell won)
                     avoid.add(route.cells[k + 1])
         # the scenario's own plans are kept for good; re-routes are forgotten least
         # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
