@@ -354,7 +354,8 @@ class DeadlockResolver:
     def _plan_home(self, ag):
         """A plan to the robot's own goal from where it stands, around the robots it
         knows to be parked: its first plan if that still wins from here, else a new
-        route."""
+        route around their detection boxes, else one around their bodies alone (None if
+        neither exists)."""
         pose = ag.next_pose
         boxes = tuple(sorted(ag.parked.values()))
         if not boxes:
@@ -363,6 +364,18 @@ class DeadlockResolver:
                 return first
         try:
             return self.planner.plan(ag.index, start=pose, obstacles=boxes)
+        except ControllerError:
+            pass
+        # No way keeps the cell test of detection clear of the parked robots (their boxes
+        # close a gap next to a goal, say): plan around their bodies alone. The local
+        # controllers still avoid each body grown by radius + eps, and near one the local
+        # layer's close-range constraints (exact capsules) decide each step, so nothing is
+        # loosened; without this the robot would wait in its refuge to the time limit.
+        tight = tuple(sorted((x, y, self._radius(b)) for b, (x, y, _) in ag.parked.items()))
+        if tight == boxes:
+            return None
+        try:
+            return self.planner.plan(ag.index, start=pose, obstacles=tight)
         except ControllerError:
             return None
 

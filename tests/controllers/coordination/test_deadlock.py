@@ -156,14 +156,18 @@ def test_deadlock_prone_scenarios_arrive_without_contact(name, cache):
 # -- robots parked for good are planned around ---------------------------------------------
 
 
-def parked_in_the_way(size: float = 6.0) -> Scenario:
-    """robot_0 parks at once on robot_1's way along a 1.6 m wide road."""
+def parked_in_the_way(
+    size: float = 6.0, width: float = 1.6, first: float = 2.2, half: float = 0.2
+) -> Scenario:
+    """robot_0 (from x = ``first``) parks at once on robot_1's way along a ``width`` [m]
+    wide road, in a goal ``2 half`` [m] long."""
     kw = {"radius": 0.1, "v_range": (0.0, 1.0), "omega_range": (-1.5, 1.5)}
     robots = (
-        RobotSpec(start=(2.2, 3.0, 0.0), goal=Region.box(2.8, 3.2, 2.8, 3.2), **kw),
+        RobotSpec(start=(first, 3.0, 0.0), goal=Region.box(3 - half, 3 + half, 2.8, 3.2), **kw),
         RobotSpec(start=(0.8, 3.0, 0.0), goal=Region.box(4.8, 5.4, 2.7, 3.3), **kw),
     )
-    walls = (Region.box(0.0, size, 0.0, 2.2), Region.box(0.0, size, 3.8, size))
+    lo, hi = 3.0 - width / 2, 3.0 + width / 2
+    walls = (Region.box(0.0, size, 0.0, lo), Region.box(0.0, size, hi, size))
     return Scenario(
         name="parked_in_the_way",
         description="a robot parks on another's way",
@@ -203,3 +207,17 @@ def test_a_robot_parked_on_the_way_is_planned_around_without_a_deadlock(cache):
     assert contacts(rec, [0.1, 0.1], scenario.tau) == []
     assert policy.log.count("parked") >= 1
     assert policy.log.count("deadlock") == 0  # planned around before standing still
+
+
+def test_a_robot_parked_where_its_box_closes_the_road_is_passed_by_its_body(cache):
+    """Regression (random:n_robots=10 seed 1882780977, packed:n_robots=20 seed 1950937107):
+    on a 1.5 m road robot_0 parks at (2.73, 2.86). Planned around its detection box (1.08 m
+    with the margin) no lane is left and robot_1 waited in a refuge to the time limit; planned
+    around its body (0.8 m) a lane is, and the local layer passes it without contact."""
+    scenario = parked_in_the_way(width=1.5, first=2.0, half=0.3)
+    policy = AbstractionController(cache=cache, progress=False)
+    rec = run_episode(zonoenv.parallel_env(scenario), policy, seed=0)
+    assert all(i["reached"] for i in rec["final"].values()), policy.log.events[-6:]
+    assert contacts(rec, [0.1, 0.1], scenario.tau) == []
+    parked = [e for e in policy.log.events if e["kind"] == "parked"]
+    assert parked and not any(e.get("unresolved") for e in parked)
