@@ -59,6 +59,7 @@ from controllers.coordination.geometry import (
 from zonoenv.dynamics import flow, wrap_angle
 
 BIG = 2**30
+CHUNK_CHILDREN = 10_000  # children per chunk of the complete search (deadline checks)
 
 
 _NO_BOXES = np.zeros((0, 4))
@@ -274,9 +275,11 @@ class LocalSearch:
         expanded = 0
         cut = False
         # complete search: chunks of parents bound memory and let the deadline stop it
-        chunk = max(1, 25_000 // len(self.inputs))
+        chunk = max(1, CHUNK_CHILDREN // len(self.inputs))
         for h in range(self.horizon):
             last = h == self.horizon - 1
+            if deadline is not None and h and not last and time.perf_counter() > deadline:
+                return None, cut  # out of time between depths
             # parents none of whose children can be admissible are not expanded
             live = np.flatnonzero(~cons.doomed(h, states, cells, self.half))
             parts = []
