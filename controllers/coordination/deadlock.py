@@ -39,9 +39,10 @@ import numpy as np
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
+from controllers.coordination.doors import find_doors, passage_board
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
-from controllers.coordination.passages import PassageBoard, passage_mouths
+from controllers.coordination.passages import PassageBoard
 from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
 
@@ -69,21 +70,19 @@ class DeadlockResolver:
     # within R of it, plus robot-to-robot relaying), "relay" (robot to robot only), "" (off)
     claims: str = "manager"
     board: PassageBoard | None = None
+    doors: bool = True  # doors in thin walls get claims too (:mod:`doors`)
 
     def __post_init__(self) -> None:
-        zones = next((ag.zones for ag in self.agents.values() if ag.zones), None)
-        if not self.claims or not zones:
-            return
+        zones = next((ag.zones for ag in self.agents.values() if ag.zones), None) or []
         sc = self.planner.scenario
-        polys = self.planner.covering.polygons
-        centres = np.array([(p.centroid.x, p.centroid.y) for p in polys], dtype=np.float64)
-        mouths = passage_mouths(list(zones), sc.bounds, sc.obstacle_union)
+        doors = find_doors(sc.bounds, sc.obstacle_union) if self.claims and self.doors else []
+        if not self.claims or not (zones or doors):
+            return
         reach = float(sc.sensing_radius) if self.claims == "manager" else None
-        self.board = PassageBoard(
-            list(zones), mouths, centres.reshape(-1, 2), self.log, reach=reach, polygons=polys
-        )
+        polys = self.planner.covering.polygons
+        self.board = passage_board(list(zones), doors, sc, polys, self.log, reach)
         for name, ag in self.agents.items():
-            ag.zones = self.board.view(name, list(zones))
+            ag.zones = self.board.view(name, list(self.board.zones))
 
     def _stands(self, name: str, live: set[str]) -> bool:
         if name not in live:

@@ -107,14 +107,13 @@ PASSAGE_WIDTH = 1.6  # [m] free width below which two robots are taken not to pa
 HOLD_STEPS = 100  # a robot holds at most this many steps in a row, then enters anyway
 
 
-def narrow_passages(
+def narrow_parts(
     bounds: tuple, obstacles: BaseGeometry | None, width: float = PASSAGE_WIDTH
 ) -> list[BaseGeometry]:
-    """Parts of the free space narrower than ``width`` [m] (prepared polygons).
+    """Every part of the free space narrower than ``width`` [m], large or small.
 
     The free space minus its morphological opening by a square of side ``width``
-    (mitre joins: box-shaped rooms open back exactly); parts under ``width**2 / 2``
-    [m^2] (door gaps in thin walls, slivers) are dropped.
+    (mitre joins: box-shaped rooms open back exactly).
 
     Args:
         bounds: ``((x0, x1), (y0, y1))`` of the workspace [m].
@@ -126,8 +125,23 @@ def narrow_passages(
         free = free.difference(obstacles)
     h = width / 2
     wide = free.buffer(-h, join_style="mitre").buffer(h, join_style="mitre")
-    narrow = free.difference(wide)
-    parts = [p for p in shapely.get_parts(narrow) if p.area >= width * width / 2]
+    return list(shapely.get_parts(free.difference(wide)))
+
+
+def narrow_passages(
+    bounds: tuple, obstacles: BaseGeometry | None, width: float = PASSAGE_WIDTH
+) -> list[BaseGeometry]:
+    """Parts of the free space narrower than ``width`` [m] (prepared polygons).
+
+    The parts of :func:`narrow_parts` of at least ``width**2 / 2`` [m^2]; smaller
+    ones (door gaps in thin walls, slivers) are dropped here: the doors among them
+    get claims of their own (:func:`~controllers.coordination.doors.find_doors`).
+
+    Args:
+        bounds: ``((x0, x1), (y0, y1))`` of the workspace [m].
+        obstacles: the union of the obstacles, or None.
+    """
+    parts = [p for p in narrow_parts(bounds, obstacles, width) if p.area >= width * width / 2]
     for p in parts:
         shapely.prepare(p)
     return parts
@@ -171,6 +185,7 @@ def passage_holder(states: NDArray[np.float64], zones: list, neighbours: list) -
 
 __all__ = [
     "make_way_constraints",
+    "narrow_parts",
     "narrow_passages",
     "passage_holder",
     "push_targets",
