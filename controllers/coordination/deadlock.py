@@ -39,7 +39,7 @@ import numpy as np
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
-from controllers.coordination.doors import find_doors, passage_board
+from controllers.coordination.doors import find_doors, is_door, passage_board
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
 from controllers.coordination.passages import PassageBoard
@@ -133,6 +133,8 @@ class DeadlockResolver:
                 continue
             if len(board.mouths[mine.passage]) != 2:
                 continue  # corridors only: on junction:n_robots=10 it cost 3 of 20 episodes
+            if is_door(board, mine.passage):
+                continue  # nor doors: a robot waits outside a door in a room (see doors)
             pose = ag.pose
             if pose is None or not board.in_apron(mine.passage, pose):
                 continue

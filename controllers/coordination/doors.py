@@ -47,6 +47,8 @@ DOOR_DEPTH = 0.5  # [m] a door's zone reaches this far from the wall's centre li
 DOOR_AHEAD = 1  # a door crossing at most this many route cells ahead is requested
 DOOR_REACH = 2.5  # [m] a door's manager talks to the robots within this of its zone
 WALL_MAX = 0.5  # [m] thickest wall whose gap is taken for a door
+DOOR_APRON = 0.6  # [m] radius of a door's apron around each mouth (corridors: 1 m)
+DOOR_STUCK = 5  # steps without progress after which a robot out of a door releases it
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,8 +150,16 @@ class DoorBoard(PassageBoard):
 
     doors: list[Door] = field(default_factory=list)
     _door_cells: list[tuple[dict[int, int]]] = field(default_factory=list)
-    _door_trav: dict[tuple, tuple[int, int, int, int] | None] = field(default_factory=dict)
+    _door_trav: dict[tuple, tuple] = field(default_factory=dict)
     _groups: list[set[str]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for k in range(self.first_door, len(self.zones)):
+            discs = [shapely.Point(p).buffer(DOOR_APRON) for p in self.mouths[k]]
+            apron = self.zones[k].union(shapely.union_all(discs))
+            shapely.prepare(apron)
+            self.aprons[k] = apron
 
     @property
     def first_door(self) -> int:
@@ -181,8 +191,9 @@ class DoorBoard(PassageBoard):
         """The board's (corridors), or a door crossed within ``DOOR_AHEAD`` cells if nearer:
         ``(passage, entry, exit, cells_ahead)``."""
         key = (id(plan), stage)
-        if key in self._door_trav:
-            return self._door_trav[key]
+        got = self._door_trav.get(key)
+        if got is not None and got[0] is plan:  # (the plan is kept: its id is not reused)
+            return got[1]
         best = super().traversal(plan, stage)
         cells = [st.cell for st in plan.stages[stage : stage + DOOR_AHEAD + 2]]
         if self.polygons is not None:
@@ -196,7 +207,7 @@ class DoorBoard(PassageBoard):
                     break
         if len(self._door_trav) > 4096:
             self._door_trav.clear()
-        self._door_trav[key] = best
+        self._door_trav[key] = (plan, best)
         return best
 
     def _crossing(self, a: int, b: int) -> tuple[int, int, int] | None:
@@ -219,6 +230,20 @@ class DoorBoard(PassageBoard):
         self._groups = super()._managed(agents, live)
         return self._groups
 
+    def _own_claim(self, name: str, ag, step: int, now: float) -> None:
+        super()._own_claim(name, ag, step, now)
+        c = self.tables[name][name]
+        if c.passage < 0 or not self.is_door(c.passage) or c.state != "inside":
+            return
+        pose = getattr(ag, "pose", None)
+        if pose is None or shapely.contains_xy(self.zones[c.passage], pose[0], pose[1]):
+            return
+        if getattr(ag, "no_progress", 0) >= DOOR_STUCK:
+            # out of the door but stuck in its apron: let the robots waiting go
+            self.log.event(now, name, "release", None, passage=c.passage, detail="stuck")
+            self.tables[name][name] = Claim(name, ag.index, step)
+            ag.stop_rank = 0
+
     def blocker(self, name: str, mine: Claim) -> str | None:
         """As the board's; besides, a door is granted only to the robots its manager
         reaches (``"passage"`` for one farther out)."""
@@ -226,6 +251,11 @@ class DoorBoard(PassageBoard):
         if k >= 0 and self.is_door(k) and self._groups and name not in self._groups[k]:
             return "passage"
         return super().blocker(name, mine)
+
+
+def is_door(board: PassageBoard, k: int) -> bool:
+    """Whether passage ``k`` of ``board`` is a door."""
+    return isinstance(board, DoorBoard) and board.is_door(k)
 
 
 def passage_board(
@@ -270,5 +300,6 @@ __all__ = [
     "Door",
     "DoorBoard",
     "find_doors",
+    "is_door",
     "passage_board",
 ]

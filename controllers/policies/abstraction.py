@@ -77,6 +77,8 @@ class AbstractionController:
             problem (11) when the beam finds nothing (0: no fallback).
         offline: an :class:`OfflineController` whose offline stage to share (e.g. one
             that just drove the same scenario); default: a new one.
+        door_claims: doors in thin walls get passage claims, as narrow passages do
+            (:mod:`~controllers.coordination.doors`; False: they get none, as before).
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -94,6 +96,7 @@ class AbstractionController:
         offline: OfflineController | None = None,
         speed_cap: bool = False,
         fallback_budget: float = 0.05,
+        door_claims: bool = True,
     ):
         if not isinstance(speed_cap, bool):
             raise ControllerError(
@@ -104,7 +107,12 @@ class AbstractionController:
                 "AbstractionController: fallback_budget must be a finite number of seconds "
                 f">= 0, got {fallback_budget!r}"
             )
+        if not isinstance(door_claims, bool):
+            raise ControllerError(
+                f"AbstractionController: door_claims must be True or False, got {door_claims!r}"
+            )
         self.speed_cap = speed_cap
+        self.door_claims = door_claims
         self.fallback_budget = float(fallback_budget)
         self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
         self.beam = beam
@@ -222,7 +230,12 @@ class AbstractionController:
         for agent in self.agents.values():
             agent.zones = zones  # narrow passages: hold outside while in use (reservations)
         self._resolver = DeadlockResolver(
-            planner, self.agents, self.log, self.deadlock_steps, _tau=scenario.tau
+            planner,
+            self.agents,
+            self.log,
+            self.deadlock_steps,
+            _tau=scenario.tau,
+            doors=self.door_claims,
         )
         self._step = 0
 
