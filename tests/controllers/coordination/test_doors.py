@@ -152,3 +152,39 @@ def test_a_map_without_doors_gets_the_plain_board():
     doors = find_doors(sc.bounds, sc.obstacle_union)
     board = passage_board(zones, doors, sc, polys, EventLog(), reach=1.5)
     assert type(board) is PassageBoard and not is_door(board, 0)
+
+
+# -- a head-on meeting at a door ------------------------------------------------------------
+
+WEST = [(1.0, 2.0, 0.0), (1.0, 3.2, 0.0), (2.4, 1.0, 0.0)]
+EAST = [(7.0, 2.0, 3.14), (7.0, 0.8, 3.14), (5.6, 3.0, 3.14)]
+THREE_A_SIDE = (
+    [*WEST, *EAST],
+    [(7.0, 2.6), (6.8, 3.3), (5.6, 1.2), (1.0, 1.4), (1.2, 0.8), (2.4, 3.0)],
+)
+
+
+@pytest.mark.slow
+def test_three_robots_a_side_through_one_door_arrive_with_door_claims(tmp_path):
+    """Three robots each side of the door, every one to the other room: without door
+    claims they meet in the door and three are still out when time runs out (40 s);
+    with them every robot arrives, without contact (the independent oracle)."""
+    import zonoenv
+    from controllers import AbstractionController, run_episode
+    from controllers.abstraction.store import ControllerCache
+
+    from .oracle import find_contacts
+
+    sc = two_rooms(*THREE_A_SIDE)
+    cache = ControllerCache(tmp_path)
+    arrived = {}
+    for claims in (True, False):
+        env = zonoenv.parallel_env(sc)
+        policy = AbstractionController(cache=cache, progress=False, door_claims=claims)
+        rec = run_episode(env, policy, seed=0)
+        arrived[claims] = sum(bool(i["reached"]) for i in rec["final"].values())
+        report = find_contacts(sc, rec["poses"], rec["actions"], env.start_times)
+        assert not report.contacts and rec["collisions"] == []
+        if claims:
+            assert policy.log.count("grant") >= 6 and policy.log.count("hold") >= 1
+    assert arrived == {True: 6, False: 3}
