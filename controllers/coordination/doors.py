@@ -8,7 +8,7 @@ nose in it: measured on ``doorways:n_robots=10`` (seed 1990548236), four robots
 at one door took refuges over and over (36 deadlock attempts) until the time
 limit. Here every door becomes a passage of the fleet's
 :class:`~controllers.coordination.passages.PassageBoard` (first come first
-served claims, holds, right of way inside), with three changes for doors:
+served claims, holds, right of way inside), with these changes for doors:
 
 * **Zone and mouths.** The door's zone is its gap grown along the door's axis
   (across the wall) by ``DOOR_DEPTH`` on each side, so a robot's prediction is
@@ -25,6 +25,20 @@ served claims, holds, right of way inside), with three changes for doors:
   within its reach: a robot elsewhere, that knows of no one, would grant itself
   and meet a robot granted at the door head-on. Every grant of a door is then
   given by one table, which serialises them (:meth:`PassageBoard._managed`).
+* **A small apron, released when stuck.** Rooms are 4 m: a robot waiting for a
+  door stands ``DOOR_APRON`` (0.6 m, corridors 1 m) from its mouth, nearer the
+  door and out of the room's middle, and a robot out of the door that makes no
+  progress for ``DOOR_STUCK`` steps in the apron (often: a robot waiting for it
+  stands in its way) releases the door, so that robot gets it and goes. No refuge
+  is taken out of a door's exit (``DeadlockResolver._clear_exits`` is for corridors).
+
+Measured (``zonoenv bench``, 20 episodes, seed 0, 2026-12-15, on a shared 2-core
+machine) on ``doorways:n_robots=10``: every robot arrives in 15/20 episodes
+without door claims, 16/20 with a 1 m apron and no release, 18/20 as here; on 20
+other layouts (seeds 1-20, same start noise) 15/20 without, 18/20 as here. In
+the two bench episodes left a robot parked at its goal (next to a door, or
+between two doors) leaves the robots behind it no plan (the planned-around box
+of a parked robot, ``DeadlockResolver._avoid_parked``): not a door meeting.
 
 As for corridors, only waits are added (a hold is a stop), so the safety argument
 of :mod:`agent` holds unchanged.
