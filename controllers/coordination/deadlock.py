@@ -24,9 +24,9 @@ meets one re-plans at once with it as an obstacle of its abstraction (a
 (re-routes, the way home from a refuge, recovery) keep planning around it.
 In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
 
-On a map with narrow passages the resolver also keeps the fleet's passage claims
-(:class:`~controllers.coordination.passages.PassageBoard`, updated after each step;
-``claim`` / ``grant`` / ``release`` events), and a robot that holds for a grant is
+On a map with narrow passages or doors (:mod:`doors`) the resolver also keeps the
+fleet's passage claims (:class:`~controllers.coordination.passages.PassageBoard`,
+updated after each step; ``claim`` / ``grant`` / ``release`` events), and a robot that holds for a grant is
 waiting its turn, not deadlocked: it is never made a deadlock's loser for that.
 """
 
