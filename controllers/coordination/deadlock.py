@@ -26,8 +26,9 @@ In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
 
 On a map with narrow passages or doors (:mod:`doors`) the resolver also keeps the
 fleet's passage claims (:class:`~controllers.coordination.passages.PassageBoard`,
-updated after each step; ``claim`` / ``grant`` / ``release`` events), and a robot that holds for a grant is
-waiting its turn, not deadlocked: it is never made a deadlock's loser for that.
+updated after each step; ``claim`` / ``grant`` / ``release`` events), and a robot
+that holds for a grant is waiting its turn, not deadlocked: it is never made a
+deadlock's loser for that.
 """
 
 from __future__ import annotations
