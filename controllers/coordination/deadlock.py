@@ -24,10 +24,11 @@ meets one re-plans at once with it as an obstacle of its abstraction (a
 (re-routes, the way home from a refuge, recovery) keep planning around it.
 In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
 
-On a map with narrow passages the resolver also keeps the fleet's passage claims
-(:class:`~controllers.coordination.passages.PassageBoard`, updated after each step;
-``claim`` / ``grant`` / ``release`` events), and a robot that holds for a grant is
-waiting its turn, not deadlocked: it is never made a deadlock's loser for that.
+On a map with narrow passages or doors (:mod:`doors`) the resolver also keeps the
+fleet's passage claims (:class:`~controllers.coordination.passages.PassageBoard`,
+updated after each step; ``claim`` / ``grant`` / ``release`` events), and a robot
+that holds for a grant is waiting its turn, not deadlocked: it is never made a
+deadlock's loser for that.
 """
 
 from __future__ import annotations
@@ -39,9 +40,10 @@ import numpy as np
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
+from controllers.coordination.doors import find_doors, is_door, passage_board
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
-from controllers.coordination.passages import PassageBoard, passage_mouths
+from controllers.coordination.passages import PassageBoard
 from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
 
@@ -69,21 +71,19 @@ class DeadlockResolver:
     # within R of it, plus robot-to-robot relaying), "relay" (robot to robot only), "" (off)
     claims: str = "manager"
     board: PassageBoard | None = None
+    doors: bool = True  # doors in thin walls get claims too (:mod:`doors`)
 
     def __post_init__(self) -> None:
-        zones = next((ag.zones for ag in self.agents.values() if ag.zones), None)
-        if not self.claims or not zones:
-            return
+        zones = next((ag.zones for ag in self.agents.values() if ag.zones), None) or []
         sc = self.planner.scenario
-        polys = self.planner.covering.polygons
-        centres = np.array([(p.centroid.x, p.centroid.y) for p in polys], dtype=np.float64)
-        mouths = passage_mouths(list(zones), sc.bounds, sc.obstacle_union)
+        doors = find_doors(sc.bounds, sc.obstacle_union) if self.claims and self.doors else []
+        if not self.claims or not (zones or doors):
+            return
         reach = float(sc.sensing_radius) if self.claims == "manager" else None
-        self.board = PassageBoard(
-            list(zones), mouths, centres.reshape(-1, 2), self.log, reach=reach, polygons=polys
-        )
+        polys = self.planner.covering.polygons
+        self.board = passage_board(list(zones), doors, sc, polys, self.log, reach)
         for name, ag in self.agents.items():
-            ag.zones = self.board.view(name, list(zones))
+            ag.zones = self.board.view(name, list(self.board.zones))
 
     def _stands(self, name: str, live: set[str]) -> bool:
         if name not in live:
@@ -134,6 +134,8 @@ class DeadlockResolver:
                 continue
             if len(board.mouths[mine.passage]) != 2:
                 continue  # corridors only: on junction:n_robots=10 it cost 3 of 20 episodes
+            if is_door(board, mine.passage):
+                continue  # nor doors: a robot waits outside a door in a room (see doors)
             pose = ag.pose
             if pose is None or not board.in_apron(mine.passage, pose):
                 continue
