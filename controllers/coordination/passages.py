@@ -39,7 +39,13 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   and Stone's AIM) has: every robot within R of the passage talks to it, the
   tables of those robots are merged each step and a claim a robot makes there
   is known to all of them at once (the manager serialises the grants). A robot
-  farther than R from the passage needs no claim yet. Measured on
+  farther than R from the passage makes no claim yet: it requests (and its key's
+  ``since`` is taken) when it first talks to the manager, so the grants go first come
+  first served *at the passage* and only the manager grants. (Before, a robot out of
+  reach requested from the start and was granted on what it alone knew: on
+  ``corridor:n_robots=10`` robots of both rooms were granted at once and met head on,
+  and a request of a robot standing behind others in its room, older than theirs,
+  kept them all waiting while it could not reach the manager.) Measured on
   ``junction:n_robots=10`` (8 layouts): relay only 4-5 of 8 episodes with every
   robot arriving, with the manager 8 of 8.
 * **Hold.** A robot whose prediction enters a passage without a grant stands
@@ -241,7 +247,8 @@ class PassageBoard:
                 del mine[who]
         members = self._managed(agents, live)
         for a in live:
-            self._own_claim(a, agents[a], step, now)
+            heard = None if self.reach is None else {k for k, g in enumerate(members) if a in g}
+            self._own_claim(a, agents[a], step, now, heard)
             for group in members:
                 if a in group:  # the passage's manager serialises: the others know at once
                     for b in group:
@@ -286,7 +293,11 @@ class PassageBoard:
                 self._areas.append(area)
         return self._areas
 
-    def _own_claim(self, name: str, ag, step: int, now: float) -> None:
+    def _own_claim(
+        self, name: str, ag, step: int, now: float, heard: set[int] | None = None
+    ) -> None:
+        """Update ``name``'s own entry (``heard``: with a manager, the passages whose
+        manager the robot talks to this step; a request is granted only there)."""
         table = self.tables.setdefault(name, {})
         cur = table.get(name)
         pose = _pose(ag)
@@ -319,6 +330,9 @@ class PassageBoard:
             self.log.event(now, name, "claim", None, passage=k, entry=en, exit=ex, state="inside")
         else:
             trav = self._traversal_of(ag)
+            if trav is not None and heard is not None and trav[0] not in heard:
+                trav = None  # not at the passage's manager yet: no claim (nor key) yet
+                self._since.pop(name, None)
             if trav is None:
                 if cur is not None and cur.passage >= 0:
                     self.log.event(now, name, "release", None, passage=cur.passage)
