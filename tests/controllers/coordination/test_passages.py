@@ -167,6 +167,32 @@ def test_the_passage_manager_serialises_robots_that_do_not_hear_each_other():
             assert board.own("west").state == "request"
 
 
+def test_with_a_manager_only_robots_at_the_passage_claim_and_are_granted():
+    """With a reach, a robot farther than it from the passage makes no claim (so it
+    is neither granted on what it alone knows nor keeps an old key that blocks the
+    robots at the passage); it requests when it reaches the manager, keyed from then.
+    (Before, both robots were granted at once, east on its own and west at the
+    manager, and met head on: corridor:n_robots=10, seed 2099915057.)"""
+    board = _corridor_board()
+    board.reach = 1.5
+    east = _agent(0, -3.0, [0, 1, 2, 3, 4, 5, 6, 7])  # 3 m from the passage: out of reach
+    west = _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1])
+    agents = {"east": east, "west": west}
+    deaf = {"east": {}, "west": {}}
+    for step in range(PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["east", "west"], deaf)
+    assert board.own("east").passage == -1 and east.stop_rank == 0
+    assert board.own("west").state == "granted"
+    east.pose = np.array([-1.0, 0.0, 0.0])  # now at the manager: asks, and waits
+    board.update(10, 3.0, agents, ["east", "west"], deaf)
+    mine = board.own("east")
+    assert (mine.state, mine.since) == ("request", 10)
+    for step in range(11, 11 + PROPAGATE + 1):
+        board.update(step, step * 0.3, agents, ["east", "west"], deaf)
+    assert board.own("east").state == "request"
+    assert board.blocker("east", board.own("east")) == "west"
+
+
 def test_the_apron_is_around_the_mouths_and_outside_the_passage():
     board = _corridor_board()
     assert board.in_apron(0, np.array([-0.5, 0.0, 0.0]))  # 0.5 m before mouth 0
