@@ -348,7 +348,8 @@ class CoordinationAgent:
         """The robot to wait for before a narrow passage ahead, or None (at most
         ``HOLD_STEPS`` in a row; a passage view with claims holds a robot that hears
         nobody too)."""
-        if self.zones and (neighbours or hasattr(self.zones, "holder")) and self.held < HOLD_STEPS:
+        claims = hasattr(self.zones, "holder")  # the whole passage's claims: no cap
+        if self.zones and (neighbours or claims) and (claims or self.held < HOLD_STEPS):
             return passage_holder(pred.states, self.zones, neighbours)
         return None
 

@@ -366,6 +366,16 @@ class PassageBoard:
                 return who
         return None
 
+    def ahead(self, name: str, mine: Claim) -> str | None:
+        """A robot granted before ``mine`` at the same mouth that has not entered yet
+        (``mine`` waits for it to go in first), or None."""
+        for who, c in self.tables.get(name, {}).items():
+            if who == name or c.state != "granted" or c.passage != mine.passage:
+                continue
+            if c.entry == mine.entry and c.key < mine.key:
+                return who
+        return None
+
     def view(self, name: str, zones: list) -> PassageView:
         """The object a robot's agent keeps as its ``zones``."""
         return PassageView(zones, self, name)
@@ -395,7 +405,11 @@ class PassageView(list):
             near = shapely.contains_xy(apron, pts[:, 0], pts[:, 1])
             if not (inside[1:].any() or (not near[0] and near[1:].any())):
                 continue  # not entering this one (nor its apron from outside)
-            if mine is not None and mine.passage == k and mine.state in ("granted", "inside"):
+            if mine is not None and mine.passage == k and mine.state == "inside":
+                continue
+            if mine is not None and mine.passage == k and mine.state == "granted":
+                if inside[1:].any() and (ahead := self.board.ahead(self.name, mine)):
+                    return ahead  # one at a time through the mouth: the one before goes in
                 continue
             if mine is not None and mine.passage == k:
                 return self.board.blocker(self.name, mine) or "passage"
