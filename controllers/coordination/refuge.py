@@ -20,6 +20,8 @@ from collections.abc import Iterable
 from dataclasses import replace
 
 import numpy as np
+import shapely
+import shapely.ops
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.abstraction.graph import Route, RouteGraph
@@ -69,6 +71,10 @@ def plan_refuge(
     centres = planner.covering.centers
     order = np.argsort(np.linalg.norm(centres - pose[:2], axis=1), kind="stable")
     half = REFUGE_HALF_SIDE
+    # the route starts from the start, or (check_start=False) from the nearest point of
+    # the free space when the start is closer than the clearance to a wall: a robot
+    # squeezed into a corner by the others must still find a way out
+    origin = pose[:2] if check_start else free_point(planner, robot, pose[:2])
     last_err: Exception | None = None
     tried = 0
     for c in order:
@@ -88,7 +94,7 @@ def plan_refuge(
         robots[robot] = replace(robots[robot], goal=goal)
         try:
             scenario = planner.scenario.replace(robots=tuple(robots))  # checks the goal
-            route = _route_to(planner, scenario, robot, goal, blocked, pose[:2])
+            route = _route_to(planner, scenario, robot, goal, blocked, origin)
             return planner.plan_route(robot, route, pose, check_start=check_start)
         except (RealisabilityError, ScenarioError) as err:
             last_err = err
@@ -96,6 +102,29 @@ def plan_refuge(
         if tried >= tries:
             break
     raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
+
+
+def free_point(
+    planner: OfflinePlanner, robot: int, point: NDArray[np.float64], reach: float = 0.5
+) -> NDArray[np.float64]:
+    """``point`` ``(2,)`` [m] if it lies in a cell's free part at ``robot``'s clearance,
+    else the nearest point of a free part within ``reach`` [m] (moved 1 cm inside it),
+    else ``point``."""
+    p = shapely.Point(float(point[0]), float(point[1]))
+    polys = planner.covering.polygons
+    parts = []
+    for c in range(len(polys)):
+        if polys[c].distance(p) <= reach:
+            parts.extend(planner.graph.free_parts(c, robot))
+    if not parts:
+        return point
+    free = shapely.union_all(parts)
+    if free.covers(p) or free.distance(p) > reach:
+        return point
+    inner = free.buffer(-0.01)
+    target = inner if not inner.is_empty else free
+    q = shapely.ops.nearest_points(target, p)[0]
+    return np.array([q.x, q.y], dtype=np.float64)
 
 
 def _route_to(
@@ -120,4 +149,4 @@ def _route_to(
     return graph.route(robot, exclude=exclude, start=start)
 
 
-__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "plan_refuge"]
+__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "free_point", "plan_refuge"]
