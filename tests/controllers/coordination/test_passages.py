@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import shapely
 
+from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.messages import EventLog
 from controllers.coordination.passages import (
     FORGET_STEPS,
@@ -17,7 +18,7 @@ from controllers.coordination.passages import (
     PassageBoard,
     passage_mouths,
 )
-from controllers.coordination.reservations import narrow_passages, passage_holder
+from controllers.coordination.reservations import HOLD_STEPS, narrow_passages, passage_holder
 from zonoenv.scenario import load
 
 
@@ -191,6 +192,47 @@ def test_with_a_manager_only_robots_at_the_passage_claim_and_are_granted():
         board.update(step, step * 0.3, agents, ["east", "west"], deaf)
     assert board.own("east").state == "request"
     assert board.blocker("east", board.own("east")) == "west"
+
+
+def test_granted_robots_at_one_mouth_go_in_one_at_a_time():
+    """Two robots granted at the same mouth: the later one holds before the passage
+    until the earlier one is inside (two granted side by side at a mouth jammed for good
+    on corridor:n_robots=10, seed 97166070), then goes."""
+    board = _corridor_board()
+    first = _agent(0, -0.8, [1, 2, 3, 4, 5, 6, 7])
+    second = _agent(1, -0.6, [1, 2, 3, 4, 5, 6, 7])
+    agents = {"first": first, "second": second}
+    near = {"first": {"neighbors": ("second",)}, "second": {"neighbors": ("first",)}}
+    for step in range(PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["first", "second"], near)
+    assert board.own("first").state == board.own("second").state == "granted"
+    view = board.view("second", board.zones)
+    entering = np.array([[-0.6, 0.0, 0.0], [-0.3, 0.0, 0.0], [0.0, 0.0, 0.0], [0.3, 0.0, 0.0]])
+    assert view.holder(entering) == "first"
+    assert board.view("first", board.zones).holder(entering) is None
+    first.pose = np.array([0.5, 0.0, 0.0])  # in
+    board.update(10, 3.0, agents, ["first", "second"], near)
+    assert board.own("first").state == "inside"
+    board.update(11, 3.3, agents, ["first", "second"], near)  # heard one hop later
+    assert view.holder(entering) is None
+
+
+def test_with_claims_a_robot_never_enters_without_a_grant():
+    """The HOLD_STEPS cap of the neighbour rule does not apply to the claims: a robot
+    that has waited longer still holds (before, it stepped into the mouth after 100
+    steps, claimed 'inside' and met the robots coming the other way)."""
+    board = _corridor_board()
+    east = _agent(0, 5.5, [8, 7, 6, 5, 4, 3, 2, 1])
+    west = _agent(1, -1.5, [0, 1, 2, 3, 4, 5, 6, 7])
+    agents = {"east": east, "west": west}
+    near = {"east": {"neighbors": ("west",)}, "west": {"neighbors": ("east",)}}
+    board.update(0, 0.0, {"east": east}, ["east"], {"east": {}})
+    for step in range(1, PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["east", "west"], near)
+    entering = np.array([[-1.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    me = SimpleNamespace(zones=board.view("west", board.zones), held=HOLD_STEPS + 5)
+    pred = SimpleNamespace(states=entering)
+    assert CoordinationAgent._passage_holder(me, pred, []) == "east"
 
 
 def test_the_apron_is_around_the_mouths_and_outside_the_passage():

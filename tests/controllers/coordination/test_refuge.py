@@ -10,7 +10,7 @@ from shapely.geometry import Point
 import zonoenv
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.store import ControllerCache
-from controllers.coordination.refuge import REFUGE_HALF_SIDE, plan_refuge
+from controllers.coordination.refuge import REFUGE_HALF_SIDE, free_point, plan_refuge
 from controllers.errors import RealisabilityError
 
 
@@ -50,3 +50,21 @@ def test_no_refuge_when_every_cell_is_avoided(planner):
     start = np.asarray(planner.scenario.robots[0].start, dtype=np.float64)
     with pytest.raises(RealisabilityError, match="no refuge cell reachable"):
         plan_refuge(planner, 0, start, avoid_cells=range(planner.covering.m))
+
+
+def test_a_robot_squeezed_against_a_wall_still_finds_a_refuge(planner):
+    """A start closer than the clearance to the boundary lies in no cell's free part: the
+    route of a refuge then starts from the nearest free point (``check_start=False``, the
+    online search steers the robot there). Before, the robot could not leave at all
+    (corridor:n_robots=10, seed 832335423: a waiting robot in the corner of a mouth)."""
+    start = np.array([0.15, 2.0, 0.0])  # 0.15 m from the left boundary; clearance 0.3 m
+    with pytest.raises(RealisabilityError, match="no cell's free part"):
+        plan_refuge(planner, 0, start, avoid_cells=(), check_start=True)
+    q = free_point(planner, 0, start[:2])
+    free = shapely.union_all(
+        [p for c in range(planner.covering.m) for p in planner.graph.free_parts(c, 0)]
+    )
+    assert free.covers(Point(*q)) and 0.1 < np.hypot(*(q - start[:2])) < 0.3
+    plan = plan_refuge(planner, 0, start, avoid_cells=(), check_start=False)
+    assert len(plan.route.cells) >= 1
+    assert np.allclose(free_point(planner, 0, q), q)  # a free point stays where it is
