@@ -24,6 +24,21 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   ``inside``; one that has left (or whose route no longer enters) releases.
   The key is fixed at the request and smaller for the older request, so
   waiting robots are served first come first served: the order cannot cycle.
+* **Overtaking** (with a manager only, where the robots at a passage share one
+  table). An older request that is itself held by a conflicting grant does not hold a
+  newer one that conflicts with no grant, for ``PATIENCE`` steps from its request: the
+  robots of the open direction keep going in while the old request could not go anyway
+  (at a junction, strict first come first served let every blocked request block the
+  next: one or two robots in the crossing at a time). After ``PATIENCE`` steps the old
+  request holds the newer ones again, so it is served in bounded time. Granted claims
+  still never conflict (a grant always blocks). ``junction:n_robots=20``, layout
+  215601308: 12/20 robots arrive without, 20/20 with.
+* **One at a time through a mouth.** A granted robot whose prediction enters the
+  passage holds while a robot granted before it at the same mouth has not gone in yet
+  (two granted robots side by side at a mouth jammed for good). With the claims there
+  is no ``HOLD_STEPS`` cap: a robot never enters without a grant (with the cap, a robot
+  that had waited 30 s stepped into the mouth, claimed ``inside`` and met the robots
+  coming the other way).
 * **Announced over the sensing graph.** Each robot keeps a table of the claims
   it knows, one entry per robot with the step at which that robot issued it
   (its own entry is re-issued every step). Each step it merges the tables of
@@ -80,6 +95,7 @@ REQUEST_AHEAD = 6  # route cells ahead within which a robot requests a passage
 PROPAGATE = 3  # steps a request waits before it may be granted (its announcement spreads)
 FORGET_STEPS = 40  # steps after which an entry not refreshed is dropped
 CELL_SHARE = 0.1  # a covering cell with this share of its area in a passage is in it
+PATIENCE = 50  # steps an older request held by a grant may be overtaken (with a manager)
 APRON = 1.0  # [m] radius around each mouth kept clear by robots waiting for a grant
 
 
@@ -347,7 +363,10 @@ class PassageBoard:
                 new = Claim(name, ag.index, step, k, en, ex, since, "request")
                 if not same:
                     self.log.event(now, name, "claim", None, passage=k, entry=en, exit=ex)
-                if step - cur_since(cur, since) >= PROPAGATE and self.blocker(name, new) is None:
+                if (
+                    step - cur_since(cur, since) >= PROPAGATE
+                    and self.blocker(name, new, step) is None
+                ):
                     new = _with(new, state="granted")
                     self._since.pop(name, None)
                     self.log.event(now, name, "grant", None, passage=k, waited=step - since)
@@ -357,14 +376,30 @@ class PassageBoard:
     def _traversal_of(self, ag):
         return self.traversal(ag.plan, ag.stage)
 
-    def blocker(self, name: str, mine: Claim) -> str | None:
-        """A robot whose known claim keeps ``mine`` from a grant, or None."""
-        for who, c in self.tables.get(name, {}).items():
+    def blocker(self, name: str, mine: Claim, step: int | None = None) -> str | None:
+        """A robot whose known claim keeps ``mine`` from a grant, or None.
+
+        A conflicting granted (or inside) claim always blocks. An older conflicting
+        request blocks too, unless (with a manager and ``step`` given) it is itself
+        held by a grant and has waited less than ``PATIENCE`` steps: then ``mine`` may
+        go first (see the module docstring, *Overtaking*)."""
+        table = self.tables.get(name, {})
+        waiting = None
+        for who, c in table.items():
             if who == name or not mine.conflicts(c):
                 continue
-            if c.state in ("granted", "inside") or (c.state == "request" and c.key < mine.key):
+            if c.state in ("granted", "inside"):
                 return who
-        return None
+            if waiting is None and c.state == "request" and c.key < mine.key:
+                overtake = (
+                    self.reach is not None
+                    and step is not None
+                    and step - c.since < PATIENCE
+                    and _held_by_grant(table, c)
+                )
+                if not overtake:
+                    waiting = who
+        return waiting
 
     def ahead(self, name: str, mine: Claim) -> str | None:
         """A robot granted before ``mine`` at the same mouth that has not entered yet
@@ -426,6 +461,14 @@ class PassageView(list):
                 if who != self.name and c.passage == k and c.exit == entry and c.state:
                     return who
         return None
+
+
+def _held_by_grant(table: dict[str, Claim], c: Claim) -> bool:
+    """Whether a granted (or inside) claim in ``table`` conflicts with ``c``."""
+    return any(
+        who != c.robot and d.state in ("granted", "inside") and c.conflicts(d)
+        for who, d in table.items()
+    )
 
 
 def cur_since(cur: Claim | None, since: int) -> int:
