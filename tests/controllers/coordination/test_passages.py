@@ -13,6 +13,7 @@ from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.messages import EventLog
 from controllers.coordination.passages import (
     FORGET_STEPS,
+    PATIENCE,
     PROPAGATE,
     Claim,
     PassageBoard,
@@ -233,6 +234,37 @@ def test_with_claims_a_robot_never_enters_without_a_grant():
     me = SimpleNamespace(zones=board.view("west", board.zones), held=HOLD_STEPS + 5)
     pred = SimpleNamespace(states=entering)
     assert CoordinationAgent._passage_holder(me, pred, []) == "east"
+
+
+def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_steps():
+    """With a manager: ``old`` (west-bound) waits for ``inside`` (east-bound); ``new``
+    (east-bound, requested later) conflicts only with ``old``, which could not go anyway,
+    so it is granted; once ``old`` has waited PATIENCE steps, later east-bound robots
+    wait for it. Granted claims never conflict."""
+    board = _corridor_board()
+    board.reach = 1.5
+    inside = _agent(0, 2.0, [4, 5, 6, 7])
+    old = _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1])
+    agents = {"inside": inside, "old": old}
+    deaf = {n: {} for n in ("inside", "old", "new", "late")}
+    for step in range(PROPAGATE + 1):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    assert board.own("inside").state == "inside" and board.own("old").state == "request"
+    agents["new"] = _agent(2, -0.5, [1, 2, 3, 4, 5, 6, 7])
+    for step in range(PROPAGATE + 1, 2 * PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    assert board.own("new").state == "granted"  # overtook the held request
+    assert board.own("old").state == "request"
+    start = board.own("old").since
+    for step in range(2 * PROPAGATE + 2, start + PATIENCE):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    agents["late"] = _agent(3, -0.8, [1, 2, 3, 4, 5, 6, 7])  # asks after PATIENCE
+    for step in range(start + PATIENCE, start + PATIENCE + PROPAGATE + 3):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    assert board.own("late").state == "request"  # old has waited PATIENCE: it goes next
+    assert board.blocker("late", board.own("late"), start + PATIENCE + 9) == "old"
+    granted = [board.own(n) for n in agents if board.own(n).state in ("granted", "inside")]
+    assert not any(a.conflicts(b) for a in granted for b in granted)
 
 
 def test_the_apron_is_around_the_mouths_and_outside_the_passage():
