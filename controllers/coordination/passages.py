@@ -90,6 +90,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from controllers.coordination.messages import EventLog
+from controllers.coordination.passage_view import PassageView
 
 REQUEST_AHEAD = 6  # route cells ahead within which a robot requests a passage
 PROPAGATE = 3  # steps a request waits before it may be granted (its announcement spreads)
@@ -414,53 +415,6 @@ class PassageBoard:
     def view(self, name: str, zones: list) -> PassageView:
         """The object a robot's agent keeps as its ``zones``."""
         return PassageView(zones, self, name)
-
-
-class PassageView(list):
-    """A robot's narrow passages (a list, as ``agent.zones`` was) that also knows the
-    robot's claims: :func:`~controllers.coordination.reservations.passage_holder`
-    asks :meth:`holder` instead of the heard-robots rule."""
-
-    def __init__(self, zones: list, board: PassageBoard, name: str):
-        super().__init__(zones)
-        self.board = board
-        self.name = name
-
-    def holder(self, states: NDArray[np.float64]) -> str | None:
-        """Who the robot waits for if its prediction ``(N + 1, 3)`` enters a passage (or
-        its apron, from farther out) that it holds no grant for (``"passage"`` if it
-        knows no one), else None."""
-        pts = np.asarray(states)[:, :2]
-        mine = self.board.own(self.name)
-        for k, zone in enumerate(self):
-            inside = shapely.contains_xy(zone, pts[:, 0], pts[:, 1])
-            if inside[0]:
-                continue  # already inside: never holds
-            apron = self.board.aprons[k]
-            near = shapely.contains_xy(apron, pts[:, 0], pts[:, 1])
-            if not (inside[1:].any() or (not near[0] and near[1:].any())):
-                continue  # not entering this one (nor its apron from outside)
-            if mine is not None and mine.passage == k and mine.state == "inside":
-                continue
-            if mine is not None and mine.passage == k and mine.state == "granted":
-                if inside[1:].any() and (ahead := self.board.ahead(self.name, mine)):
-                    return ahead  # one at a time through the mouth: the one before goes in
-                continue
-            if mine is not None and mine.passage == k:
-                return self.board.blocker(self.name, mine) or "passage"
-            if not inside[1:].any():
-                continue  # crossing the apron only: no claim needed
-            # no claim on it (a detour skims it): wait only for a known claim coming out
-            # at the mouth nearest to where the prediction enters
-            m = self.board.mouths[k]
-            if not len(m):
-                continue
-            at = pts[int(np.argmax(inside))]
-            entry = int(np.argmin(np.hypot(*(m - at).T)))
-            for who, c in self.board.tables.get(self.name, {}).items():
-                if who != self.name and c.passage == k and c.exit == entry and c.state:
-                    return who
-        return None
 
 
 def _held_by_grant(table: dict[str, Claim], c: Claim) -> bool:
