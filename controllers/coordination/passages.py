@@ -25,14 +25,18 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   The key is fixed at the request and smaller for the older request, so
   waiting robots are served first come first served: the order cannot cycle.
 * **Overtaking** (with a manager only, where the robots at a passage share one
-  table). An older request that is itself held by a conflicting grant does not hold a
-  newer one that conflicts with no grant, for ``PATIENCE`` steps from its request: the
-  robots of the open direction keep going in while the old request could not go anyway
-  (at a junction, strict first come first served let every blocked request block the
-  next: one or two robots in the crossing at a time). After ``PATIENCE`` steps the old
-  request holds the newer ones again, so it is served in bounded time. Granted claims
+  table, and at passages of more than two mouths: junctions). An older request that
+  is itself held by a conflicting grant does not hold a newer one that conflicts with
+  no grant, for ``PATIENCE`` steps from its request: the robots of the open arms keep
+  going in while the old request could not go anyway (strict first come first served
+  let every blocked request block the next: one or two robots in the crossing). After
+  ``PATIENCE`` steps the old request holds the newer ones again: it is served in
+  bounded time. Granted claims
   still never conflict (a grant always blocks). ``junction:n_robots=20``, layout
-  215601308: 12/20 robots arrive without, 20/20 with.
+  215601308: 12/20 robots arrive without, 20/20 with. A corridor keeps strict first come
+  first served, which already serves it in batches by direction: with overtaking there
+  the open direction's batches grew, the other side crowded its mouth and
+  ``corridor:n_robots=10`` fell from 19/20 episodes to 14/18.
 * **One at a time through a mouth.** A granted robot whose prediction enters the
   passage holds while a robot granted before it at the same mouth has not gone in yet
   (two granted robots side by side at a mouth jammed for good). With the claims there
@@ -381,9 +385,9 @@ class PassageBoard:
         """A robot whose known claim keeps ``mine`` from a grant, or None.
 
         A conflicting granted (or inside) claim always blocks. An older conflicting
-        request blocks too, unless (with a manager and ``step`` given) it is itself
-        held by a grant and has waited less than ``PATIENCE`` steps: then ``mine`` may
-        go first (see the module docstring, *Overtaking*)."""
+        request blocks too, unless (with a manager and ``step`` given, at a passage of
+        more than two mouths) it is itself held by a grant and has waited less than
+        ``PATIENCE`` steps: then ``mine`` may go first (module docstring, *Overtaking*)."""
         table = self.tables.get(name, {})
         waiting = None
         for who, c in table.items():
@@ -395,6 +399,7 @@ class PassageBoard:
                 overtake = (
                     self.reach is not None
                     and step is not None
+                    and len(self.mouths[c.passage]) > 2  # a corridor stays strict
                     and step - c.since < PATIENCE
                     and _held_by_grant(table, c)
                 )

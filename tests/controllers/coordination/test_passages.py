@@ -240,9 +240,19 @@ def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_step
     """With a manager: ``old`` (west-bound) waits for ``inside`` (east-bound); ``new``
     (east-bound, requested later) conflicts only with ``old``, which could not go anyway,
     so it is granted; once ``old`` has waited PATIENCE steps, later east-bound robots
-    wait for it. Granted claims never conflict."""
-    board = _corridor_board()
-    board.reach = 1.5
+    wait for it. Granted claims never conflict. Only at a passage of more than two
+    mouths (a third, unused mouth here): a corridor stays strict."""
+    corridor = _corridor_board()
+    corridor.reach = 1.5
+    assert not _overtakes(corridor)
+    zone = corridor.zones[0]
+    mouths = [np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 5.0]])]
+    board = PassageBoard([zone], mouths, corridor.centres, EventLog(), reach=1.5)
+    assert _overtakes(board)
+
+
+def _overtakes(board) -> bool:
+    """Run the overtaking case on ``board``; whether ``new`` overtook ``old``."""
     inside = _agent(0, 2.0, [4, 5, 6, 7])
     old = _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1])
     agents = {"inside": inside, "old": old}
@@ -253,8 +263,10 @@ def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_step
     agents["new"] = _agent(2, -0.5, [1, 2, 3, 4, 5, 6, 7])
     for step in range(PROPAGATE + 1, 2 * PROPAGATE + 2):
         board.update(step, step * 0.3, agents, list(agents), deaf)
-    assert board.own("new").state == "granted"  # overtook the held request
-    assert board.own("old").state == "request"
+    if board.own("new").state != "granted":
+        assert board.blocker("new", board.own("new"), 2 * PROPAGATE + 2) == "old"
+        return False
+    assert board.own("old").state == "request"  # new overtook the held request
     start = board.own("old").since
     for step in range(2 * PROPAGATE + 2, start + PATIENCE):
         board.update(step, step * 0.3, agents, list(agents), deaf)
@@ -265,6 +277,7 @@ def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_step
     assert board.blocker("late", board.own("late"), start + PATIENCE + 9) == "old"
     granted = [board.own(n) for n in agents if board.own(n).state in ("granted", "inside")]
     assert not any(a.conflicts(b) for a in granted for b in granted)
+    return True
 
 
 def test_the_apron_is_around_the_mouths_and_outside_the_passage():
