@@ -389,13 +389,12 @@ class PassageBoard:
         more than two mouths) it is itself held by a grant and has waited less than
         ``PATIENCE`` steps: then ``mine`` may go first (module docstring, *Overtaking*)."""
         table = self.tables.get(name, {})
-        waiting = None
         for who, c in table.items():
             if who == name or not mine.conflicts(c):
                 continue
             if c.state in ("granted", "inside"):
                 return who
-            if waiting is None and c.state == "request" and c.key < mine.key:
+            if c.state == "request" and c.key < mine.key:
                 overtake = (
                     self.reach is not None
                     and step is not None
@@ -404,8 +403,8 @@ class PassageBoard:
                     and _held_by_grant(table, c)
                 )
                 if not overtake:
-                    waiting = who
-        return waiting
+                    return who
+        return None
 
     def ahead(self, name: str, mine: Claim) -> str | None:
         """A robot granted before ``mine`` at the same mouth that has not entered yet
