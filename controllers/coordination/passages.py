@@ -37,9 +37,9 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   first served, which already serves it in batches by direction: with overtaking there
   the open direction's batches grew, the other side crowded its mouth and
   ``corridor:n_robots=10`` fell from 19/20 episodes to 14/18.
-* **One at a time through a mouth.** A granted robot whose prediction enters the
-  passage holds while a robot granted before it at the same mouth has not gone in yet
-  (two granted robots side by side at a mouth jammed for good). With the claims there
+* **One at a time through a mouth** (corridors). A granted robot whose prediction
+  enters the passage holds while a robot granted before it at the same mouth has not
+  gone in yet (two granted robots side by side at a mouth jammed for good). With the claims there
   is no ``HOLD_STEPS`` cap: a robot never enters without a grant (with the cap, a robot
   that had waited 30 s stepped into the mouth, claimed ``inside`` and met the robots
   coming the other way).
@@ -407,8 +407,13 @@ class PassageBoard:
         return None
 
     def ahead(self, name: str, mine: Claim) -> str | None:
-        """A robot granted before ``mine`` at the same mouth that has not entered yet
-        (``mine`` waits for it to go in first), or None."""
+        """A robot granted before ``mine`` at the same mouth of a corridor that has not
+        entered yet (``mine`` waits for it to go in first), or None.
+
+        Corridors (two mouths) only: on ``junction:n_robots=10`` it cost 2 of 20 episodes
+        (not diagnosed; the key order need not be the order in which the robots stand)."""
+        if len(self.mouths[mine.passage]) != 2:
+            return None
         for who, c in self.tables.get(name, {}).items():
             if who == name or c.state != "granted" or c.passage != mine.passage:
                 continue
