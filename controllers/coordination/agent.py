@@ -348,8 +348,9 @@ class CoordinationAgent:
         """The robot to wait for before a narrow passage ahead, or None (at most
         ``HOLD_STEPS`` in a row; a passage view with claims holds a robot that hears
         nobody too)."""
-        claims = hasattr(self.zones, "holder")  # the whole passage's claims: no cap
-        if self.zones and (neighbours or claims) and (claims or self.held < HOLD_STEPS):
+        claims = hasattr(self.zones, "holder")  # the whole passage's claims
+        uncapped = claims and self.zones.uncapped()  # before a corridor: no cap
+        if self.zones and (neighbours or claims) and (uncapped or self.held < HOLD_STEPS):
             return passage_holder(pred.states, self.zones, neighbours)
         return None
 

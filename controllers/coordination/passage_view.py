@@ -23,6 +23,15 @@ class PassageView(list):
         super().__init__(zones)
         self.board = board
         self.name = name
+        self.last: int | None = None  # the passage of the last hold
+
+    def uncapped(self) -> bool:
+        """Whether the robot's hold has no ``HOLD_STEPS`` cap: before a corridor (two
+        mouths) it never enters without a grant (with the cap, a robot that had waited
+        30 s stepped into the mouth and met the robots coming the other way); before a
+        junction the cap stays (without it ``junction:n_robots=10`` lost an episode)."""
+        k = self.last
+        return k is not None and len(self.board.mouths[k]) == 2
 
     def holder(self, states: NDArray[np.float64]) -> str | None:
         """Who the robot waits for if its prediction ``(N + 1, 3)`` enters a passage (or
@@ -42,9 +51,11 @@ class PassageView(list):
                 continue
             if mine is not None and mine.passage == k and mine.state == "granted":
                 if inside[1:].any() and (ahead := self.board.ahead(self.name, mine)):
+                    self.last = k
                     return ahead  # one at a time through the mouth: the one before goes in
                 continue
             if mine is not None and mine.passage == k:
+                self.last = k
                 return self.board.blocker(self.name, mine) or "passage"
             if not inside[1:].any():
                 continue  # crossing the apron only: no claim needed
@@ -57,6 +68,7 @@ class PassageView(list):
             entry = int(np.argmin(np.hypot(*(m - at).T)))
             for who, c in self.board.tables.get(self.name, {}).items():
                 if who != self.name and c.passage == k and c.exit == entry and c.state:
+                    self.last = k
                     return who
         return None
 

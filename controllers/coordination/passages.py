@@ -29,11 +29,14 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   is itself held by a conflicting grant does not hold a newer one that conflicts with
   no grant, for ``PATIENCE`` steps from its request: the robots of the open arms keep
   going in while the old request could not go anyway (strict first come first served
-  let every blocked request block the next: one or two robots in the crossing). After
+  let every blocked request block the next: one or two robots in the crossing). Never
+  a newer request that comes out where the old one waits (its exit is the old one's
+  entry): on ``junction:n_robots=10`` that jammed the mouth (1 of 10 robots arrived in
+  layout 1583516998). After
   ``PATIENCE`` steps the old request holds the newer ones again: it is served in
   bounded time. Granted claims
   still never conflict (a grant always blocks). ``junction:n_robots=20``, layout
-  215601308: 12/20 robots arrive without, 20/20 with. A corridor keeps strict first come
+  215601308: 12/20 robots arrive without, 18/20 with. A corridor keeps strict first come
   first served, which already serves it in batches by direction: with overtaking there
   the open direction's batches grew, the other side crowded its mouth and
   ``corridor:n_robots=10`` fell from 19/20 episodes to 14/18.
@@ -400,6 +403,7 @@ class PassageBoard:
                     and step is not None
                     and len(self.mouths[c.passage]) > 2  # a corridor stays strict
                     and step - c.since < PATIENCE
+                    and mine.exit != c.entry  # never out where the old one waits
                     and _held_by_grant(table, c)
                 )
                 if not overtake:

@@ -219,9 +219,9 @@ def test_granted_robots_at_one_mouth_go_in_one_at_a_time():
 
 
 def test_with_claims_a_robot_never_enters_without_a_grant():
-    """The HOLD_STEPS cap of the neighbour rule does not apply to the claims: a robot
-    that has waited longer still holds (before, it stepped into the mouth after 100
-    steps, claimed 'inside' and met the robots coming the other way)."""
+    """The HOLD_STEPS cap of the neighbour rule does not apply to the claims of a
+    corridor: a robot that has waited longer still holds (before, it stepped into the
+    mouth after 100 steps, claimed 'inside' and met the robots coming the other way)."""
     board = _corridor_board()
     east = _agent(0, 5.5, [8, 7, 6, 5, 4, 3, 2, 1])
     west = _agent(1, -1.5, [0, 1, 2, 3, 4, 5, 6, 7])
@@ -231,9 +231,14 @@ def test_with_claims_a_robot_never_enters_without_a_grant():
     for step in range(1, PROPAGATE + 2):
         board.update(step, step * 0.3, agents, ["east", "west"], near)
     entering = np.array([[-1.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.1, 0.0, 0.0]])
-    me = SimpleNamespace(zones=board.view("west", board.zones), held=HOLD_STEPS + 5)
+    view = board.view("west", board.zones)
+    assert view.holder(entering) == "east"  # it has been holding before the corridor
+    me = SimpleNamespace(zones=view, held=HOLD_STEPS + 5)
     pred = SimpleNamespace(states=entering)
     assert CoordinationAgent._passage_holder(me, pred, []) == "east"
+    # before a junction (a third mouth) the cap stays: it enters after HOLD_STEPS
+    board.mouths = [np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 5.0]])]
+    assert CoordinationAgent._passage_holder(me, pred, []) is None
 
 
 def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_steps():
