@@ -242,24 +242,26 @@ def test_with_claims_a_robot_never_enters_without_a_grant():
 
 
 def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_steps():
-    """With a manager: ``old`` (west-bound) waits for ``inside`` (east-bound); ``new``
-    (east-bound, requested later) conflicts only with ``old``, which could not go anyway,
-    so it is granted; once ``old`` has waited PATIENCE steps, later east-bound robots
-    wait for it. Granted claims never conflict. Only at a passage of more than two
-    mouths (a third, unused mouth here): a corridor stays strict."""
+    """With a manager, at a junction (a third mouth, 2, on the corridor's side): ``old``
+    (2 -> 0) waits for ``inside`` (0 -> 1); ``new`` (0 -> 1, requested later) conflicts
+    only with ``old``, which could not go anyway, and does not come out where ``old``
+    waits, so it is granted; once ``old`` has waited PATIENCE steps, later robots wait
+    for it. Granted claims never conflict. A corridor stays strict."""
     corridor = _corridor_board()
     corridor.reach = 1.5
-    assert not _overtakes(corridor)
+    assert not _overtakes(corridor, _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1]))
     zone = corridor.zones[0]
-    mouths = [np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 5.0]])]
-    board = PassageBoard([zone], mouths, corridor.centres, EventLog(), reach=1.5)
-    assert _overtakes(board)
+    mouths = [np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 0.5]])]
+    centres = np.vstack([corridor.centres, [[2.0, 1.5]]])  # cell 9: above mouth 2
+    board = PassageBoard([zone], mouths, centres, EventLog(), reach=1.5)
+    old = _agent(1, 2.0, [9, 4, 3, 2, 1, 0])
+    old.pose = np.array([2.0, 1.5, 0.0])
+    assert _overtakes(board, old)
 
 
-def _overtakes(board) -> bool:
+def _overtakes(board, old) -> bool:
     """Run the overtaking case on ``board``; whether ``new`` overtook ``old``."""
-    inside = _agent(0, 2.0, [4, 5, 6, 7])
-    old = _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1])
+    inside = _agent(0, 0.5, [3, 4, 5, 6, 7])
     agents = {"inside": inside, "old": old}
     deaf = {n: {} for n in ("inside", "old", "new", "late")}
     for step in range(PROPAGATE + 1):
