@@ -24,6 +24,28 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   ``inside``; one that has left (or whose route no longer enters) releases.
   The key is fixed at the request and smaller for the older request, so
   waiting robots are served first come first served: the order cannot cycle.
+* **Overtaking** (with a manager only, where the robots at a passage share one
+  table, and at passages of more than two mouths: junctions). An older request that
+  is itself held by a conflicting grant does not hold a newer one that conflicts with
+  no grant, for ``PATIENCE`` steps from its request: the robots of the open arms keep
+  going in while the old request could not go anyway (strict first come first served
+  let every blocked request block the next: one or two robots in the crossing). Never
+  a newer request that comes out where the old one waits (its exit is the old one's
+  entry): on ``junction:n_robots=10`` that jammed the mouth (1 of 10 robots arrived in
+  layout 1583516998). After
+  ``PATIENCE`` steps the old request holds the newer ones again: it is served in
+  bounded time. Granted claims
+  still never conflict (a grant always blocks). ``junction:n_robots=20``, layout
+  215601308: 12/20 robots arrive without, 18/20 with. A corridor keeps strict first come
+  first served, which already serves it in batches by direction: with overtaking there
+  the open direction's batches grew, the other side crowded its mouth and
+  ``corridor:n_robots=10`` fell from 19/20 episodes to 14/18.
+* **One at a time through a mouth** (corridors). A granted robot whose prediction
+  enters the passage holds while a robot granted before it at the same mouth has not
+  gone in yet (two granted robots side by side at a mouth jammed for good). With the claims there
+  is no ``HOLD_STEPS`` cap: a robot never enters without a grant (with the cap, a robot
+  that had waited 30 s stepped into the mouth, claimed ``inside`` and met the robots
+  coming the other way).
 * **Announced over the sensing graph.** Each robot keeps a table of the claims
   it knows, one entry per robot with the step at which that robot issued it
   (its own entry is re-issued every step). Each step it merges the tables of
@@ -39,7 +61,13 @@ robot coming the other way deep inside. Here the whole passage is reserved:
   and Stone's AIM) has: every robot within R of the passage talks to it, the
   tables of those robots are merged each step and a claim a robot makes there
   is known to all of them at once (the manager serialises the grants). A robot
-  farther than R from the passage needs no claim yet. Measured on
+  farther than R from the passage makes no claim yet: it requests (and its key's
+  ``since`` is taken) when it first talks to the manager, so the grants go first come
+  first served *at the passage* and only the manager grants. (Before, a robot out of
+  reach requested from the start and was granted on what it alone knew: on
+  ``corridor:n_robots=10`` robots of both rooms were granted at once and met head on,
+  and a request of a robot standing behind others in its room, older than theirs,
+  kept them all waiting while it could not reach the manager.) Measured on
   ``junction:n_robots=10`` (8 layouts): relay only 4-5 of 8 episodes with every
   robot arriving, with the manager 8 of 8.
 * **Hold.** A robot whose prediction enters a passage without a grant stands
@@ -69,11 +97,13 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from controllers.coordination.messages import EventLog
+from controllers.coordination.passage_view import PassageView
 
 REQUEST_AHEAD = 6  # route cells ahead within which a robot requests a passage
 PROPAGATE = 3  # steps a request waits before it may be granted (its announcement spreads)
 FORGET_STEPS = 40  # steps after which an entry not refreshed is dropped
 CELL_SHARE = 0.1  # a covering cell with this share of its area in a passage is in it
+PATIENCE = 50  # steps an older request held by a grant may be overtaken (with a manager)
 APRON = 1.0  # [m] radius around each mouth kept clear by robots waiting for a grant
 
 
@@ -241,7 +271,8 @@ class PassageBoard:
                 del mine[who]
         members = self._managed(agents, live)
         for a in live:
-            self._own_claim(a, agents[a], step, now)
+            heard = None if self.reach is None else {k for k, g in enumerate(members) if a in g}
+            self._own_claim(a, agents[a], step, now, heard)
             for group in members:
                 if a in group:  # the passage's manager serialises: the others know at once
                     for b in group:
@@ -286,7 +317,11 @@ class PassageBoard:
                 self._areas.append(area)
         return self._areas
 
-    def _own_claim(self, name: str, ag, step: int, now: float) -> None:
+    def _own_claim(
+        self, name: str, ag, step: int, now: float, heard: set[int] | None = None
+    ) -> None:
+        """Update ``name``'s own entry (``heard``: with a manager, the passages whose
+        manager the robot talks to this step; a request is granted only there)."""
         table = self.tables.setdefault(name, {})
         cur = table.get(name)
         pose = _pose(ag)
@@ -319,6 +354,9 @@ class PassageBoard:
             self.log.event(now, name, "claim", None, passage=k, entry=en, exit=ex, state="inside")
         else:
             trav = self._traversal_of(ag)
+            if trav is not None and heard is not None and trav[0] not in heard:
+                trav = None  # not at the passage's manager yet: no claim (nor key) yet
+                self._since.pop(name, None)
             if trav is None:
                 if cur is not None and cur.passage >= 0:
                     self.log.event(now, name, "release", None, passage=cur.passage)
@@ -333,7 +371,10 @@ class PassageBoard:
                 new = Claim(name, ag.index, step, k, en, ex, since, "request")
                 if not same:
                     self.log.event(now, name, "claim", None, passage=k, entry=en, exit=ex)
-                if step - cur_since(cur, since) >= PROPAGATE and self.blocker(name, new) is None:
+                if (
+                    step - cur_since(cur, since) >= PROPAGATE
+                    and self.blocker(name, new, step) is None
+                ):
                     new = _with(new, state="granted")
                     self._since.pop(name, None)
                     self.log.event(now, name, "grant", None, passage=k, waited=step - since)
@@ -343,12 +384,44 @@ class PassageBoard:
     def _traversal_of(self, ag):
         return self.traversal(ag.plan, ag.stage)
 
-    def blocker(self, name: str, mine: Claim) -> str | None:
-        """A robot whose known claim keeps ``mine`` from a grant, or None."""
-        for who, c in self.tables.get(name, {}).items():
+    def blocker(self, name: str, mine: Claim, step: int | None = None) -> str | None:
+        """A robot whose known claim keeps ``mine`` from a grant, or None.
+
+        A conflicting granted (or inside) claim always blocks. An older conflicting
+        request blocks too, unless (with a manager and ``step`` given, at a passage of
+        more than two mouths) it is itself held by a grant and has waited less than
+        ``PATIENCE`` steps: then ``mine`` may go first (module docstring, *Overtaking*)."""
+        table = self.tables.get(name, {})
+        for who, c in table.items():
             if who == name or not mine.conflicts(c):
                 continue
-            if c.state in ("granted", "inside") or (c.state == "request" and c.key < mine.key):
+            if c.state in ("granted", "inside"):
+                return who
+            if c.state == "request" and c.key < mine.key:
+                overtake = (
+                    self.reach is not None
+                    and step is not None
+                    and len(self.mouths[c.passage]) > 2  # a corridor stays strict
+                    and step - c.since < PATIENCE
+                    and mine.exit != c.entry  # never out where the old one waits
+                    and _held_by_grant(table, c)
+                )
+                if not overtake:
+                    return who
+        return None
+
+    def ahead(self, name: str, mine: Claim) -> str | None:
+        """A robot granted before ``mine`` at the same mouth of a corridor that has not
+        entered yet (``mine`` waits for it to go in first), or None.
+
+        Corridors (two mouths) only: on ``junction:n_robots=10`` it cost 2 of 20 episodes
+        (not diagnosed; the key order need not be the order in which the robots stand)."""
+        if len(self.mouths[mine.passage]) != 2:
+            return None
+        for who, c in self.tables.get(name, {}).items():
+            if who == name or c.state != "granted" or c.passage != mine.passage:
+                continue
+            if c.entry == mine.entry and c.key < mine.key:
                 return who
         return None
 
@@ -357,47 +430,12 @@ class PassageBoard:
         return PassageView(zones, self, name)
 
 
-class PassageView(list):
-    """A robot's narrow passages (a list, as ``agent.zones`` was) that also knows the
-    robot's claims: :func:`~controllers.coordination.reservations.passage_holder`
-    asks :meth:`holder` instead of the heard-robots rule."""
-
-    def __init__(self, zones: list, board: PassageBoard, name: str):
-        super().__init__(zones)
-        self.board = board
-        self.name = name
-
-    def holder(self, states: NDArray[np.float64]) -> str | None:
-        """Who the robot waits for if its prediction ``(N + 1, 3)`` enters a passage (or
-        its apron, from farther out) that it holds no grant for (``"passage"`` if it
-        knows no one), else None."""
-        pts = np.asarray(states)[:, :2]
-        mine = self.board.own(self.name)
-        for k, zone in enumerate(self):
-            inside = shapely.contains_xy(zone, pts[:, 0], pts[:, 1])
-            if inside[0]:
-                continue  # already inside: never holds
-            apron = self.board.aprons[k]
-            near = shapely.contains_xy(apron, pts[:, 0], pts[:, 1])
-            if not (inside[1:].any() or (not near[0] and near[1:].any())):
-                continue  # not entering this one (nor its apron from outside)
-            if mine is not None and mine.passage == k and mine.state in ("granted", "inside"):
-                continue
-            if mine is not None and mine.passage == k:
-                return self.board.blocker(self.name, mine) or "passage"
-            if not inside[1:].any():
-                continue  # crossing the apron only: no claim needed
-            # no claim on it (a detour skims it): wait only for a known claim coming out
-            # at the mouth nearest to where the prediction enters
-            m = self.board.mouths[k]
-            if not len(m):
-                continue
-            at = pts[int(np.argmax(inside))]
-            entry = int(np.argmin(np.hypot(*(m - at).T)))
-            for who, c in self.board.tables.get(self.name, {}).items():
-                if who != self.name and c.passage == k and c.exit == entry and c.state:
-                    return who
-        return None
+def _held_by_grant(table: dict[str, Claim], c: Claim) -> bool:
+    """Whether a granted (or inside) claim in ``table`` conflicts with ``c``."""
+    return any(
+        who != c.robot and d.state in ("granted", "inside") and c.conflicts(d)
+        for who, d in table.items()
+    )
 
 
 def cur_since(cur: Claim | None, since: int) -> int:

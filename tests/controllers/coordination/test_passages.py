@@ -9,15 +9,17 @@ import numpy as np
 import pytest
 import shapely
 
+from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.messages import EventLog
 from controllers.coordination.passages import (
     FORGET_STEPS,
+    PATIENCE,
     PROPAGATE,
     Claim,
     PassageBoard,
     passage_mouths,
 )
-from controllers.coordination.reservations import narrow_passages, passage_holder
+from controllers.coordination.reservations import HOLD_STEPS, narrow_passages, passage_holder
 from zonoenv.scenario import load
 
 
@@ -165,6 +167,124 @@ def test_the_passage_manager_serialises_robots_that_do_not_hear_each_other():
         if not both:
             assert board.own("east").state == "granted"  # index breaks the tie
             assert board.own("west").state == "request"
+
+
+def test_with_a_manager_only_robots_at_the_passage_claim_and_are_granted():
+    """With a reach, a robot farther than it from the passage makes no claim (so it
+    is neither granted on what it alone knows nor keeps an old key that blocks the
+    robots at the passage); it requests when it reaches the manager, keyed from then.
+    (Before, both robots were granted at once, east on its own and west at the
+    manager, and met head on: corridor:n_robots=10, seed 2099915057.)"""
+    board = _corridor_board()
+    board.reach = 1.5
+    east = _agent(0, -3.0, [0, 1, 2, 3, 4, 5, 6, 7])  # 3 m from the passage: out of reach
+    west = _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1])
+    agents = {"east": east, "west": west}
+    deaf = {"east": {}, "west": {}}
+    for step in range(PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["east", "west"], deaf)
+    assert board.own("east").passage == -1 and east.stop_rank == 0
+    assert board.own("west").state == "granted"
+    east.pose = np.array([-1.0, 0.0, 0.0])  # now at the manager: asks, and waits
+    board.update(10, 3.0, agents, ["east", "west"], deaf)
+    mine = board.own("east")
+    assert (mine.state, mine.since) == ("request", 10)
+    for step in range(11, 11 + PROPAGATE + 1):
+        board.update(step, step * 0.3, agents, ["east", "west"], deaf)
+    assert board.own("east").state == "request"
+    assert board.blocker("east", board.own("east")) == "west"
+
+
+def test_granted_robots_at_one_mouth_go_in_one_at_a_time():
+    """Two robots granted at the same mouth: the later one holds before the passage
+    until the earlier one is inside (two granted side by side at a mouth jammed for good
+    on corridor:n_robots=10, seed 97166070), then goes."""
+    board = _corridor_board()
+    first = _agent(0, -0.8, [1, 2, 3, 4, 5, 6, 7])
+    second = _agent(1, -0.6, [1, 2, 3, 4, 5, 6, 7])
+    agents = {"first": first, "second": second}
+    near = {"first": {"neighbors": ("second",)}, "second": {"neighbors": ("first",)}}
+    for step in range(PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["first", "second"], near)
+    assert board.own("first").state == board.own("second").state == "granted"
+    view = board.view("second", board.zones)
+    entering = np.array([[-0.6, 0.0, 0.0], [-0.3, 0.0, 0.0], [0.0, 0.0, 0.0], [0.3, 0.0, 0.0]])
+    assert view.holder(entering) == "first"
+    assert board.view("first", board.zones).holder(entering) is None
+    first.pose = np.array([0.5, 0.0, 0.0])  # in
+    board.update(10, 3.0, agents, ["first", "second"], near)
+    assert board.own("first").state == "inside"
+    board.update(11, 3.3, agents, ["first", "second"], near)  # heard one hop later
+    assert view.holder(entering) is None
+
+
+def test_with_claims_a_robot_never_enters_without_a_grant():
+    """The HOLD_STEPS cap of the neighbour rule does not apply to the claims of a
+    corridor: a robot that has waited longer still holds (before, it stepped into the
+    mouth after 100 steps, claimed 'inside' and met the robots coming the other way)."""
+    board = _corridor_board()
+    east = _agent(0, 5.5, [8, 7, 6, 5, 4, 3, 2, 1])
+    west = _agent(1, -1.5, [0, 1, 2, 3, 4, 5, 6, 7])
+    agents = {"east": east, "west": west}
+    near = {"east": {"neighbors": ("west",)}, "west": {"neighbors": ("east",)}}
+    board.update(0, 0.0, {"east": east}, ["east"], {"east": {}})
+    for step in range(1, PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, ["east", "west"], near)
+    entering = np.array([[-1.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    view = board.view("west", board.zones)
+    assert view.holder(entering) == "east"  # it has been holding before the corridor
+    me = SimpleNamespace(zones=view, held=HOLD_STEPS + 5)
+    pred = SimpleNamespace(states=entering)
+    assert CoordinationAgent._passage_holder(me, pred, []) == "east"
+    # before a junction (a third mouth) the cap stays: it enters after HOLD_STEPS
+    board.mouths = [np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 5.0]])]
+    assert CoordinationAgent._passage_holder(me, pred, []) is None
+
+
+def test_with_a_manager_a_request_held_by_a_grant_is_overtaken_for_patience_steps():
+    """With a manager, at a junction (a third mouth, 2, on the corridor's side): ``old``
+    (2 -> 0) waits for ``inside`` (0 -> 1); ``new`` (0 -> 1, requested later) conflicts
+    only with ``old``, which could not go anyway, and does not come out where ``old``
+    waits, so it is granted; once ``old`` has waited PATIENCE steps, later robots wait
+    for it. Granted claims never conflict. A corridor stays strict."""
+    corridor = _corridor_board()
+    corridor.reach = 1.5
+    assert not _overtakes(corridor, _agent(1, 4.5, [7, 6, 5, 4, 3, 2, 1]))
+    zone = corridor.zones[0]
+    mouths = [np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 0.5]])]
+    centres = np.vstack([corridor.centres, [[2.0, 1.5]]])  # cell 9: above mouth 2
+    board = PassageBoard([zone], mouths, centres, EventLog(), reach=1.5)
+    old = _agent(1, 2.0, [9, 4, 3, 2, 1, 0])
+    old.pose = np.array([2.0, 1.5, 0.0])
+    assert _overtakes(board, old)
+
+
+def _overtakes(board, old) -> bool:
+    """Run the overtaking case on ``board``; whether ``new`` overtook ``old``."""
+    inside = _agent(0, 0.5, [3, 4, 5, 6, 7])
+    agents = {"inside": inside, "old": old}
+    deaf = {n: {} for n in ("inside", "old", "new", "late")}
+    for step in range(PROPAGATE + 1):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    assert board.own("inside").state == "inside" and board.own("old").state == "request"
+    agents["new"] = _agent(2, -0.5, [1, 2, 3, 4, 5, 6, 7])
+    for step in range(PROPAGATE + 1, 2 * PROPAGATE + 2):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    if board.own("new").state != "granted":
+        assert board.blocker("new", board.own("new"), 2 * PROPAGATE + 2) == "old"
+        return False
+    assert board.own("old").state == "request"  # new overtook the held request
+    start = board.own("old").since
+    for step in range(2 * PROPAGATE + 2, start + PATIENCE):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    agents["late"] = _agent(3, -0.8, [1, 2, 3, 4, 5, 6, 7])  # asks after PATIENCE
+    for step in range(start + PATIENCE, start + PATIENCE + PROPAGATE + 3):
+        board.update(step, step * 0.3, agents, list(agents), deaf)
+    assert board.own("late").state == "request"  # old has waited PATIENCE: it goes next
+    assert board.blocker("late", board.own("late"), start + PATIENCE + 9) == "old"
+    granted = [board.own(n) for n in agents if board.own(n).state in ("granted", "inside")]
+    assert not any(a.conflicts(b) for a in granted for b in granted)
+    return True
 
 
 def test_the_apron_is_around_the_mouths_and_outside_the_passage():
