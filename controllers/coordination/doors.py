@@ -244,8 +244,10 @@ class DoorBoard(PassageBoard):
         self._groups = super()._managed(agents, live)
         return self._groups
 
-    def _own_claim(self, name: str, ag, step: int, now: float) -> None:
-        super()._own_claim(name, ag, step, now)
+    def _own_claim(
+        self, name: str, ag, step: int, now: float, heard: set[int] | None = None
+    ) -> None:
+        super()._own_claim(name, ag, step, now, heard)
         c = self.tables[name][name]
         if c.passage < 0 or not self.is_door(c.passage) or c.state != "inside":
             return
@@ -258,13 +260,13 @@ class DoorBoard(PassageBoard):
             self.tables[name][name] = Claim(name, ag.index, step)
             ag.stop_rank = 0
 
-    def blocker(self, name: str, mine: Claim) -> str | None:
+    def blocker(self, name: str, mine: Claim, step: int | None = None) -> str | None:
         """As the board's; besides, a door is granted only to the robots its manager
         reaches (``"passage"`` for one farther out)."""
         k = mine.passage
         if k >= 0 and self.is_door(k) and self._groups and name not in self._groups[k]:
             return "passage"
-        return super().blocker(name, mine)
+        return super().blocker(name, mine, step)
 
 
 def is_door(board: PassageBoard, k: int) -> bool:

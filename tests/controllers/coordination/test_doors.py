@@ -117,8 +117,8 @@ def test_a_route_crosses_a_door_where_two_cells_on_its_two_sides_follow(rooms):
 
 def test_the_door_is_granted_first_come_first_served_and_only_near_it(rooms):
     """Two robots at the two sides of the door: the first to ask is granted, the other
-    holds (its hold names the first); a robot farther than DOOR_REACH asks but is not
-    granted while it is away, even with nobody else around."""
+    holds (its hold names the first); a robot farther than DOOR_REACH makes no claim while
+    it is away, even with nobody else around, and is granted once it has asked there."""
     sc, polys, _ = rooms
     doors = find_doors(sc.bounds, sc.obstacle_union)
     board = passage_board([], doors, sc, polys, EventLog(), reach=sc.sensing_radius)
@@ -139,9 +139,13 @@ def test_the_door_is_granted_first_come_first_served_and_only_near_it(rooms):
     c = _agent(0, x, [west, east], y=2.0)
     for step in range(PROPAGATE + 2):
         board.update(step, step * 0.3, {"c": c}, ["c"], {"c": {}})
-    assert board.own("c").state == "request"
+    assert board.own("c").passage == -1  # out of the door's reach: no claim (nor key) yet
     c.pose = np.array([3.0, 2.0, 0.0])
-    board.update(PROPAGATE + 2, 1.5, {"c": c}, ["c"], {"c": {}})
+    first = PROPAGATE + 2
+    board.update(first, first * 0.3, {"c": c}, ["c"], {"c": {}})
+    assert board.own("c").state == "request"  # asks once at the door's manager
+    for step in range(first + 1, first + PROPAGATE + 1):
+        board.update(step, step * 0.3, {"c": c}, ["c"], {"c": {}})
     assert board.own("c").state == "granted"
 
 
