@@ -171,8 +171,9 @@ THREE_A_SIDE = (
 @pytest.mark.slow
 def test_three_robots_a_side_through_one_door_arrive_with_door_claims(tmp_path):
     """Three robots each side of the door, every one to the other room: without door
-    claims they meet in the door and three are still out when time runs out (40 s);
-    with them every robot arrives, without contact (the independent oracle)."""
+    claims they meet in the door and some are still out when time runs out (40 s: three
+    on the doors branch, one since the parked-body fallback and the passage merge); with
+    them every robot arrives, without contact (the independent oracle)."""
     import zonoenv
     from controllers import AbstractionController, run_episode
     from controllers.abstraction.store import ControllerCache
@@ -191,4 +192,4 @@ def test_three_robots_a_side_through_one_door_arrive_with_door_claims(tmp_path):
         assert not report.contacts and rec["collisions"] == []
         if claims:
             assert policy.log.count("grant") >= 6 and policy.log.count("hold") >= 1
-    assert arrived == {True: 6, False: 3}
+    assert arrived[True] == 6 and arrived[False] < 6, arrived
