@@ -187,7 +187,7 @@ class PassageBoard:
     _since: dict[str, tuple[int, int, int]] = field(default_factory=dict)
     _areas: list[BaseGeometry] = field(default_factory=list)
     _inside: dict[int, NDArray[np.bool_]] = field(default_factory=dict)
-    _trav: dict[tuple, tuple[int, int, int, int] | None] = field(default_factory=dict)
+    _trav: dict[tuple, tuple] = field(default_factory=dict)  # (id, stage) -> (plan, answer)
 
     def __post_init__(self) -> None:
         self.aprons = []
@@ -222,8 +222,9 @@ class PassageBoard:
         """The next passage the route enters from ``stage`` on, within ``REQUEST_AHEAD``
         cells: ``(passage, entry, exit, cells_ahead)``, or None."""
         key = (id(plan), stage)
-        if key in self._trav:
-            return self._trav[key]
+        got = self._trav.get(key)
+        if got is not None and got[0] is plan:  # the plan is kept, so its id is not reused
+            return got[1]
         cells = np.array([st.cell for st in plan.stages[stage:]], dtype=np.int64)
         best = None
         for k in range(len(self.zones)):
@@ -247,7 +248,7 @@ class PassageBoard:
                 best = (k, entry, exit_, first)
         if len(self._trav) > 4096:
             self._trav.clear()
-        self._trav[key] = best
+        self._trav[key] = (plan, best)
         return best
 
     def own(self, name: str) -> Claim | None:

@@ -293,3 +293,15 @@ def test_the_apron_is_around_the_mouths_and_outside_the_passage():
     assert board.in_apron(0, np.array([4.9, 0.3, 0.0]))
     assert not board.in_apron(0, np.array([2.0, 0.0, 0.0]))  # inside the passage
     assert not board.in_apron(0, np.array([-1.5, 0.0, 0.0]))  # farther than APRON
+
+
+def test_a_traversal_is_never_served_from_another_plans_cache_entry():
+    """The traversal cache is keyed by the plan's id: a plan freed and a new one given the
+    same id (CPython reuses them) must not get the old plan's answer."""
+    board = _corridor_board()
+    through = SimpleNamespace(stages=[SimpleNamespace(cell=c) for c in (0, 1, 2, 3, 4, 5, 6)])
+    away = SimpleNamespace(stages=[SimpleNamespace(cell=c) for c in (1, 0)])
+    assert board.traversal(through, 0)[0] == 0
+    # the entry a freed plan of the same id would have left behind
+    board._trav[(id(away), 0)] = (through, board.traversal(through, 0))
+    assert board.traversal(away, 0) is None
