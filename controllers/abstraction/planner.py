@@ -33,6 +33,7 @@ plan's data (:class:`RobotPlan`, :class:`Stage`, :class:`PlanKey`) in :mod:`.pla
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -60,6 +61,10 @@ from zonoenv.scenario import AbstractionParams, Scenario
 # (least recently used first out; the scenario's own plans are never dropped)
 STAGE_CACHE_BYTES = 256 * 2**20
 PLAN_CACHE_BYTES = 256 * 2**20
+FAILED_PLANS = 4096
+"""How many failed :meth:`OfflinePlanner.plan` calls are remembered (least recently
+used first out): the same arguments fail the same way (the graph and the syntheses are
+deterministic), and a robot sheltering with no way home asks again every step."""
 
 MAX_REROUTES = 3
 """How many times :meth:`OfflinePlanner.plan` routes again when a local controller fails.
@@ -104,6 +109,9 @@ class OfflinePlanner:
     )
     _plans: ByteLRU[RobotPlan] = field(  # keyed by PlanKey
         default_factory=lambda: ByteLRU(PLAN_CACHE_BYTES), init=False, repr=False
+    )
+    _failed: OrderedDict[PlanKey, RealisabilityError] = field(
+        default_factory=OrderedDict, init=False, repr=False
     )
 
     def __post_init__(self) -> None:
@@ -278,12 +286,32 @@ class OfflinePlanner:
 
         Raises:
             RealisabilityError: no admissible route, an empty local winning domain,
-                or a start outside the first controller's winning domain.
+                or a start outside the first controller's winning domain. A call that
+                failed before raises its error again at once (see ``FAILED_PLANS``).
         """
         key = PlanKey.of(robot, exclude, start, obstacles)
         cached = self._plans.get(key)
         if cached is not None:
             return cached
+        failed = self._failed.get(key)
+        if failed is not None:
+            self._failed.move_to_end(key)
+            raise failed.with_traceback(None)  # (no traceback piling up on the one object)
+        try:
+            plan = self._plan_new(key, robot, start)
+        except RealisabilityError as err:
+            self._failed[key] = err
+            if len(self._failed) > FAILED_PLANS:
+                self._failed.popitem(last=False)
+            raise
+        # the scenario's own plans are kept for good; re-routes are forgotten least
+        # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
+        nbytes = sum(_controller_bytes(st.controller) for st in plan.stages)
+        self._plans.put(key, plan, nbytes, pinned=not key.exclude and start is None)
+        return plan
+
+    def _plan_new(self, key: PlanKey, robot: int, start: ArrayLike | None) -> RobotPlan:
+        """:meth:`plan` without its caches: route, synthesise, route again on failure."""
         pose = np.asarray(
             self.scenario.robots[robot].start if start is None else start, dtype=np.float64
         )
@@ -315,10 +343,6 @@ class OfflinePlanner:
                     # may be no route at all (around a robot parked next to the goal, the
                     # cell before it failed and another way into the goal's cell won)
                     avoid.add(route.cells[k + 1])
-        # the scenario's own plans are kept for good; re-routes are forgotten least
-        # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
-        nbytes = sum(_controller_bytes(st.controller) for st in plan.stages)
-        self._plans.put(key, plan, nbytes, pinned=not key.exclude and start is None)
         return plan
 
     def plan_route(
