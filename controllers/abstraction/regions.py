@@ -13,6 +13,8 @@ bool arrays, vectorised with shapely 2 (one call over all cell boxes).
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 import shapely
 from numpy.typing import NDArray
@@ -22,12 +24,30 @@ from shapely.geometry.base import BaseGeometry
 from controllers.abstraction.grid import UniformGrid
 
 
+BOX_GRIDS = 512
+"""How many grids' cell boxes :func:`cell_boxes` keeps (least recently used first out).
+A local problem asks three times for its window's boxes, and re-planning online asks
+again for the same windows; making them was a third of a re-plan's time
+(``corridor:n_robots=20``)."""
+
+_boxes: OrderedDict[UniformGrid, NDArray[np.object_]] = OrderedDict()
+
+
 def cell_boxes(grid: UniformGrid) -> NDArray[np.object_]:
-    """``(n_x, n_y)`` shapely boxes of the cells' (x, y) extents."""
+    """``(n_x, n_y)`` shapely boxes of the cells' (x, y) extents (read-only: shared)."""
+    got = _boxes.get(grid)
+    if got is not None:
+        _boxes.move_to_end(grid)
+        return got
     xs, ys = grid.axis(0), grid.axis(1)
     hx, hy = grid.step[0] / 2, grid.step[1] / 2
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    return shapely.box(gx - hx, gy - hy, gx + hx, gy + hy)
+    got = shapely.box(gx - hx, gy - hy, gx + hx, gy + hy)
+    got.flags.writeable = False
+    _boxes[grid] = got
+    if len(_boxes) > BOX_GRIDS:
+        _boxes.popitem(last=False)
+    return got
 
 
 def inner(grid: UniformGrid, region: BaseGeometry) -> NDArray[np.bool_]:

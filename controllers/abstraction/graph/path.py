@@ -19,6 +19,7 @@ region (a visibility graph of its vertices); the path stays in the free space.
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
 
@@ -50,12 +51,11 @@ def shortest_components(
         layer: the robot's layer.
         point: ``(2,)`` [m] the start point.
         start_components: the components holding ``point`` when it is not the robot's
-            own start (the start edges are then rebuilt on a copy of the digraph);
-            None for the robot's start.
+            own start (its start edges then replace the robot's); None for the robot's
+            start.
         hidden_cells: ``(M,)`` cells the route must not use.
         goals: :func:`.crossings.goal_overlaps` of another goal region than the robot's
-            (the goal edges are then rebuilt on a copy of the digraph); None for the
-            robot's own.
+            (its goal edges then replace the robot's); None for the robot's own.
     """
     s_node, t_node = ("start", robot), ("goal", robot)
     own_start = start_components is None
@@ -66,32 +66,83 @@ def shortest_components(
         for u, v in layer.crossings:
             if hidden_components[u] or hidden_components[v]:
                 hidden.update([(u, v), (v, u)])
-    view = nx.restricted_view(layer.digraph, hidden, [])
-    if not own_start or goals is not None:
-        view = nx.DiGraph(view)
+    # The digraph is searched as it stands, with the start's and the goal's edges
+    # replaced on the fly (copying it for each re-route was a quarter of a re-plan's time
+    # in ``corridor:n_robots=20``); the order of the edges is a copy's, so ties break as
+    # networkx's Dijkstra on that copy would (test_path_search checks it against that).
+    new_start = None
     if not own_start:
-        view.remove_edges_from(list(view.out_edges(s_node)))
-        for node, w in start_edges(layer.crossings, layer.neighbours, starts, point):
-            view.add_edge(s_node, node, weight=w)
+        new_start = dict(start_edges(layer.crossings, layer.neighbours, starts, point))
+    new_goal = None
     if goals is not None:
-        view.remove_edges_from(list(view.in_edges(t_node)))
-        for node, w in goal_edges(layer.crossings, layer.neighbours, goals):
-            if node not in hidden:
-                view.add_edge(node, t_node, weight=w)
+        new_goal = {
+            node: w
+            for node, w in goal_edges(layer.crossings, layer.neighbours, goals)
+            if node not in hidden
+        }
     else:
         goals = layer.goals[robot]
     best: tuple[float, list[int]] | None = None
-    try:
-        length, path = nx.single_source_dijkstra(view, s_node, t_node, weight="weight")
+    found = _dijkstra(layer.digraph, s_node, t_node, hidden, new_start, new_goal)
+    if found is not None:
+        length, path = found
         best = (length, [path[1][0]] + [node[1] for node in path[1:-1]])
-    except nx.NetworkXNoPath:
-        pass
     for u in starts:  # one-cell routes: the start's component meets the goal
         if u in goals and not hidden_cells[layer.component_cell[u]]:
             d = float(np.linalg.norm(goals[u][1] - point))
             if best is None or d <= best[0]:
                 best = (d, [u])
     return None if best is None else best[1]
+
+
+def _dijkstra(
+    digraph: nx.DiGraph,
+    source: object,
+    target: object,
+    hidden: set,
+    new_start: dict | None,
+    new_goal: dict | None,
+) -> tuple[float, list] | None:
+    """networkx's ``single_source_dijkstra(view, source, target)`` on the view that
+    :func:`shortest_components` means, without building it: ``digraph`` less the
+    ``hidden`` nodes, ``source``'s out-edges replaced by ``new_start`` (if given) and the
+    in-edges of ``target`` by ``new_goal`` (if given), each ``{node: weight}``; the
+    same pushes in the same order, so the same path on ties. ``(length, path)`` or None."""
+    adj = digraph._adj
+    dist: dict = {}
+    seen = {source: 0.0}
+    paths = {source: [source]}
+    count = 0
+    fringe = [(0.0, count, source)]
+    while fringe:
+        d, _, v = heapq.heappop(fringe)
+        if v in dist:
+            continue
+        dist[v] = d
+        if v == target:
+            return d, paths[v]
+        if v == source and new_start is not None:
+            edges = list(new_start.items())
+        elif v in hidden:
+            edges = []
+        else:
+            edges = [
+                (u, data.get("weight", 1))
+                for u, data in adj.get(v, {}).items()
+                if u not in hidden and (new_goal is None or u != target)
+            ]
+            if new_goal is not None and v in new_goal:
+                edges.append((target, new_goal[v]))
+        for u, cost in edges:
+            vu = d + cost
+            if u in dist:
+                continue
+            if u not in seen or vu < seen[u]:
+                seen[u] = vu
+                count += 1
+                heapq.heappush(fringe, (vu, count, u))
+                paths[u] = paths[v] + [u]
+    return None
 
 
 def make_route(
