@@ -131,7 +131,9 @@ def main() -> int:
         "command": "python benchmarks/replan_cost.py " + " ".join(sys.argv[1:]),
         "code": os.path.dirname(controllers.__file__),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+        "machine": (
+            f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+        ),
         "rows": rows,
     }
     keys = list(rows[0])
