@@ -40,7 +40,8 @@ import numpy as np
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
-from controllers.coordination.doors import find_doors, is_door, passage_board
+from controllers.coordination.doors import find_doors, passage_board
+from controllers.coordination.exits import exit_clearers
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
 from controllers.coordination.passages import PassageBoard
@@ -118,33 +119,11 @@ class DeadlockResolver:
             self.board.update(round(now / self._tau), now, self.agents, live, infos)
 
     def _clear_exits(self, now: float, live: set[str], infos: dict) -> None:
-        """A robot that waits for a corridor grant inside a mouth's apron, for a robot that
-        comes out at that mouth, stands in its way: it takes refuge off that robot's
-        route (and comes back when it has gone by, see :meth:`_leave_refuges`).
-
-        Corridors (two mouths) only. Measured (20 episodes each, same layouts): on
-        ``corridor`` 20/20 episodes all arrive with it, 3/4 without; on
-        ``junction:n_robots=10`` 17/20 with it, 20/20 without (why it hurts there is
-        not diagnosed)."""
-        board = self.board
-        for name in sorted(live):
-            ag = self.agents[name]
-            mine = board.own(name)
-            if ag.held <= 0 or name in self.refuges or mine is None or mine.passage < 0:
-                continue
-            if len(board.mouths[mine.passage]) != 2:
-                continue  # corridors only: on junction:n_robots=10 it cost 3 of 20 episodes
-            if is_door(board, mine.passage):
-                continue  # nor doors: a robot waits outside a door in a room (see doors)
-            pose = ag.pose
-            if pose is None or not board.in_apron(mine.passage, pose):
-                continue
-            who = board.blocker(name, mine)
-            other = board.tables.get(name, {}).get(who)
-            if who not in live or other is None or other.exit != mine.entry:
-                continue
-            if who not in infos.get(name, {}).get("neighbors", ()):
-                continue  # not near yet
+        """A robot that waits for a grant in front of a mouth where a granted robot is
+        to come out takes refuge off that robot's route (and comes back when it has
+        gone by, see :meth:`_leave_refuges`): :func:`~controllers.coordination.exits.
+        exit_clearers` says who (corridors and junctions; not doors)."""
+        for name, who in exit_clearers(self.board, self.agents, live, self.refuges):
             self._take_refuge(now, name, who, infos)
 
     def _resolve(

@@ -73,10 +73,9 @@ robot coming the other way deep inside. Here the whole passage is reserved:
 * **Hold.** A robot whose prediction enters a passage without a grant stands
   outside (mode ``WAIT``, a ``hold`` event naming the claim it waits for) --
   the agent's ``_passage_hold`` asks :meth:`PassageView.holder`.
-* **Out of the exits.** A robot that waits for a grant inside a mouth's apron
-  (it started there, or was pushed there) for a robot it hears coming out at
-  that mouth takes refuge off that robot's route
-  (``DeadlockResolver._clear_exits``), and comes back when it has gone by.
+* **Out of the exits.** A robot that waits for a grant within 2 m of its mouth while
+  a granted robot is to come out there takes refuge off that robot's route, and
+  comes back when it has gone by (:mod:`exits`).
 * **Right of way inside.** A robot with a grant has ``stop_rank = -1`` (it
   decides before the robots without one): robots coming out of a passage go
   first, and a robot waiting in their way is asked to make way
