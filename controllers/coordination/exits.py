@@ -23,9 +23,16 @@ too late: it was in the mouth by then).
 
 Before, this held for corridors only and only inside the 1 m apron, for the blocker
 the robot heard. Measured (``zonoenv bench --scenarios junction:n_robots=20 --policies
-abstraction --episodes 5 --seed 0``): 1 of 5 episodes with every robot arriving (82 of
-100 robots) before, 5 of 5 (100 of 100, makespan 82 to 93 s) with this rule; with
-``CLEAR_RADIUS`` 2 m but only for a heard robot 4 of 5 (98 of 100).
+abstraction --seed 0``, issue 9's env options): 1 of 5 episodes with every robot
+arriving (82 of 100 robots) before; 20 of 20 (400 of 400, makespan 89 s mean) with
+this rule. Variants on the same 5 layouts: the old rule at junctions too, 2 of 5;
+within 1 m of the mouth for any robot coming out that is heard, 1 of 5; within 2 m
+(or 3 m) for one heard, 4 of 5 (98 of 100). Keeping the refuge until the robot made
+way for has come out (about 40 refuges an episode instead of 120) did worse: 9 of 10
+(layout 783959133: 10 of 20 arrived; not diagnosed), so it was left out. Elsewhere
+(20 episodes each): ``junction:n_robots=10`` 20 of 20 (as before), ``corridor:
+n_robots=10`` 20 of 20 (19 before), ``random:n_robots=10`` and ``corridor_swap`` 20 of
+20 (as before).
 
 Only the goal of a waiting robot changes (a refuge is an offline plan like any other,
 and the robot keeps every constraint of :mod:`agent` on its way), so the safety
