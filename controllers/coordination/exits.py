@@ -32,7 +32,8 @@ way for has come out (about 40 refuges an episode instead of 120) did worse: 9 o
 (layout 783959133: 10 of 20 arrived; not diagnosed), so it was left out. Elsewhere
 (20 episodes each): ``junction:n_robots=10`` 20 of 20 (as before), ``corridor:
 n_robots=10`` 20 of 20 (19 before), ``random:n_robots=10`` and ``corridor_swap`` 20 of
-20 (as before).
+20 (as before); ``corridor:n_robots=20`` (10 episodes) 6 of 10, 184 of 200 robots
+(3 of 10, 170 of 200 before).
 
 Only the goal of a waiting robot changes (a refuge is an offline plan like any other,
 and the robot keeps every constraint of :mod:`agent` on its way), so the safety
