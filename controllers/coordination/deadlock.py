@@ -43,6 +43,8 @@ from controllers.abstraction.planner import OfflinePlanner
 from controllers.coordination.doors import find_doors, is_door, passage_board
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
+from controllers.coordination.parked_routes import ParkedRoutes
+from controllers.coordination.parking import ParkingBoard
 from controllers.coordination.passages import PassageBoard
 from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
@@ -53,6 +55,7 @@ class _Refuge:
     blocker: str
     since: float
     cells: tuple[int, ...] = ()
+    parking: bool = False  # holds before parking at its goal (:mod:`parking`)
 
 
 @dataclass(eq=False)
@@ -72,6 +75,10 @@ class DeadlockResolver:
     claims: str = "manager"
     board: PassageBoard | None = None
     doors: bool = True  # doors in thin walls get claims too (:mod:`doors`)
+    # routes around parked robots from a route graph that knows them (:mod:`parked_routes`)
+    parked_routes: ParkedRoutes | None = None
+    # parking order: robots whose parked goal would block others hold first (:mod:`parking`)
+    parking: ParkingBoard | None = None
 
     def __post_init__(self) -> None:
         zones = next((ag.zones for ag in self.agents.values() if ag.zones), None) or []
@@ -97,6 +104,7 @@ class DeadlockResolver:
         self._avoid_parked(now, live_set, infos)
         self._end_finished(now, live_set)
         self._leave_refuges(now, live_set, infos)
+        self._order_parking(now, live_set, infos)
         self._recover(now, live)
         for a in live:
             ag = self.agents[a]
@@ -228,11 +236,13 @@ class DeadlockResolver:
         self.log.event(now, loser, "reroute", other, excluded=exclude, cells=list(plan.route.cells))
         return "reroute"
 
-    def _take_refuge(self, now: float, loser: str, other: str, infos: dict) -> bool:
+    def _take_refuge(
+        self, now: float, loser: str, other: str, infos: dict, avoid: frozenset[int] = frozenset()
+    ) -> bool:
         if loser not in self.agents:
             return False
         ag = self.agents[loser]
-        their = set()
+        their = set(avoid)
         if other in self.agents:
             oa = self.agents[other]
             their = {st.cell for st in oa.plan.stages[oa.stage :]}
@@ -255,6 +265,7 @@ class DeadlockResolver:
                 avoid_cells=their,
                 exclude=holding,
                 check_start=False,
+                accept=lambda plan: not self._crosses_held_door(plan, loser),
             )
         except ControllerError:
             return False
@@ -263,12 +274,34 @@ class DeadlockResolver:
         self.log.event(now, loser, "refuge", other, cells=list(plan.route.cells))
         return True
 
+    def _crosses_held_door(self, plan, name: str) -> bool:
+        """Whether ``plan``'s way crosses a door that another robot holds (granted or
+        inside): a refuge there is refused, the robot would wait at the door for the very
+        robot it gives way to. Measured on ``doorways:n_robots=10`` layout 53535937: two
+        robots nose to nose at a door, each one's refuge behind the other, took refuges
+        in turn until the time limit."""
+        board = self.board
+        if board is None:
+            return False
+        trav = board.traversal(plan, 0)
+        if trav is None or not is_door(board, trav[0]):
+            return False
+        for who, c in board.tables.get(name, {}).items():
+            if who != name and c.passage == trav[0] and c.state in ("granted", "inside"):
+                return True
+        return False
+
     def _leave_refuges(self, now: float, live: set[str], infos: dict) -> None:
         for name, ref in list(self.refuges.items()):
             if name not in live:
                 del self.refuges[name]
+                if ref.parking and self.parking is not None:
+                    self.parking.holding.pop(name, None)
                 continue
             ag = self.agents[name]
+            if ref.parking and self.parking is not None:
+                self._leave_parking(now, name, ref, live)
+                continue
             if not ag.plan.at_goal(ag.pose):
                 if ag.no_progress < 2 * self.steps:
                     continue  # still on the way to the refuge
@@ -299,6 +332,58 @@ class DeadlockResolver:
             ag.replace_plan(plan, ag.next_pose)
             del self.refuges[name]
             self.log.event(now, name, "resume", ref.blocker, detail="left the refuge")
+
+    def _parked_poses(self, live: set[str]) -> dict[str, np.ndarray]:
+        """Robots of the fleet that no longer act, by name: the pose after their last
+        decided step (where the env ended them)."""
+        out = {}
+        for name, ag in self.agents.items():
+            if name not in live and ag.next_pose is not None:
+                out[name] = np.asarray(ag.next_pose)
+        return out
+
+    def _order_parking(self, now: float, live: set[str], infos: dict) -> None:
+        """A robot near its goal whose parking there would block a robot still to
+        come takes a refuge off that robot's way and holds (:mod:`parking`)."""
+        board = self.parking
+        if board is None:
+            return
+        board.start_step()
+        parked = None
+        for a in sorted(live, key=lambda n: self.agents[n].priority):
+            if a in self.refuges or not board.near_goal(a) or not board.may_hold(a):
+                continue
+            if parked is None:
+                parked = self._parked_poses(live)
+            whom, _ = board.blocked(a, live, parked)
+            if not whom:
+                continue
+            avoid = set()
+            for b in whom:
+                bg = self.agents[b]
+                avoid |= {st.cell for st in bg.plan.stages[bg.stage :]}
+            if self._take_refuge(now, a, whom[0], infos, avoid=frozenset(avoid)):
+                self.refuges[a].parking = True
+                board.hold(now, a, whom)
+
+    def _leave_parking(self, now: float, name: str, ref: _Refuge, live: set[str]) -> None:
+        """A robot holding before its goal goes home when it blocks no one any more, or
+        when its holding time is spent (:mod:`parking`)."""
+        board = self.parking
+        ag = self.agents[name]
+        board.tick(name)
+        detail = "time-out"
+        if board.may_hold(name):
+            whom, unknown = board.blocked(name, live, self._parked_poses(live))
+            if whom or unknown:
+                return  # still in someone's way (or not known yet): keep holding
+            detail = "passed"
+        plan = self._plan_home(ag)
+        if plan is None:
+            return
+        ag.replace_plan(plan, ag.next_pose)
+        del self.refuges[name]
+        board.release(now, name, detail)
 
     def _recover(self, now: float, live: list[str]) -> None:
         """A robot whose next pose lies outside every remaining winning domain re-plans."""
@@ -368,6 +453,11 @@ class DeadlockResolver:
             return self.planner.plan(ag.index, start=pose, obstacles=boxes)
         except ControllerError:
             pass
+        # the route graph does not know the boxes: a route found with them in the graph
+        # may go around where the planner's retries found none (:mod:`parked_routes`)
+        plan = self.parked_routes.plan(ag.index, pose, boxes) if self.parked_routes else None
+        if plan is not None:
+            return plan
         # No way keeps the cell test of detection clear of the parked robots (their boxes
         # close a gap next to a goal, say): plan around their bodies alone. The local
         # controllers still avoid each body grown by radius + eps, and near one the local
@@ -379,7 +469,8 @@ class DeadlockResolver:
         try:
             return self.planner.plan(ag.index, start=pose, obstacles=tight)
         except ControllerError:
-            return None
+            pass
+        return self.parked_routes.plan(ag.index, pose, tight) if self.parked_routes else None
 
     def _end_finished(self, now: float, live: set[str]) -> None:
         for pair, info in list(self.active.items()):

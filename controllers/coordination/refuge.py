@@ -16,7 +16,7 @@ grid and small enough to fit the cells of the families' rooms.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import replace
 
 import numpy as np
@@ -42,6 +42,7 @@ def plan_refuge(
     exclude: Iterable[int] = (),
     tries: int = REFUGE_TRIES,
     check_start: bool = True,
+    accept: Callable[[RobotPlan], bool] | None = None,
 ) -> RobotPlan:
     """A plan from ``start`` to the nearest free cell not in ``avoid_cells`` (a refuge).
 
@@ -60,6 +61,8 @@ def plan_refuge(
         exclude: cells the way there must not use.
         tries: how many candidate cells with a free square to try.
         check_start: as in :meth:`OfflinePlanner.plan_route`.
+        accept: a test a plan must pass, else the next candidate is tried (e.g. its way
+            must not cross a door that another robot holds).
 
     Raises:
         RealisabilityError: no refuge is reachable (the message holds the last reason).
@@ -95,7 +98,10 @@ def plan_refuge(
         try:
             scenario = planner.scenario.replace(robots=tuple(robots))  # checks the goal
             route = _route_to(planner, scenario, robot, goal, blocked, origin)
-            return planner.plan_route(robot, route, pose, check_start=check_start)
+            plan = planner.plan_route(robot, route, pose, check_start=check_start)
+            if accept is None or accept(plan):
+                return plan
+            last_err = RealisabilityError(robot, c, "the way there was refused")
         except (RealisabilityError, ScenarioError) as err:
             last_err = err
         tried += 1

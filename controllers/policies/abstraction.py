@@ -48,6 +48,8 @@ from controllers.coordination.decision import RobotState
 from controllers.coordination.detection import route_overlaps
 from controllers.coordination.messages import EventLog, Message, Neighbour
 from controllers.coordination.modes import Mode
+from controllers.coordination.parked_routes import ParkedRoutes
+from controllers.coordination.parking import ParkingBoard
 from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
 from controllers.coordination.reservations import narrow_passages
 from controllers.coordination.search import LocalSearch
@@ -79,6 +81,12 @@ class AbstractionController:
             that just drove the same scenario); default: a new one.
         door_claims: doors in thin walls get passage claims, as narrow passages do
             (:mod:`~controllers.coordination.doors`; False: they get none, as before).
+        parked_routes: re-plans around parked robots may take a route found with them
+            in the route graph (:mod:`~controllers.coordination.parked_routes`; False:
+            only the planner's own routes, as before).
+        park_order: a robot whose parking at its goal would block a robot still to come
+            holds in a refuge until it has gone by (:mod:`~controllers.coordination.parking`;
+            False: robots park as they arrive, as before).
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -97,6 +105,8 @@ class AbstractionController:
         speed_cap: bool = False,
         fallback_budget: float = 0.05,
         door_claims: bool = True,
+        parked_routes: bool = True,
+        park_order: bool = True,
     ):
         if not isinstance(speed_cap, bool):
             raise ControllerError(
@@ -111,6 +121,16 @@ class AbstractionController:
             raise ControllerError(
                 f"AbstractionController: door_claims must be True or False, got {door_claims!r}"
             )
+        if not isinstance(parked_routes, bool):
+            raise ControllerError(
+                f"AbstractionController: parked_routes must be True or False, got {parked_routes!r}"
+            )
+        if not isinstance(park_order, bool):
+            raise ControllerError(
+                f"AbstractionController: park_order must be True or False, got {park_order!r}"
+            )
+        self.parked_routes = parked_routes
+        self.park_order = park_order
         self.speed_cap = speed_cap
         self.door_claims = door_claims
         self.fallback_budget = float(fallback_budget)
@@ -229,6 +249,7 @@ class AbstractionController:
         zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
         for agent in self.agents.values():
             agent.zones = zones  # narrow passages: hold outside while in use (reservations)
+        routes = ParkedRoutes(planner)
         self._resolver = DeadlockResolver(
             planner,
             self.agents,
@@ -236,6 +257,12 @@ class AbstractionController:
             self.deadlock_steps,
             _tau=scenario.tau,
             doors=self.door_claims,
+            parked_routes=routes if self.parked_routes else None,
+            parking=(
+                ParkingBoard(planner, self.agents, routes, self.log, scenario.tau)
+                if self.park_order
+                else None
+            ),
         )
         self._step = 0
 
