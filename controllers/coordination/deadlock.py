@@ -23,6 +23,11 @@ meets one re-plans at once with it as an obstacle of its abstraction (a
 ``parked`` event; :meth:`DeadlockResolver._avoid_parked`), and later re-plans
 (re-routes, the way home from a refuge, recovery) keep planning around it.
 In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
+Those re-plans may take a route found on a route graph that knows the parked
+robots (:mod:`parked_routes`), and a robot whose parking would close the way of a
+robot still to come holds in a refuge first (:mod:`parking`; ``park_hold`` /
+``park_release`` events). A refuge whose way crosses a door that another robot
+holds is refused (:func:`~controllers.coordination.doors.crosses_held_door`).
 
 On a map with narrow passages or doors (:mod:`doors`) the resolver also keeps the
 fleet's passage claims (:class:`~controllers.coordination.passages.PassageBoard`,
@@ -40,11 +45,11 @@ import numpy as np
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
-from controllers.coordination.doors import find_doors, is_door, passage_board
+from controllers.coordination.doors import crosses_held_door, find_doors, is_door, passage_board
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
 from controllers.coordination.parked_routes import ParkedRoutes
-from controllers.coordination.parking import ParkingBoard
+from controllers.coordination.parking import ParkingBoard, leave_parking, order_parking
 from controllers.coordination.passages import PassageBoard
 from controllers.coordination.refuge import plan_refuge
 from controllers.errors import ControllerError
@@ -104,7 +109,7 @@ class DeadlockResolver:
         self._avoid_parked(now, live_set, infos)
         self._end_finished(now, live_set)
         self._leave_refuges(now, live_set, infos)
-        self._order_parking(now, live_set, infos)
+        order_parking(self, now, live_set, infos)
         self._recover(now, live)
         for a in live:
             ag = self.agents[a]
@@ -265,7 +270,7 @@ class DeadlockResolver:
                 avoid_cells=their,
                 exclude=holding,
                 check_start=False,
-                accept=lambda plan: not self._crosses_held_door(plan, loser),
+                accept=lambda plan: not crosses_held_door(self.board, plan, loser),
             )
         except ControllerError:
             return False
@@ -273,23 +278,6 @@ class DeadlockResolver:
         self.refuges[loser] = _Refuge(blocker=other, since=now, cells=(plan.route.cells[-1],))
         self.log.event(now, loser, "refuge", other, cells=list(plan.route.cells))
         return True
-
-    def _crosses_held_door(self, plan, name: str) -> bool:
-        """Whether ``plan``'s way crosses a door that another robot holds (granted or
-        inside): a refuge there is refused, the robot would wait at the door for the very
-        robot it gives way to. Measured on ``doorways:n_robots=10`` layout 53535937: two
-        robots nose to nose at a door, each one's refuge behind the other, took refuges
-        in turn until the time limit."""
-        board = self.board
-        if board is None:
-            return False
-        trav = board.traversal(plan, 0)
-        if trav is None or not is_door(board, trav[0]):
-            return False
-        for who, c in board.tables.get(name, {}).items():
-            if who != name and c.passage == trav[0] and c.state in ("granted", "inside"):
-                return True
-        return False
 
     def _leave_refuges(self, now: float, live: set[str], infos: dict) -> None:
         for name, ref in list(self.refuges.items()):
@@ -300,7 +288,7 @@ class DeadlockResolver:
                 continue
             ag = self.agents[name]
             if ref.parking and self.parking is not None:
-                self._leave_parking(now, name, ref, live)
+                leave_parking(self, now, name, live)
                 continue
             if not ag.plan.at_goal(ag.pose):
                 if ag.no_progress < 2 * self.steps:
@@ -332,58 +320,6 @@ class DeadlockResolver:
             ag.replace_plan(plan, ag.next_pose)
             del self.refuges[name]
             self.log.event(now, name, "resume", ref.blocker, detail="left the refuge")
-
-    def _parked_poses(self, live: set[str]) -> dict[str, np.ndarray]:
-        """Robots of the fleet that no longer act, by name: the pose after their last
-        decided step (where the env ended them)."""
-        out = {}
-        for name, ag in self.agents.items():
-            if name not in live and ag.next_pose is not None:
-                out[name] = np.asarray(ag.next_pose)
-        return out
-
-    def _order_parking(self, now: float, live: set[str], infos: dict) -> None:
-        """A robot near its goal whose parking there would block a robot still to
-        come takes a refuge off that robot's way and holds (:mod:`parking`)."""
-        board = self.parking
-        if board is None:
-            return
-        board.start_step()
-        parked = None
-        for a in sorted(live, key=lambda n: self.agents[n].priority):
-            if a in self.refuges or not board.near_goal(a) or not board.may_hold(a):
-                continue
-            if parked is None:
-                parked = self._parked_poses(live)
-            whom, _ = board.blocked(a, live, parked)
-            if not whom:
-                continue
-            avoid = set()
-            for b in whom:
-                bg = self.agents[b]
-                avoid |= {st.cell for st in bg.plan.stages[bg.stage :]}
-            if self._take_refuge(now, a, whom[0], infos, avoid=frozenset(avoid)):
-                self.refuges[a].parking = True
-                board.hold(now, a, whom)
-
-    def _leave_parking(self, now: float, name: str, ref: _Refuge, live: set[str]) -> None:
-        """A robot holding before its goal goes home when it blocks no one any more, or
-        when its holding time is spent (:mod:`parking`)."""
-        board = self.parking
-        ag = self.agents[name]
-        board.tick(name)
-        detail = "time-out"
-        if board.may_hold(name):
-            whom, unknown = board.blocked(name, live, self._parked_poses(live))
-            if whom or unknown:
-                return  # still in someone's way (or not known yet): keep holding
-            detail = "passed"
-        plan = self._plan_home(ag)
-        if plan is None:
-            return
-        ag.replace_plan(plan, ag.next_pose)
-        del self.refuges[name]
-        board.release(now, name, detail)
 
     def _recover(self, now: float, live: list[str]) -> None:
         """A robot whose next pose lies outside every remaining winning domain re-plans."""

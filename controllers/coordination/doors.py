@@ -274,6 +274,24 @@ def is_door(board: PassageBoard, k: int) -> bool:
     return isinstance(board, DoorBoard) and board.is_door(k)
 
 
+def crosses_held_door(board: PassageBoard | None, plan, name: str) -> bool:
+    """Whether ``plan``'s way (from its first stage) crosses a door that a robot other
+    than ``name`` holds (granted or inside) in ``name``'s table of ``board``: a refuge
+    there is refused (``DeadlockResolver._take_refuge``), the robot would wait at the
+    door for the very robot it gives way to. Measured on ``doorways:n_robots=10``
+    layout 53535937: two robots nose to nose at a door, each one's refuge behind the
+    other, took refuges in turn until the time limit."""
+    if board is None:
+        return False
+    trav = board.traversal(plan, 0)
+    if trav is None or not is_door(board, trav[0]):
+        return False
+    for who, c in board.tables.get(name, {}).items():
+        if who != name and c.passage == trav[0] and c.state in ("granted", "inside"):
+            return True
+    return False
+
+
 def passage_board(
     zones: list[BaseGeometry],
     doors: list[Door],
@@ -315,6 +333,7 @@ __all__ = [
     "DOOR_REACH",
     "Door",
     "DoorBoard",
+    "crosses_held_door",
     "find_doors",
     "is_door",
     "passage_board",

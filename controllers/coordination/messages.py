@@ -101,6 +101,11 @@ class EventLog:
               (re-planned after leaving the winning domains), ``parked`` (re-planned
               around robots that no longer act; ``obstacles``, ``cells``, or
               ``unresolved``);
+            * parking order (``parking``, via the deadlock resolver): ``park_hold`` (a
+              robot near its goal takes a refuge because, parked there, it would close
+              the way of the robots named), ``park_release`` (it goes home; ``detail``
+              ``passed``: it blocks no one any more, ``time-out``: its holding time is
+              spent);
             * passage layer (``passages``, robot-level, neighbour None, detail
               ``passage``/``entry``/``exit``/``state``/``waited``): ``claim`` (a robot
               announces its traversal of a narrow passage), ``grant`` (it may enter),

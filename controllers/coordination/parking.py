@@ -194,4 +194,77 @@ class ParkingBoard:
         self.log.event(now, a, "park_release", ",".join(whom), detail=detail)
 
 
-__all__ = ["PARK_HOLD_MAX", "PARK_NEAR", "PARK_QUERIES", "ParkingBoard"]
+def parked_poses(agents: dict, live: set[str]) -> dict[str, np.ndarray]:
+    """Robots of the fleet that no longer act, by name: the pose ``(3,)`` after their
+    last decided step (where the env ended them)."""
+    out = {}
+    for name, ag in agents.items():
+        if name not in live and ag.next_pose is not None:
+            out[name] = np.asarray(ag.next_pose)
+    return out
+
+
+def order_parking(resolver, now: float, live: set[str], infos: dict) -> None:
+    """After a step: a robot near its goal whose parking there would block a robot
+    still to come takes a refuge off those robots' ways and holds (``park_hold``).
+
+    Args:
+        resolver: the fleet's :class:`~controllers.coordination.deadlock.DeadlockResolver`
+            (its ``parking`` board, agents, refuges).
+        now: the env time [s].
+        live: the robots that still act.
+        infos: this step's infos by agent name.
+    """
+    board = resolver.parking
+    if board is None:
+        return
+    board.start_step()
+    agents = resolver.agents
+    parked = None
+    for a in sorted(live, key=lambda n: agents[n].priority):
+        if a in resolver.refuges or not board.near_goal(a) or not board.may_hold(a):
+            continue
+        if parked is None:
+            parked = parked_poses(agents, live)
+        whom, _ = board.blocked(a, live, parked)
+        if not whom:
+            continue
+        avoid: set[int] = set()
+        for b in whom:
+            bg = agents[b]
+            avoid |= {st.cell for st in bg.plan.stages[bg.stage :]}
+        if resolver._take_refuge(now, a, whom[0], infos, avoid=frozenset(avoid)):
+            resolver.refuges[a].parking = True
+            board.hold(now, a, whom)
+
+
+def leave_parking(resolver, now: float, name: str, live: set[str]) -> None:
+    """A robot holding before its goal (in a parking refuge of ``resolver``) goes home
+    when it blocks no one any more, or when its holding time is spent (``park_release``);
+    arguments as :func:`order_parking`'s."""
+    board = resolver.parking
+    ag = resolver.agents[name]
+    board.tick(name)
+    detail = "time-out"
+    if board.may_hold(name):
+        whom, unknown = board.blocked(name, live, parked_poses(resolver.agents, live))
+        if whom or unknown:
+            return  # still in someone's way (or not known yet): keep holding
+        detail = "passed"
+    plan = resolver._plan_home(ag)
+    if plan is None:
+        return
+    ag.replace_plan(plan, ag.next_pose)
+    del resolver.refuges[name]
+    board.release(now, name, detail)
+
+
+__all__ = [
+    "PARK_HOLD_MAX",
+    "PARK_NEAR",
+    "PARK_QUERIES",
+    "ParkingBoard",
+    "leave_parking",
+    "order_parking",
+    "parked_poses",
+]

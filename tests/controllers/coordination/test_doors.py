@@ -193,3 +193,29 @@ def test_three_robots_a_side_through_one_door_arrive_with_door_claims(tmp_path):
         if claims:
             assert policy.log.count("grant") >= 6 and policy.log.count("hold") >= 1
     assert arrived[True] == 6 and arrived[False] < 6, arrived
+
+
+def test_a_refuge_through_a_door_another_robot_holds_is_refused():
+    """``doorways:n_robots=10`` layout 53535937: robot_2 waited in a door's exit for
+    robot_9 coming out, and each one's refuge lay behind the other, through the door:
+    they took refuges in turn until the time limit. A way that crosses a door another
+    robot holds (granted or inside) is now refused; one that stays in the room, or a
+    door held by no one else, is not."""
+    from controllers.coordination.doors import crosses_held_door
+    from controllers.coordination.passages import Claim
+
+    sc = two_rooms([(1.0, 2.0, 0.0), (7.0, 2.0, 3.1)], [(7.0, 2.6), (1.0, 1.4)])
+    polys = cover_scenario(sc).polygons
+    doors = find_doors(sc.bounds, sc.obstacle_union)
+    board = passage_board([], doors, sc, polys, EventLog(), reach=sc.sensing_radius)
+    west, east = _cell(polys, 3.0, 2.0), _cell(polys, 5.0, 2.0)
+    far_west = _cell(polys, 0.5, 0.5)
+    through = SimpleNamespace(stages=[SimpleNamespace(cell=c) for c in (west, east)])
+    stays = SimpleNamespace(stages=[SimpleNamespace(cell=c) for c in (west, far_west)])
+    assert not crosses_held_door(board, through, "robot_0")  # nobody holds it
+    board.tables["robot_0"] = {"robot_1": Claim("robot_1", 1, 0, 0, 1, 0, 0, "granted")}
+    assert crosses_held_door(board, through, "robot_0")
+    assert not crosses_held_door(board, stays, "robot_0")
+    board.tables["robot_0"] = {"robot_0": Claim("robot_0", 0, 0, 0, 0, 1, 0, "granted")}
+    assert not crosses_held_door(board, through, "robot_0")  # its own grant
+    assert not crosses_held_door(None, through, "robot_0")
