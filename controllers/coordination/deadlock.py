@@ -51,7 +51,7 @@ from controllers.coordination.modes import Mode
 from controllers.coordination.parked_routes import ParkedRoutes
 from controllers.coordination.parking import ParkingBoard, leave_parking, order_parking
 from controllers.coordination.passages import PassageBoard
-from controllers.coordination.refuge import plan_refuge
+from controllers.coordination.refuge import plan_home_loose, plan_refuge
 from controllers.errors import ControllerError
 
 
@@ -84,6 +84,7 @@ class DeadlockResolver:
     parked_routes: ParkedRoutes | None = None
     # parking order: robots whose parked goal would block others hold first (:mod:`parking`)
     parking: ParkingBoard | None = None
+    loose_home: bool = True  # out of a refuge, a plan home may start off the domains
 
     def __post_init__(self) -> None:
         zones = next((ag.zones for ag in self.agents.values() if ag.zones), None) or []
@@ -293,7 +294,7 @@ class DeadlockResolver:
             if not ag.plan.at_goal(ag.pose):
                 if ag.no_progress < 2 * self.steps:
                     continue  # still on the way to the refuge
-                plan = self._plan_home(ag)  # stuck on the way: give the refuge up
+                plan = self._plan_out(ag)  # stuck on the way: give the refuge up
                 if plan is not None:
                     ag.replace_plan(plan, ag.next_pose)
                     del self.refuges[name]
@@ -301,7 +302,7 @@ class DeadlockResolver:
                 continue
             info = infos[name]
             near = ref.blocker in info.get("neighbors", ())
-            plan = self._plan_home(ag)
+            plan = self._plan_out(ag)
             if plan is None:
                 continue
             if near and ref.blocker in live:
@@ -373,6 +374,20 @@ class DeadlockResolver:
         if name in self.agents:
             return float(self.agents[name].radius)
         return float(self.planner.scenario.robots[int(name.rsplit("_", 1)[1])].radius)
+
+    def _plan_out(self, ag):
+        """A plan home out of a refuge: :meth:`_plan_home`'s, else one that may start
+        outside the first controller's winning domain, as the plan to the refuge may
+        (:func:`~controllers.coordination.refuge.plan_home_loose`); None if neither."""
+        plan = self._plan_home(ag)
+        if plan is not None or not self.loose_home:
+            return plan
+        boxes = tuple(sorted(ag.parked.values()))
+        graph = self.parked_routes.graph(boxes) if boxes and self.parked_routes else None
+        try:
+            return plan_home_loose(self.planner, ag.index, ag.next_pose, graph, boxes)
+        except (ControllerError, ValueError):
+            return None
 
     def _plan_home(self, ag):
         """A plan to the robot's own goal from where it stands, around the robots it

@@ -251,7 +251,7 @@ def leave_parking(resolver, now: float, name: str, live: set[str]) -> None:
         if whom or unknown:
             return  # still in someone's way (or not known yet): keep holding
         detail = "passed"
-    plan = resolver._plan_home(ag)
+    plan = resolver._plan_out(ag)
     if plan is None:
         return
     ag.replace_plan(plan, ag.next_pose)

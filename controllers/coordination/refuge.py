@@ -110,6 +110,39 @@ def plan_refuge(
     raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
 
 
+def plan_home_loose(
+    planner: OfflinePlanner,
+    robot: int,
+    start: ArrayLike,
+    graph: RouteGraph | None = None,
+    obstacles: tuple[tuple[float, float, float], ...] = (),
+) -> RobotPlan:
+    """A plan of ``robot`` to its own goal from ``start`` ``(3,)`` that, as a refuge's,
+    may start outside the first controller's winning domain (the online local search
+    steers the robot into it): the way back from a refuge whose pose no plan wins from.
+
+    Measured on ``corridor:n_robots=20`` layout 1124186719: a robot reached its refuge
+    near a corridor's mouth facing the wall, no plan home won from that pose (the
+    planner's retries then excluded its start cell), and it stood in the refuge for the
+    rest of the episode (250 s).
+
+    Args:
+        planner: the scenario's offline stage.
+        robot: robot index.
+        start: ``(3,)`` the pose to start from.
+        graph: the route graph to route on (default the planner's; one with parked
+            robots, :mod:`parked_routes`).
+        obstacles: extra squares ``(x, y, half-width)`` [m] for the local controllers.
+
+    Raises:
+        RealisabilityError: no route, or a local controller along it fails.
+    """
+    pose = np.asarray(start, dtype=np.float64)
+    origin = free_point(planner, robot, pose[:2])
+    route = (graph or planner.graph).route(robot, start=origin)
+    return planner.plan_route(robot, route, pose, check_start=False, obstacles=obstacles)
+
+
 def free_point(
     planner: OfflinePlanner, robot: int, point: NDArray[np.float64], reach: float = 0.5
 ) -> NDArray[np.float64]:
@@ -155,4 +188,4 @@ def _route_to(
     return graph.route(robot, exclude=exclude, start=start)
 
 
-__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "free_point", "plan_refuge"]
+__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "free_point", "plan_home_loose", "plan_refuge"]

@@ -87,6 +87,10 @@ class AbstractionController:
         park_order: a robot whose parking at its goal would block a robot still to come
             holds in a refuge until it has gone by (:mod:`~controllers.coordination.parking`;
             False: robots park as they arrive, as before).
+        loose_home: a robot in a refuge whose pose no plan home wins from takes one that
+            starts outside the winning domains, as the plan to the refuge may
+            (:func:`~controllers.coordination.refuge.plan_home_loose`; False: it waits
+            for a plan that wins, as before).
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -107,6 +111,7 @@ class AbstractionController:
         door_claims: bool = True,
         parked_routes: bool = True,
         park_order: bool = True,
+        loose_home: bool = True,
     ):
         if not isinstance(speed_cap, bool):
             raise ControllerError(
@@ -129,6 +134,11 @@ class AbstractionController:
             raise ControllerError(
                 f"AbstractionController: park_order must be True or False, got {park_order!r}"
             )
+        if not isinstance(loose_home, bool):
+            raise ControllerError(
+                f"AbstractionController: loose_home must be True or False, got {loose_home!r}"
+            )
+        self.loose_home = loose_home
         self.parked_routes = parked_routes
         self.park_order = park_order
         self.speed_cap = speed_cap
@@ -258,6 +268,7 @@ class AbstractionController:
             _tau=scenario.tau,
             doors=self.door_claims,
             parked_routes=routes if self.parked_routes else None,
+            loose_home=self.loose_home,
             parking=(
                 ParkingBoard(planner, self.agents, routes, self.log, scenario.tau)
                 if self.park_order

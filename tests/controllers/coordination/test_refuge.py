@@ -68,3 +68,26 @@ def test_a_robot_squeezed_against_a_wall_still_finds_a_refuge(planner):
     plan = plan_refuge(planner, 0, start, avoid_cells=(), check_start=False)
     assert len(plan.route.cells) >= 1
     assert np.allclose(free_point(planner, 0, q), q)  # a free point stays where it is
+
+
+def test_the_way_home_from_a_refuge_no_plan_wins_from_may_start_off_the_domains(tmp_path):
+    """``corridor:n_robots=20`` layout 1124186719: robot_12 reached its refuge by the
+    corridor's mouth facing the wall; no plan home won from that pose (the planner's
+    retries then excluded its start cell) and it stood there for the rest of the
+    episode. The way home that may start outside the winning domains, as the way to a
+    refuge may, exists and ends in its goal."""
+    from controllers.coordination.refuge import plan_home_loose
+    from controllers.errors import ControllerError
+    from controllers.evaluation.episodes import resolve_scenario
+
+    sc = resolve_scenario("corridor:n_robots=20", 1124186719)
+    planner = OfflinePlanner(sc, cache=ControllerCache(tmp_path), progress=False)
+    pose = np.array([5.38, 1.02, -2.07])
+    with pytest.raises(ControllerError):
+        planner.plan(12, start=pose)
+    plan = plan_home_loose(planner, 12, pose)
+    goal = sc.robots[12].goal.polygon
+    assert plan.route.cells[0] in {
+        c for c, p in enumerate(planner.covering.polygons) if p.covers(shapely.Point(pose[:2]))
+    }
+    assert planner.covering.polygons[plan.route.cells[-1]].intersects(goal)
