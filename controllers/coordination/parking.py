@@ -25,10 +25,10 @@ resolver after each step):
 * **Release.** It goes home (a ``park_release`` event) when it blocks no one any
   more (they have gone by, or parked themselves), or after ``PARK_HOLD_MAX``
   seconds of holding in all (then ``detail: "time-out"``).
-* **No deadlock.** A robot never holds for a robot that is itself holding with a
-  smaller index (of two robots whose goals block each other, the smaller index
-  parks first; the other could never arrive after it anyway), and the time-out
-  bounds every robot's holding, so the order cannot wait forever.
+* **No deadlock.** A robot never holds for a robot that itself holds and has a
+  smaller index, so two robots whose goals shut each other in never both wait (one
+  of them cannot arrive in any order), and the time-out bounds every robot's
+  holding: the order cannot wait forever.
 
 The test uses every unfinished robot's remaining route, which is fleet-level
 knowledge, as the deadlock resolver's refuges use a blocker's route. Only waits
