@@ -111,3 +111,12 @@ def test_a_robot_whose_goal_shuts_a_dead_end_holds_until_the_robot_behind_has_pa
             assert policy.log.count("park_release") >= 1
     assert all(arrived[True].values()), arrived
     assert arrived[False] == {"robot_0": True, "robot_1": False}, arrived
+
+
+@pytest.mark.parametrize("option", ["parked_routes", "park_order", "loose_home"])
+def test_the_parking_options_take_only_booleans(option):
+    from controllers import AbstractionController
+
+    with pytest.raises(ControllerError, match=option):
+        AbstractionController(**{option: 1})
+    assert getattr(AbstractionController(**{option: False}), option) is False
