@@ -38,7 +38,11 @@ without door claims, 16/20 with a 1 m apron and no release, 18/20 as here; on 20
 other layouts (seeds 1-20, same start noise) 15/20 without, 18/20 as here. In
 the two bench episodes left a robot parked at its goal (next to a door, or
 between two doors) leaves the robots behind it no plan (the planned-around box
-of a parked robot, ``DeadlockResolver._avoid_parked``): not a door meeting.
+of a parked robot, ``DeadlockResolver._avoid_parked``): not a door meeting. With
+routes around parked robots (:mod:`parked_routes`), the parking order
+(:mod:`parking`) and no refuge through a door another robot holds
+(:func:`crosses_held_door`; two robots nose to nose at a door, each one's refuge
+behind the other) all 20 arrive (2026-12-24).
 
 As for corridors, only waits are added (a hold is a stop), so the safety argument
 of :mod:`agent` holds unchanged.

@@ -30,6 +30,16 @@ resolver after each step):
   of them cannot arrive in any order), and the time-out bounds every robot's
   holding: the order cannot wait forever.
 
+Measured (``zonoenv bench``, seed 0, default noise and jitter, 2026-12-24, on a
+shared 2-core machine), before these changes / with them and :mod:`parked_routes`,
+the way home out of a refuge (:func:`~controllers.coordination.refuge.plan_home_loose`)
+and no refuge through a held door (:func:`~controllers.coordination.doors.crosses_held_door`):
+episodes in which every robot arrives, ``doorways:n_robots=10`` 18/20 -> 20/20,
+``doorways:n_robots=20`` 4/5 -> 5/5, ``corridor:n_robots=20`` 0/5 (89/100 robots) ->
+4/5 (97/100), zero contacts throughout; no change on ``junction``, ``maze``,
+``packed`` and ``corridor`` at 10 robots. On ``random:n_robots=4`` (pinned episode 2)
+a hold that turned out not to be needed cost 3 s of makespan.
+
 The test uses every unfinished robot's remaining route, which is fleet-level
 knowledge, as the deadlock resolver's refuges use a blocker's route. Only waits
 are added (a refuge is an offline plan like any other), so the safety argument of
