@@ -251,7 +251,7 @@ class DeadlockResolver:
         their = set(avoid)
         if other in self.agents:
             oa = self.agents[other]
-            their = {st.cell for st in oa.plan.stages[oa.stage :]}
+            their |= {st.cell for st in oa.plan.stages[oa.stage :]}
         holding = set(self._blocked_cells(loser, self._pose_of(other, loser, infos)))
         their |= holding
         # nor where the blocker stands, nor where another robot already shelters
