@@ -31,14 +31,19 @@ resolver after each step):
   holding: the order cannot wait forever.
 
 Measured (``zonoenv bench``, seed 0, default noise and jitter, 2026-12-24, on a
-shared 2-core machine), before these changes / with them and :mod:`parked_routes`,
-the way home out of a refuge (:func:`~controllers.coordination.refuge.plan_home_loose`)
-and no refuge through a held door (:func:`~controllers.coordination.doors.crosses_held_door`):
-episodes in which every robot arrives, ``doorways:n_robots=10`` 18/20 -> 20/20,
-``doorways:n_robots=20`` 4/5 -> 5/5, ``corridor:n_robots=20`` 0/5 (89/100 robots) ->
-4/5 (97/100), zero contacts throughout; no change on ``junction``, ``maze``,
-``packed`` and ``corridor`` at 10 robots. On ``random:n_robots=4`` (pinned episode 2)
-a hold that turned out not to be needed cost 3 s of makespan.
+2-core machine shared with two other benches, so wall-time budgets vary run to run),
+before these changes / with them, :mod:`parked_routes`, the way home out of a refuge
+(:func:`~controllers.coordination.refuge.plan_home_loose`) and no refuge through a
+held door (:func:`~controllers.coordination.doors.crosses_held_door`): episodes in
+which every robot arrives, ``doorways:n_robots=10`` 18/20 -> 20/20 (20/20 without
+this parking order too: there the routes around parked robots and the door rule did
+it), ``doorways:n_robots=20`` 4/5 -> 5/5, ``corridor:n_robots=20`` 0/5 (89/100 robots)
+-> 5/5 (without this parking order: 3 of the first 4, robots timing out), zero
+contacts throughout; ``junction``, ``maze``, ``packed`` at 10 robots 10/10 before and
+after, ``corridor:n_robots=10`` 9/10 -> 8/10 (the episode lost, layout 832335423,
+arrives 10/10 in three reruns alone, with and without the order). On
+``random:n_robots=4`` (pinned episode 2) a hold that turned out not to be needed cost
+3 s of makespan.
 
 The test uses every unfinished robot's remaining route, which is fleet-level
 knowledge, as the deadlock resolver's refuges use a blocker's route. Only waits
