@@ -38,7 +38,7 @@ held door (:func:`~controllers.coordination.doors.crosses_held_door`): episodes 
 which every robot arrives, ``doorways:n_robots=10`` 18/20 -> 20/20 (20/20 without
 this parking order too: there the routes around parked robots and the door rule did
 it), ``doorways:n_robots=20`` 4/5 -> 5/5, ``corridor:n_robots=20`` 0/5 (89/100 robots)
--> 5/5 (without this parking order: 3 of the first 4, robots timing out), zero
+-> 5/5 (without this parking order 4/5, 97/100: a small effect in 5 episodes), zero
 contacts throughout; ``junction``, ``maze``, ``packed`` at 10 robots 10/10 before and
 after, ``corridor:n_robots=10`` 9/10 -> 8/10 (the episode lost, layout 832335423,
 arrives 10/10 in three reruns alone, with and without the order). On
