@@ -39,9 +39,10 @@ which every robot arrives, ``doorways:n_robots=10`` 18/20 -> 20/20 (20/20 withou
 this parking order too: there the routes around parked robots and the door rule did
 it), ``doorways:n_robots=20`` 4/5 -> 5/5, ``corridor:n_robots=20`` 0/5 (89/100 robots)
 -> 5/5 (without this parking order 4/5, 97/100: a small effect in 5 episodes), zero
-contacts throughout; ``junction``, ``maze``, ``packed`` at 10 robots 10/10 before and
-after, ``corridor:n_robots=10`` 9/10 -> 8/10 (the episode lost, layout 832335423,
-arrives 10/10 in three reruns alone, with and without the order). On
+contacts throughout; ``junction``, ``maze``, ``packed`` at 10 robots 20/20 before
+and after (20 episodes), ``corridor:n_robots=10`` 19/20 -> 18/20 (the episode lost,
+layout 832335423, arrives 10/10 in three reruns alone, with and without the order,
+and in an earlier bench of this branch). On
 ``random:n_robots=4`` (pinned episode 2) a hold that turned out not to be needed cost
 3 s of makespan.
 
