@@ -23,6 +23,11 @@ meets one re-plans at once with it as an obstacle of its abstraction (a
 ``parked`` event; :meth:`DeadlockResolver._avoid_parked`), and later re-plans
 (re-routes, the way home from a refuge, recovery) keep planning around it.
 In ``random:n_robots=10`` most deadlocks were a robot facing a parked one.
+Those re-plans may take a route found on a route graph that knows the parked
+robots (:mod:`parked_routes`), and a robot whose parking would close the way of a
+robot still to come holds in a refuge first (:mod:`parking`; ``park_hold`` /
+``park_release`` events). A refuge whose way crosses a door that another robot
+holds is refused (:func:`~controllers.coordination.doors.crosses_held_door`).
 
 On a map with narrow passages or doors (:mod:`doors`) the resolver also keeps the
 fleet's passage claims (:class:`~controllers.coordination.passages.PassageBoard`,
@@ -40,12 +45,14 @@ import numpy as np
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
-from controllers.coordination.doors import find_doors, passage_board
+from controllers.coordination.doors import crosses_held_door, find_doors, passage_board
 from controllers.coordination.exits import exit_clearers
 from controllers.coordination.messages import EventLog
 from controllers.coordination.modes import Mode
+from controllers.coordination.parked_routes import ParkedRoutes
+from controllers.coordination.parking import ParkingBoard, leave_parking, order_parking
 from controllers.coordination.passages import PassageBoard
-from controllers.coordination.refuge import plan_refuge
+from controllers.coordination.refuge import plan_home_loose, plan_refuge
 from controllers.errors import ControllerError
 
 
@@ -54,6 +61,7 @@ class _Refuge:
     blocker: str
     since: float
     cells: tuple[int, ...] = ()
+    parking: bool = False  # holds before parking at its goal (:mod:`parking`)
 
 
 @dataclass(eq=False)
@@ -73,6 +81,11 @@ class DeadlockResolver:
     claims: str = "manager"
     board: PassageBoard | None = None
     doors: bool = True  # doors in thin walls get claims too (:mod:`doors`)
+    # routes around parked robots from a route graph that knows them (:mod:`parked_routes`)
+    parked_routes: ParkedRoutes | None = None
+    # parking order: robots whose parked goal would block others hold first (:mod:`parking`)
+    parking: ParkingBoard | None = None
+    loose_home: bool = True  # out of a refuge, a plan home may start off the domains
 
     def __post_init__(self) -> None:
         zones = next((ag.zones for ag in self.agents.values() if ag.zones), None) or []
@@ -98,6 +111,7 @@ class DeadlockResolver:
         self._avoid_parked(now, live_set, infos)
         self._end_finished(now, live_set)
         self._leave_refuges(now, live_set, infos)
+        order_parking(self, now, live_set, infos)
         self._recover(now, live)
         for a in live:
             ag = self.agents[a]
@@ -207,14 +221,16 @@ class DeadlockResolver:
         self.log.event(now, loser, "reroute", other, excluded=exclude, cells=list(plan.route.cells))
         return "reroute"
 
-    def _take_refuge(self, now: float, loser: str, other: str, infos: dict) -> bool:
+    def _take_refuge(
+        self, now: float, loser: str, other: str, infos: dict, avoid: frozenset[int] = frozenset()
+    ) -> bool:
         if loser not in self.agents:
             return False
         ag = self.agents[loser]
-        their = set()
+        their = set(avoid)
         if other in self.agents:
             oa = self.agents[other]
-            their = {st.cell for st in oa.plan.stages[oa.stage :]}
+            their |= {st.cell for st in oa.plan.stages[oa.stage :]}
         holding = set(self._blocked_cells(loser, self._pose_of(other, loser, infos)))
         their |= holding
         # nor where the blocker stands, nor where another robot already shelters
@@ -234,6 +250,7 @@ class DeadlockResolver:
                 avoid_cells=their,
                 exclude=holding,
                 check_start=False,
+                accept=lambda plan: not crosses_held_door(self.board, plan, loser),
             )
         except ControllerError:
             return False
@@ -246,12 +263,17 @@ class DeadlockResolver:
         for name, ref in list(self.refuges.items()):
             if name not in live:
                 del self.refuges[name]
+                if ref.parking and self.parking is not None:
+                    self.parking.holding.pop(name, None)
                 continue
             ag = self.agents[name]
+            if ref.parking and self.parking is not None:
+                leave_parking(self, now, name, live)
+                continue
             if not ag.plan.at_goal(ag.pose):
                 if ag.no_progress < 2 * self.steps:
                     continue  # still on the way to the refuge
-                plan = self._plan_home(ag)  # stuck on the way: give the refuge up
+                plan = self._plan_out(ag)  # stuck on the way: give the refuge up
                 if plan is not None:
                     ag.replace_plan(plan, ag.next_pose)
                     del self.refuges[name]
@@ -259,7 +281,7 @@ class DeadlockResolver:
                 continue
             info = infos[name]
             near = ref.blocker in info.get("neighbors", ())
-            plan = self._plan_home(ag)
+            plan = self._plan_out(ag)
             if plan is None:
                 continue
             if near and ref.blocker in live:
@@ -332,6 +354,20 @@ class DeadlockResolver:
             return float(self.agents[name].radius)
         return float(self.planner.scenario.robots[int(name.rsplit("_", 1)[1])].radius)
 
+    def _plan_out(self, ag):
+        """A plan home out of a refuge: :meth:`_plan_home`'s, else one that may start
+        outside the first controller's winning domain, as the plan to the refuge may
+        (:func:`~controllers.coordination.refuge.plan_home_loose`); None if neither."""
+        plan = self._plan_home(ag)
+        if plan is not None or not self.loose_home:
+            return plan
+        boxes = tuple(sorted(ag.parked.values()))
+        graph = self.parked_routes.graph(boxes) if boxes and self.parked_routes else None
+        try:
+            return plan_home_loose(self.planner, ag.index, ag.next_pose, graph, boxes)
+        except (ControllerError, ValueError):
+            return None
+
     def _plan_home(self, ag):
         """A plan to the robot's own goal from where it stands, around the robots it
         knows to be parked: its first plan if that still wins from here, else a new
@@ -347,6 +383,11 @@ class DeadlockResolver:
             return self.planner.plan(ag.index, start=pose, obstacles=boxes)
         except ControllerError:
             pass
+        # the route graph does not know the boxes: a route found with them in the graph
+        # may go around where the planner's retries found none (:mod:`parked_routes`)
+        plan = self.parked_routes.plan(ag.index, pose, boxes) if self.parked_routes else None
+        if plan is not None:
+            return plan
         # No way keeps the cell test of detection clear of the parked robots (their boxes
         # close a gap next to a goal, say): plan around their bodies alone. The local
         # controllers still avoid each body grown by radius + eps, and near one the local
@@ -358,7 +399,8 @@ class DeadlockResolver:
         try:
             return self.planner.plan(ag.index, start=pose, obstacles=tight)
         except ControllerError:
-            return None
+            pass
+        return self.parked_routes.plan(ag.index, pose, tight) if self.parked_routes else None
 
     def _end_finished(self, now: float, live: set[str]) -> None:
         for pair, info in list(self.active.items()):

@@ -30,7 +30,7 @@ served claims, holds, right of way inside), with these changes for doors:
   door and out of the room's middle, and a robot out of the door that makes no
   progress for ``DOOR_STUCK`` steps in the apron (often: a robot waiting for it
   stands in its way) releases the door, so that robot gets it and goes. No refuge
-  is taken out of a door's exit (``DeadlockResolver._clear_exits`` is for corridors).
+  is taken out of a door's exit (:mod:`exits` clears corridor and junction mouths only).
 
 Measured (``zonoenv bench``, 20 episodes, seed 0, 2026-12-15, on a shared 2-core
 machine) on ``doorways:n_robots=10``: every robot arrives in 15/20 episodes
@@ -38,7 +38,11 @@ without door claims, 16/20 with a 1 m apron and no release, 18/20 as here; on 20
 other layouts (seeds 1-20, same start noise) 15/20 without, 18/20 as here. In
 the two bench episodes left a robot parked at its goal (next to a door, or
 between two doors) leaves the robots behind it no plan (the planned-around box
-of a parked robot, ``DeadlockResolver._avoid_parked``): not a door meeting.
+of a parked robot, ``DeadlockResolver._avoid_parked``): not a door meeting. With
+routes around parked robots (:mod:`parked_routes`), the parking order
+(:mod:`parking`) and no refuge through a door another robot holds
+(:func:`crosses_held_door`; two robots nose to nose at a door, each one's refuge
+behind the other) all 20 arrive (2026-12-24).
 
 As for corridors, only waits are added (a hold is a stop), so the safety argument
 of :mod:`agent` holds unchanged.
@@ -274,6 +278,24 @@ def is_door(board: PassageBoard, k: int) -> bool:
     return isinstance(board, DoorBoard) and board.is_door(k)
 
 
+def crosses_held_door(board: PassageBoard | None, plan, name: str) -> bool:
+    """Whether ``plan``'s way (from its first stage) crosses a door that a robot other
+    than ``name`` holds (granted or inside) in ``name``'s table of ``board``: a refuge
+    there is refused (``DeadlockResolver._take_refuge``), the robot would wait at the
+    door for the very robot it gives way to. Measured on ``doorways:n_robots=10``
+    layout 53535937: two robots nose to nose at a door, each one's refuge behind the
+    other, took refuges in turn until the time limit."""
+    if board is None:
+        return False
+    trav = board.traversal(plan, 0)
+    if trav is None or not is_door(board, trav[0]):
+        return False
+    for who, c in board.tables.get(name, {}).items():
+        if who != name and c.passage == trav[0] and c.state in ("granted", "inside"):
+            return True
+    return False
+
+
 def passage_board(
     zones: list[BaseGeometry],
     doors: list[Door],
@@ -315,6 +337,7 @@ __all__ = [
     "DOOR_REACH",
     "Door",
     "DoorBoard",
+    "crosses_held_door",
     "find_doors",
     "is_door",
     "passage_board",

@@ -16,7 +16,7 @@ grid and small enough to fit the cells of the families' rooms.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import replace
 
 import numpy as np
@@ -42,6 +42,7 @@ def plan_refuge(
     exclude: Iterable[int] = (),
     tries: int = REFUGE_TRIES,
     check_start: bool = True,
+    accept: Callable[[RobotPlan], bool] | None = None,
 ) -> RobotPlan:
     """A plan from ``start`` to the nearest free cell not in ``avoid_cells`` (a refuge).
 
@@ -60,6 +61,8 @@ def plan_refuge(
         exclude: cells the way there must not use.
         tries: how many candidate cells with a free square to try.
         check_start: as in :meth:`OfflinePlanner.plan_route`.
+        accept: a test a plan must pass, else the next candidate is tried (e.g. its way
+            must not cross a door that another robot holds).
 
     Raises:
         RealisabilityError: no refuge is reachable (the message holds the last reason).
@@ -95,13 +98,49 @@ def plan_refuge(
         try:
             scenario = planner.scenario.replace(robots=tuple(robots))  # checks the goal
             route = _route_to(planner, scenario, robot, goal, blocked, origin)
-            return planner.plan_route(robot, route, pose, check_start=check_start)
+            plan = planner.plan_route(robot, route, pose, check_start=check_start)
+            if accept is None or accept(plan):
+                return plan
+            last_err = RealisabilityError(robot, c, "the way there was refused")
         except (RealisabilityError, ScenarioError) as err:
             last_err = err
         tried += 1
         if tried >= tries:
             break
     raise RealisabilityError(robot, None, f"no refuge cell reachable ({last_err})")
+
+
+def plan_home_loose(
+    planner: OfflinePlanner,
+    robot: int,
+    start: ArrayLike,
+    graph: RouteGraph | None = None,
+    obstacles: tuple[tuple[float, float, float], ...] = (),
+) -> RobotPlan:
+    """A plan of ``robot`` to its own goal from ``start`` ``(3,)`` that, as a refuge's,
+    may start outside the first controller's winning domain (the online local search
+    steers the robot into it): the way back from a refuge whose pose no plan wins from.
+
+    Measured on ``corridor:n_robots=20`` layout 1124186719: a robot reached its refuge
+    near a corridor's mouth facing the wall, no plan home won from that pose (the
+    planner's retries then excluded its start cell), and it stood in the refuge for the
+    rest of the episode (250 s).
+
+    Args:
+        planner: the scenario's offline stage.
+        robot: robot index.
+        start: ``(3,)`` the pose to start from.
+        graph: the route graph to route on (default the planner's; one with parked
+            robots, :mod:`parked_routes`).
+        obstacles: extra squares ``(x, y, half-width)`` [m] for the local controllers.
+
+    Raises:
+        RealisabilityError: no route, or a local controller along it fails.
+    """
+    pose = np.asarray(start, dtype=np.float64)
+    origin = free_point(planner, robot, pose[:2])
+    route = (graph or planner.graph).route(robot, start=origin)
+    return planner.plan_route(robot, route, pose, check_start=False, obstacles=obstacles)
 
 
 def free_point(
@@ -149,4 +188,4 @@ def _route_to(
     return graph.route(robot, exclude=exclude, start=start)
 
 
-__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "free_point", "plan_refuge"]
+__all__ = ["REFUGE_HALF_SIDE", "REFUGE_TRIES", "free_point", "plan_home_loose", "plan_refuge"]
