@@ -168,7 +168,6 @@ class DoorBoard(PassageBoard):
 
     doors: list[Door] = field(default_factory=list)
     _door_cells: list[tuple[dict[int, int]]] = field(default_factory=list)
-    _door_trav: dict[tuple, tuple] = field(default_factory=dict)
     _groups: list[set[str]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -205,14 +204,10 @@ class DoorBoard(PassageBoard):
             self._door_cells.append({int(c): int(s) for c, s in zip(hit, sides, strict=True)})
         return self._door_cells[d]
 
-    def traversal(self, plan, stage: int) -> tuple[int, int, int, int] | None:
+    def _traversal(self, plan, stage: int) -> tuple[int, int, int, int] | None:
         """The board's (corridors), or a door crossed within ``DOOR_AHEAD`` cells if nearer:
-        ``(passage, entry, exit, cells_ahead)``."""
-        key = (id(plan), stage)
-        got = self._door_trav.get(key)
-        if got is not None and got[0] is plan:  # (the plan is kept: its id is not reused)
-            return got[1]
-        best = super().traversal(plan, stage)
+        ``(passage, entry, exit, cells_ahead)`` (the board's :meth:`traversal` caches it)."""
+        best = super()._traversal(plan, stage)
         cells = [st.cell for st in plan.stages[stage : stage + DOOR_AHEAD + 2]]
         if self.polygons is not None:
             for j in range(len(cells) - 1):
@@ -223,9 +218,6 @@ class DoorBoard(PassageBoard):
                     d, entry, exit_ = hit
                     best = (self.first_door + d, entry, exit_, j)
                     break
-        if len(self._door_trav) > 4096:
-            self._door_trav.clear()
-        self._door_trav[key] = (plan, best)
         return best
 
     def _crossing(self, a: int, b: int) -> tuple[int, int, int] | None:

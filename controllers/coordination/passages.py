@@ -219,11 +219,20 @@ class PassageBoard:
 
     def traversal(self, plan, stage: int) -> tuple[int, int, int, int] | None:
         """The next passage the route enters from ``stage`` on, within ``REQUEST_AHEAD``
-        cells: ``(passage, entry, exit, cells_ahead)``, or None."""
+        cells: ``(passage, entry, exit, cells_ahead)``, or None (cached per plan and
+        stage; subclasses change :meth:`_traversal`)."""
         key = (id(plan), stage)
         got = self._trav.get(key)
         if got is not None and got[0] is plan:  # the plan is kept, so its id is not reused
             return got[1]
+        best = self._traversal(plan, stage)
+        if len(self._trav) > 4096:
+            self._trav.clear()
+        self._trav[key] = (plan, best)
+        return best
+
+    def _traversal(self, plan, stage: int) -> tuple[int, int, int, int] | None:
+        """:meth:`traversal` without the cache."""
         cells = np.array([st.cell for st in plan.stages[stage:]], dtype=np.int64)
         best = None
         for k in range(len(self.zones)):
@@ -245,9 +254,6 @@ class PassageBoard:
                 exit_ = -1
             if best is None or first < best[3]:
                 best = (k, entry, exit_, first)
-        if len(self._trav) > 4096:
-            self._trav.clear()
-        self._trav[key] = (plan, best)
         return best
 
     def own(self, name: str) -> Claim | None:
