@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.abstraction.controller import StaticController
@@ -300,15 +301,47 @@ class OfflinePlanner:
         try:
             plan = self._plan_new(key, robot, start)
         except RealisabilityError as err:
-            self._failed[key] = err
-            if len(self._failed) > FAILED_PLANS:
-                self._failed.popitem(last=False)
-            raise
+            plan = None if start is None else self._plan_prefixed(key, robot, start)
+            if plan is None:
+                self._failed[key] = err
+                if len(self._failed) > FAILED_PLANS:
+                    self._failed.popitem(last=False)
+                raise
         # the scenario's own plans are kept for good; re-routes are forgotten least
         # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
         nbytes = sum(_controller_bytes(st.controller) for st in plan.stages)
         self._plans.put(key, plan, nbytes, pinned=not key.exclude and start is None)
         return plan
+
+    def _plan_prefixed(self, key: PlanKey, robot: int, start: ArrayLike) -> RobotPlan | None:
+        """The last resort of :meth:`plan` from a pose that lies in several cells: the
+        graph's route with another cell that holds the pose put first, or None.
+
+        The graph starts a route in the cheapest cell holding the start, and when that
+        cell's controller does not win from the pose (it points out of the cell near its
+        edge, say) the retries exclude that cell, which may leave no route at all:
+        measured on ``corridor:n_robots=20`` layout 500081039, a robot stood for 200 s in
+        the overlap of a room's corner cell and the cell the graph chose, off every
+        winning domain, while the corner cell's controller, whose exit is that overlap,
+        won from its pose. Each candidate is an ordinary plan: Lemma 1 on the route, the
+        start checked against the first winning domain."""
+        pose = np.asarray(start, dtype=np.float64)
+        try:
+            first = self.graph.route(robot, exclude=list(key.exclude), start=pose[:2])
+        except RealisabilityError:
+            return None
+        point = shapely.Point(float(pose[0]), float(pose[1]))
+        for cell in range(self.covering.m):
+            if cell in first.cells or cell in key.exclude:
+                continue
+            if not self.covering.polygons[cell].covers(point):
+                continue
+            try:
+                route = self.graph.route_through(robot, [cell, *first.cells], start=pose[:2])
+                return self.plan_route(robot, route, pose, obstacles=key.obstacles)
+            except (ControllerError, ValueError):
+                continue
+        return None
 
     def _plan_new(self, key: PlanKey, robot: int, start: ArrayLike | None) -> RobotPlan:
         """:meth:`plan` without its caches: route, synthesise, route again on failure."""

@@ -30,3 +30,19 @@ def test_a_robot_parked_beside_the_goal_leaves_a_way_into_the_goal_cell(tmp_path
     x, y, h = parked[0]
     box = shapely.box(x - h, y - h, x + h, y + h)
     assert not any(shapely.Point(p).within(box) for p in plan.route.waypoints)
+
+
+def test_a_pose_in_two_cells_gets_a_route_from_the_cell_whose_controller_wins(tmp_path):
+    """Regression (corridor:n_robots=20, episode seed 500081039): robot 1 stood for 200 s
+    in the overlap of a room's corner cell (7) and the cell the graph started its route in
+    (17), heading out of 17 near its edge: 17's controller did not win from the pose, the
+    retries excluded 17 and its successor, and no route was left from cell 7. The route
+    that puts cell 7 first wins from the pose."""
+    scenario = resolve_scenario("corridor:n_robots=20", 500081039)
+    planner = OfflinePlanner(scenario, cache=ControllerCache(tmp_path), progress=False)
+    start = np.array([16.61416555, 1.02441209, -1.60600935])
+    plan = planner.plan(1, start=start)
+    assert plan.stage_of(start, 0, lookahead=len(plan.stages)) is not None
+    assert plan.route.cells[0] != planner.graph.route(1, start=start[:2]).cells[0]
+    last = planner.covering.polygons[plan.route.cells[-1]]
+    assert last.intersects(scenario.robots[1].goal.polygon)

@@ -75,16 +75,17 @@ def test_the_way_home_from_a_refuge_no_plan_wins_from_may_start_off_the_domains(
     corridor's mouth facing the wall; no plan home won from that pose (the planner's
     retries then excluded its start cell) and it stood there for the rest of the
     episode. The way home that may start outside the winning domains, as the way to a
-    refuge may, exists and ends in its goal."""
+    refuge may, exists and ends in its goal. (Since the planner also tries the routes
+    that start in another cell holding the pose, ``OfflinePlanner._plan_prefixed``, a
+    strict plan home exists from this pose too, and wins from it.)"""
     from controllers.coordination.refuge import plan_home_loose
-    from controllers.errors import ControllerError
     from controllers.evaluation.episodes import resolve_scenario
 
     sc = resolve_scenario("corridor:n_robots=20", 1124186719)
     planner = OfflinePlanner(sc, cache=ControllerCache(tmp_path), progress=False)
     pose = np.array([5.38, 1.02, -2.07])
-    with pytest.raises(ControllerError):
-        planner.plan(12, start=pose)
+    strict = planner.plan(12, start=pose)
+    assert strict.stage_of(pose, 0, lookahead=len(strict.stages)) is not None
     plan = plan_home_loose(planner, 12, pose)
     goal = sc.robots[12].goal.polygon
     assert plan.route.cells[0] in {
