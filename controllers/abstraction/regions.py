@@ -23,7 +23,6 @@ from shapely.geometry.base import BaseGeometry
 
 from controllers.abstraction.grid import UniformGrid
 
-
 BOX_GRIDS = 512
 """How many grids' cell boxes :func:`cell_boxes` keeps (least recently used first out).
 A local problem asks three times for its window's boxes, and re-planning online asks
