@@ -58,6 +58,12 @@ from controllers.policies.offline import OfflineController
 from zonoenv.scenario import AbstractionParams
 
 
+def _check_flag(name: str, value: object) -> None:
+    """Raise ControllerError naming the option unless ``value`` is True or False."""
+    if not isinstance(value, bool):
+        raise ControllerError(f"AbstractionController: {name} must be True or False, got {value!r}")
+
+
 class AbstractionController:
     """The abstraction-based REG/DET motion coordination controller, as a Policy.
 
@@ -113,31 +119,16 @@ class AbstractionController:
         park_order: bool = True,
         loose_home: bool = True,
     ):
-        if not isinstance(speed_cap, bool):
-            raise ControllerError(
-                f"AbstractionController: speed_cap must be True or False, got {speed_cap!r}"
-            )
+        _check_flag("speed_cap", speed_cap)
         if not (isinstance(fallback_budget, (int, float)) and 0 <= fallback_budget < math.inf):
             raise ControllerError(
                 "AbstractionController: fallback_budget must be a finite number of seconds "
                 f">= 0, got {fallback_budget!r}"
             )
-        if not isinstance(door_claims, bool):
-            raise ControllerError(
-                f"AbstractionController: door_claims must be True or False, got {door_claims!r}"
-            )
-        if not isinstance(parked_routes, bool):
-            raise ControllerError(
-                f"AbstractionController: parked_routes must be True or False, got {parked_routes!r}"
-            )
-        if not isinstance(park_order, bool):
-            raise ControllerError(
-                f"AbstractionController: park_order must be True or False, got {park_order!r}"
-            )
-        if not isinstance(loose_home, bool):
-            raise ControllerError(
-                f"AbstractionController: loose_home must be True or False, got {loose_home!r}"
-            )
+        _check_flag("door_claims", door_claims)
+        _check_flag("parked_routes", parked_routes)
+        _check_flag("park_order", park_order)
+        _check_flag("loose_home", loose_home)
         self.loose_home = loose_home
         self.parked_routes = parked_routes
         self.park_order = park_order
