@@ -40,7 +40,6 @@ import dataclasses
 import gc
 import itertools
 import json
-import os
 import platform
 import shlex
 import sys
@@ -56,7 +55,6 @@ if str(ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(ROOT))
 
 from controllers.baselines.ppo_curve import (  # noqa: E402
-    atomic_write_bytes,
     learning_curve,
     plot_curves,
     write_heldout_csv,
@@ -74,6 +72,7 @@ from controllers.baselines.ppo_split import (  # noqa: E402
     split_record,
     train_specs,
 )
+from zonoenv.fileio import atomic_write, atomic_writer  # noqa: E402
 
 
 @dataclass
@@ -451,13 +450,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         },
         "machine": f"{platform.machine()}, torch threads {args.threads}",
     }
-    # every file through a temporary name, then renamed: a killed run leaves whole files
-    tmp_zip = out / f".{args.exp_name}.partial.zip"
-    model.save(str(tmp_zip))
-    os.replace(tmp_zip, str(stem) + ".zip")
-    tmp_npz = out / f".{args.exp_name}.partial.npz"
-    export_actor(model, tmp_npz, features, meta=record)
-    os.replace(tmp_npz, str(stem) + ".npz")
+    # every file through zonoenv.fileio's atomic write: a killed run leaves whole files
+    with atomic_writer(str(stem) + ".zip") as fh:
+        model.save(fh)
+    export_actor(model, str(stem) + ".npz", features, meta=record)
     curve = learning_curve(rows, args.curve_window)
     write_train_csv(curve, Path(str(stem) + "_curve.csv"))
     fams = ", ".join(args.families)
@@ -467,7 +463,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"{args.eval_layouts * len(args.eval_robots)} layouts per family"
     )
     plot_curves(curve, np.asarray(evals), Path(str(stem) + "_curve.png"), args.curve_window, title)
-    atomic_write_bytes(Path(str(stem) + ".json"), (json.dumps(record, indent=2) + "\n").encode())
+    atomic_write(str(stem) + ".json", json.dumps(record, indent=2) + "\n")
     print(
         f"train_ppo: {record['timesteps']} steps in {train_wall:.0f} s of training "
         f"({record['robot_steps_per_s']:.0f} robot-steps/s) + {eval_s[0]:.0f} s of held-out "

@@ -6,6 +6,8 @@ and its message names the field (or argument) and the offending value.
 
 from __future__ import annotations
 
+import errno
+
 
 class ZonoEnvError(Exception):
     """Base class of every zonoenv error."""
@@ -45,3 +47,58 @@ class OptionError(ZonoEnvError, ValueError):
 
     A ``ValueError`` too, so code that caught ``ValueError`` before keeps working.
     """
+
+
+class FileRefusedError(ZonoEnvError, OSError):
+    """A path the project will not read or write as asked (see :mod:`zonoenv.fileio`).
+
+    An ``OSError`` too (with ``errno``, ``strerror`` and ``filename``), so code that
+    handles file errors handles these.
+
+    Attributes:
+        path: the path refused.
+        reason: why, in words.
+    """
+
+    errno_code = errno.EPERM
+
+    def __init__(self, path: str, reason: str):
+        self.path = path
+        self.reason = reason
+        super().__init__(self.errno_code, reason, path)
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.reason}"
+
+
+class LinkRefusedError(FileRefusedError):
+    """A symbolic link where links are not followed, or a path outside its folder."""
+
+    errno_code = errno.ELOOP
+
+
+class NotRegularFileError(FileRefusedError):
+    """A folder, FIFO, device or socket where a regular file is needed."""
+
+    errno_code = errno.EISDIR
+
+
+class FileTooLargeError(FileRefusedError):
+    """A file larger than the bytes a reader accepts.
+
+    Attributes:
+        size: the file's bytes (at least this many if it grew while read).
+        limit: the most bytes accepted.
+    """
+
+    errno_code = errno.EFBIG
+
+    def __init__(self, path: str, size: int, limit: int, grew: bool = False):
+        self.size = int(size)
+        self.limit = int(limit)
+        reason = (
+            f"grew while read past the limit of {self.limit} bytes"
+            if grew
+            else f"has {self.size} bytes, more than the limit of {self.limit}"
+        )
+        super().__init__(path, reason)

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import os
 import re
-import stat
 from pathlib import Path
 
-from zonoenv.errors import ScenarioError
+from zonoenv.errors import FileTooLargeError, NotRegularFileError, ScenarioError
+from zonoenv.fileio import read_bounded
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
 _DOTS = re.compile(r"\.{2,}")
@@ -28,44 +28,24 @@ _MAX_STEM = 100
 def read_text(path: str | os.PathLike[str], max_bytes: int, field: str = "<file>") -> str:
     """The UTF-8 text of the regular file ``path``, of at most ``max_bytes`` bytes.
 
+    Read with :func:`zonoenv.fileio.read_bounded` (no blocking on a FIFO, memory
+    for the file's real size).
+
     Raises:
         ScenarioError: not a regular file, unreadable, larger than ``max_bytes``,
             or not UTF-8; the message names the path.
     """
     text = os.fspath(path)
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     try:
-        fd = os.open(text, flags)  # O_NONBLOCK: opening a FIFO does not wait for a writer
+        data = read_bounded(text, max_bytes)
+    except FileTooLargeError as err:
+        raise ScenarioError(field, text, f"{err.reason} (zonoenv.limits max_file_bytes)") from None
+    except NotRegularFileError:
+        why = "is not a regular file (a FIFO, device or folder)"
+        raise ScenarioError(field, text, why) from None
     except (OSError, ValueError) as err:  # ValueError: NUL in the path
         reason = getattr(err, "strerror", None) or str(err)
         raise ScenarioError(field, text, f"cannot be read ({reason})") from None
-    try:
-        info = os.fstat(fd)  # of what was opened, so no swap between a check and the open
-        if not stat.S_ISREG(info.st_mode):
-            raise ScenarioError(field, text, "is not a regular file (a FIFO, device or folder)")
-        if info.st_size > max_bytes:
-            raise ScenarioError(
-                field,
-                text,
-                f"has {info.st_size} bytes, more than the limit of {max_bytes} "
-                "(zonoenv.limits max_file_bytes)",
-            )
-        chunks, size = [], 0
-        while size <= max_bytes:  # the file may grow after fstat: never read past the cap
-            chunk = os.read(fd, min(1 << 20, max_bytes + 1 - size))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-    except OSError as err:
-        raise ScenarioError(field, text, f"cannot be read ({err.strerror})") from None
-    finally:
-        os.close(fd)
-    if size > max_bytes:
-        raise ScenarioError(
-            field, text, f"has more than {max_bytes} bytes (zonoenv.limits max_file_bytes)"
-        )
-    data = b"".join(chunks)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as err:

@@ -49,7 +49,6 @@ import numpy as np
 
 import zonoenv
 from controllers.abstraction.controller import StaticController
-from controllers.abstraction.fileio import atomic_write, clean_stale_temps, read_regular
 from controllers.abstraction.limits import format_bytes, memory_limit
 from controllers.abstraction.lru import ByteLRU
 from controllers.abstraction.posts import unicycle_posts
@@ -67,6 +66,8 @@ from controllers.errors import (
     StaleControllerError,
     TruncatedControllerError,
 )
+from zonoenv.errors import FileTooLargeError, NotRegularFileError
+from zonoenv.fileio import atomic_write, clean_stale_temps, read_bounded
 
 MAGIC = b"ZONOCTRL"
 FORMAT_VERSION = 2
@@ -164,12 +165,13 @@ def _read(path: Path, limit: int | None) -> tuple[bytes, int, int]:
     """The file's bytes, after the magic, version, length and checksum checks."""
     cap = memory_limit(limit)
     try:
-        data = read_regular(path, cap)
-    except IsADirectoryError:
+        data = read_bounded(path, cap)
+    except NotRegularFileError:
         raise ControllerFileError(f"{path}: not a regular file") from None
-    except ValueError as err:
+    except FileTooLargeError as err:
         raise ControllerFileError(
-            f"{path}: too large to load ({err}; memory limit {format_bytes(cap)})"
+            f"{path}: too large to load ({err.size} bytes, more than the "
+            f"{err.limit} allowed; memory limit {format_bytes(cap)})"
         ) from None
     except OSError as err:
         raise ControllerFileError(f"{path}: cannot be read ({err.strerror})") from None

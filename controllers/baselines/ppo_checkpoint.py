@@ -41,13 +41,14 @@ from typing import Any
 
 import numpy as np
 
-from controllers.abstraction.fileio import read_regular
 from controllers.baselines.ppo_actor import Actor, ObservationFeatures, RawObservations
 from controllers.errors import CheckpointError, CheckpointNotFoundError, UntrustedCheckpointError
 from zonoenv.errors import DependencyNotInstalled
+from zonoenv.fileio import atomic_writer, read_bounded
 
 FORMAT = "zonoenv-ppo-actor/1"
 MAX_CHECKPOINT_BYTES = 256 * 2**20  # [bytes] of a numpy checkpoint, file and arrays each
+MAX_SIDECAR_BYTES = 2**20  # [bytes] of the features file beside an SB3 .zip
 RL_EXTRA = "pip install 'zonoenv[rl]'"
 Features = ObservationFeatures | RawObservations
 
@@ -118,8 +119,10 @@ def _write(actor: Actor, path: str | Path, features: Features, meta: dict | None
     arrays = {f"w{k}": w for k, w in enumerate(actor.weights)}
     arrays.update({f"b{k}": b for k, b in enumerate(actor.biases)})
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, config=np.array(json.dumps(config)), **arrays)
+    if not path.name.endswith(".npz"):  # what np.savez_compressed does with a name
+        path = path.with_name(path.name + ".npz")
+    with atomic_writer(path) as fh:
+        np.savez_compressed(fh, config=np.array(json.dumps(config)), **arrays)
     return path
 
 
@@ -159,9 +162,9 @@ def load_sb3(path: Path, trusted: bool) -> tuple[Actor, Features | None, dict]:
     sidecar = path.with_suffix(".json")
     if sidecar.is_file():
         try:
-            info = json.loads(sidecar.read_text(encoding="utf-8"))
+            info = json.loads(read_bounded(sidecar, MAX_SIDECAR_BYTES).decode("utf-8"))
             return actor, ObservationFeatures(**info["features"]), info
-        except (ValueError, KeyError, TypeError) as err:
+        except (ValueError, KeyError, TypeError, OSError, RecursionError) as err:
             raise CheckpointError(
                 f"PPOPolicy: {sidecar}: not a features file ({type(err).__name__}: {err})"
             ) from None
@@ -170,7 +173,7 @@ def load_sb3(path: Path, trusted: bool) -> tuple[Actor, Features | None, dict]:
 
 def _load_npz(path: Path) -> tuple[Actor, Features, dict]:
     try:
-        data = read_regular(path, MAX_CHECKPOINT_BYTES)
+        data = read_bounded(path, MAX_CHECKPOINT_BYTES)
         with zipfile.ZipFile(io.BytesIO(data)) as zf:
             declared = sum(i.file_size for i in zf.infolist())
         if declared > MAX_CHECKPOINT_BYTES:

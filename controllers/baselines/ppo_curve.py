@@ -1,20 +1,20 @@
 """The PPO run's learning curves (training episodes and held-out evaluations), as CSV and PNG.
 
 Written by ``examples/train_ppo.py`` beside the checkpoint, read by
-``benchmarks/ppo_learning_curve.py``. Every file is written atomically (a
-temporary file in the same folder, then ``os.replace``), so a run killed
-mid-write leaves the previous file whole.
+``benchmarks/ppo_learning_curve.py``. Every file is written with
+:func:`zonoenv.fileio.atomic_write`, so a run killed mid-write leaves the
+previous file whole.
 """
 
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
+from zonoenv.fileio import atomic_write
 
 HELDOUT_COLUMNS = (
     "timestep",
@@ -25,23 +25,6 @@ HELDOUT_COLUMNS = (
     "held_out_family_success",
 )
 """Columns of ``<exp>_heldout.csv``: one row per evaluation (robot-steps, seconds, rates)."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide a shipped file
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def learning_curve(rows: np.ndarray, window: int, points: int = 500) -> np.ndarray:
@@ -82,7 +65,7 @@ def write_train_csv(curve: np.ndarray, path: Path) -> None:
         header="timestep,mean_return,success_rate",
         fmt=["%d", "%.4f", "%.4f"],
     )
-    atomic_write_bytes(path, buf.getvalue().encode())
+    atomic_write(path, buf.getvalue().encode())
 
 
 def write_heldout_csv(rows: Sequence[Sequence[float]], path: Path) -> None:
@@ -91,7 +74,7 @@ def write_heldout_csv(rows: Sequence[Sequence[float]], path: Path) -> None:
     arr = np.asarray(rows, dtype=np.float64).reshape(-1, len(HELDOUT_COLUMNS))
     fmt = ["%d", "%.1f"] + ["%.4f"] * (len(HELDOUT_COLUMNS) - 2)
     np.savetxt(buf, arr, delimiter=",", header=",".join(HELDOUT_COLUMNS), fmt=fmt)
-    atomic_write_bytes(path, buf.getvalue().encode())
+    atomic_write(path, buf.getvalue().encode())
 
 
 def read_heldout_csv(path: Path) -> np.ndarray:
@@ -133,12 +116,11 @@ def plot_curves(
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write(path, buf.getvalue())
 
 
 __all__ = [
     "HELDOUT_COLUMNS",
-    "atomic_write_bytes",
     "learning_curve",
     "plot_curves",
     "read_heldout_csv",

@@ -240,6 +240,14 @@ def main(args: argparse.Namespace) -> int:
     except BenchError as err:
         print(f"zonoenv bench: {err}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print(
+            f"zonoenv bench: out of memory (the process's address-space or memory limit is "
+            f"too small for this sweep); finished episodes are stored under {args.out}: rerun "
+            "with more memory, fewer --workers or --no-plots",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt:
         print(
             f"\nzonoenv bench: interrupted; finished episodes are stored under {args.out}. "

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from controllers.evaluation.errors import BenchError
+from zonoenv.fileio import read_bounded
 
 try:
     import fcntl
@@ -28,6 +29,7 @@ except ImportError:  # pragma: no cover (Windows)
     fcntl = None  # type: ignore[assignment]
 
 LOCK_NAME = ".bench.lock"
+_O_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 
 _HELD: dict[str, tuple[int, int]] = {}  # resolved folder -> (fd, depth) in this process
 
@@ -35,7 +37,7 @@ _HELD: dict[str, tuple[int, int]] = {}  # resolved folder -> (fd, depth) in this
 def _holder(path: Path) -> str:
     """The PID written in the lock file, as text ('unknown' if unreadable)."""
     try:
-        text = path.read_text(encoding="ascii", errors="replace")[:32].strip()
+        text = read_bounded(path, 64, follow_links=False).decode("ascii", "replace").strip()
     except OSError:
         return "unknown"
     return text if text.isdigit() else "unknown"
@@ -64,7 +66,11 @@ def _acquire(root: Path) -> int:
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise BenchError(f"--out {str(root)!r}: {LOCK_NAME} is not a regular file; remove it")
     if fcntl is not None:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | _O_NOFOLLOW, 0o644)
+        except OSError as err:  # a link swapped in after the check
+            why = f"{LOCK_NAME}: {err.strerror}; remove it"
+            raise BenchError(f"--out {str(root)!r}: {why}") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -75,7 +81,7 @@ def _acquire(root: Path) -> int:
         return fd
     for _ in range(2):  # pragma: no cover (Windows)
         try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL | _O_NOFOLLOW, 0o644)
         except FileExistsError:
             pid = _holder(path)
             if pid.isdigit() and not _pid_alive(int(pid)):

@@ -13,6 +13,10 @@
 
 from __future__ import annotations
 
+import io
+import os
+import re
+import stat
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,7 +24,10 @@ from typing import Any
 import numpy as np
 
 from controllers.evaluation.episodes import resolve_scenario, slug
+from controllers.evaluation.errors import BenchError
 from controllers.evaluation.stats import wilson_interval
+
+_FIGURE_NAME = re.compile(r"[A-Za-z0-9_.=+@-]+__[A-Za-z0-9_.=+@-]+\.png")
 
 
 def _figure(width: float, height: float, rows: int = 1, cols: int = 1) -> tuple[Any, Any]:
@@ -28,6 +35,16 @@ def _figure(width: float, height: float, rows: int = 1, cols: int = 1) -> tuple[
 
     fig = Figure(figsize=(width, height), layout="constrained")
     return fig, fig.subplots(rows, cols, squeeze=False)
+
+
+def _save(fig: Any, path: Path, dpi: int, root: Path | None) -> Path:
+    """``fig`` as PNG at ``path``, written inside ``root`` (default ``path``'s folder)
+    by :func:`~controllers.evaluation.store.write_inside`: no link is followed."""
+    from controllers.evaluation.store import write_inside
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return write_inside(path.parent if root is None else root, path, buf.getvalue())
 
 
 def short_label(label: str) -> str:
@@ -55,13 +72,15 @@ RATES_NOTE = (
 
 
 def rates_figure(
-    records: Sequence[dict], scenarios: Sequence[str], policies: Sequence[str], path: Path
+    records: Sequence[dict],
+    scenarios: Sequence[str],
+    policies: Sequence[str],
+    path: Path,
+    root: Path | None = None,
 ) -> Path:
-    """Success and collision rates per scenario and policy (:func:`rates_plot`), to ``path``."""
-    fig = rates_plot(records, scenarios, policies)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    """Success and collision rates per scenario and policy (:func:`rates_plot`), to ``path``
+    (inside ``root``, default its folder)."""
+    return _save(rates_plot(records, scenarios, policies), path, 120, root)
 
 
 def rates_plot(records: Sequence[dict], scenarios: Sequence[str], policies: Sequence[str]) -> Any:
@@ -131,9 +150,14 @@ def rates_plot(records: Sequence[dict], scenarios: Sequence[str], policies: Sequ
 
 
 def makespan_figure(
-    records: Sequence[dict], scenarios: Sequence[str], policies: Sequence[str], path: Path
+    records: Sequence[dict],
+    scenarios: Sequence[str],
+    policies: Sequence[str],
+    path: Path,
+    root: Path | None = None,
 ) -> Path:
-    """Makespan box plots per scenario (successful episodes), to ``path``."""
+    """Makespan box plots per scenario (successful episodes), to ``path`` (inside ``root``,
+    default its folder)."""
     cols = min(3, len(scenarios))
     rows = -(-len(scenarios) // cols)
     fig, axes = _figure(4.2 * cols, 3.4 * rows, rows=rows, cols=cols)
@@ -162,13 +186,12 @@ def makespan_figure(
         ax.set_xlabel("policy")
         ax.set_ylabel("makespan [s]")
         ax.grid(axis="y", alpha=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path, 120, root)
 
 
-def trajectory_figure(record: dict, path: Path) -> Path:
-    """The stored trajectory of ``record`` on its scenario's map, to ``path``."""
+def trajectory_figure(record: dict, path: Path, root: Path | None = None) -> Path:
+    """The stored trajectory of ``record`` on its scenario's map, to ``path`` (inside
+    ``root``, default its folder)."""
     from zonoenv.plotting import draw_scenario, draw_trajectories, new_figure
 
     scenario = resolve_scenario(record["scenario"], record["seed"])
@@ -186,9 +209,7 @@ def trajectory_figure(record: dict, path: Path) -> Path:
         f"{e['duration']:.1f} s",
         fontsize=9,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    return _save(fig, path, 110, root)
 
 
 def write_plots(
@@ -201,8 +222,8 @@ def write_plots(
         print("zonoenv bench: no plots (pip install 'zonoenv[render]' for matplotlib)")
         return []
     jobs: list[tuple[Any, tuple]] = [
-        (rates_figure, (records, scenarios, policies, out / "rates.png")),
-        (makespan_figure, (records, scenarios, policies, out / "makespan.png")),
+        (rates_figure, (records, scenarios, policies, out / "rates.png", out)),
+        (makespan_figure, (records, scenarios, policies, out / "makespan.png", out)),
     ]
     for scenario in scenarios:
         for policy in policies:
@@ -210,27 +231,43 @@ def write_plots(
             if stored:
                 first = min(stored, key=lambda r: r["index"])
                 name = f"{slug(scenario)}__{slug(policy)}.png"
-                jobs.append((trajectory_figure, (first, out / "trajectories" / name)))
+                jobs.append((trajectory_figure, (first, out / "trajectories" / name, out)))
     paths = []
     for draw, args in jobs:
         try:  # a figure that fails must not lose the tables and summary already written
             paths.append(draw(*args))
+        except BenchError:  # a link or folder in the way: refused, as for every file
+            raise
         except Exception as err:
-            print(f"zonoenv bench: figure {args[-1]} failed: {type(err).__name__}: {err}")
+            print(f"zonoenv bench: figure {args[-2]} failed: {type(err).__name__}: {err}")
     return paths
 
 
 def remove_stale_figures(out: Path, keep: Sequence[Path]) -> list[Path]:
-    """Delete the trajectory figures under ``out`` that are not in ``keep``; returns them."""
+    """Delete the trajectory figures under ``out`` that are not in ``keep``; returns them.
+
+    Only regular files named as the bench names them (``<scenario>__<policy>.png``)
+    in a real ``trajectories`` folder (not a link) are candidates: a file the bench
+    could not have written is left alone.
+    """
     folder = out / "trajectories"
-    if not folder.is_dir():
+    try:
+        if not stat.S_ISDIR(folder.lstat().st_mode):
+            return []
+        entries = list(os.scandir(folder))
+    except OSError:
         return []
-    kept = {Path(p).resolve() for p in keep}
+    kept = {Path(p).name for p in keep if Path(p).parent == folder}
     removed = []
-    for png in folder.glob("*.png"):
-        if png.is_file() and png.resolve() not in kept:
-            png.unlink()
-            removed.append(png)
+    for entry in entries:
+        if entry.name in kept or _FIGURE_NAME.fullmatch(entry.name) is None:
+            continue
+        try:
+            if entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+        except OSError:
+            pass
     return removed
 
 

@@ -7,13 +7,16 @@ Layout of ``DIR``::
     episodes/<scenario>/<policy>/<index>.json    one record per finished episode
     episodes.csv, robots.csv, summary.md, *.png  rebuilt from the records after every run
 
-A record is written to a temporary file in its folder (its name holds the
-writer's PID), flushed to disk and moved into place with ``os.replace``, so a
-file either holds a whole record or does not exist: an interrupted sweep
+Every file is written with :func:`write_inside` (:func:`zonoenv.fileio.atomic_write`
+confined to the folder: no link followed, unguessable temp names, ``fsync``,
+``os.replace``), so a file either holds a whole record or does not exist, and
+nothing is written outside the folder: an interrupted sweep
 (Ctrl-C, a killed process) loses only the episodes that were running, and a
 rerun computes exactly the missing ones. ``sweep.json`` guards the folder: a
 rerun with another seed or other env options would mix different episodes
-under the same names, so it is refused.
+under the same names, so it is refused; and an existing folder that holds
+files but no ``sweep.json`` is not a bench folder, so it is refused before
+anything is written or deleted (:func:`check_folder`).
 
 Every record carries its episode's ``scenario``, ``policy``, ``index`` and
 ``seed`` and a ``checksum`` (SHA-256 of its canonical JSON without the
@@ -41,8 +44,16 @@ import numpy as np
 
 from controllers.evaluation.episodes import EpisodeSpec, episode_seed, slug
 from controllers.evaluation.errors import BenchError
+from zonoenv.errors import (
+    FileRefusedError,
+    FileTooLargeError,
+    LinkRefusedError,
+    NotRegularFileError,
+)
+from zonoenv.fileio import atomic_write, is_temp_name, read_bounded
 
 MANIFEST = "sweep.json"
+LOCK_FILE = ".bench.lock"  # (controllers.evaluation.lock.LOCK_NAME)
 RECORD_VERSION = 2
 """Version of the record layout (2: with key fields and checksum); others are recomputed."""
 KEY_FIELDS = ("scenario", "policy", "index", "seed")
@@ -66,30 +77,34 @@ class _Unreadable(Exception):
     """A file that is there but cannot be used (the message says why)."""
 
 
-def read_json_file(path: Path, limit: int) -> Any:
+def read_json_file(path: Path, limit: int, root: Path | None = None) -> Any:
     """The JSON value in regular file ``path`` (at most ``limit`` bytes).
+
+    Read with :func:`zonoenv.fileio.read_bounded`; with ``root``, no link at or
+    above ``path`` (below ``root``) is followed.
 
     Raises:
         FileNotFoundError: nothing at ``path``.
-        _Unreadable: not a regular file, too large, unreadable, not JSON, or nested too deep.
+        _Unreadable: not a regular file, a link, too large, unreadable, not JSON, or
+            nested too deep.
     """
     try:
-        st = path.lstat()
+        data = read_bounded(path, limit, follow_links=root is None, root=root)
     except FileNotFoundError:
         raise
+    except LinkRefusedError:
+        why = "is (or lies under) a symbolic link, which the bench does not follow"
+        raise _Unreadable(why) from None
+    except NotRegularFileError as err:
+        kind = "a directory" if "folder" in err.reason else "not a regular file"
+        raise _Unreadable(f"is {kind}") from None
+    except FileTooLargeError as err:
+        why = f"is {err.size} bytes, more than the {limit} a record may have"
+        raise _Unreadable(why) from None
     except OSError as err:
-        raise _Unreadable(f"cannot be read ({err.strerror})") from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-        raise _Unreadable(f"is {kind}")
-    if st.st_size > limit:
-        raise _Unreadable(f"is {st.st_size} bytes, more than the {limit} a record may have")
+        raise _Unreadable(f"cannot be read ({err.strerror or err})") from None
     try:
-        with open(path, "rb") as fh:
-            data = fh.read(limit + 1)
         return json.loads(data.decode("utf-8"))
-    except OSError as err:
-        raise _Unreadable(f"cannot be read ({err.strerror})") from None
     except (ValueError, UnicodeDecodeError) as err:  # JSONDecodeError is a ValueError
         raise _Unreadable(f"is not valid JSON ({str(err)[:80]})") from None
     except RecursionError:
@@ -130,15 +145,56 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see the old file or the new one, whole."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+def write_inside(root: Path, path: Path, data: str | bytes) -> Path:
+    """Replace ``path`` under the output folder ``root`` with ``data``, atomically.
+
+    Through :func:`zonoenv.fileio.atomic_write` with ``root``: only regular files
+    inside ``root`` are written, no link is followed, temp names are unguessable.
+
+    Raises:
+        BenchError: a link, folder or other non-regular file in the way.
+    """
+    try:
+        return atomic_write(path, data, root=root)
+    except FileRefusedError as err:
+        raise BenchError(
+            f"--out {str(root)!r}: {err}; the bench writes only regular files inside its "
+            "folder and follows no links: remove it, or give another --out"
+        ) from None
+
+
+def check_folder(root: Path) -> None:
+    """Refuse an existing folder that is not a bench folder, before anything is written.
+
+    A folder may be used if it is missing, empty (a lock file aside), or holds a
+    ``sweep.json`` (:meth:`EpisodeStore.read_manifest` then checks it): the bench
+    never writes over, or deletes, files in a folder it did not make.
+
+    Raises:
+        BenchError: ``root`` is not a folder, is a link, or is a non-empty folder
+            without ``sweep.json``.
+    """
+    try:
+        info = root.lstat()
+    except FileNotFoundError:
+        return
+    except OSError as err:
+        raise BenchError(f"--out {str(root)!r} cannot be read: {err.strerror or err}") from None
+    if stat.S_ISLNK(info.st_mode) and root.is_dir():
+        info = root.stat()  # --out itself may be a link the user gave: follow that one
+    if not stat.S_ISDIR(info.st_mode):
+        raise BenchError(f"--out {str(root)!r} is not a folder")
+    try:
+        names = set(os.listdir(root)) - {LOCK_FILE}
+    except OSError as err:
+        raise BenchError(f"--out {str(root)!r} cannot be read: {err.strerror or err}") from None
+    if names and MANIFEST not in names:  # (a sweep.json that is not a manifest: read_manifest)
+        shown = ", ".join(sorted(names)[:3]) + (", ..." if len(names) > 3 else "")
+        raise BenchError(
+            f"--out {str(root)!r} is a folder that holds files ({shown}) but no {MANIFEST}: "
+            "not a bench folder, so nothing in it is written over or deleted; "
+            "give a new or empty folder"
+        )
 
 
 def _spec_named_by(record: Any, seed: int) -> EpisodeSpec | None:
@@ -177,7 +233,7 @@ class EpisodeStore:
         """
         path = self.root / MANIFEST
         try:
-            old = read_json_file(path, MAX_MANIFEST_BYTES)
+            old = read_json_file(path, MAX_MANIFEST_BYTES, self.root)
         except FileNotFoundError:
             return None
         except _Unreadable as err:
@@ -210,7 +266,7 @@ class EpisodeStore:
             if all(key in old for key in manifest):
                 return
             manifest = {**old, **manifest}
-        atomic_write_text(path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+        write_inside(self.root, path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
 
     def read(self, spec: EpisodeSpec) -> dict[str, Any] | None:
         """The stored record of ``spec``, or None if missing or not a valid record of it.
@@ -220,7 +276,7 @@ class EpisodeStore:
         """
         path = self.path(spec)
         try:
-            record = read_json_file(path, MAX_RECORD_BYTES)
+            record = read_json_file(path, MAX_RECORD_BYTES, self.root)
         except FileNotFoundError:
             return None
         except _Unreadable as err:
@@ -270,8 +326,7 @@ class EpisodeStore:
                 aside, k = path.with_name(f"{path.name}.rejected{k}"), k + 1
             path.rename(aside)
             warnings.warn(f"{path} was a directory: moved to {aside}", BenchWarning, stacklevel=2)
-        atomic_write_text(path, text)
-        return path
+        return write_inside(self.root, path, text)
 
     def load(self, specs: Iterable[EpisodeSpec]) -> list[dict[str, Any]]:
         """The stored records of ``specs``, in their order (missing ones skipped)."""
@@ -292,7 +347,7 @@ class EpisodeStore:
             if path in skipped:
                 continue
             try:
-                record = read_json_file(path, MAX_RECORD_BYTES)
+                record = read_json_file(path, MAX_RECORD_BYTES, self.root)
             except FileNotFoundError:
                 continue
             except _Unreadable as err:
@@ -311,21 +366,47 @@ class EpisodeStore:
     def remove_stale_temporaries(self, min_age_s: float = _STALE_TMP_S) -> int:
         """Delete temporary files left by a killed run (older than ``min_age_s``); how many.
 
-        With the folder's lock held no other sweep writes here, so every
-        temporary file is a leftover (``min_age_s=0``).
+        Only regular files named as :mod:`zonoenv.fileio` names its temporary files,
+        in the folder itself and in ``episodes/<scenario>/<policy>/``, reached without
+        following links. With the folder's lock held no other sweep writes here, so
+        every such file is a leftover (``min_age_s=0``).
         """
-        if not self.root.is_dir():
-            return 0
         now = time.time()
         removed = 0
-        for tmp in [*self.root.glob(".*.tmp"), *self.episodes.rglob(".*.tmp")]:
-            try:
-                if tmp.is_file() and now - tmp.stat().st_mtime >= min_age_s:
-                    tmp.unlink()
-                    removed += 1
-            except OSError:
-                pass
+        for folder in self._record_folders():
+            for entry in _entries(folder):
+                if not is_temp_name(entry.name):
+                    continue
+                try:
+                    st = entry.stat(follow_symlinks=False)
+                    if stat.S_ISREG(st.st_mode) and now - st.st_mtime >= min_age_s:
+                        os.unlink(entry.path)
+                        removed += 1
+                except OSError:
+                    pass
         return removed
+
+    def _record_folders(self) -> Iterator[Path]:
+        """The folder and ``episodes/*/*`` (real folders only, no links)."""
+        yield self.root
+        level = [self.episodes] if _real_dir(self.episodes) else []
+        for _ in range(2):
+            level = [Path(e.path) for d in level for e in _entries(d) if _real_dir(Path(e.path))]
+        yield from level
+
+
+def _entries(folder: Path) -> list[os.DirEntry[str]]:
+    try:
+        return list(os.scandir(folder))
+    except OSError:
+        return []
+
+
+def _real_dir(path: Path) -> bool:
+    try:
+        return stat.S_ISDIR(path.lstat().st_mode)
+    except OSError:
+        return False
 
 
 __all__ = [
@@ -334,9 +415,10 @@ __all__ = [
     "RECORD_VERSION",
     "BenchWarning",
     "EpisodeStore",
-    "atomic_write_text",
+    "check_folder",
     "checksum",
     "jsonable",
     "read_json_file",
     "record_problem",
+    "write_inside",
 ]

@@ -31,7 +31,7 @@ from controllers.evaluation.config import SweepConfig
 from controllers.evaluation.episodes import layout_seed
 from controllers.evaluation.lock import folder_lock
 from controllers.evaluation.report import GroupSummary, markdown, summarize, summary_json
-from controllers.evaluation.store import EpisodeStore, atomic_write_text
+from controllers.evaluation.store import EpisodeStore, check_folder, write_inside
 from controllers.evaluation.tables import write_tables
 from controllers.progress import Progress
 
@@ -66,9 +66,11 @@ def run_episodes(
     """Run the sweep's missing episodes and store them; returns ``(computed, seconds)``.
 
     Raises:
-        BenchError: bad settings, or ``out`` holds a sweep of other settings.
+        BenchError: bad settings, ``out`` holds a sweep of other settings, or ``out``
+            is not a bench folder (:func:`~controllers.evaluation.store.check_folder`).
         KeyboardInterrupt: after stopping the workers; finished episodes are stored.
     """
+    check_folder(Path(out))
     with folder_lock(out):
         store = EpisodeStore(out)
         store.check_manifest(config.manifest())
@@ -142,8 +144,8 @@ def report(
         )
     paths = write_tables(records, out)
     text = markdown(groups, records, meta)
-    atomic_write_text(out / "summary.md", text)
-    atomic_write_text(out / "summary.json", summary_json(groups, meta))
+    write_inside(out, out / "summary.md", text)
+    write_inside(out, out / "summary.json", summary_json(groups, meta))
     paths += [out / "summary.md", out / "summary.json"]
     if plots:
         from controllers.evaluation.plots import remove_stale_figures, write_plots
@@ -177,11 +179,13 @@ def run_sweep(
         stream: where to print the summary (None: nowhere).
 
     Raises:
-        BenchError: bad settings (naming the option and value).
+        BenchError: bad settings (naming the option and value), or ``out`` is not a
+            bench folder (:func:`~controllers.evaluation.store.check_folder`).
         KeyboardInterrupt: after stopping the workers; finished episodes are stored.
     """
     t0 = time.perf_counter()
     config.validate()
+    check_folder(Path(out))
     with folder_lock(out):
         computed, run_s = run_episodes(config, out, progress=progress)
         meta = _meta(config, command, computed, run_s)

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from controllers.evaluation.store import atomic_write_text
+from controllers.evaluation.store import write_inside
 from controllers.evaluation.units import columns_csv
+from zonoenv.fileio import read_bounded
 
 KEY_COLUMNS = ("scenario", "policy", "index", "seed")
+MAX_TABLE_BYTES = 2**30  # [B] a table larger than this is not read back
 _EPISODE_HEAD = (*KEY_COLUMNS, "status", "error", "scenario_name")
 _TAIL = ("worker", "finished_at")
 
@@ -64,10 +65,10 @@ def to_csv(rows: Sequence[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def read_csv(path: str | Path) -> list[dict[str, str]]:
-    """Read a CSV written by :func:`to_csv` (all values as strings)."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
+def read_csv(path: str | Path, max_bytes: int = MAX_TABLE_BYTES) -> list[dict[str, str]]:
+    """Read a CSV written by :func:`to_csv` (all values as strings; at most ``max_bytes``)."""
+    text = read_bounded(path, max_bytes).decode("utf-8")
+    return list(csv.DictReader(io.StringIO(text, newline="")))
 
 
 def write_tables(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:
@@ -77,11 +78,11 @@ def write_tables(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:
     written = []
     for name, rows in tables.items():
         path = out / f"{name}.csv"
-        atomic_write_text(path, to_csv(rows))
+        write_inside(out, path, to_csv(rows))
         written.append(path)
     units = out / "columns.csv"
     names = [*columns(tables["episodes"]), *columns(tables["robots"])]
-    atomic_write_text(units, columns_csv(names))
+    write_inside(out, units, columns_csv(names))
     written.append(units)
     try:
         import pyarrow as pa
@@ -93,15 +94,14 @@ def write_tables(records: Sequence[dict[str, Any]], out: Path) -> list[Path]:
             continue
         cols = columns(rows)
         path = out / f"{name}.parquet"
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        buf = io.BytesIO()
         try:
             table = pa.Table.from_pylist([{c: row.get(c) for c in cols} for row in rows])
-            pq.write_table(table, tmp)
+            pq.write_table(table, buf)
         except (pa.ArrowException, TypeError, ValueError) as err:  # a column of mixed types
-            tmp.unlink(missing_ok=True)
             print(f"zonoenv bench: {name}.parquet not written ({err}); the CSV has every row")
             continue
-        tmp.replace(path)
+        write_inside(out, path, buf.getvalue())
         written.append(path)
     return written
 

@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from zonoenv.fileio import atomic_write
 from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model imports this module)
 
 
@@ -102,12 +103,8 @@ def dumps(s: Scenario) -> str:
 
 
 def dump(s: Scenario, path: str | os.PathLike[str]) -> Path:
-    """Write the scenario to a TOML file, atomically. Returns the path."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(dumps(s), encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    """Write the scenario to a TOML file (:func:`zonoenv.fileio.atomic_write`); its path."""
+    return atomic_write(path, dumps(s))
 
 
 __all__ = ["dump", "dumps", "to_dict"]

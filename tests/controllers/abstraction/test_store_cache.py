@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 import controllers.abstraction as A
-from controllers.abstraction import fileio, store
+from controllers.abstraction import store
+from zonoenv import fileio
 
 from .conftest import PROBLEM
 
@@ -111,7 +112,7 @@ def _orphan(folder: Path, target: str) -> Path:
     code = (
         "import os, signal, sys\n"
         "from pathlib import Path\n"
-        "from controllers.abstraction.fileio import temp_path\n"
+        "from zonoenv.fileio import temp_path\n"
         "p = temp_path(Path(sys.argv[1]) / sys.argv[2])\n"
         "p.write_bytes(b'half a controller')\n"
         "print(p, flush=True)\n"

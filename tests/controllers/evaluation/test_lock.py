@@ -84,6 +84,7 @@ def test_the_lock_is_reentrant_in_one_process_and_exclusive_across_opens(tmp_pat
 def test_temporaries_of_a_killed_writer_are_removed_at_the_next_run(tmp_path):
     config = _config()
     store = EpisodeStore(tmp_path)
+    store.check_manifest(config.manifest())  # a killed sweep wrote its sweep.json first
     folder = store.path(config.specs()[0]).parent
     folder.mkdir(parents=True)
     stale = [folder / ".00000.json.999999.tmp", tmp_path / ".episodes.csv.999999.tmp"]

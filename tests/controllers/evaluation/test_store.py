@@ -12,7 +12,7 @@ from controllers.evaluation.store import (
     RECORD_VERSION,
     BenchWarning,
     EpisodeStore,
-    atomic_write_text,
+    write_inside,
 )
 
 
@@ -87,7 +87,7 @@ def test_manifest_refuses_a_folder_of_another_sweep(tmp_path):
 
 def test_atomic_write_replaces_whole_files(tmp_path):
     path = tmp_path / "a" / "f.txt"
-    atomic_write_text(path, "one")
-    atomic_write_text(path, "two")
+    write_inside(tmp_path, path, "one")
+    write_inside(tmp_path, path, "two")
     assert path.read_text() == "two"
     assert [p.name for p in path.parent.iterdir()] == ["f.txt"]
