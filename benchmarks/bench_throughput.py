@@ -47,6 +47,7 @@ from controllers.evaluation.policies import POLICIES, policy_factory
 from controllers.evaluation.store import EpisodeStore
 from controllers.evaluation.sweep import run_episodes
 from controllers.evaluation.tables import episode_rows
+from zonoenv.fileio import atomic_write
 
 TARGET_EFFICIENCY = 0.8
 
@@ -182,8 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.keep:
         for r in runs.values():
             r.pop("out")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(record, indent=2) + "\n")
+    atomic_write(args.out, json.dumps(record, indent=2) + "\n")
     print(f"wrote {args.out}")
     if not args.keep:
         shutil.rmtree(work, ignore_errors=True)

@@ -40,6 +40,8 @@ from collections import defaultdict
 from datetime import datetime, timezone
 from pathlib import Path
 
+from zonoenv.fileio import atomic_write
+
 FAMILIES = ("maze", "doorways", "corridor", "junction", "packed", "staggered")
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -155,10 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         "exit_status": rc,
         "rows": table,
     }
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.json.with_suffix(".tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    os.replace(tmp, args.json)
+    atomic_write(args.json, json.dumps(result, indent=2) + "\n")
     return rc
 
 

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from zonoenv.fileio import atomic_write
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 # a stranded robot (corridor, 19/20 arrive) and a doorway map with parked robots
@@ -140,10 +142,7 @@ def main() -> int:
     print(" | ".join(keys))
     for r in rows:
         print(" | ".join(str(r[k]) for k in keys))
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(args.out).with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=2) + "\n")
-    tmp.replace(args.out)
+    atomic_write(args.out, json.dumps(out, indent=2) + "\n")
     return 0
 
 

@@ -13,12 +13,15 @@ backend), so this works headless.
 
 from __future__ import annotations
 
+import io
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from zonoenv.fileio import atomic_write, read_bounded
 from zonoenv.plotting import draw_scenario, require_matplotlib, robot_colors
 from zonoenv.scenario import Scenario
 
@@ -148,10 +151,12 @@ def figure1(
     fig.suptitle(
         f"{scenario.name}: abstraction-based motion coordination (cf. Fig. 1 of the paper)"
     )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    return path
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return atomic_write(path, buf.getvalue())
+
+
+MAX_GIF_BYTES = 2**30  # [B] an animation larger than this is not kept
 
 
 def animate(scenario: Scenario, online: dict, path: str | Path, fps: int = 10) -> Path:
@@ -182,7 +187,8 @@ def animate(scenario: Scenario, online: dict, path: str | Path, fps: int = 10) -
         return [*disks, *trails, clock]
 
     anim = FuncAnimation(fig, frame, frames=len(poses), blit=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps))
-    return path
+    with tempfile.TemporaryDirectory() as scratch:  # PillowWriter wants a file name
+        gif = Path(scratch) / "run.gif"
+        anim.save(gif, writer=PillowWriter(fps=fps))
+        data = read_bounded(gif, MAX_GIF_BYTES)
+    return atomic_write(path, data)

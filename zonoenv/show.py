@@ -11,9 +11,11 @@ obstacles, starts, goals) with matplotlib and prints the file's path. Without
 from __future__ import annotations
 
 import argparse
+import io
 from pathlib import Path
 
 from zonoenv.errors import ZonoEnvError
+from zonoenv.fileio import atomic_write
 from zonoenv.files import output_path
 from zonoenv.scenario import Scenario, available, load
 
@@ -76,10 +78,9 @@ def save_map(scenario: Scenario, out: Path, *, dpi: int = 150, labels: bool = Tr
     draw_scenario(ax, scenario, labels=labels)
     ax.set_title(f"{scenario.name}: {scenario.n_robots} robot(s)")
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi)
-    return out
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return atomic_write(out, buf.getvalue())
 
 
 def _list() -> int:

@@ -30,7 +30,6 @@ import hashlib
 import json
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +47,8 @@ from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.synthesis import solve_reach_avoid
 from controllers.errors import ProblemError
 from controllers.progress import Progress
+from zonoenv.errors import FileTooLargeError
+from zonoenv.fileio import read_bounded
 
 try:
     import tomllib
@@ -211,6 +212,9 @@ def problem_from_dict(data: dict, source: str | None = None) -> Problem:
     return Problem(grid=grid, inputs=inputs, tau=float(tau), obstacles=obstacles, target=target)
 
 
+MAX_PROBLEM_BYTES = 2**20  # [B] a PROBLEM.toml larger than this is refused
+
+
 def load_problem(path: str | os.PathLike[str]) -> Problem:
     """Read a PROBLEM.toml file.
 
@@ -219,9 +223,13 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
     """
     source = os.fspath(path)
     try:
-        text = Path(path).read_text()
+        text = read_bounded(path, MAX_PROBLEM_BYTES).decode("utf-8")
+    except FileTooLargeError as err:
+        raise _err("<file>", source, err.reason, source) from None
     except OSError as err:
-        raise _err("<file>", source, f"cannot be read ({err.strerror})", source) from None
+        raise _err("<file>", source, f"cannot be read ({err.strerror or err})", source) from None
+    except UnicodeDecodeError as err:
+        raise _err("<file>", source, f"is not UTF-8 text (byte {err.start})", source) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -30,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from controllers.evaluation.episodes import _SEED_MODULUS, SEEDED_GENERATORS
+from controllers.evaluation.store import MAX_RECORD_BYTES
+from zonoenv.fileio import read_bounded
 
 NOT_LEARNED = "not learned"
 IN_FAMILY = "in-distribution family, held-out seeds"
@@ -92,7 +94,7 @@ def _record(checkpoint: Path) -> dict[str, Any]:
     """The training record of a checkpoint: its JSON, else the ``.npz``'s ``meta``."""
     side = checkpoint.with_suffix(".json")
     if side.is_file():
-        return json.loads(side.read_text(encoding="utf-8"))
+        return json.loads(read_bounded(side, MAX_RECORD_BYTES).decode("utf-8"))
     if checkpoint.suffix == ".npz" and checkpoint.is_file():
         import numpy as np
 
