@@ -12,6 +12,11 @@ only reorganised. Groups:
 * ``abstraction``: the same for the paper's controller (with a fallback budget so large
   that wall time never enters a decision, so the rows do not depend on machine load).
 
+The ``bench`` and ``abstraction`` goldens were regenerated on 2026-12-24 on an AVX2
+machine (AMD EPYC): the earlier ones held only on AVX-512 machines, whose numpy SVML
+``sin``/``cos`` differ from glibc's in the last ulp; the tests now run numpy without its
+AVX-512 kernels (``tests/cpu_dispatch.py``), so the goldens hold on any x86-64 with AVX2.
+
 A change that moves a pin on purpose regenerates that group and says so in its commit::
 
     python tests/test_behaviour_pins.py --regenerate abstraction
@@ -149,6 +154,18 @@ def run_bench(scenario: str, policy: str, index: int) -> dict[str, Any]:
     record = run_episode(spec)
     keep = ("scenario", "policy", "index", "seed", "fingerprint", "episode", "robots", "trajectory")
     return json.loads(json.dumps({k: record[k] for k in keep}))
+
+
+@pytest.fixture(autouse=True)
+def _one_dispatch_class() -> None:
+    """The pins hold for numpy's non-AVX-512 kernels (see ``tests/cpu_dispatch.py``)."""
+    from numpy._core import _multiarray_umath as umath
+
+    if umath.__cpu_features__.get("X86_V4"):
+        pytest.fail(
+            "numpy uses its AVX-512 kernels here: run pytest with -p tests.cpu_dispatch "
+            "(pyproject's addopts do) or NPY_DISABLE_CPU_FEATURES set before numpy loads"
+        )
 
 
 def _cases(group: str) -> list[tuple[str, tuple]]:
