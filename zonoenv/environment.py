@@ -17,9 +17,10 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
+from zonoenv import limits
 from zonoenv import spaces as fleet_spaces
 from zonoenv.actions import LiveActions
-from zonoenv.errors import EnvStateError, OptionError
+from zonoenv.errors import EnvStateError, OptionError, UnknownAgentError
 from zonoenv.infos import array_infos, dict_infos
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
@@ -29,7 +30,7 @@ from zonoenv.sim.rewards import step_params
 from zonoenv.sim.starts import noisy_starts, start_times
 from zonoenv.sim.state import FleetLayout, FleetState, check_pair_memory
 from zonoenv.sim.step import SensorConfig, sense
-from zonoenv.validation import check_bool, check_float, check_int, check_noise
+from zonoenv.validation import check_bool, check_float, check_int, check_noise, check_seed
 
 
 class ZonoEnv(ParallelEnv):
@@ -201,14 +202,21 @@ class ZonoEnv(ParallelEnv):
         self.clip_actions = check_bool("clip_actions", clip_actions)
         self.terminate_on_collision = check_bool("terminate_on_collision", terminate_on_collision)
         self.n_lidar = check_int("n_lidar", n_lidar, 0)
+        limits.check_option("ZonoEnv", "n_lidar", self.n_lidar, "max_lidar")
         self.lidar_range = check_float("lidar_range", lidar_range, positive=True)
         self.k_neighbors = check_int("k_neighbors", k_neighbors, 0)
+        limits.check_option("ZonoEnv", "k_neighbors", self.k_neighbors, "max_neighbors")
         self.progress_reward = check_float("progress_reward", progress_reward)
         self.goal_reward = check_float("goal_reward", goal_reward)
         self.collision_penalty = check_float("collision_penalty", collision_penalty)
         self.time_penalty = check_float("time_penalty", time_penalty)
         self.start_noise = check_noise(start_noise)
         self.start_time_jitter = check_float("start_time_jitter", start_time_jitter, nonneg=True)
+        if self.start_time_jitter > self.scenario.max_time:  # (uniform draws overflow at 1e308)
+            raise OptionError(
+                f"ZonoEnv: start_time_jitter must be <= the scenario's max_time "
+                f"{self.scenario.max_time:g} s, got {start_time_jitter!r}"
+            )
         self.array_infos = check_bool("array_infos", array_infos)
 
         s = self.scenario
@@ -236,12 +244,32 @@ class ZonoEnv(ParallelEnv):
     # ------------------------------------------------------------------ spaces
 
     def observation_space(self, agent: str) -> spaces.Box:
-        """The agent's observation space (the same object on every call)."""
-        return self._observation_spaces[agent]
+        """The agent's observation space (the same object on every call).
+
+        Raises:
+            UnknownAgentError: not one of ``possible_agents`` (a ``KeyError`` too).
+        """
+        try:
+            return self._observation_spaces[agent]
+        except (KeyError, TypeError):
+            raise self._unknown(agent) from None
 
     def action_space(self, agent: str) -> spaces.Box:
-        """The agent's action space (the same object on every call)."""
-        return self._action_spaces[agent]
+        """The agent's action space (the same object on every call).
+
+        Raises:
+            UnknownAgentError: not one of ``possible_agents`` (a ``KeyError`` too).
+        """
+        try:
+            return self._action_spaces[agent]
+        except (KeyError, TypeError):
+            raise self._unknown(agent) from None
+
+    def _unknown(self, agent: object) -> UnknownAgentError:
+        n = len(self.possible_agents)
+        return UnknownAgentError(
+            f"ZonoEnv: unknown agent {agent!r} (the agents are robot_0 ... robot_{n - 1})"
+        )
 
     # ------------------------------------------------------------------ read-only views
 
@@ -298,6 +326,7 @@ class ZonoEnv(ParallelEnv):
         """
         if options is not None and not isinstance(options, dict):
             raise TypeError(f"ZonoEnv.reset: options must be a dict or None, got {options!r}")
+        seed = check_seed("ZonoEnv.reset", seed)
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         layout = self.layout

@@ -38,6 +38,20 @@ class EnvStateError(ZonoEnvError, RuntimeError):
     """The env was used out of order (``step`` before ``reset``, ...)."""
 
 
+class UnknownAgentError(ZonoEnvError, KeyError):
+    """An agent name the env does not have (``observation_space("robot_99")``).
+
+    A ``KeyError`` too, as PettingZoo's own envs raise for an unknown agent.
+    """
+
+    def __str__(self) -> str:  # KeyError would show the message quoted
+        return str(self.args[0]) if self.args else ""
+
+
+class SeedError(ZonoEnvError, ValueError):
+    """A ``reset(seed=...)`` that is not None or an integer >= 0 (numpy integers count)."""
+
+
 class DependencyNotInstalled(ZonoEnvError, ImportError):
     """An optional dependency is missing; the message says what to install."""
 

@@ -8,27 +8,40 @@ value and the limit, before any array of that size exists.
 
 The defaults (:data:`DEFAULTS`) are far above every shipped scenario:
 
-==================  ============  ==================================================
-limit               default       what it bounds
-==================  ============  ==================================================
-``max_robots``      10,000        ``len(robots)``
-``max_vertices``    100,000       vertices of all obstacles (a box counts 4) and
-                                  polygon goals together
-``max_file_bytes``  16 MiB        bytes read from a scenario file
-``max_steps``       10,000,000    ``ceil(max_time / tau)``: steps in one episode
-``min_tau``         1e-6 s        ``tau`` from below
-``max_tau``         3600 s        ``tau`` from above (so every bound stays finite in
-                                  float32)
-``max_extent``      1e4 m         ``|coordinate|`` of the workspace bounds;
-                                  ``sensing_radius <= 3 max_extent``
-``max_speed``       1e3           ``|v|`` [m/s] and ``|omega|`` [rad/s] in the ranges
-``max_grid_cells``  1e13          cells of the ``[abstraction]`` grid
-                                  (workspace / state_eta, theta over 2 pi); a guard
-                                  against absurd values only: the controller
-                                  checks its own memory budget
-``max_env_bytes``   4 GiB         the env's pairwise ``(n, n)`` arrays (about 40 n^2
-                                  bytes)
-==================  ============  ==================================================
+===========================  ============  ============================================
+limit                        default       what it bounds
+===========================  ============  ============================================
+``max_robots``               10,000        ``len(robots)``
+``max_vertices``             100,000       vertices of all obstacles (a box counts 4)
+                                           and polygon goals together
+``max_file_bytes``           16 MiB        bytes read from a scenario file
+``max_steps``                10,000,000    ``ceil(max_time / tau)``: steps in one
+                                           episode
+``min_tau``                  1e-6 s        ``tau`` from below
+``max_tau``                  3600 s        ``tau`` from above (so every bound stays
+                                           finite in float32)
+``max_extent``               1e4 m         ``|coordinate|`` of the workspace bounds;
+                                           ``sensing_radius <= 3 max_extent``
+``max_speed``                1e3           ``|v|`` [m/s] and ``|omega|`` [rad/s] in the
+                                           ranges
+``max_grid_cells``           1e13          cells of the ``[abstraction]`` grid
+                                           (workspace / state_eta, theta over 2 pi); a
+                                           guard against absurd values only: the
+                                           controller checks its own memory budget
+``max_env_bytes``            4 GiB         the env's pairwise ``(n, n)`` arrays (about
+                                           40 n^2 bytes); the vector env's, times
+                                           ``num_envs``
+``max_validation_work``      1,000,000     vertices of work spent checking that every
+                                           goal is reachable
+                                           (:mod:`zonoenv.scenario.connectivity`)
+``max_lidar``                1,024         the env option ``n_lidar`` (rays per robot)
+``max_neighbors``            256           the env option ``k_neighbors``
+``max_envs``                 65,536        ``vector_env(num_envs=...)``
+``max_generated_robots``     1,000         a generator's ``n_robots`` (``n`` of
+                                           ``circle_swap``)
+``max_generated_obstacles``  2,000         ``n_obstacles`` of ``random``
+``max_generated_size``       1,000 m       a generator's ``size`` (workspace side)
+===========================  ============  ============================================
 
 Override them for a block of code with :func:`override`, or for a process
 with environment variables ``ZONOENV_LIMIT_<NAME>`` (for example
@@ -37,6 +50,12 @@ with environment variables ``ZONOENV_LIMIT_<NAME>`` (for example
     from zonoenv import limits
     with limits.override(max_robots=50_000):
         s = zonoenv.load("big.toml")
+
+Env options and generator parameters are checked against these limits too,
+before anything is allocated (:func:`check_option`): an option over its limit
+raises :class:`~zonoenv.errors.OptionError`, a generator parameter
+:class:`~zonoenv.errors.ScenarioError`; both name the value, the limit and the
+name to raise it by.
 """
 
 from __future__ import annotations
@@ -61,6 +80,13 @@ class Limits:
     max_speed: float = 1e3  # [m/s], [rad/s]
     max_grid_cells: float = 1e13
     max_env_bytes: int = 4 * 2**30
+    max_validation_work: int = 1_000_000
+    max_lidar: int = 1024
+    max_neighbors: int = 256
+    max_envs: int = 65_536
+    max_generated_robots: int = 1_000
+    max_generated_obstacles: int = 2_000
+    max_generated_size: float = 1_000.0  # [m]
 
 
 DEFAULTS = Limits()
@@ -85,6 +111,32 @@ def _from_environment(base: Limits) -> Limits:
     return replace(base, **changes) if changes else base
 
 
+def check_option(owner: str, name: str, value: int | float, limit_name: str) -> None:
+    """Raise OptionError if the env option ``name`` = ``value`` exceeds limit ``limit_name``."""
+    limit = getattr(current(), limit_name)
+    if value > limit:
+        from zonoenv.errors import OptionError
+
+        raise OptionError(
+            f"{owner}: {name} must be <= {limit:g} (zonoenv.limits {limit_name}; "
+            f"ZONOENV_LIMIT_{limit_name.upper()} raises it), got {value!r}"
+        )
+
+
+def check_generated(fn: str, name: str, value: int | float, limit_name: str) -> None:
+    """Raise ScenarioError if generator ``fn``'s parameter ``name`` exceeds ``limit_name``."""
+    limit = getattr(current(), limit_name)
+    if value > limit:
+        from zonoenv.errors import ScenarioError
+
+        raise ScenarioError(
+            f"{fn}.{name}",
+            value,
+            f"must be <= {limit:g} (zonoenv.limits {limit_name}; "
+            f"ZONOENV_LIMIT_{limit_name.upper()} raises it)",
+        )
+
+
 def current() -> Limits:
     """The limits in force: the innermost :func:`override`, else the environment, else defaults."""
     if _override:
@@ -103,4 +155,4 @@ def override(**changes: float) -> Iterator[Limits]:
         _override.pop()
 
 
-__all__ = ["DEFAULTS", "Limits", "current", "override"]
+__all__ = ["DEFAULTS", "Limits", "check_generated", "check_option", "current", "override"]

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from zonoenv.errors import ActionError, OptionError
+from zonoenv.errors import ActionError, OptionError, SeedError
 
 FIELD = ("v", "omega")  # action components
 UNIT = ("m/s", "rad/s")
@@ -105,6 +105,21 @@ def check_float(name: str, value: Any, positive: bool = False, nonneg: bool = Fa
     return out
 
 
+def check_seed(owner: str, seed: Any) -> int | None:
+    """``seed`` as a plain int (None stays None); raise SeedError for anything else.
+
+    Python and numpy integers >= 0 are seeds (numpy integers are integers); a bool,
+    a float (even 3.0), a negative integer or anything else is not.
+    """
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise SeedError(f"{owner}: seed must be None or an integer >= 0, got {seed!r}")
+    if seed < 0:
+        raise SeedError(f"{owner}: seed must be None or an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
 def check_noise(value: Any) -> NDArray[np.float64]:
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
@@ -126,4 +141,5 @@ __all__ = [
     "check_float",
     "check_int",
     "check_noise",
+    "check_seed",
 ]

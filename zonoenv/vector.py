@@ -76,8 +76,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
 from zonoenv.errors import EnvStateError, OptionError, ScenarioError
+from zonoenv.validation import check_seed
 from zonoenv.vector_kernels import sense_copies, settle, update_live
-from zonoenv.vector_layouts import Layouts
+from zonoenv.vector_layouts import Layouts, check_sizes
 from zonoenv.vector_state import CopyArrays, check_actions, new_buffers
 from zonoenv.vector_sweep import no_contacts, sweep_copies
 
@@ -110,10 +111,12 @@ class VectorZonoEnv(VectorEnv):
                 f"vector_env: autoreset_mode must be one of {sorted(_MODES)}, "
                 f"got {autoreset_mode!r}"
             )
+        check_sizes(num_envs, max_robots)  # before any copy or array is made
         self.layouts = Layouts(scenario, num_envs, options)
         first = self.layouts.envs[0]
         counts = [e.layout.n for e in self.layouts.envs]
         n_max = max(counts) if max_robots is None else int(max_robots)
+        check_sizes(num_envs, n_max)
         if n_max < max(counts):
             raise OptionError(
                 f"vector_env: max_robots={max_robots!r} < a copy's {max(counts)} robots"
@@ -203,10 +206,11 @@ class VectorZonoEnv(VectorEnv):
                     )
         if not self._ready and not mask.all():
             raise EnvStateError("VectorZonoEnv: the first reset() must reset every copy")
-        if seed is None or isinstance(seed, (int, np.integer)):
-            seeds = [None if seed is None else int(seed) + c for c in range(c_all)]
+        if seed is None or isinstance(seed, (int, np.integer, float)):
+            first = check_seed("VectorZonoEnv.reset", seed)
+            seeds = [None if first is None else first + c for c in range(c_all)]
         else:
-            seeds = list(seed)
+            seeds = [check_seed("VectorZonoEnv.reset", s) for s in seed]
             if len(seeds) != c_all:
                 raise OptionError(f"VectorZonoEnv.reset: got {len(seeds)} seeds for {c_all} copies")
         copies = np.flatnonzero(mask)

@@ -24,9 +24,11 @@ from typing import Any
 
 import numpy as np
 
+from zonoenv import limits
 from zonoenv.environment import ZonoEnv
 from zonoenv.errors import OptionError, ScenarioError
 from zonoenv.scenario import Scenario, find_generator, parse_params
+from zonoenv.sim.state import PAIR_BYTES
 
 _SEED_HIGH = 2**31 - 1
 
@@ -45,6 +47,36 @@ def is_generator(spec: str | Scenario) -> bool:
 def seeded(spec: str, seed: int) -> str:
     """The generator spec with its seed inline: ``"random:n_robots=10"`` -> ``"...,seed=7"``."""
     return f"{spec}{',' if ':' in spec else ':'}seed={seed}"
+
+
+def check_sizes(num_envs: Any, max_robots: Any) -> None:
+    """Raise OptionError for a ``num_envs`` or ``max_robots`` that is not a usable size.
+
+    Both must be integers >= 1 (numpy integers count; a float such as 4.7 is not
+    rounded), ``num_envs <= max_envs`` and ``max_robots <= max_robots`` of
+    :mod:`zonoenv.limits`, and the copies' pairwise arrays, about
+    ``num_envs * 40 * max_robots^2`` bytes, within ``max_env_bytes``; checked before
+    any copy or array is made. ``max_robots=None`` passes (it is the largest copy's).
+    """
+    for name, value in (("num_envs", num_envs), ("max_robots", max_robots)):
+        if value is None and name == "max_robots":
+            continue
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise OptionError(f"vector_env: {name} must be an integer >= 1, got {value!r}")
+        if value < 1:
+            raise OptionError(f"vector_env: {name} must be an integer >= 1, got {value!r}")
+    limits.check_option("vector_env", "num_envs", int(num_envs), "max_envs")
+    if max_robots is None:
+        return
+    limits.check_option("vector_env", "max_robots", int(max_robots), "max_robots")
+    need = int(num_envs) * PAIR_BYTES * int(max_robots) ** 2
+    lim = limits.current().max_env_bytes
+    if need > lim:
+        raise OptionError(
+            f"vector_env: num_envs={num_envs!r} copies of max_robots={max_robots!r} robots "
+            f"need about {need / 2**30:.3g} GiB of pairwise arrays, more than the limit of "
+            f"{lim / 2**30:.3g} GiB (zonoenv.limits max_env_bytes)"
+        )
 
 
 class Layouts:
@@ -114,4 +146,4 @@ class Layouts:
         return episode_seed
 
 
-__all__ = ["Layouts", "is_generator", "seeded"]
+__all__ = ["Layouts", "check_sizes", "is_generator", "seeded"]

@@ -16,12 +16,12 @@ from typing import NoReturn
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon
-from shapely.geometry.base import BaseGeometry
+from shapely.geometry import Point
 
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import polygon_problem
+from zonoenv.scenario.connectivity import WorkCounter, unreachable_goal
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
 from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model calls validate)
 
@@ -62,7 +62,7 @@ def _check_range(field_: str, rng: object, bound: float) -> None:
         _fail(field_, rng, f"must lie within [-{bound:g}, {bound:g}] (zonoenv.limits max_speed)")
 
 
-def _check_region(field_: str, region: object, workspace: Polygon) -> None:
+def _check_region(field_: str, region: object, bounds: tuple) -> None:
     if not isinstance(region, Region):
         _fail(field_, region, "must be a Region (a box or a polygon)")
     key = f"{field_}.{region.kind}"
@@ -81,7 +81,9 @@ def _check_region(field_: str, region: object, workspace: Polygon) -> None:
             _fail(key, coords, problem)
     else:
         _fail(field_, region.kind, "must be a box or a polygon")
-    if not workspace.buffer(1e-9, join_style="mitre").covers(region.polygon):
+    (x0, x1), (y0, y1) = bounds  # a box: the region is inside iff its vertices are
+    rx0, ry0, rx1, ry1 = region.polygon.bounds
+    if not (x0 - 1e-9 <= rx0 and rx1 <= x1 + 1e-9 and y0 - 1e-9 <= ry0 and ry1 <= y1 + 1e-9):
         _fail(key, coords, "lies (partly) outside the workspace")
 
 
@@ -121,11 +123,10 @@ def validate(s: Scenario) -> None:
             f"must be <= {3 * lim.max_extent:g} m (3 x zonoenv.limits max_extent)",
         )
     _validate_sizes(s, lim)
-    workspace = s.workspace
     if not isinstance(s.obstacles, tuple):
         _fail("obstacles", s.obstacles, "must be a list of Regions")
     for i, obs in enumerate(s.obstacles):
-        _check_region(f"obstacles[{i}]", obs, workspace)
+        _check_region(f"obstacles[{i}]", obs, s.bounds)
     if s.robot_defaults is not None:
         d = s.robot_defaults
         if not isinstance(d, RobotDefaults):
@@ -137,12 +138,12 @@ def validate(s: Scenario) -> None:
                 _check_range(f"robot_defaults.{key}", getattr(d, key), lim.max_speed)
     if s.abstraction is not None:
         _validate_abstraction(s.abstraction, s.bounds, lim)
-    obstacles = s.obstacle_union
-    tree = shapely.STRtree([o.polygon for o in s.obstacles])
+    polys = np.array([o.polygon for o in s.obstacles], dtype=object)
+    tree = shapely.STRtree(polys)
     for i, r in enumerate(s.robots):
-        _validate_robot(i, r, s, workspace, obstacles, tree, lim)
+        _validate_robot(i, r, s, polys, tree, lim)
     _validate_start_overlaps(s)
-    _validate_connectivity(s)
+    _validate_connectivity(s, polys, lim)
 
 
 def _validate_time(tau: float, max_time: float, lim: limits.Limits) -> None:
@@ -218,7 +219,9 @@ def _validate_abstraction(a: object, bounds: tuple, lim: limits.Limits) -> None:
             _fail(f"{p}.{key}", value, f"must be an integer >= {least} ({why})")
     (x0, x1), (y0, y1) = bounds
     ex, ey, et = a.state_eta
-    cells = math.ceil((x1 - x0) / ex) * math.ceil((y1 - y0) / ey) * math.ceil(2 * math.pi / et)
+    with np.errstate(over="ignore"):  # a tiny step gives inf cells, refused below
+        spans = np.array([x1 - x0, y1 - y0, 2 * math.pi]) / np.array([ex, ey, et])
+        cells = float(np.prod(np.ceil(spans)))
     if not cells <= lim.max_grid_cells:
         _fail(
             f"{p}.state_eta",
@@ -232,8 +235,7 @@ def _validate_robot(
     i: int,
     r: object,
     s: Scenario,
-    workspace: Polygon,
-    obstacles: BaseGeometry,
+    polys: np.ndarray,
     tree: shapely.STRtree,
     lim: limits.Limits,
 ) -> None:
@@ -244,22 +246,55 @@ def _validate_robot(
     _check_number(f"{p}.start_time", r.start_time)
     if r.start_time < 0:
         _fail(f"{p}.start_time", r.start_time, "must be >= 0")
+    if not r.start_time < s.max_time:
+        _fail(
+            f"{p}.start_time",
+            r.start_time,
+            f"must be before max_time = {s.max_time:g} s (the robot would never start)",
+        )
     _check_positive(f"{p}.radius", r.radius)
     _check_range(f"{p}.v_range", r.v_range, lim.max_speed)
     _check_range(f"{p}.omega_range", r.omega_range, lim.max_speed)
-    _check_region(f"{p}.goal", r.goal, workspace)
+    _check_region(f"{p}.goal", r.goal, s.bounds)
+    _check_goal_size(p, r)
     rad = r.radius
     (x0, x1), (y0, y1) = s.bounds
     if not (x0 + rad <= x <= x1 - rad and y0 + rad <= y <= y1 - rad):
         _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) outside the workspace")
     # Exact distance (a buffered disk is a polygon inside the circle): touching is allowed,
     # as it is for the walls and between robots; overlapping is not.
-    if not obstacles.is_empty and obstacles.distance(Point(x, y)) < rad:
+    centre = Point(x, y)
+    near = tree.query(centre, predicate="dwithin", distance=rad)
+    if len(near) and shapely.distance(polys[near], centre).min() < rad:
         _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) inside an obstacle")
     goal = r.goal.polygon
     for k in sorted(tree.query(goal, predicate="intersects").tolist()):
         if goal.intersection(s.obstacles[k].polygon).area > 1e-12:
             _fail(f"{p}.goal", r.goal.to_toml_value(), f"overlaps obstacles[{k}]")
+
+
+GOAL_FRACTION = 0.01
+"""A goal must contain a disk of radius ``GOAL_FRACTION * radius`` (the robot's radius)."""
+
+
+def _check_goal_size(p: str, r: RobotSpec) -> None:
+    """The goal holds a disk of :data:`GOAL_FRACTION` of the robot's radius (1 mm for the
+    default 0.1 m): a smaller one asks for the robot's centre to within less than 1 % of
+    its size, which no controller of a sampled system can be held to."""
+    least = GOAL_FRACTION * r.radius
+    if r.goal.kind == "box":
+        x0, x1, y0, y1 = r.goal.coords
+        inner = min(x1 - x0, y1 - y0) / 2
+    else:
+        circle = shapely.maximum_inscribed_circle(r.goal.polygon, least / 10)
+        inner = float(shapely.length(circle))
+    if not inner >= least:
+        _fail(
+            f"{p}.goal",
+            r.goal.to_toml_value(),
+            f"is too small: it holds no disk of radius {least:g} m ({GOAL_FRACTION:g} of the "
+            f"robot's radius {r.radius:g} m; its largest has radius {inner:.3g} m)",
+        )
 
 
 _PAIR_BUDGET = 1 << 21  # candidate pairs per chunk of the start-overlap query
@@ -299,21 +334,35 @@ def _validate_start_overlaps(s: Scenario) -> None:
             )
 
 
-def _validate_connectivity(s: Scenario) -> None:
-    components: dict[float, list[BaseGeometry]] = {}
-    for i, r in enumerate(s.robots):
-        parts = components.get(r.radius)
-        if parts is None:
-            parts = components[r.radius] = list(shapely.get_parts(s.free_space(r.radius)))
-        start = Point(r.start[0], r.start[1])
-        comp = next((g for g in parts if g.distance(start) <= 1e-9), None)
-        if comp is None or not comp.intersects(r.goal.polygon):
-            _fail(
-                f"robots[{i}].goal",
-                r.goal.to_toml_value(),
-                f"is not connected to the start {r.start[:2]} by free space at the "
-                f"robot's radius {r.radius}",
-            )
+def _validate_connectivity(s: Scenario, polys: np.ndarray, lim: limits.Limits) -> None:
+    """Every goal reachable in the free space at its robot's radius, within the work budget
+    (:mod:`zonoenv.scenario.connectivity`)."""
+    global _LAST_WORK
+    counter = WorkCounter(lim.max_validation_work)
+    starts = np.array([r.start[:2] for r in s.robots], dtype=np.float64)  # (n, 2) [m]
+    radii = np.array([r.radius for r in s.robots], dtype=np.float64)  # (n,) [m]
+    goals = [r.goal.polygon for r in s.robots]
+    try:
+        i = unreachable_goal(s.workspace, polys, starts, radii, goals, counter)
+    finally:
+        _LAST_WORK = counter.spent
+    if i is not None:
+        r = s.robots[i]
+        _fail(
+            f"robots[{i}].goal",
+            r.goal.to_toml_value(),
+            f"is not connected to the start {r.start[:2]} by free space at the "
+            f"robot's radius {r.radius}",
+        )
 
 
-__all__ = ["check_counts", "validate"]
+_LAST_WORK: int | None = None
+
+
+def last_work() -> int | None:
+    """Vertices of work the last goal-reachability check of this process counted
+    (for ``benchmarks/validation_cost.py``; None before any)."""
+    return _LAST_WORK
+
+
+__all__ = ["check_counts", "last_work", "validate"]

@@ -14,6 +14,7 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
+from zonoenv import limits
 from zonoenv.geometry import convex_pieces
 from zonoenv.scenario.model import Scenario
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
@@ -71,7 +72,9 @@ def circle_swap(
         ValueError: for a bad argument; the message names it.
     """
     n = _check_int("circle_swap", "n", n, 2)
+    limits.check_generated("circle_swap", "n", n, "max_generated_robots")
     radius = _check_real("circle_swap", "radius", radius, 0.0)
+    limits.check_generated("circle_swap", "radius", 2 * radius + 3.0, "max_generated_size")
     goal_size = _check_real("circle_swap", "goal_size", goal_size, 0.0)
     sensing_radius = _check_real("circle_swap", "sensing_radius", sensing_radius, 0.0)
     max_time = _check_real("circle_swap", "max_time", max_time, 0.0)
@@ -154,10 +157,13 @@ def random_scenario(
     """
     fn = "random_scenario"
     n_robots = _check_int(fn, "n_robots", n_robots, 1)
+    limits.check_generated(fn, "n_robots", n_robots, "max_generated_robots")
     n_obstacles = _check_int(fn, "n_obstacles", n_obstacles, 0)
+    limits.check_generated(fn, "n_obstacles", n_obstacles, "max_generated_obstacles")
     if size is None:
         size = round(max(10.0, 4.0 * math.sqrt(n_robots)), 1)
     size = _check_real(fn, "size", size, 4.0, strict=False)
+    limits.check_generated(fn, "size", size, "max_generated_size")
     seed = _check_int(fn, "seed", seed, 0)
     clearance = _check_real(fn, "clearance", clearance, _RADIUS, strict=False)
     goal_size = _check_real(fn, "goal_size", goal_size, 0.0)
@@ -253,12 +259,13 @@ def _far_cheb(px: np.ndarray, py: np.ndarray, pts: list[tuple[float, float]], t:
     """``(m,)`` whether each point is farther than ``t`` from every ``pts`` in the max-norm.
 
     The same booleans as ``np.all(np.max(np.abs(p[:, None] - q[None]), axis=2) > t, axis=1)``
-    (a max of two values exceeds ``t`` exactly when one of them does), one point at a time.
+    (a max of two values exceeds ``t`` exactly when one of them does).
     """
-    ok = np.ones(len(px), dtype=bool)
-    for qx, qy in pts:
-        ok &= (np.abs(px - qx) > t) | (np.abs(py - qy) > t)
-    return ok
+    if not len(pts):
+        return np.ones(len(px), dtype=bool)
+    q = np.asarray(pts, dtype=np.float64)  # (k, 2): one (m, k) comparison, the same booleans
+    far = (np.abs(px[:, None] - q[None, :, 0]) > t) | (np.abs(py[:, None] - q[None, :, 1]) > t)
+    return far.all(axis=1)
 
 
 def _place_robots(
@@ -272,9 +279,9 @@ def _place_robots(
     """Draw starts and goals (see :func:`random_scenario`); None if some robot does not fit.
 
     Candidates are drawn in batches (256 starts, 512 goals per attempt) and the first
-    one passing every test is kept. Distances are computed per placed robot on
-    coordinate columns, with the same floating-point operations (hence the same
-    choices) as the batched ``np.linalg.norm`` / max-norm expressions they replace.
+    one passing every test is kept. Distances to the placed robots are one
+    ``(batch, placed)`` array per test, with the same floating-point operations
+    (hence the same choices) as the ``np.linalg.norm`` / max-norm expressions.
     """
     h = goal_size / 2
     if goal_area.is_empty:
@@ -292,9 +299,10 @@ def _place_robots(
             cand = rng.uniform(0.0, size, size=(256, 2))
             cx, cy = cand[:, 0], cand[:, 1]
             ok = shapely.contains_xy(comp, cx, cy)
-            for sx, sy in starts:  # >= 1 m from every start (as np.linalg.norm)
-                dx, dy = cx - sx, cy - sy
-                ok &= np.sqrt(dx * dx + dy * dy) >= 1.0
+            if starts:  # >= 1 m from every start (as np.linalg.norm), (256, k) at once
+                s = np.asarray(starts)
+                dx, dy = cx[:, None] - s[None, :, 0], cy[:, None] - s[None, :, 1]
+                ok &= (np.sqrt(dx * dx + dy * dy) >= 1.0).all(axis=1)
             ok &= _far_cheb(cx, cy, goals, t_start)
             first = np.flatnonzero(ok)
             if len(first) == 0:

@@ -30,6 +30,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from zonoenv import limits
 from zonoenv.geometry import free_space
 from zonoenv.scenario.model import AbstractionParams, Region, RobotSpec, Scenario
 from zonoenv.scenarios.generators import _DEFAULTS, _RADIUS, _check_int, _check_real, _robot_kw
@@ -271,7 +272,9 @@ def grid_distances(k: int, passages: set[tuple[int, int]], source: int) -> np.nd
 def common_args(fn: str, n_robots: object, size: object, seed: object, least_size: float) -> tuple:
     """``(n_robots, size, seed)`` checked; the size rounded down to the 0.1 mm of the file."""
     n = _check_int(fn, "n_robots", n_robots, 1)
+    limits.check_generated(fn, "n_robots", n, "max_generated_robots")
     size = _check_real(fn, "size", size, least_size, strict=False)
+    limits.check_generated(fn, "size", size, "max_generated_size")
     return n, max(least_size, math.floor(size * 1e4) / 1e4), _check_int(fn, "seed", seed, 0)
 
 
