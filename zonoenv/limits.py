@@ -37,9 +37,9 @@ limit                        default       what it bounds
 ``max_lidar``                1,024         the env option ``n_lidar`` (rays per robot)
 ``max_neighbors``            256           the env option ``k_neighbors``
 ``max_envs``                 65,536        ``vector_env(num_envs=...)``
-``max_generated_robots``     1,000         a generator's ``n_robots`` (``n`` of
+``max_generated_robots``     200           a generator's ``n_robots`` (``n`` of
                                            ``circle_swap``)
-``max_generated_obstacles``  2,000         ``n_obstacles`` of ``random``
+``max_generated_obstacles``  200           ``n_obstacles`` of ``random``
 ``max_generated_size``       1,000 m       a generator's ``size`` (workspace side)
 ===========================  ============  ============================================
 
@@ -84,8 +84,8 @@ class Limits:
     max_lidar: int = 1024
     max_neighbors: int = 256
     max_envs: int = 65_536
-    max_generated_robots: int = 1_000
-    max_generated_obstacles: int = 2_000
+    max_generated_robots: int = 200
+    max_generated_obstacles: int = 200
     max_generated_size: float = 1_000.0  # [m]
 
 

@@ -5,16 +5,23 @@ controller file's header) is turned into an estimate of the bytes it needs,
 and compared with one limit before anything large is allocated; over the
 limit a typed error names the field, the estimate and the limit.
 
-The limit is, in this order:
+The limit is the bytes a piece of work may still allocate:
 
-1. the ``limit`` argument of the function asked;
-2. the environment variable ``ZONOENV_MEMORY_LIMIT``: bytes, or a number with
-   a binary suffix ``K``, ``M``, ``G``, ``T`` (``"8G"``, ``"512M"``);
-3. three quarters of the machine's physical memory (8 GiB where it cannot be
-   read).
+1. the ``limit`` argument of the function asked, if given (as it is);
+2. else the environment variable ``ZONOENV_MEMORY_LIMIT``: bytes, or a number
+   with a binary suffix ``K``, ``M``, ``G``, ``T`` (``"8G"``, ``"512M"``), or
+   three quarters of the machine's physical memory (8 GiB where it cannot be
+   read);
+3. and in case 2 never more than what the process may still take: the
+   address space left under ``RLIMIT_AS`` (``ulimit -v``: its soft limit minus
+   the process's ``VmSize``) and the memory left in its cgroup (v2
+   ``memory.max`` minus ``memory.current`` of its group and of every group above
+   it; v1 ``memory.limit_in_bytes`` minus ``memory.usage_in_bytes``).
 
-The estimates are upper bounds of the arrays the code allocates (see each
-function), not of Python's overhead; they err on the large side.
+The estimates are upper bounds of what the work adds to the process, both
+resident memory and address space (the synthesis's is measured against both in
+``tests/controllers/abstraction/test_memory_estimate.py`` and
+``benchmarks/synthesis_memory.py``); they err on the large side.
 """
 
 from __future__ import annotations
@@ -59,6 +66,79 @@ def physical_memory() -> int | None:
         return None
 
 
+def _status_bytes(key: str) -> int | None:
+    """A ``kB`` field of ``/proc/self/status`` (``VmSize``, ``VmRSS``) in bytes, or None."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def address_space_left() -> int | None:
+    """Bytes of address space the process may still map under ``RLIMIT_AS``, None if no
+    limit (or no ``resource`` module)."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - Windows
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    used = _status_bytes("VmSize") or 0
+    return max(0, int(soft) - used)
+
+
+def _read_int(path: str) -> int | None:
+    try:
+        with open(path, encoding="ascii") as fh:
+            text = fh.read(64).strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None  # "max": no limit
+
+
+def cgroup_memory_left(
+    root: str = "/sys/fs/cgroup", membership: str = "/proc/self/cgroup"
+) -> int | None:
+    """Bytes the process's cgroup may still take (the tightest of its groups), None if
+    none is limited or the cgroup files cannot be read.
+
+    Args:
+        root: where the cgroup file systems are mounted.
+        membership: the process's ``cgroup`` file (which groups it is in).
+    """
+    try:
+        with open(membership, encoding="ascii") as fh:
+            lines = fh.read(4096).splitlines()
+    except OSError:
+        return None
+    lefts = []
+    for line in lines:
+        hier, _, rest = line.partition(":")
+        controllers, _, path = rest.partition(":")
+        if hier == "0" and controllers == "":  # v2: the group and every group above it
+            parts = [p for p in path.split("/") if p]
+            for k in range(len(parts), -1, -1):
+                folder = os.path.join(root, *parts[:k])
+                cap = _read_int(os.path.join(folder, "memory.max"))
+                if cap is not None:
+                    used = _read_int(os.path.join(folder, "memory.current")) or 0
+                    lefts.append(cap - used)
+        elif "memory" in controllers.split(","):  # v1: the group, or the mount's root
+            parts = [p for p in path.split("/") if p]
+            for k in range(len(parts), -1, -1):
+                folder = os.path.join(root, "memory", *parts[:k])
+                cap = _read_int(os.path.join(folder, "memory.limit_in_bytes"))
+                if cap is not None and cap < 2**62:  # "no limit" is a huge number
+                    used = _read_int(os.path.join(folder, "memory.usage_in_bytes")) or 0
+                    lefts.append(cap - used)
+    return max(0, min(lefts)) if lefts else None
+
+
 def memory_limit(limit: int | None = None) -> int:
     """The memory limit in bytes (see the module docstring for the order).
 
@@ -70,11 +150,16 @@ def memory_limit(limit: int | None = None) -> int:
     text = os.environ.get(ENV_VAR, "").strip()
     if text:
         try:
-            return parse_bytes(text)
+            cap = parse_bytes(text)
         except ValueError as err:
             raise ControllerError(str(err)) from None
-    phys = physical_memory()
-    return int(0.75 * phys) if phys else FALLBACK_LIMIT
+    else:
+        phys = physical_memory()
+        cap = int(0.75 * phys) if phys else FALLBACK_LIMIT
+    for left in (address_space_left(), cgroup_memory_left()):
+        if left is not None:
+            cap = min(cap, left)
+    return cap
 
 
 def posts_bytes(n_theta: int, n_inputs: int) -> int:
@@ -171,6 +256,8 @@ MAX_POST_SPAN = 63  # [cells] the solver shifts 64-bit words by at most one word
 __all__ = [
     "ENV_VAR",
     "MAX_POST_SPAN",
+    "address_space_left",
+    "cgroup_memory_left",
     "check_memory",
     "check_offline_memory",
     "format_bytes",

@@ -66,7 +66,7 @@ from controllers.errors import (
     StaleControllerError,
     TruncatedControllerError,
 )
-from zonoenv.errors import FileTooLargeError, NotRegularFileError
+from zonoenv.errors import FileRefusedError, FileTooLargeError, NotRegularFileError
 from zonoenv.fileio import atomic_write, clean_stale_temps, read_bounded
 
 MAGIC = b"ZONOCTRL"
@@ -304,10 +304,14 @@ class ControllerCache:
 
     A file that cannot be used (damaged, stale, foreign, too large, or not the
     controller its producer describes) is rebuilt and replaced, with a
-    :class:`ControllerCacheWarning`. If the folder cannot be created or written
-    (read-only, or a file stands where it should be) the cache warns once and
-    keeps controllers in memory instead (an LRU of :data:`MEMORY_CACHE_BYTES`).
-    Temp files left by killed writers are removed on first use.
+    :class:`ControllerCacheWarning`. One entry that cannot be written (a folder
+    or a link at its path) is kept in memory (an LRU of
+    :data:`MEMORY_CACHE_BYTES`), with a warning naming it; the other entries
+    stay on disk. A folder that cannot be written (read-only) is still read:
+    its valid controllers are loaded, and new ones kept in memory, with one
+    warning. A folder that cannot be created (a file stands where it should
+    be) is not used at all: everything is kept in memory. Temp files left by
+    killed writers are removed on first use of a writable folder.
 
     Args:
         directory: the folder (default :func:`default_cache_dir`).
@@ -317,7 +321,9 @@ class ControllerCache:
         directory: where the files live.
         hits: number of loads served from the cache since creation.
         misses: number of controllers computed since creation.
-        in_memory: True once the cache fell back to memory.
+        in_memory: True once the cache fell back to memory for new entries (the
+            folder is unusable or read-only).
+        read_only: True if the folder is read but not written.
     """
 
     def __init__(self, directory: str | os.PathLike[str] | None = None, enabled: bool = True):
@@ -326,6 +332,8 @@ class ControllerCache:
         self.hits = 0
         self.misses = 0
         self.in_memory = False
+        self.read_only = False
+        self._no_disk = False  # the folder is not there to read either
         self._memory: ByteLRU[StaticController] = ByteLRU(MEMORY_CACHE_BYTES)
         self._prepared = False
 
@@ -333,15 +341,20 @@ class ControllerCache:
         """File path of a producer hash."""
         return self.directory / f"{key}.zctl"
 
-    def _fall_back(self, reason: str) -> None:
+    def _fall_back(self, reason: str, readable: bool = False) -> None:
         if not self.in_memory:
+            kept = (
+                "reading its controllers, keeping new ones" if readable else "keeping controllers"
+            )
             warnings.warn(
-                f"ControllerCache: {self.directory}: {reason}; keeping controllers in memory "
+                f"ControllerCache: {self.directory}: {reason}; {kept} in memory "
                 "for this session (set ZONOENV_CACHE to a writable folder)",
                 ControllerCacheWarning,
                 stacklevel=3,
             )
         self.in_memory = True
+        self.read_only = readable
+        self._no_disk = not readable
 
     def _prepare(self) -> None:
         if self._prepared:
@@ -356,13 +369,14 @@ class ControllerCache:
             self._fall_back(f"cannot be created ({err.strerror or err})")
             return
         if not os.access(self.directory, os.W_OK | os.X_OK):
-            self._fall_back("is not writable")
+            self._fall_back("is not writable", readable=os.access(self.directory, os.R_OK))
             return
         clean_stale_temps(self.directory)
 
     def _lookup(self, key: str, producer: dict[str, Any]) -> StaticController | None:
-        if self.in_memory:
-            return self._memory.get(key)
+        kept = self._memory.get(key)
+        if kept is not None or self._no_disk:
+            return kept
         path = self.path(key)
         if not (path.exists() or path.is_symlink()):
             return None
@@ -385,14 +399,22 @@ class ControllerCache:
 
     def _store(self, key: str, ctrl: StaticController, producer: dict[str, Any]) -> None:
         if not self.in_memory:
+            path = self.path(key)
             try:
-                path = self.path(key)
-                if path.is_dir() and not path.is_symlink():
-                    raise IsADirectoryError(f"{path} is a folder")
                 save(ctrl, path, producer)
                 return
+            except FileRefusedError as err:  # this entry's path only: the others stay on disk
+                warnings.warn(
+                    f"ControllerCache: {err}; this controller is kept in memory, the "
+                    "others on disk",
+                    ControllerCacheWarning,
+                    stacklevel=3,
+                )
             except OSError as err:
-                self._fall_back(f"cannot be written ({err.strerror or err})")
+                self._fall_back(
+                    f"cannot be written ({err.strerror or err})",
+                    readable=os.access(self.directory, os.R_OK),
+                )
         self._memory.put(key, ctrl, ctrl.value_tyx.nbytes * 2)
 
     def get_or_build(
