@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from zonoenv.errors import ZonoEnvError
+from zonoenv.errors import DependencyNotInstalled, ZonoEnvError
 from zonoenv.files import output_path
 from zonoenv.scenario import Scenario, available, load
 
@@ -86,6 +86,9 @@ def _list() -> int:
     for name in available():
         try:
             s = load(name)
+        except DependencyNotInstalled as err:  # a task scenario without zonoenv[tasks]
+            print(f"{name:<16} (needs an optional dependency: {err})")
+            continue
         except ZonoEnvError as err:  # pragma: no cover - shipped scenarios are valid
             print(f"{name:<16} (invalid: {err})")
             continue

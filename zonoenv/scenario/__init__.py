@@ -1,4 +1,4 @@
-"""Scenarios: the workspace, its obstacles and the robots' reach-avoid tasks.
+"""Scenarios: the workspace, its obstacles and the robots' tasks (goals or LTLf formulas).
 
 A :class:`Scenario` is a frozen dataclass, loaded from TOML by name or path
 (:func:`load`), written back by :func:`dump`, and ``load(dump(s)) == s``. Every
@@ -26,9 +26,15 @@ The file schema (keys exactly these)::
     v_range = [0.0, 1.0]                 # [m/s]        (default [0.0, 1.0])
     omega_range = [-1.5, 1.5]            # [rad/s]      (default [-1.5, 1.5])
 
+    [[regions]]                          # zero or more: named regions for tasks
+    name = "pickup"                      # [a-z][a-z0-9_]*, not starting true/false/last
+    box = [2.0, 3.0, 7.0, 8.0]           # or polygon = [[x, y], ...]
+
     [[robots]]                           # one or more
     start = [1.0, 2.0, 0.0]              # x [m], y [m], theta [rad]
     goal = { box = [14.0, 15.0, 8.0, 9.0] }   # or { polygon = [...] }
+    # or, instead of goal, an LTLf task over region names (zonoenv.tasks):
+    # task = "F(pickup & F dropoff) & G !hazard"
     start_time = 0.0                     # [s], optional (0)
     # radius, v_range, omega_range: optional; a robot's own value wins over
     # [robot_defaults], which wins over the defaults above (those of RobotSpec)
@@ -44,8 +50,8 @@ The package's modules, all re-exported here:
 
 ================  ==================================================================
 ``model``         :class:`Scenario`, validated on construction
-``parts``         :class:`Region`, :class:`RobotDefaults`, :class:`RobotSpec`,
-                  :class:`AbstractionParams`
+``parts``         :class:`Region`, :class:`NamedRegion`, :class:`RobotDefaults`,
+                  :class:`RobotSpec`, :class:`AbstractionParams`
 ``validate``      the one validator: every message about a bad value
 ``toml_read``     :func:`loads`, :func:`from_dict`: a file's tables and keys
 ``toml_write``    :func:`dumps`, :func:`dump` (atomic), :func:`to_dict`
@@ -71,6 +77,9 @@ Validation, in the cases where a rule had to be chosen:
 - a goal may not overlap an obstacle at all (touching its boundary is fine), and it
   must be reachable: the start and some point of the goal lie in one component of
   the free space at the robot's radius;
+- a robot has exactly one of ``goal`` and ``task``; a task's rules (region names,
+  formula syntax, regions not inside obstacles, a formula that some path of the free
+  space satisfies) are listed in :mod:`zonoenv.tasks.check`;
 - an ``[abstraction]`` table, when present, needs all five keys (they are the
   parameters the scenario was designed with, so none is silently defaulted).
 
@@ -90,7 +99,13 @@ from zonoenv.scenario.catalog import (
     register_generator,
 )
 from zonoenv.scenario.model import Scenario
-from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenario.parts import (
+    AbstractionParams,
+    NamedRegion,
+    Region,
+    RobotDefaults,
+    RobotSpec,
+)
 from zonoenv.scenario.toml_read import from_dict, loads
 from zonoenv.scenario.toml_write import dump, dumps, to_dict
 from zonoenv.scenario.validate import check_counts
@@ -98,6 +113,7 @@ from zonoenv.scenario.validate import check_counts
 __all__ = [
     "SCENARIO_DIR",
     "AbstractionParams",
+    "NamedRegion",
     "Region",
     "RobotDefaults",
     "RobotSpec",

@@ -20,6 +20,7 @@ from shapely.geometry.base import BaseGeometry
 from zonoenv.geometry import free_space
 from zonoenv.scenario.parts import (
     AbstractionParams,
+    NamedRegion,
     Region,
     RobotDefaults,
     RobotSpec,
@@ -33,7 +34,7 @@ from zonoenv.scenario.validate import validate
 
 @dataclass(frozen=True)
 class Scenario:
-    """A multi-robot reach-avoid scenario. Validated on construction.
+    """A multi-robot scenario: reach-avoid goals or LTLf tasks. Validated on construction.
 
     Attributes:
         name: short identifier.
@@ -44,6 +45,7 @@ class Scenario:
         bounds: ``((xmin, xmax), (ymin, ymax))`` of the rectangular workspace [m].
         obstacles: obstacle regions.
         robots: the robots.
+        regions: the named regions that task formulas refer to.
         robot_defaults: the file's defaults table (kept so that dump round-trips).
         abstraction: optional controller parameters.
     """
@@ -56,6 +58,7 @@ class Scenario:
     robots: tuple[RobotSpec, ...]
     obstacles: tuple[Region, ...] = ()
     description: str = ""
+    regions: tuple[NamedRegion, ...] = ()
     robot_defaults: RobotDefaults | None = None
     abstraction: AbstractionParams | None = None
 
@@ -69,6 +72,7 @@ class Scenario:
             bounds=_mat(self.bounds),
             robots=tuple(self.robots) if isinstance(self.robots, seq) else self.robots,
             obstacles=tuple(self.obstacles) if isinstance(self.obstacles, seq) else self.obstacles,
+            regions=tuple(self.regions) if isinstance(self.regions, seq) else self.regions,
         )
         validate(self)
 
@@ -92,6 +96,11 @@ class Scenario:
             return shapely.GeometryCollection()
         return shapely.union_all([o.polygon for o in self.obstacles])
 
+    @property
+    def has_tasks(self) -> bool:
+        """Whether some robot has an LTLf task (rather than a goal)."""
+        return any(r.task is not None for r in self.robots)
+
     def free_space(self, margin: float) -> BaseGeometry:
         """Disk centres of radius ``margin`` [m] clear of the obstacles and the boundary."""
         return free_space(self.workspace, self.obstacle_union, margin)
@@ -105,4 +114,4 @@ class Scenario:
         return replace(self, **changes)
 
 
-__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec", "Scenario"]
+__all__ = ["AbstractionParams", "NamedRegion", "Region", "RobotDefaults", "RobotSpec", "Scenario"]

@@ -121,6 +121,25 @@ class Region:
 
 
 @dataclass(frozen=True)
+class NamedRegion:
+    """A named region of the ``[[regions]]`` table, an atom of the robots' task formulas.
+
+    Attributes:
+        name: lowercase letters, digits and underscores, starting with a letter (not
+            with ``true``, ``false`` or ``last``, which the formula parser reserves).
+        region: the box or polygon; the proposition ``name`` holds at a step when the
+            robot's centre lies in it (closed).
+    """
+
+    name: str
+    region: Region
+
+    def to_toml_value(self) -> dict[str, Any]:
+        """The table form used in scenario files (``name`` then ``box`` or ``polygon``)."""
+        return {"name": self.name, **self.region.to_toml_value()}
+
+
+@dataclass(frozen=True)
 class RobotDefaults:
     """The ``[robot_defaults]`` table; ``None`` where the file leaves a key out."""
 
@@ -139,23 +158,29 @@ class RobotDefaults:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """One robot and its reach-avoid task (defaults already resolved).
+    """One robot and its task (defaults already resolved).
+
+    A robot has either a ``goal`` (reach-avoid: the episode ends when its centre is in
+    the region) or a ``task``: an LTLf formula over the scenario's region names
+    (:mod:`zonoenv.tasks`), never both.
 
     Attributes:
         start: ``(x [m], y [m], theta [rad])``.
-        goal: the goal region.
+        goal: the goal region, or None for a robot with a task.
         start_time: ``[s]`` when the robot starts to move.
         radius: ``[m]`` of the robot's disk.
         v_range: ``(v_min, v_max)`` [m/s].
         omega_range: ``(omega_min, omega_max)`` [rad/s].
+        task: the LTLf formula over region names, or None for a robot with a goal.
     """
 
     start: tuple[float, float, float]
-    goal: Region
+    goal: Region | None = None
     start_time: float = 0.0
     radius: float = 0.1
     v_range: tuple[float, float] = (0.0, 1.0)
     omega_range: tuple[float, float] = (-1.5, 1.5)
+    task: str | None = None
 
     def __post_init__(self) -> None:
         _set(
@@ -213,6 +238,7 @@ class ScenarioFields(Protocol):
     bounds: tuple[tuple[float, float], tuple[float, float]]
     robots: tuple[RobotSpec, ...]
     obstacles: tuple[Region, ...]
+    regions: tuple[NamedRegion, ...]
     robot_defaults: RobotDefaults | None
     abstraction: AbstractionParams | None
 
@@ -225,4 +251,11 @@ class ScenarioFields(Protocol):
     def free_space(self, margin: float) -> BaseGeometry: ...
 
 
-__all__ = ["AbstractionParams", "Region", "RobotDefaults", "RobotSpec", "ScenarioFields"]
+__all__ = [
+    "AbstractionParams",
+    "NamedRegion",
+    "Region",
+    "RobotDefaults",
+    "RobotSpec",
+    "ScenarioFields",
+]

@@ -18,7 +18,13 @@ from typing import Any
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.scenario.model import Scenario
-from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenario.parts import (
+    AbstractionParams,
+    NamedRegion,
+    Region,
+    RobotDefaults,
+    RobotSpec,
+)
 from zonoenv.scenario.validate import check_counts
 
 try:  # Python 3.11+
@@ -37,10 +43,11 @@ _TOP_KEYS = {
     "obstacles",
     "robot_defaults",
     "robots",
+    "regions",
     "abstraction",
 }
 _REQUIRED_TOP = ("name", "tau", "max_time", "sensing_radius", "workspace", "robots")
-_ROBOT_KEYS = {"start", "goal", "start_time", "radius", "v_range", "omega_range"}
+_ROBOT_KEYS = {"start", "goal", "task", "start_time", "radius", "v_range", "omega_range"}
 _DEFAULT_KEYS = {"radius", "v_range", "omega_range"}
 _ABSTRACTION_KEYS = {"eps", "state_eta", "input_eta", "horizon", "zonotopes"}
 
@@ -85,18 +92,25 @@ class _Parser:
         kind = "box" if "box" in data else "polygon"
         return Region(kind, data[kind])
 
+    def named_region(self, path: str, value: object) -> NamedRegion:
+        data = self.table(path, value, {"name", "box", "polygon"}, ("name",))
+        shape = {k: v for k, v in data.items() if k != "name"}
+        return NamedRegion(data["name"], self.region(path, shape))
+
     def scenario(self, data: object) -> Scenario:
         top = self.table("", data, _TOP_KEYS, _REQUIRED_TOP)
         ws = self.table("workspace", top["workspace"], {"bounds"}, ("bounds",))
         obstacles_raw = self.array("obstacles", top.get("obstacles", []))
-        self.counts(0, _raw_vertices(obstacles_raw, []))  # before any polygon is built
+        regions_raw = self.array("regions", top.get("regions", []))
+        self.counts(0, _raw_vertices(obstacles_raw + regions_raw, []))  # before any polygon
         obstacles = tuple(self.region(f"obstacles[{i}]", o) for i, o in enumerate(obstacles_raw))
+        regions = tuple(self.named_region(f"regions[{k}]", g) for k, g in enumerate(regions_raw))
         defaults = None
         if "robot_defaults" in top:
             d = self.table("robot_defaults", top["robot_defaults"], _DEFAULT_KEYS, ())
             defaults = RobotDefaults(**d)
         robots_raw = self.array("robots", top["robots"], non_empty=True)
-        self.counts(len(robots_raw), _raw_vertices(obstacles_raw, robots_raw))
+        self.counts(len(robots_raw), _raw_vertices(obstacles_raw + regions_raw, robots_raw))
         robots = tuple(self.robot(i, r, defaults) for i, r in enumerate(robots_raw))
         abstraction = None
         if "abstraction" in top:
@@ -111,6 +125,7 @@ class _Parser:
                 sensing_radius=top["sensing_radius"],
                 bounds=ws["bounds"],
                 obstacles=obstacles,
+                regions=regions,
                 robot_defaults=defaults,
                 robots=robots,
                 abstraction=abstraction,
@@ -120,10 +135,15 @@ class _Parser:
 
     def robot(self, i: int, value: object, defaults: RobotDefaults | None) -> RobotSpec:
         p = f"robots[{i}]"
-        r = self.table(p, value, _ROBOT_KEYS, ("start", "goal"))
+        r = self.table(p, value, _ROBOT_KEYS, ("start",))
+        if "goal" not in r and "task" not in r:
+            self.fail(f"{p}.goal", None, "missing required key (or a 'task' formula instead)")
+        if "goal" in r and "task" in r:
+            self.fail(p, value, "must have exactly one of 'goal' (a region) or 'task' (a formula)")
         kwargs: dict[str, Any] = {
             "start": r["start"],
-            "goal": self.region(f"{p}.goal", r["goal"]),
+            "goal": self.region(f"{p}.goal", r["goal"]) if "goal" in r else None,
+            "task": r.get("task"),
             "start_time": r.get("start_time", 0.0),
         }
         for key in ("radius", "v_range", "omega_range"):
@@ -136,7 +156,8 @@ class _Parser:
 
 
 def _raw_vertices(obstacles: list, robots: list) -> int:
-    """Vertices of a file's obstacles (a box counts 4) and polygon goals, before parsing."""
+    """Vertices of a file's obstacles and regions (a box counts 4) and polygon goals, before
+    parsing."""
     goals = [r.get("goal") if isinstance(r, Mapping) else None for r in robots]
     total = 4 * sum(1 for g in obstacles if isinstance(g, Mapping) and "box" in g)
     for g in list(obstacles) + goals:

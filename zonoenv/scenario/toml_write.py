@@ -25,6 +25,8 @@ def to_dict(s: Scenario) -> dict[str, Any]:
     }
     if s.obstacles:
         out["obstacles"] = [o.to_toml_value() for o in s.obstacles]
+    if s.regions:
+        out["regions"] = [nr.to_toml_value() for nr in s.regions]
     d = s.robot_defaults
     if d is not None:
         out["robot_defaults"] = {
@@ -34,11 +36,12 @@ def to_dict(s: Scenario) -> dict[str, Any]:
         }
     robots = []
     for r in s.robots:
-        entry: dict[str, Any] = {
-            "start": list(r.start),
-            "goal": r.goal.to_toml_value(),
-            "start_time": r.start_time,
-        }
+        entry: dict[str, Any] = {"start": list(r.start)}
+        if r.goal is not None:
+            entry["goal"] = r.goal.to_toml_value()
+        else:
+            entry["task"] = r.task
+        entry["start_time"] = r.start_time
         for key in ("radius", "v_range", "omega_range"):
             value = getattr(r, key)
             if d is None or getattr(d, key) != value:
@@ -90,6 +93,8 @@ def dumps(s: Scenario) -> str:
     lines += ["", "[workspace]", f"bounds = {_toml_scalar(d['workspace']['bounds'])}"]
     for o in d.get("obstacles", []):
         lines += ["", "[[obstacles]]"] + [f"{k} = {_toml_scalar(v)}" for k, v in o.items()]
+    for g in d.get("regions", []):
+        lines += ["", "[[regions]]"] + [f"{k} = {_toml_scalar(v)}" for k, v in g.items()]
     if "robot_defaults" in d:
         lines += ["", "[robot_defaults]"]
         lines += [f"{k} = {_toml_scalar(v)}" for k, v in d["robot_defaults"].items()]

@@ -22,7 +22,13 @@ from shapely.geometry.base import BaseGeometry
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import polygon_problem
-from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenario.parts import (
+    AbstractionParams,
+    NamedRegion,
+    Region,
+    RobotDefaults,
+    RobotSpec,
+)
 from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model calls validate)
 
 _NUMBER = "must be a number"
@@ -139,10 +145,20 @@ def validate(s: Scenario) -> None:
         _validate_abstraction(s.abstraction, s.bounds, lim)
     obstacles = s.obstacle_union
     tree = shapely.STRtree([o.polygon for o in s.obstacles])
+    if not isinstance(s.regions, tuple):
+        _fail("regions", s.regions, "must be a list of NamedRegions")
+    for k, nr in enumerate(s.regions):
+        if not isinstance(nr, NamedRegion):
+            _fail(f"regions[{k}]", nr, "must be a NamedRegion (a name and a box or polygon)")
+        _check_region(f"regions[{k}]", nr.region, workspace)
     for i, r in enumerate(s.robots):
         _validate_robot(i, r, s, workspace, obstacles, tree, lim)
     _validate_start_overlaps(s)
     _validate_connectivity(s)
+    if s.regions or any(r.task is not None for r in s.robots):
+        from zonoenv.tasks.check import validate_tasks  # (imports shapely-heavy task code)
+
+        validate_tasks(s)
 
 
 def _validate_time(tau: float, max_time: float, lim: limits.Limits) -> None:
@@ -187,9 +203,11 @@ def check_counts(n_robots: int, n_vertices: int, lim: limits.Limits | None = Non
 
 
 def _count_vertices(s: Scenario) -> int:
-    """Vertices of the obstacles (a box counts 4) and of the polygon goals."""
+    """Vertices of the obstacles (a box counts 4) and of the polygon goals and regions."""
     obstacles = list(s.obstacles) if isinstance(s.obstacles, tuple) else []
     goals = [getattr(r, "goal", None) for r in s.robots]
+    regions = s.regions if isinstance(s.regions, tuple) else ()
+    goals += [getattr(nr, "region", None) for nr in regions]
     total = 4 * sum(1 for g in obstacles if isinstance(g, Region) and g.kind == "box")
     return total + sum(
         len(g.coords)
@@ -247,7 +265,12 @@ def _validate_robot(
     _check_positive(f"{p}.radius", r.radius)
     _check_range(f"{p}.v_range", r.v_range, lim.max_speed)
     _check_range(f"{p}.omega_range", r.omega_range, lim.max_speed)
-    _check_region(f"{p}.goal", r.goal, workspace)
+    if (r.goal is None) == (r.task is None):
+        _fail(
+            p, "<goal and task>" if r.goal else "<neither>", "must have exactly one of goal or task"
+        )
+    if r.goal is not None:
+        _check_region(f"{p}.goal", r.goal, workspace)
     rad = r.radius
     (x0, x1), (y0, y1) = s.bounds
     if not (x0 + rad <= x <= x1 - rad and y0 + rad <= y <= y1 - rad):
@@ -256,6 +279,8 @@ def _validate_robot(
     # as it is for the walls and between robots; overlapping is not.
     if not obstacles.is_empty and obstacles.distance(Point(x, y)) < rad:
         _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) inside an obstacle")
+    if r.goal is None:
+        return  # a task: zonoenv.tasks.check validates it
     goal = r.goal.polygon
     for k in sorted(tree.query(goal, predicate="intersects").tolist()):
         if goal.intersection(s.obstacles[k].polygon).area > 1e-12:
@@ -302,6 +327,8 @@ def _validate_start_overlaps(s: Scenario) -> None:
 def _validate_connectivity(s: Scenario) -> None:
     components: dict[float, list[BaseGeometry]] = {}
     for i, r in enumerate(s.robots):
+        if r.goal is None:
+            continue  # a task: its regions are checked by zonoenv.tasks.check
         parts = components.get(r.radius)
         if parts is None:
             parts = components[r.radius] = list(shapely.get_parts(s.free_space(r.radius)))
