@@ -3,7 +3,8 @@
 Like the controller cache (:mod:`controllers.abstraction.store`), entries are keyed
 by a hash of what produced them (the formula as written, the ``ltlf2dfa`` version
 and :data:`TASK_CODE_VERSION`) and written atomically (a temporary file in the same
-folder, then a rename: a reader sees the old file or the new one, whole). Each
+folder, then a rename, :func:`zonoenv.fileio.atomic_write`: a reader sees the old file
+or the new one, whole; reads are bounded, :func:`zonoenv.fileio.read_bounded`). Each
 file is JSON with a SHA-256 of its content; a damaged, foreign or unreadable one is
 rebuilt with a :class:`TaskCacheWarning`, and a folder that cannot be written
 makes the cache keep automata in memory only. The folder is ``$ZONOENV_CACHE/tasks``
@@ -16,7 +17,6 @@ MONA.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from zonoenv.fileio import atomic_write, read_bounded
 from zonoenv.tasks.automaton import TaskAutomaton
 from zonoenv.tasks.formula import parse
 from zonoenv.tasks.mona import translate
@@ -119,13 +120,21 @@ _unwritable: set[Path] = set()
 
 def _read(path: Path, key: str, formula: str) -> TaskAutomaton | None:
     try:
-        if not path.is_file() or path.stat().st_size > MAX_FILE_BYTES:
-            return None
-        return _from_json(path.read_bytes(), key, formula)
-    except FileNotFoundError:
+        data = read_bounded(path, MAX_FILE_BYTES, follow_links=False)
+    except (FileNotFoundError, NotADirectoryError):  # no entry (yet)
         return None
-    except (OSError, ValueError, KeyError, TypeError) as err:
+    try:
+        return _from_json(data, key, formula)
+    except (ValueError, KeyError, TypeError) as err:
         warnings.warn(f"task cache: rebuilding {path.name} ({err})", TaskCacheWarning, stacklevel=3)
+        return None
+
+
+def _read_or_none(path: Path, key: str, formula: str) -> TaskAutomaton | None:
+    try:
+        return _read(path, key, formula)
+    except OSError as err:  # a link, a folder, too large, unreadable: rebuilt in memory
+        warnings.warn(f"task cache: cannot read {path} ({err})", TaskCacheWarning, stacklevel=3)
         return None
 
 
@@ -133,17 +142,9 @@ def _write(path: Path, data: bytes) -> None:
     folder = path.parent
     if folder in _unwritable:
         return
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        atomic_write(path, data)
     except OSError as err:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
         _unwritable.add(folder)
         warnings.warn(
             f"task cache: cannot write to {folder} ({err}); automata are kept in memory "
@@ -169,7 +170,7 @@ def automaton(formula: str) -> TaskAutomaton:
         _memory.move_to_end(key)
         return got
     path = cache_dir() / f"{key}.json"
-    got = _read(path, key, formula)
+    got = _read_or_none(path, key, formula)
     if got is None:
         got = translate(parse(formula))
         _write(path, _to_json(got, key))
