@@ -29,6 +29,7 @@ from zonoenv.sim.rewards import step_params
 from zonoenv.sim.starts import noisy_starts, start_times
 from zonoenv.sim.state import FleetLayout, FleetState, check_pair_memory
 from zonoenv.sim.step import SensorConfig, sense
+from zonoenv.tasks.runtime import TaskRuntime, TaskSpec, TaskWeights, observation_box
 from zonoenv.validation import check_bool, check_float, check_int, check_noise
 
 
@@ -189,6 +190,9 @@ class ZonoEnv(ParallelEnv):
         start_noise: float | tuple[float, float, float] = 0.0,
         start_time_jitter: float = 0.0,
         array_infos: bool = False,
+        task_stage_reward: float = 1.0,
+        task_fail_penalty: float = 10.0,
+        task_obs_states: int = 16,
     ) -> None:
         self.scenario: Scenario = load(scenario)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -210,6 +214,9 @@ class ZonoEnv(ParallelEnv):
         self.start_noise = check_noise(start_noise)
         self.start_time_jitter = check_float("start_time_jitter", start_time_jitter, nonneg=True)
         self.array_infos = check_bool("array_infos", array_infos)
+        self.task_stage_reward = check_float("task_stage_reward", task_stage_reward)
+        self.task_fail_penalty = check_float("task_fail_penalty", task_fail_penalty)
+        self.task_obs_states = check_int("task_obs_states", task_obs_states, 1)
 
         s = self.scenario
         n = s.n_robots
@@ -229,6 +236,16 @@ class ZonoEnv(ParallelEnv):
             s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
             self.terminate_on_collision,
         )  # fmt: skip
+        self._tasks: TaskRuntime | None = None
+        spec = TaskSpec.build(s, self.task_obs_states) if s.has_tasks else None
+        if spec is not None:  # LTLf tasks (zonoenv.tasks): automaton states in obs and infos
+            self._tasks = self._fleet.tasks = TaskRuntime(
+                spec, self.layout.target, self._task_weights()
+            )
+            self._observation_spaces = {
+                a: observation_box(box, spec.obs_states)
+                for a, box in self._observation_spaces.items()
+            }
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self._renderer = None
@@ -309,10 +326,12 @@ class ZonoEnv(ParallelEnv):
         params = step_params(  # the reward weights as of reset
             self.tau, TOL, self.progress_reward, self.time_penalty, self.goal_reward
         )
+        if self._tasks is not None:
+            self._tasks.weights = self._task_weights()
         self._fleet.start(poses, times, params)
         self._active_list: list[bool] | None = None
         self._set_live(self._fleet.rows)
-        obs, neighbours = sense(layout, self._fleet.state, self._fleet.rows, self.sensors)
+        obs, neighbours = self._sense(self._fleet.rows)
         infos = self._infos(None, [], neighbours)
         observations = dict(zip(self._actions.agents, obs, strict=True))
         if self.render_mode == "human":
@@ -361,7 +380,7 @@ class ZonoEnv(ParallelEnv):
             self.max_cycles is not None and self.step_count >= self.max_cycles
         )
 
-        obs, neighbours = sense(self.layout, self._fleet.state, rows, self.sensors)
+        obs, neighbours = self._sense(rows)
         infos = self._infos(clipped, out.events, neighbours)
         names = self._actions.agents
         observations = dict(zip(names, obs, strict=True))
@@ -375,6 +394,25 @@ class ZonoEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
+
+    def _sense(self, rows: NDArray[np.intp]) -> tuple[NDArray[np.float32], Any]:
+        """Observations of ``rows`` (with the automaton states when robots have tasks)."""
+        tasks = self._tasks
+        target = None if tasks is None else tasks.target
+        obs, neighbours = sense(self.layout, self._fleet.state, rows, self.sensors, target)
+        if tasks is not None:
+            obs = np.concatenate([obs, tasks.one_hot(rows)], axis=1)
+        return obs, neighbours
+
+    def _task_weights(self) -> TaskWeights:
+        return TaskWeights(
+            progress=self.progress_reward,
+            time=self.time_penalty,
+            goal=self.goal_reward,
+            collision=self.collision_penalty,
+            stage=self.task_stage_reward,
+            fail=self.task_fail_penalty,
+        )
 
     def check_action(self, agent: str, action: Any) -> None:
         """Raise ActionError unless ``action`` is valid for the live ``agent``; changes nothing.
@@ -397,10 +435,13 @@ class ZonoEnv(ParallelEnv):
         if f.step_count <= f.last_start or self._active_list is None:
             self._active_list = (f.start_step <= f.step_count).tolist()
         build = array_infos if self.array_infos else dict_infos
-        return build(
+        infos = build(
             self.possible_agents, f.rows, f.state.poses, f.step_count * self.tau,
             self._active_list, f.reached, f.collided, f.finished, clipped, neighbours, contacts,
         )  # fmt: skip
+        if self._tasks is not None:
+            self._tasks.add_infos(infos, self.possible_agents, f.rows, f.reached)
+        return infos
 
     # ------------------------------------------------------------------ state, render, close
 
@@ -411,7 +452,7 @@ class ZonoEnv(ParallelEnv):
         n = len(p)
         out = np.empty((n, 8), dtype=np.float32)
         out[:, :3] = p
-        out[:, 3:5] = self.layout.target
+        out[:, 3:5] = self.layout.target if self._tasks is None else self._tasks.target
         f = self._fleet
         out[:, 5] = f.start_step <= f.step_count
         out[:, 6] = f.reached

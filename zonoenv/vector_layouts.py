@@ -89,7 +89,7 @@ class Layouts:
         key = spec if isinstance(spec, str) else id(spec)
         env = self._fixed.get(key)
         if env is None:
-            env = ZonoEnv(spec, None, **self.options)
+            env = _without_tasks(ZonoEnv(spec, None, **self.options))
             env.world.reset()  # the pymunk space, for start-noise redraws and sweeps
             self._fixed[key] = env
         return env
@@ -106,12 +106,30 @@ class Layouts:
         layout_seed, episode_seed = (int(x) for x in rng.integers(0, _SEED_HIGH, 2))
         spec = seeded(self.specs[c], layout_seed)
         try:
-            env = ZonoEnv(spec, None, **self.options)
+            env = _without_tasks(ZonoEnv(spec, None, **self.options))
         except ScenarioError:
             raise
         env.world.reset()
         self.envs[c] = env
         return episode_seed
+
+
+def _without_tasks(env: ZonoEnv) -> ZonoEnv:
+    """``env``, unless a robot of its scenario has an LTLf task, which the vector env's
+    compiled step does not follow yet.
+
+    Raises:
+        ScenarioError: naming the first robot with a task.
+    """
+    for i, r in enumerate(env.scenario.robots):
+        if r.task is not None:
+            raise ScenarioError(
+                f"robots[{i}].task",
+                r.task,
+                "is an LTLf task, which the vector env does not support yet; use "
+                "zonoenv.parallel_env (or controllers.baselines.vec_env.ParallelVecEnv for SB3)",
+            )
+    return env
 
 
 __all__ = ["Layouts", "is_generator", "seeded"]

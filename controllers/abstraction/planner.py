@@ -385,6 +385,7 @@ class OfflinePlanner:
         pose: NDArray[np.float64],
         check_start: bool = True,
         obstacles: tuple[tuple[float, float, float], ...] = (),
+        extra: Any = None,
     ) -> RobotPlan:
         """The local controllers along ``route``, synthesised backward from its goal.
 
@@ -395,17 +396,18 @@ class OfflinePlanner:
             pose: ``(3,)`` the pose the plan starts from.
             check_start: raise if ``pose`` lies outside every stage's winning domain.
             obstacles: extra squares ``(x, y, half-width)`` [m], as in :meth:`plan`.
+            extra: more obstacles as one shapely geometry (grown by radius + eps like
+                every obstacle; a task's regions to keep out of, :mod:`controllers.tasks`).
 
         Raises:
             RealisabilityError: an empty local winning domain (naming its cell), or a
                 start outside the winning domains.
         """
         union = None
-        if obstacles:
-            import shapely
-
+        if obstacles or (extra is not None and not extra.is_empty):
             squares = [shapely.box(x - h, y - h, x + h, y + h) for x, y, h in obstacles]
-            union = shapely.union_all([self.scenario.obstacle_union, *squares])
+            more = [] if extra is None else [extra]
+            union = shapely.union_all([self.scenario.obstacle_union, *squares, *more])
         stages: list[Stage] = []
         nxt = None
         for k in range(len(route.cells) - 1, -1, -1):
@@ -428,20 +430,26 @@ class OfflinePlanner:
             )
         return plan
 
-    def plan_all(self, strict: bool = True) -> list[RobotPlan | None]:
+    def plan_all(self, strict: bool = True, skip: Iterable[int] = ()) -> list[RobotPlan | None]:
         """Plans of every robot, with a progress line per robot.
 
         Args:
             strict: raise the first :class:`RealisabilityError`; with ``False`` a
                 robot whose task is not realisable gets ``None`` and its error is
                 kept in :attr:`errors`.
+            skip: robots planned elsewhere (LTLf tasks, :mod:`controllers.tasks`): None.
         """
+        skip = set(skip)
         bar = Progress(
             self.scenario.n_robots, desc="offline controllers", unit="robots", enabled=self.progress
         )
         plans: list[RobotPlan | None] = []
         self.errors = {}
         for i in range(self.scenario.n_robots):
+            if i in skip:
+                plans.append(None)
+                bar.update(1, postfix=f"robot {i} planned by its task")
+                continue
             try:
                 plans.append(self.plan(i))
                 bar.update(1, postfix=f"{len(plans[-1].stages)} cells")

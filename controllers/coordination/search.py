@@ -173,6 +173,12 @@ class LocalSearch:
         self._grid_xy = (float(g.first[0]), float(g.first[1]), float(g.step[0]), float(g.step[1]))
         warm_up()
 
+    def use_safe(self, safe: NDArray[np.bool_]) -> None:
+        """Search within other safe cells from now on ``(n_x, n_y)`` (a task's leg keeps
+        the robot out of some regions, :mod:`controllers.tasks`)."""
+        self.safe = safe
+        self._safe_pad = np.pad(safe, 1, constant_values=False)
+
     def use_plan(self, plan: RobotPlan) -> None:
         """Search against a new offline controller from now on (after a re-route): its
         winning domains and values rank and accept the plans."""

@@ -164,6 +164,7 @@ class AbstractionController:
             )
         v_cap, sensing = self._sensing_precondition(scenario)
         planner = self._offline.planner_for(scenario)
+        self._offline.plan_tasks(env)  # robots with LTLf tasks: their first legs
         self.log = EventLog()
         if problems:
             self.log.event(0.0, "-", "warning", detail="; ".join(problems))
@@ -247,6 +248,12 @@ class AbstractionController:
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
                 **({"v_cap": v_cap} if capped else {}),
             )
+        tasks = self._offline.tasks
+        for i in [] if tasks is None else tasks.robots:
+            leg = tasks.current.get(i)
+            name = env.possible_agents[i]
+            if leg is not None and name in self.agents:
+                self.agents[name].search.use_safe(leg.safe)
         zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
         for agent in self.agents.values():
             agent.zones = zones  # narrow passages: hold outside while in use (reservations)
@@ -300,6 +307,7 @@ class AbstractionController:
             return idle
         step = self._step
         now = float(infos[live[0]].get("time", step * self._tau))
+        self._task_legs(live, infos, now)
         first: dict[str, Message] = {}
         spent: dict[str, float] = {}
         states: dict[str, RobotState] = {}
@@ -349,6 +357,25 @@ class AbstractionController:
         self._step += 1
         actions.update(idle)
         return actions
+
+    def _task_legs(self, live: list[str], infos: dict, now: float) -> None:
+        """Robots with LTLf tasks whose automaton moved on take their next leg: its plan
+        and its safe cells (:mod:`controllers.tasks.driver`), swapped in here only."""
+        tasks = self._offline.tasks
+        if tasks is None:
+            return
+        for a in live:
+            i = self.agents[a].index
+            if i not in tasks.legs or "task_state" not in infos[a]:
+                continue
+            pose = np.asarray(infos[a]["pose"], dtype=np.float64)
+            nxt = tasks.update(i, int(infos[a]["task_state"]), pose)
+            if nxt is None:  # a plan home from the arrival layer: back to the current leg
+                nxt = tasks.reclaim(i, self.agents[a].plan, pose)
+            if nxt is not None:
+                self.agents[a].replace_plan(nxt.plan, pose)
+                self.agents[a].search.use_safe(nxt.safe)
+                self.log.event(now, a, "task_leg", detail=f"state {nxt.leg.q_from}")
 
     def _finished(self, info: dict) -> bool:
         """Whether the env's info says the robot no longer acts (it left ``env.agents``)."""

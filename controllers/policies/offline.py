@@ -14,6 +14,7 @@ import numpy as np
 
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.abstraction.store import ControllerCache
+from controllers.tasks.driver import TaskDriver, planning_scenario
 from zonoenv.scenario import AbstractionParams, Scenario
 
 
@@ -27,9 +28,12 @@ class OfflineController:
         strict: raise if a robot's task is not realisable; by default such a
             robot stands still and is reported in :attr:`unplanned`.
 
+    Robots with LTLf tasks follow one leg after another (:mod:`controllers.tasks`).
+
     Attributes:
         planner: the offline stage of the current scenario (built at ``reset``;
             reused while the scenario does not change).
+        tasks: the task robots' legs (None when no robot has a task).
         plans: one :class:`RobotPlan` per robot.
         off_plan: per robot, the number of steps it spent outside every
             remaining winning domain (it then stands still).
@@ -48,6 +52,7 @@ class OfflineController:
         self.progress = progress
         self.planner: OfflinePlanner | None = None
         self.plans: list[RobotPlan] = []
+        self.tasks: TaskDriver | None = None
         self._key: tuple | None = None
         self._env: Any = None
         self._names: list[str] = []
@@ -59,12 +64,26 @@ class OfflineController:
         """The offline stage for ``scenario`` (cached across episodes of the same scenario)."""
         key = (scenario.fingerprint(), self.params)
         if self.planner is None or key != self._key:
+            planning = scenario
+            if scenario.has_tasks:  # the planner's map: a task robot's goal where it ends
+                if self.params is not None and scenario.abstraction != self.params:
+                    scenario = scenario.replace(abstraction=self.params)
+                planning = planning_scenario(scenario)
             self.planner = OfflinePlanner(
-                scenario, params=self.params, cache=self.cache, progress=self.progress
+                planning, params=self.params, cache=self.cache, progress=self.progress
             )
-            self.plans = self.planner.plan_all(strict=self.strict)
+            self.tasks = TaskDriver(self.planner, scenario) if scenario.has_tasks else None
+            skip = self.tasks.robots if self.tasks is not None else ()
+            self.plans = self.planner.plan_all(strict=self.strict, skip=skip)
             self._key = key
         return self.planner
+
+    def plan_tasks(self, env: Any) -> None:
+        """The first leg of every task robot from this episode's start poses (into
+        :attr:`plans`; see :mod:`controllers.tasks.driver`)."""
+        if self.tasks is not None:
+            for i, plan in self.tasks.plan_all(np.asarray(env.poses)).items():
+                self.plans[i] = plan
 
     @property
     def unplanned(self) -> dict[int, str]:
@@ -75,6 +94,7 @@ class OfflineController:
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline controllers of ``env.scenario``."""
         self.planner_for(env.scenario)
+        self.plan_tasks(env)
         self._env = env
         self._names = list(env.possible_agents)
         self._index = {a: i for i, a in enumerate(self._names)}
@@ -91,6 +111,10 @@ class OfflineController:
             i = self._index[agent]
             info = infos[agent]
             u = None
+            if self.tasks is not None and i in self.tasks.legs:  # a task: its next leg
+                nxt = self.tasks.update(i, int(info["task_state"]), np.asarray(info["pose"]))
+                if nxt is not None:
+                    self.plans[i], self._stage[i] = nxt.plan, 0
             if info.get("active", True):
                 plan = self.plans[i]
                 if plan is None:

@@ -38,6 +38,7 @@ class Fleet:
         self.world = world
         self.state: FleetState | None = None
         self.step_count = 0
+        self.tasks = None  # a zonoenv.tasks.runtime.TaskRuntime when some robot has a task
         self._t_full = np.full(layout.n, layout.tau)
 
     def start(
@@ -63,6 +64,8 @@ class Fleet:
             self.schedule(), params, check=False,
         )  # fmt: skip
         self._install(motion.state)
+        if self.tasks is not None:
+            self.tasks.start(self.state.poses)
 
     def set_live(self, rows: NDArray[np.intp]) -> None:
         """Make ``rows`` the live robots."""
@@ -96,6 +99,9 @@ class Fleet:
             motion, contacts, self.rows, schedule.live_mask, k * self.layout.tau,
             terminate=terminate, collision_penalty=collision_penalty, goal_reward=goal_reward,
         )  # fmt: skip
+        if self.tasks is not None:  # robots with tasks: the automaton ends them and rewards
+            started = schedule.start_step[self.rows] <= k
+            out = self.tasks.settle(out, self.rows, started, self.state.poses, terminate)
         if out.collided is not None:
             self.collided |= out.collided
         if out.any_done:

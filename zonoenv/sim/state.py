@@ -12,7 +12,7 @@ step). Shapes: ``n`` robots, ``e`` edges.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,11 +20,15 @@ from numpy.typing import NDArray
 from zonoenv import limits
 from zonoenv.dynamics import wrap_angle
 from zonoenv.errors import ScenarioError
-from zonoenv.scenario import Scenario
+from zonoenv.scenario import Region, Scenario
 from zonoenv.sim.collision import CollisionWorld
 from zonoenv.sim.sensing import Goals, StaticScene
 
 PAIR_BYTES = 40  # [bytes] per robot pair in an env's (n, n) arrays (distances, indices)
+NO_GOAL = Region.box(1e9, 1e9 + 1.0, 1e9, 1e9 + 1.0)
+"""The kernels' goal of a robot with an LTLf task: a box far outside every workspace
+(coordinates are within 1e4 m), which the kernels never find reached; the task layer
+(:mod:`zonoenv.tasks.runtime`) decides its termination, reward and target point."""
 
 
 def check_pair_memory(n: int) -> None:
@@ -65,7 +69,8 @@ class FleetLayout:
             :class:`~zonoenv.sim.sensing.StaticScene` (rows: conjugate normal's real
             and imaginary parts, line offset, tangent centre, half length).
         n_obstacle_edges: how many of ``edges`` are obstacle edges.
-        goals: the goal regions (closed-form boxes, shapely polygons).
+        goals: the goal regions (closed-form boxes, shapely polygons; :data:`NO_GOAL`
+            for a robot with a task).
         goal_box: ``(n, 4)`` goal bounds ``xmin, xmax, ymin, ymax``.
         target: ``(n, 2)`` goal target points [m].
         bounds: ``(4,)`` workspace ``xmin, xmax, ymin, ymax``.
@@ -102,7 +107,7 @@ class FleetLayout:
     def build(cls, s: Scenario, world: CollisionWorld) -> FleetLayout:
         """The layout of scenario ``s`` whose obstacles ``world`` holds."""
         tau = float(s.tau)
-        goals = Goals(s.robots)
+        goals = Goals([r if r.goal is not None else replace(r, goal=NO_GOAL) for r in s.robots])
         scene = StaticScene(world.edges, s.bounds)
         edges = np.ascontiguousarray(
             np.stack(
@@ -180,4 +185,11 @@ class FleetState:
         self.free_wall[wall_mask] = -np.inf
 
 
-__all__ = ["PAIR_BYTES", "FleetLayout", "FleetState", "check_pair_memory", "wrap_headings"]
+__all__ = [
+    "NO_GOAL",
+    "PAIR_BYTES",
+    "FleetLayout",
+    "FleetState",
+    "check_pair_memory",
+    "wrap_headings",
+]

@@ -175,9 +175,16 @@ class SensorConfig:
 
 
 def sense(
-    layout: FleetLayout, state: FleetState, rows: NDArray[np.intp], sensors: SensorConfig
+    layout: FleetLayout,
+    state: FleetState,
+    rows: NDArray[np.intp],
+    sensors: SensorConfig,
+    target: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float32], tuple[list[int], NDArray[np.intp]] | None]:
     """Observations of ``rows`` at ``state``, and their neighbours within R.
+
+    ``target``: ``(n, 2)`` the target points the observation shows [m] (default the
+    layout's goal targets; robots with tasks pass their current targets).
 
     Returns:
         ``(obs, neighbours)``: ``(m, obs_dim)`` float32, and ``(counts, index)``
@@ -189,7 +196,8 @@ def sense(
     count = np.empty(m, dtype=np.intp)
     index = np.empty((m, n), dtype=np.intp)
     total = _sense_kernel(
-        state.poses, rows, state.dist, layout.radii, layout.target, layout.edges,
+        state.poses, rows, state.dist, layout.radii,
+        layout.target if target is None else target, layout.edges,
         sensors.ray_cos, sensors.ray_sin, layout.sensing_radius, sensors.lidar_range,
         sensors.k_neighbors, sensors.inside_only, layout.bounds, obs, count, index,
     )  # fmt: skip
