@@ -24,6 +24,16 @@ for given poses, which :class:`~controllers.baselines.cbf.CBFController` filters
 A robot with no route (a start or goal the covering cannot use) follows the
 straight segment from its start to its goal's centre, and is listed in
 :attr:`GoToGoal.straight_line`.
+
+**LTLf tasks** (the heuristic of every baseline built on this class: CBF, ORCA,
+PPO+CBF). A robot with a task follows the route path from where it is to its *next
+target*, the point the env reports in ``infos[agent]["task_target"]`` (the face of the
+region visit that the cheapest accepted path of its automaton needs next,
+:mod:`zonoenv.tasks.product`); whenever that point moves (the automaton moved on, or
+a cheaper path appeared), its path is routed again from its pose into a square of
+side ``2 * TARGET_HALF`` around the point. Regions to keep out of (``G !hazard``,
+``!b U a``) are not avoided: the baselines drive to targets only, and their task
+success shows it.
 """
 
 from __future__ import annotations
@@ -32,12 +42,15 @@ import math
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from controllers.abstraction.covering import cover_scenario
 from controllers.abstraction.errors import RealisabilityError
 from controllers.abstraction.graph import RouteGraph
 from zonoenv.scenario import Scenario
+
+TARGET_HALF = 0.15  # [m] half side of the square a task robot's path is routed into
 
 
 def route_paths(scenario: Scenario) -> tuple[list[NDArray[np.float64]], list[int]]:
@@ -161,13 +174,21 @@ class GoToGoal:
         self.progress = np.zeros(0)
         self._scenario: Scenario | None = None
         self._index: dict[str, int] = {}
+        self._tasks: RouteGraph | None = None  # the route graph of task robots' next targets
 
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the route paths of ``env.scenario`` and rewind progress."""
         scenario = env.scenario
         if self._scenario is None or scenario != self._scenario:
-            paths, self.straight_line = route_paths(scenario)
-            self.paths = PathSet(paths)
+            self._tasks = None
+            planning = scenario
+            if scenario.has_tasks:  # a route graph on which every robot has a goal
+                from controllers.tasks.driver import planning_scenario
+
+                planning = planning_scenario(scenario)
+                self._tasks = RouteGraph(planning, cover_scenario(planning))
+            paths, self.straight_line = route_paths(planning)
+            self._base_paths = paths
             self._scenario = scenario
             robots = scenario.robots
             self._low = np.array([[r.v_range[0], r.omega_range[0]] for r in robots])
@@ -176,6 +197,9 @@ class GoToGoal:
         self._env = env
         self._index = {a: i for i, a in enumerate(env.possible_agents)}
         self.progress = np.zeros(scenario.n_robots)
+        self._paths = list(self._base_paths)
+        self._targets: dict[int, tuple[float, float]] = {}
+        self.paths = PathSet(self._paths)
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         """Inputs ``(2,)`` float64 ``[v m/s, omega rad/s]`` for every live agent."""
@@ -207,7 +231,33 @@ class GoToGoal:
             raise ValueError(f"GoToGoal: unknown agent {err.args[0]!r}") from None
         poses = np.array([infos[a]["pose"] for a in agents], dtype=np.float64).reshape(-1, 3)
         active = np.array([bool(infos[a]["active"]) for a in agents], dtype=bool)
+        if self._tasks is not None:
+            self._follow_tasks(agents, rows, poses, infos)
         return rows, poses, active
+
+    def _follow_tasks(
+        self, agents: list[str], rows: NDArray[np.intp], poses: NDArray[np.float64], infos: dict
+    ) -> None:
+        """Route task robots whose next target moved toward it (see the module docstring)."""
+        changed = False
+        for a, i, pose in zip(agents, rows.tolist(), poses, strict=True):
+            if self._scenario.robots[i].task is None or "task_target" not in infos[a]:
+                continue
+            tx, ty = (float(v) for v in infos[a]["task_target"])
+            if self._targets.get(i) == (tx, ty):
+                continue
+            self._targets[i] = (tx, ty)
+            h = TARGET_HALF
+            square = shapely.box(tx - h, ty - h, tx + h, ty + h)
+            try:
+                path = np.array(self._tasks.route(i, start=pose[:2], goal=square).path)
+            except (RealisabilityError, ValueError):
+                path = np.array([pose[:2], (tx, ty)], dtype=np.float64)
+            self._paths[i] = path
+            self.progress[i] = 0.0
+            changed = True
+        if changed:
+            self.paths = PathSet(self._paths)
 
     def nominal(
         self,

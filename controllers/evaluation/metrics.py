@@ -32,6 +32,11 @@ lengths in m):
   between two robots over the recorded poses (start, and the end of every
   step; parked and not-yet-started robots included). Contacts along a step
   are counted by the collision metrics, which are swept.
+* **task_violation** (LTLf tasks): the robot's automaton reached a state from which
+  no continuation satisfies its formula (it entered a region its task forbids, or
+  broke an order); the env then ends it, and its outcome is ``task_failed``.
+  **success** of a robot with a task: its task was satisfied (``reached``) without
+  contact; **task_violations** of an episode: how many robots violated theirs.
 * **stalled**: a robot that timed out and whose position moved less than
   ``stall_tol`` over its last ``stall_steps`` steps. **deadlocks** of an
   episode: the ``deadlock`` events of the policy's event log if it keeps one
@@ -97,6 +102,9 @@ class EpisodeTrace:
         reached_step: ``(n,)`` the step (1-based) at whose end the robot reached
             its goal, or -1.
         contacts: every contact, in step order.
+        failed_step: ``(n,)`` the step at whose end the robot's LTLf task failed (its
+            automaton can no longer accept: a violation of the formula), or -1; empty
+            for traces recorded without it (no failures).
         truncated: the episode ended by its time or cycle limit with robots live.
         act_seconds: ``(T,)`` wall time of each ``policy.act`` call.
     """
@@ -109,6 +117,7 @@ class EpisodeTrace:
     actions: NDArray[np.float64]
     reached_step: NDArray[np.int64]
     contacts: list[Contact] = field(default_factory=list)
+    failed_step: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     truncated: bool = False
     act_seconds: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
@@ -191,7 +200,10 @@ def robot_metrics(
     for i, name in enumerate(trace.names):
         reached = bool(trace.reached_step[i] >= 0)
         collided = i in first
+        failed = bool(len(trace.failed_step) and trace.failed_step[i] >= 0)
         outcome = "collided" if collided else ("reached" if reached else "timeout")
+        if failed and not collided:
+            outcome = "task_failed"
         arrival = trace.reached_step[i] * trace.tau if reached else None
         counts = kinds[i]
         rows.append(
@@ -201,6 +213,7 @@ def robot_metrics(
                 "success": reached and not collided,
                 "reached": reached,
                 "collided": collided,
+                "task_violation": failed,
                 "first_contact": first[i].other if collided else None,
                 "first_contact_time": number(first[i].time) if collided else None,
                 "robot_contacts": counts["robot"],
@@ -240,6 +253,7 @@ def episode_metrics(trace: EpisodeTrace, robots: list[dict[str, Any]]) -> dict[s
         "robot_success": number(sum(r["success"] for r in robots) / n),
         "reached": sum(r["reached"] for r in robots),
         "collided": sum(r["collided"] for r in robots),
+        "task_violations": sum(r["task_violation"] for r in robots),
         "collisions": len(pairs),
         "robot_collisions": kinds["robot"],
         "obstacle_collisions": kinds["obstacle"] + kinds["boundary"],

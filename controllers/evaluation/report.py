@@ -26,6 +26,7 @@ OUTCOMES = (
     ("robot_success", "robot success [0-1]"),
     ("robot_collisions", "robot-robot coll. [contacts/ep.]"),
     ("obstacle_collisions", "robot-obstacle coll. [contacts/ep.]"),
+    ("task_violations", "task violations [robots/ep.]"),
     ("timeouts", "timeouts [robots/ep.]"),
     ("stalled", "deadlocked robots [robots/ep.]"),
 )

@@ -174,6 +174,7 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
     act_seconds: list[float] = []
     contacts: list[Contact] = []
     reached_step = np.full(n, -1, dtype=np.int64)
+    failed_step = np.full(n, -1, dtype=np.int64)  # LTLf tasks: the automaton's dead state
     truncated = False
     reset_s = 0.0
     for step in episode_steps(env, policy, seed):
@@ -193,6 +194,8 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
                 contacts.append(Contact(step.number, i, str(c["other"]), float(c["time"])))
             if step.terminations[a] and step.infos[a].get("reached", False) and reached_step[i] < 0:
                 reached_step[i] = step.number
+            if step.infos[a].get("task_failed", False) and failed_step[i] < 0:
+                failed_step[i] = step.number
             if step.truncations[a] and not step.terminations[a]:
                 truncated = True
     trace = EpisodeTrace(
@@ -203,6 +206,7 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
         poses=np.asarray(poses),
         actions=np.asarray(actions).reshape(-1, n, 2),
         reached_step=reached_step,
+        failed_step=failed_step,
         contacts=contacts,
         truncated=truncated,
         act_seconds=np.asarray(act_seconds),

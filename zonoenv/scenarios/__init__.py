@@ -2,7 +2,8 @@
 
 Generators: ``circle_swap`` and ``random`` (:mod:`.generators`), and the
 families ``maze``, ``doorways``, ``corridor``, ``junction``
-(:mod:`.families`), ``packed`` and ``staggered`` (:mod:`.crowds`).
+(:mod:`.families`), ``packed`` and ``staggered`` (:mod:`.crowds`); ``tasks``
+(:mod:`.tasks`): LTLf tasks drawn on a family's map.
 
 The generators import only :mod:`zonoenv.scenario.model` and
 :mod:`zonoenv.scenario.parts`; the catalog (:mod:`zonoenv.scenario.catalog`) reads
@@ -14,6 +15,7 @@ from __future__ import annotations
 from zonoenv.scenarios.crowds import packed, staggered
 from zonoenv.scenarios.families import corridor, doorways, junction, maze
 from zonoenv.scenarios.generators import circle_swap, random_scenario
+from zonoenv.scenarios.tasks import task_scenario
 
 FAMILIES = {
     "maze": maze,
@@ -25,7 +27,12 @@ FAMILIES = {
 }
 """The scenario families of issue 9, by the name they load under."""
 
-GENERATORS = {"circle_swap": circle_swap, "random": random_scenario, **FAMILIES}
+GENERATORS = {
+    "circle_swap": circle_swap,
+    "random": random_scenario,
+    **FAMILIES,
+    "tasks": task_scenario,
+}
 """Every shipped generator by the name it loads under (:func:`zonoenv.scenario.load`)."""
 
 __all__ = [
@@ -39,4 +46,5 @@ __all__ = [
     "packed",
     "random_scenario",
     "staggered",
+    "task_scenario",
 ]
