@@ -59,7 +59,7 @@ def task_scenario(family: str = "doorways", seed: int = 0, **params) -> Scenario
         regions = [NamedRegion(f"goal_{i}", r.goal) for i, r in enumerate(base.robots)]
         ok = True
         for i in range(base.n_robots):
-            spot = _draw_point(rng, ground.difference(taken))
+            spot = _draw_point(rng, ground.difference(taken.buffer(half)))  # box clear too
             if spot is None:
                 ok = False
                 break
