@@ -87,6 +87,11 @@ class ZonoEnv(ParallelEnv):
                             centre is outside the workspace)
     ======================  ==========================================================
 
+    When some robot has an LTLf task (:mod:`zonoenv.tasks`), every observation ends with
+    ``S = task_obs_states`` more entries: the robot's automaton state one-hot (all zero
+    for a robot with a goal); entries ``3, 4`` then show a task robot's *next target*
+    (the point of the region visit its cheapest accepted path needs next).
+
     Pose bounds are the workspace (with ``terminate_on_collision=False`` robots
     may pass the boundary, so the bounds grow by each robot's ``v_max *
     max_time``). ``state()`` is the global state, ``(8 n,)`` float32: per robot
@@ -103,7 +108,11 @@ class ZonoEnv(ParallelEnv):
     ``"clipped"`` (whether the action was clipped). With ``array_infos=True``
     every value is instead a number or a fixed-shape array (neighbours as
     ``(n - 1,)`` indices padded with -1, contacts as ``(n + 2,)`` masks and
-    times), for tensor-based libraries: see :mod:`zonoenv.infos`.
+    times), for tensor-based libraries: see :mod:`zonoenv.infos`. In a scenario with
+    LTLf tasks every info also has ``"task_state"`` (the automaton state, -1 for a goal
+    robot), ``"task_done"`` (the trace so far satisfies the formula; for a goal robot:
+    reached), ``"task_failed"`` (no continuation can satisfy it) and ``"task_target"``
+    ``(2,)`` [m] (the next target point; a goal robot's goal point).
 
     ## Rewards
 
@@ -111,6 +120,11 @@ class ZonoEnv(ParallelEnv):
     d_after)`` where ``d`` is the centre's distance to the goal region [m];
     ``+ goal_reward`` when it reaches the goal; ``- collision_penalty`` in a
     step with a contact; ``- time_penalty``. A robot not yet started gets 0.
+    A robot with an LTLf task instead gets progress toward its next target, ``+
+    task_stage_reward`` per automaton transition that brings acceptance closer (a
+    potential over the automaton, in the spirit of reward machines), ``+ goal_reward``
+    when its task is satisfied and ``- task_fail_penalty`` when it fails, and the same
+    time and collision terms (:mod:`zonoenv.tasks.runtime`).
 
     ## Starting State
 
@@ -124,7 +138,11 @@ class ZonoEnv(ParallelEnv):
 
     ## Episode End
 
-    A robot *terminates* when its centre is in its goal region (closed) at the
+    A robot with an LTLf task terminates when its trace (one label per active step, the
+    start included) satisfies its formula (reported ``reached``, and it parks there) or
+    when its automaton reaches a state from which nothing can satisfy it
+    (``task_failed``); the rest of the fleet goes on. A robot *terminates* when its
+    centre is in its goal region (closed) at the
     end of a step (it then stays parked there as an obstacle), or at its first
     contact (it stays at the pose of first contact as an obstacle), unless
     ``terminate_on_collision=False``, which keeps it running and only reports
@@ -149,6 +167,9 @@ class ZonoEnv(ParallelEnv):
       ``collision_penalty`` (10.0), ``time_penalty`` (0.01).
     * ``start_noise`` (0.0: a number or ``[std_x, std_y, std_theta]``),
       ``start_time_jitter`` (0.0 s).
+    * ``task_stage_reward`` (1.0), ``task_fail_penalty`` (10.0), ``task_obs_states``
+      (16: the one-hot size; an automaton with more states raises ``OptionError``):
+      for scenarios with LTLf tasks only.
     * ``array_infos`` (False): ``infos`` holds only numbers and fixed-shape arrays
       (no names, no lists of dicts), for TorchRL, SuperSuit and other tensor-based
       libraries; the keys and shapes are in :mod:`zonoenv.infos`.
@@ -270,6 +291,12 @@ class ZonoEnv(ParallelEnv):
         caller is a snapshot.
         """
         return self._require_reset("poses").poses
+
+    @property
+    def task_states(self) -> int:
+        """Size of the one-hot automaton state at the end of each observation (the
+        ``task_obs_states`` option when some robot has an LTLf task, else 0)."""
+        return 0 if self._tasks is None else self.task_obs_states
 
     @property
     def step_count(self) -> int:

@@ -106,9 +106,10 @@ def draw_scenario(
         if labels:
             c = obs.polygon.representative_point()
             ax.text(c.x, c.y, f"O{k + 1}", color="white", ha="center", va="center", fontsize=8)
+    draw_regions(ax, scenario, labels=labels)
     for i, robot in enumerate(scenario.robots):
         color = colors[i]
-        if goals:
+        if goals and robot.goal is not None:  # (a robot with an LTLf task has regions)
             pts = np.asarray(robot.goal.polygon.exterior.coords)
             ax.add_patch(
                 MplPolygon(pts, closed=True, facecolor=color, alpha=0.25, edgecolor=color, lw=1.2)
@@ -135,6 +136,39 @@ def draw_scenario(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
+
+
+def draw_regions(ax: Any, scenario: Scenario, *, labels: bool = True) -> None:
+    """Draw the named ``[[regions]]`` of LTLf tasks: dashed outlines, lightly filled, named."""
+    require_matplotlib()
+    from matplotlib.patches import Polygon as MplPolygon
+
+    for nr in scenario.regions:
+        pts = np.asarray(nr.region.polygon.exterior.coords)
+        ax.add_patch(
+            MplPolygon(pts, closed=True, facecolor="#f3d36b", alpha=0.35, edgecolor="#a07800",
+                       lw=1.0, ls="--")
+        )  # fmt: skip
+        if labels:
+            c = nr.region.polygon.representative_point()
+            ax.text(c.x, c.y, nr.name, color="#5a4300", ha="center", va="center", fontsize=7)
+
+
+def draw_visits(
+    ax: Any, poses: ArrayLike, visits: list[tuple[int, int]], *, colors: list | None = None
+) -> None:
+    """Number the automaton's state changes along the paths: ``visits`` holds
+    ``(step, robot)`` pairs in time order; each gets a ringed marker at the robot's pose
+    after that step and its rank among that robot's visits (1, 2, ...)."""
+    require_matplotlib()
+    poses = np.asarray(poses, dtype=float)
+    colors = colors or robot_colors(poses.shape[1])
+    rank: dict[int, int] = {}
+    for step, robot in visits:
+        rank[robot] = rank.get(robot, 0) + 1
+        x, y = poses[step, robot, :2]
+        ax.plot([x], [y], "o", ms=9, mfc="white", mec=colors[robot], mew=1.5)
+        ax.text(x, y, str(rank[robot]), ha="center", va="center", fontsize=6, color=colors[robot])
 
 
 def draw_trajectories(
@@ -172,8 +206,10 @@ def draw_trajectories(
 
 
 __all__ = [
+    "draw_regions",
     "draw_scenario",
     "draw_trajectories",
+    "draw_visits",
     "new_figure",
     "require_matplotlib",
     "robot_color_values",

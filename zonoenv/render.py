@@ -91,7 +91,12 @@ class Renderer:
         for obs in self.scenario.obstacles:
             pts = [self._px(px, py) for px, py in obs.polygon.exterior.coords[:-1]]
             pg.draw.polygon(surf, _OBSTACLE, pts)
+        for nr in self.scenario.regions:  # LTLf task regions: outlined
+            pts = [self._px(px, py) for px, py in nr.region.polygon.exterior.coords[:-1]]
+            pg.draw.polygon(surf, (160, 120, 0), pts, width=1)
         for robot, color in zip(self.scenario.robots, self.colors, strict=True):
+            if robot.goal is None:  # a robot with an LTLf task
+                continue
             pts = [self._px(px, py) for px, py in robot.goal.polygon.exterior.coords[:-1]]
             light = tuple(int(c + 0.7 * (255 - c)) for c in color)
             pg.draw.polygon(surf, light, pts)

@@ -28,6 +28,9 @@ class ObservationFeatures:
         lidar_range: [m] the env's lidar range.
         goal_scale: [m] goal distances are divided by this and capped at 1.
         neighbor_scale: [m] neighbour offsets are divided by this and clipped to ``[-1, 1]``.
+        task_states: size of the one-hot automaton state an env with LTLf tasks appends
+            to its observation (its ``task_obs_states``; 0 for reach-avoid envs); passed
+            through as the last features.
     """
 
     k_neighbors: int = 4
@@ -35,9 +38,10 @@ class ObservationFeatures:
     lidar_range: float = 3.0
     goal_scale: float = 5.0
     neighbor_scale: float = 1.5
+    task_states: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("k_neighbors", "n_lidar"):
+        for name in ("k_neighbors", "n_lidar", "task_states"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
                 raise ValueError(f"ObservationFeatures: {name} must be an integer >= 0, got {v!r}")
@@ -49,17 +53,21 @@ class ObservationFeatures:
     @classmethod
     def for_env(cls, env: Any, **scales: float) -> ObservationFeatures:
         """The features of a zonoenv env's observation layout (its K, L and lidar range)."""
-        return cls(int(env.k_neighbors), int(env.n_lidar), float(env.lidar_range), **scales)
+        tasks = int(getattr(env, "task_states", 0))
+        return cls(
+            int(env.k_neighbors), int(env.n_lidar), float(env.lidar_range), task_states=tasks,
+            **scales,
+        )  # fmt: skip
 
     @property
     def obs_dim(self) -> int:
-        """Size of the env observation these features read: ``5 + 4 K + L``."""
-        return 5 + 4 * self.k_neighbors + self.n_lidar
+        """Size of the env observation these features read: ``5 + 4 K + L (+ S)``."""
+        return 5 + 4 * self.k_neighbors + self.n_lidar + self.task_states
 
     @property
     def dim(self) -> int:
-        """Size of the feature vector: ``3 + 5 K + L``."""
-        return 3 + 5 * self.k_neighbors + self.n_lidar
+        """Size of the feature vector: ``3 + 5 K + L (+ S)``."""
+        return 3 + 5 * self.k_neighbors + self.n_lidar + self.task_states
 
     @property
     def space(self) -> spaces.Box:
@@ -68,11 +76,12 @@ class ObservationFeatures:
 
     def check_env(self, env: Any) -> None:
         """Raise ValueError unless ``env``'s observation layout is the one these features read."""
-        got = (int(env.k_neighbors), int(env.n_lidar), float(env.lidar_range))
-        want = (self.k_neighbors, self.n_lidar, self.lidar_range)
+        tasks = int(getattr(env, "task_states", 0))
+        got = (int(env.k_neighbors), int(env.n_lidar), float(env.lidar_range), tasks)
+        want = (self.k_neighbors, self.n_lidar, self.lidar_range, self.task_states)
         if got != want:
             raise ValueError(
-                "ObservationFeatures: the env's (k_neighbors, n_lidar, lidar_range) "
+                "ObservationFeatures: the env's (k_neighbors, n_lidar, lidar_range, task states) "
                 f"{got} differ from the network's {want}; make the env with those options"
             )
 
@@ -101,9 +110,12 @@ class ObservationFeatures:
             f[..., 3] = np.sin(nb[..., 2]) * mask
             f[..., 4] = mask
             out[:, 3 : 3 + 5 * k] = f.reshape(m, 5 * k)
-        if self.n_lidar:
-            lidar = o[:, 5 + 4 * k :]
-            out[:, 3 + 5 * k :] = np.clip(lidar / self.lidar_range, 0.0, 1.0)
+        n_l = self.n_lidar
+        if n_l:
+            lidar = o[:, 5 + 4 * k : 5 + 4 * k + n_l]
+            out[:, 3 + 5 * k : 3 + 5 * k + n_l] = np.clip(lidar / self.lidar_range, 0.0, 1.0)
+        if self.task_states:
+            out[:, 3 + 5 * k + n_l :] = o[:, 5 + 4 * k + n_l :]
         return out
 
 
