@@ -60,8 +60,11 @@ def run_checked(label: str, seed: int, cache: ControllerCache) -> dict:
     return last
 
 
+SHIPPED = [("depot", 0), ("depot", 3), ("patrol", 0), ("patrol", 5)]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(("label", "seed"), [("depot", 0), ("depot", 3), ("patrol", 0), ("patrol", 5)])
+@pytest.mark.parametrize(("label", "seed"), SHIPPED)
 def test_shipped_task_scenarios(label, seed, cache):
     run_checked(label, seed, cache)
 

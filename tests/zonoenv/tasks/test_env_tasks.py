@@ -60,15 +60,16 @@ def _drive(infos: dict, agents: list[str], aim: dict[str, np.ndarray]) -> dict:
 
 def _episode(s, aim, seed=0, **options):
     env = zonoenv.parallel_env(s, **options)
-    obs, infos = env.reset(seed=seed)
+    _, infos = env.reset(seed=seed)
     n = s.n_robots
     poses, active, done, failed = [env.poses.copy()], [], [], []
     rewards, terms = [], []
     last = {a: dict(infos[a]) for a in env.agents}
     while env.agents:
         act = _drive(infos, env.agents, aim)
-        active.append([bool(last[a]["active"]) if a in env.agents else False for a in env.possible_agents])
-        obs, r, te, tr, infos = env.step(act)
+        live = set(env.agents)
+        active.append([a in live and bool(last[a]["active"]) for a in env.possible_agents])
+        _obs, r, te, _tr, infos = env.step(act)
         poses.append(env.poses.copy())
         for a, info in infos.items():
             last[a] = dict(info)
@@ -82,7 +83,7 @@ def _episode(s, aim, seed=0, **options):
 def test_task_done_agrees_with_the_independent_monitor():
     s = S.loads(OPEN)
     hazard = np.array([4.0, 0.9])
-    env, poses, active, done, failed, rewards, terms = _episode(s, {"robot_1": hazard})
+    _env, poses, active, done, failed, rewards, terms = _episode(s, {"robot_1": hazard})
     # robot 0 follows its targets: a, then b, and is done exactly when the monitor says
     v0 = monitor.verdicts(s, 0, poses, active[:, 0])
     first = v0.index(True)
