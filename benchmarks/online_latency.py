@@ -6,7 +6,7 @@ of every robot is timed: its prediction, message handling, detection and, for
 DET, the local search of problem (11). REG is "a step without search", DET "a
 step with a search" (the complete fallback search included, when the beam found
 nothing). The fallback's own runs are reported apart: how many, how many found a
-plan and how many hit the budget, their p99 and max wall time, and their p99
+plan and how many spent their flow budget, their p99 and max wall time, and their p99
 CPU time (the search's own cost, without the waits of a shared machine).
 Targets: REG median <= 0.2 ms per robot; DET p99 <= 30 ms and max below tau
 (300 ms), fallback included. Prints a table and writes
@@ -64,7 +64,7 @@ def main() -> int:
             for ag in policy.agents.values():
                 fallback_cpu.extend(ag.search.fallback_cpu_seconds)
             rejected += sum(ag.search.rejected for ag in policy.agents.values())
-            timeouts += sum(ag.search.fallback_timeouts for ag in policy.agents.values())
+            timeouts += sum(ag.search.fallback_exhausted for ag in policy.agents.values())
         r = np.asarray(reg) * 1e3
         d = np.asarray(det) * 1e3
         f = np.asarray(fallback) * 1e3
@@ -83,7 +83,7 @@ def main() -> int:
             "det_max_ms": float(d.max()) if len(d) else None,
             "fallback_n": len(f),
             "fallback_found": found,
-            "fallback_timeouts": timeouts,
+            "fallback_exhausted": timeouts,
             "fallback_p99_ms": float(np.percentile(f, 99)) if len(f) else None,
             "fallback_max_ms": float(f.max()) if len(f) else None,
             "fallback_cpu_p99_ms": float(np.percentile(fc, 99)) if len(fc) else None,
@@ -104,7 +104,7 @@ def main() -> int:
             det = f"{0:>6} {'-':>8} {'-':>7} {'-':>7}"
         reg = f"{r['reg_n']:>7} {r['reg_median_ms']:>8.3f} "
         reg += f"{r['reg_p99_ms']:>7.2f} {r['reg_max_ms']:>7.2f}"
-        fb = f"{r['fallback_n']:>5} {r['fallback_found']:>5} {r['fallback_timeouts']:>4} "
+        fb = f"{r['fallback_n']:>5} {r['fallback_found']:>5} {r['fallback_exhausted']:>4} "
         if r["fallback_n"]:
             fb += f"{r['fallback_p99_ms']:>7.2f} {r['fallback_max_ms']:>7.2f} "
             fb += f"{r['fallback_cpu_p99_ms']:>8.2f}"

@@ -9,8 +9,8 @@ only reorganised. Groups:
 * ``vector``: the same through ``zonoenv.vector_env``;
 * ``bench``: ``zonoenv bench`` records (episode and robot rows, trajectories) of the
   classic policies;
-* ``abstraction``: the same for the paper's controller (with a fallback budget so large
-  that wall time never enters a decision, so the rows do not depend on machine load).
+* ``abstraction``: the same for the paper's controller (with a fallback budget of flows
+  so large that no search here spends it: the rows are those of the complete search).
 
 A change that moves a pin on purpose regenerates that group and says so in its commit::
 
@@ -54,7 +54,7 @@ BENCH_CASES = [
     ("circle_swap:n=4", "orca", 0),
     ("paper", "offline", 0),
 ]
-ABSTRACTION = "abstraction:fallback_budget=10.0"
+ABSTRACTION = "abstraction:fallback_expansions=1000000000"
 ABSTRACTION_CASES = [
     ("paper", ABSTRACTION, 0),
     ("crossing", ABSTRACTION, 0),

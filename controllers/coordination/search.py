@@ -23,12 +23,19 @@ on the steps to the goal). Brute force is ``O(N sum |U|^N)`` sequences (about
 **Complete fallback.** When the beam finds no plan although it cut a depth,
 the same search runs again with no beam: every cell of every depth is kept
 (one state per ``(i, j, k)`` cell, the only cut), parents are expanded best
-first and in chunks, and the search stops at ``fallback_budget`` seconds (then
-the best plan found so far is taken, or none: the robot stops, as the paper
-prescribes). So the abstraction's whole reachable set within the horizon is
-searched whenever the budget allows, and a solvable case is not given up
-because of the beam. Each fallback's wall time is appended to
-:attr:`LocalSearch.fallback_seconds`.
+first and in chunks, and the search stops once it has spent
+``fallback_expansions`` flows (children evaluated, and ``N`` per candidate
+re-checked; then the best plan found so far is taken, or none: the robot stops,
+as the paper prescribes). So the abstraction's whole reachable set within the
+horizon is searched whenever the budget allows, and a solvable case is not given
+up because of the beam.
+
+**Budgets are counts.** Nothing a search decides reads a clock: the budget is a
+number of flows, checked at the same points (between depths, between chunks of
+``CHUNK_CHILDREN`` children, between re-checks) in the same order, so the same
+inputs give the same plan on any machine under any load. Wall and CPU time of
+each fallback are only measured (:attr:`LocalSearch.fallback_seconds`,
+:attr:`LocalSearch.fallback_cpu_seconds`), never used.
 
 Candidates are exact (concrete) states, so the plan found is what the robot
 will do; before a plan is returned it is re-checked (:meth:`LocalSearch.verify`)
@@ -59,7 +66,15 @@ from controllers.coordination.geometry import (
 from zonoenv.dynamics import flow, wrap_angle
 
 BIG = 2**30
-CHUNK_CHILDREN = 10_000  # children per chunk of the complete search (deadline checks)
+CHUNK_CHILDREN = 10_000  # children per chunk of the complete search (budget checks)
+FALLBACK_EXPANSIONS = 500_000
+"""Default flow budget of one complete fallback search (:attr:`LocalSearch.fallback_expansions`).
+
+A count, so that decisions do not depend on the machine or its load. Above the
+largest run measured with no budget on the shipped families (442,000 flows on
+``circle_swap:n=16``), and at the measured 75-120 ms of CPU per million flows
+about 40-60 ms: well under ``tau`` = 300 ms. The measurement and its command are in
+``docs/realisability.md`` (``benchmarks/fallback_budget.py``)."""
 
 
 _NO_BOXES = np.zeros((0, 4))
@@ -96,6 +111,21 @@ def _scratch(size: int) -> NDArray[np.int32]:
     return arr
 
 
+@dataclass
+class _Budget:
+    """The flows one search may spend (``None``: no limit), and those it has spent."""
+
+    flows: int | None
+    used: int = 0
+    exhausted: bool = False
+
+    def spent(self) -> bool:
+        """Whether the budget is used up (remembered in :attr:`exhausted`)."""
+        if self.flows is not None and self.used >= self.flows:
+            self.exhausted = True
+        return self.exhausted
+
+
 @dataclass(frozen=True)
 class LocalPlan:
     """A found local plan: ``N`` inputs, the states they produce and the final cost to go."""
@@ -122,16 +152,26 @@ class LocalSearch:
         half: eps in grid units (x, y).
         beam: cells kept per depth.
         lookahead: how many later route stages may hold the final state.
-        fallback_budget: wall time [s] of the complete fallback search per decision
-            (0: no fallback).
+        fallback_expansions: flows (children evaluated, plus ``N`` per candidate
+            re-checked) the complete fallback search may spend per decision (0: no
+            fallback); a count, never wall time (see the module docstring).
+        slow: the search of the fine layer (:mod:`controllers.abstraction.refine`),
+            which :meth:`solve` hands a pose off the safe cells to: a fine stage may
+            hold the robot closer to a wall than ``radius + eps``, where a full-speed
+            step could graze it; the slow search's inputs move at most ``v_f`` and
+            its safe cells keep ``radius + eps_f``, the fine layer's inter-sample
+            argument. None: no fine stage can put the robot there.
 
     Attributes:
-        fallback_seconds: wall time [s] of every fallback search run (a list the
-            owner may replace, e.g. by the event log's bucket).
+        fallback_seconds: wall time [s] of every fallback search run (measured only;
+            a list the owner may replace, e.g. by the event log's bucket).
+        fallback_flows: flows every fallback search run spent (its count against
+            :attr:`fallback_expansions`).
         fallback_found: how many fallback searches found a plan.
-        fallback_timeouts: how many fallback searches ran out of their budget.
+        fallback_exhausted: how many fallback searches spent their whole budget.
         fallback_cpu_seconds: CPU time [s] of every fallback run (``time.process_time``:
-            what the search itself cost, without the waits of a shared machine).
+            what the search itself cost, without the waits of a shared machine;
+            measured only).
         rejected: how many candidate plans failed :meth:`verify` (never returned).
     """
 
@@ -144,10 +184,12 @@ class LocalSearch:
     half: tuple[float, float]
     beam: int = 96
     lookahead: int = 2
-    fallback_budget: float = 0.05
+    fallback_expansions: int = FALLBACK_EXPANSIONS
+    slow: LocalSearch | None = None
     fallback_seconds: list[float] = field(default_factory=list)
+    fallback_flows: list[int] = field(default_factory=list)
     fallback_found: int = 0
-    fallback_timeouts: int = 0
+    fallback_exhausted: int = 0
     fallback_cpu_seconds: list[float] = field(default_factory=list)
     rejected: int = 0
     _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
@@ -177,6 +219,13 @@ class LocalSearch:
         """Search against a new offline controller from now on (after a re-route): its
         winning domains and values rank and accept the plans."""
         self.plan = plan
+        if self.slow is not None:
+            self.slow.use_plan(plan)
+
+    def in_safe_cell(self, x: NDArray[np.float64]) -> bool:
+        """Whether pose ``x`` lies in a safe cell of :attr:`safe` (a fine stage may
+        hold the robot in a cell of the coarse margin, see ``slow``)."""
+        return bool(self._safe_cells(self._cells(np.asarray(x, dtype=np.float64)[None]))[0])
 
     def cost_to_go(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
         """``(...)`` upper bound on steps to the goal, ``BIG`` outside the winning domains."""
@@ -201,8 +250,9 @@ class LocalSearch:
         last = min(len(self.plan.stages), stage + 1 + self.lookahead)
         for s in range(stage, last):
             st = self.plan.stages[s]
-            value = st.controller.value_tyx  # (nt, ny_local, nx_local)
-            stage_cost(out, *flat, value, st.offset[0], st.offset[1], st.worst_exit, BIG)
+            # (nt, ny_local, nx_local) on the coarse grid, a fine stage's rounded INNER
+            value, (o0, o1) = st.common_values
+            stage_cost(out, *flat, value, o0, o1, st.worst_exit, BIG)
         return best
 
     def _cells(self, states: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -230,7 +280,7 @@ class LocalSearch:
         """The best local plan from pose ``x0`` at plan stage ``stage``, or None if none exists.
 
         The beam search first; if it finds nothing after cutting a depth, the
-        complete fallback (see the module docstring) within ``fallback_budget``.
+        complete fallback (see the module docstring) within ``fallback_expansions``.
 
         Args:
             x0: ``(3,)`` current pose.
@@ -239,15 +289,18 @@ class LocalSearch:
             prefer_motion: rank plans that move the robot before those that only
                 wait or turn in place (used when the robot has the right of way).
         """
-        found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, None)
-        if found is not None or not cut or self.fallback_budget <= 0:
+        if self.slow is not None and not self.in_safe_cell(x0):
+            return self.slow.solve(x0, stage, cons, prefer_motion)
+        found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, _Budget(None))
+        if found is not None or not cut or self.fallback_expansions <= 0:
             return found
-        t0, c0 = time.perf_counter(), time.process_time()
-        found, _ = self._search(x0, stage, cons, prefer_motion, None, t0 + self.fallback_budget)
-        spent = time.perf_counter() - t0
+        t0, c0 = time.perf_counter(), time.process_time()  # measured, never decides
+        budget = _Budget(self.fallback_expansions)
+        found, _ = self._search(x0, stage, cons, prefer_motion, None, budget)
         self.fallback_cpu_seconds.append(time.process_time() - c0)
-        self.fallback_seconds.append(spent)
-        self.fallback_timeouts += spent >= self.fallback_budget
+        self.fallback_seconds.append(time.perf_counter() - t0)
+        self.fallback_flows.append(budget.used)
+        self.fallback_exhausted += budget.exhausted
         if found is not None:
             self.fallback_found += 1
             found = LocalPlan(found.inputs, found.states, found.cost, found.expanded, True)
@@ -260,38 +313,36 @@ class LocalSearch:
         cons: Constraints,
         prefer_motion: bool,
         beam: int | None,
-        deadline: float | None,
+        budget: _Budget,
     ) -> tuple[LocalPlan | None, bool]:
         """One forward search by depth; ``beam`` None keeps every cell (the complete
-        search), parents then expanded best first in chunks until ``deadline``
-        (``time.perf_counter`` seconds). Returns the plan (or None) and whether
-        some depth was cut by the beam."""
+        search), parents then expanded best first in chunks until ``budget`` is spent.
+        Returns the plan (or None) and whether some depth was cut by the beam."""
         g = self.grid
         _, ny, nt = g.shape
         states = np.asarray(x0, dtype=np.float64)[None, :]
         cells = self._cells(states)
         history: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []  # (parent idx, input idx)
         moved = np.zeros(1, dtype=bool)  # per state: has the plan moved the robot yet
-        expanded = 0
         cut = False
-        # complete search: chunks of parents bound memory and let the deadline stop it
+        # complete search: chunks of parents bound memory and let the budget stop it
         chunk = max(1, CHUNK_CHILDREN // len(self.inputs))
         for h in range(self.horizon):
             last = h == self.horizon - 1
-            if deadline is not None and h and not last and time.perf_counter() > deadline:
-                return None, cut  # out of time between depths
+            if h and not last and budget.spent():
+                return None, cut  # budget spent between depths
             # parents none of whose children can be admissible are not expanded
             live = np.flatnonzero(~cons.doomed(h, states, cells, self.half))
             parts = []
             step = chunk if beam is None else max(1, len(live))
             for lo in range(0, len(live), step):
-                if deadline is not None and (lo or h) and time.perf_counter() > deadline:
+                if (lo or h) and budget.spent():
                     if not last:
-                        return None, cut  # out of time before the last depth: no plan
+                        return None, cut  # budget spent before the last depth: no plan
                     break  # the last depth: take the best of what was expanded
                 sl = live[lo : lo + step]
                 kids = self._children(states[sl])  # (n, U, 3)
-                expanded += kids.shape[0] * kids.shape[1]
+                budget.used += kids.shape[0] * kids.shape[1]
                 if not _has_capsules(cons, h):  # boxes only: the compiled pass
                     par, inp, kc, kept = expand_boxes(
                         kids, cells[sl], *self._grid_xy, self._safe_pad, _boxes(cons, h), *self.half
@@ -335,10 +386,11 @@ class LocalSearch:
                 for pick in itertools.chain(best, rest):
                     seq = self._sequence(history, int(par[pick]), int(inp[pick]))
                     checked = self.verify(x0, seq, stage, cons)
+                    budget.used += len(seq)  # the re-check's flows count against the budget
                     if checked is not None:
-                        return LocalPlan(seq, checked[0], checked[1], expanded), cut
+                        return LocalPlan(seq, checked[0], checked[1], budget.used), cut
                     self.rejected += 1
-                    if deadline is not None and time.perf_counter() > deadline:
+                    if budget.spent():
                         break
                 return None, cut
             # one state per cell (i, j, k): the domination cut
@@ -417,4 +469,12 @@ class LocalSearch:
         return states, cost
 
 
-__all__ = ["BIG", "Capsules", "Constraints", "LocalPlan", "LocalSearch", "segment_distance"]
+__all__ = [
+    "BIG",
+    "FALLBACK_EXPANSIONS",
+    "Capsules",
+    "Constraints",
+    "LocalPlan",
+    "LocalSearch",
+    "segment_distance",
+]

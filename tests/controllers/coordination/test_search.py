@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 import shapely
@@ -15,7 +17,13 @@ from controllers.coordination.cells import cells_half, point_boxes
 from controllers.coordination.decision import RobotState
 from controllers.coordination.messages import Neighbour
 from controllers.coordination.prediction import cells_of, predict
-from controllers.coordination.search import BIG, Constraints, LocalSearch, segment_distance
+from controllers.coordination.search import (
+    BIG,
+    CHUNK_CHILDREN,
+    Constraints,
+    LocalSearch,
+    segment_distance,
+)
 from zonoenv.dynamics import flow
 
 
@@ -106,7 +114,7 @@ def _search(setup, beam, budget):
         3,
         half,
         beam=beam,
-        fallback_budget=budget,
+        fallback_expansions=budget,
     )
 
 
@@ -137,10 +145,10 @@ def _swept_boxes_meet(cells, half, box):
 def test_complete_fallback_finds_a_plan_the_beam_misses(setup):
     _scenario, planner, plan, _s, half = setup
     x0, cons = _wall_ahead(setup, 2)
-    beam_only = _search(setup, 4, 0.0)
+    beam_only = _search(setup, 4, 0)
     assert beam_only.solve(x0, 0, cons) is None  # the beam keeps only dead ends
     assert beam_only.fallback_seconds == []
-    search = _search(setup, 4, 5.0)  # a budget no test machine exceeds
+    search = _search(setup, 4, 10**9)  # a budget no search here spends
     found = search.solve(x0, 0, cons)
     assert found is not None and found.fallback
     assert len(search.fallback_seconds) == 1 and search.fallback_found == 1
@@ -155,11 +163,44 @@ def test_complete_fallback_finds_a_plan_the_beam_misses(setup):
     assert plan.cost_to_go(states[-1]) is not None
 
 
+def test_fallback_decides_the_same_however_slow_the_clock(setup, monkeypatch):
+    """The fallback's budget is a count: a clock that jumps a second per reading (a
+    machine under load) changes nothing it decides (on a wall-time budget it gave up)."""
+    x0, cons = _wall_ahead(setup, 2)
+    calm = _search(setup, 4, 10**9).solve(x0, 0, cons)
+    ticks = iter(range(10**9))
+    monkeypatch.setattr(time, "perf_counter", lambda: float(next(ticks)))
+    monkeypatch.setattr(time, "process_time", lambda: float(next(ticks)))
+    busy = _search(setup, 4, 10**9)
+    found = busy.solve(x0, 0, cons)
+    assert found is not None and calm is not None
+    assert np.array_equal(found.inputs, calm.inputs) and found.cost == calm.cost
+    assert busy.fallback_exhausted == 0 and busy.fallback_seconds[0] > 0  # only measured
+
+
+def test_fallback_stops_at_its_flow_budget(setup):
+    """A small budget stops the complete search after one more chunk at most, the same
+    way every time, and the spent budget is counted."""
+    x0, cons = _wall_ahead(setup, 2)
+    runs = []
+    for _ in range(2):
+        search = _search(setup, 4, 2_000)
+        runs.append(search.solve(x0, 0, cons))
+        assert search.fallback_exhausted == 1
+        assert 2_000 <= search.fallback_flows[0] <= 2_000 + CHUNK_CHILDREN + 3
+    assert (runs[0] is None) == (runs[1] is None)
+    if runs[0] is not None:
+        assert np.array_equal(runs[0].inputs, runs[1].inputs)
+    full = _search(setup, 4, 10**9)
+    assert full.solve(x0, 0, cons) is not None
+    assert full.fallback_exhausted == 0 and full.fallback_flows[0] > 2_000 + CHUNK_CHILDREN
+
+
 def test_no_fallback_when_the_beam_cut_nothing(setup):
     scenario, planner, _plan, _s, half = setup
     x0 = np.asarray(scenario.robots[0].start)
     q = cells_of(planner.grid, x0[None])[0]
-    search = _search(setup, 4, 5.0)
+    search = _search(setup, 4, 10**9)
     assert search.solve(x0, 0, Constraints(boxes=[point_boxes(q, half)[None]] * 3)) is None
     assert search.fallback_seconds == []  # nothing survived depth 0: nothing to complete
 
