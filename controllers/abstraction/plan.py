@@ -60,16 +60,30 @@ class Stage:
 
     Attributes:
         cell: covering cell id.
-        offset: ``(i0, j0)`` index of the local window's first cell in the common grid.
+        offset: ``(i0, j0)`` index of the local window's first cell in its layer's
+            common grid (the coarse one, or the fine one of :mod:`.refine`).
         controller: the local reach-avoid controller (on the window's grid).
         worst_exit: worst-case steps left after this stage's target is reached
             (sum over the later stages), used to compare costs across stages.
+        layer: 0 on the coarse common grid, 1 on the fine layer (:mod:`.refine`).
+        common: for a fine stage, its values on the coarse window over its cell
+            ``((n_theta, n_y, n_x) int32, (i0, j0))``, rounded INNER
+            (:func:`.refine.common_view`): what the online search reads.
     """
 
     cell: int
     offset: tuple[int, int]
     controller: StaticController
     worst_exit: int = 0
+    layer: int = 0
+    common: tuple[NDArray[np.int32], tuple[int, int]] | None = None
+
+    @property
+    def common_values(self) -> tuple[NDArray[np.int32], tuple[int, int]]:
+        """``(value_tyx, (i0, j0))`` on the coarse common grid, whatever the layer."""
+        if self.common is None:
+            return self.controller.value_tyx, self.offset
+        return self.common
 
 
 @dataclass(eq=False)
@@ -129,7 +143,7 @@ class RobotPlan:
         return self.stages[-1].controller.value_at(x) == 0
 
 
-def _into_window(
+def into_window(
     values: NDArray,
     values_offset: tuple[int, int],
     shape: tuple[int, int, int],
@@ -154,7 +168,7 @@ def winning_in_window(
     stage: Stage, shape: tuple[int, int, int], offset: tuple[int, int]
 ) -> NDArray[np.bool_]:
     """``shape`` bool: which cells of a window at ``offset`` lie in ``stage``'s winning domain."""
-    return _into_window(stage.controller.winning, stage.offset, shape, offset, False)
+    return into_window(stage.controller.winning, stage.offset, shape, offset, False)
 
 
 def worst_entry(stage: Stage, nxt: Stage) -> int:
@@ -162,8 +176,15 @@ def worst_entry(stage: Stage, nxt: Stage) -> int:
     target = stage.controller.value == 0
     if not target.any():
         return 0
-    vals = _into_window(nxt.controller.value, nxt.offset, target.shape, stage.offset, 0)
+    vals = into_window(nxt.controller.value, nxt.offset, target.shape, stage.offset, 0)
     return int(vals[target].max())
 
 
-__all__ = ["PlanKey", "RobotPlan", "Stage", "winning_in_window", "worst_entry"]
+__all__ = [
+    "PlanKey",
+    "RobotPlan",
+    "Stage",
+    "into_window",
+    "winning_in_window",
+    "worst_entry",
+]

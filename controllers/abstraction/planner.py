@@ -20,14 +20,19 @@ For every robot (Section III-D, eqs. (7)-(8)):
 The robot's start must lie in the first cell's winning domain (checked, with
 a :class:`~controllers.errors.RealisabilityError` naming the robot and cell).
 
-Every local controller is described by its *producer* (grid window, inputs,
-tau, the target and avoid cells) and keyed by the producer's hash (with the code
-version), the same key in memory and on disk: a second run of a scenario loads
-instead of recomputing, and re-routes that reuse a cell reuse its controller.
-Plans are keyed by the request that determines them (:class:`PlanKey`).
+Where the coarse abstraction cannot win (a goal close to a wall, a door narrower
+than the coarse margins leave, a start near an obstacle), the planner routes
+again on the graph at the fine layer's clearance and solves each cell on the
+coarse layer first and on the fine one (:mod:`.refine`) only where the coarse
+one has no winning domain: the multi-layered, lazy refinement of Mascot. It is
+tried only after every coarse attempt failed, so maps the coarse layer solves
+are driven exactly as without it.
 
-The precision conditions the guarantees rely on are in :mod:`.precision`; a
-plan's data (:class:`RobotPlan`, :class:`Stage`, :class:`PlanKey`) in :mod:`.plan`.
+The local controllers (either layer, cached by their producer's hash in memory
+and on disk) are built by :mod:`.stages`; plans are keyed by the request that
+determines them (:class:`PlanKey`). The precision conditions the guarantees rely
+on are in :mod:`.precision` (and :func:`.refine.layer_precision`); a plan's data
+(:class:`RobotPlan`, :class:`Stage`, :class:`PlanKey`) in :mod:`.plan`.
 """
 
 from __future__ import annotations
@@ -35,25 +40,23 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from collections.abc import Iterable
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.abstraction.controller import StaticController
 from controllers.abstraction.covering import Covering, cover_scenario
 from controllers.abstraction.graph import Route, RouteGraph
-from controllers.abstraction.grid import UniformGrid, input_grid, state_grid, window_over
-from controllers.abstraction.limits import MAX_POST_SPAN, check_offline_memory
-from controllers.abstraction.local_problem import local_problem
+from controllers.abstraction.grid import UniformGrid, state_grid
 from controllers.abstraction.lru import ByteLRU
-from controllers.abstraction.plan import PlanKey, RobotPlan, Stage, winning_in_window, worst_entry
-from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
+from controllers.abstraction.plan import PlanKey, RobotPlan, Stage
+from controllers.abstraction.posts import UnicyclePosts
 from controllers.abstraction.precision import check_precision
-from controllers.abstraction.store import ControllerCache, producer_hash
-from controllers.abstraction.synthesis import solve_reach_avoid
+from controllers.abstraction.refine import FineLayer, Refinement, fine_layer
+from controllers.abstraction.stages import StageBuilder, controller_bytes
+from controllers.abstraction.stages import empty as _empty
+from controllers.abstraction.store import ControllerCache
 from controllers.errors import ControllerError, RealisabilityError
 from controllers.progress import Progress
 from zonoenv.scenario import AbstractionParams, Scenario
@@ -70,14 +73,11 @@ deterministic), and a robot sheltering with no way home asks again every step.""
 MAX_REROUTES = 3
 """How many times :meth:`OfflinePlanner.plan` routes again when a local controller fails.
 
-A route can pass Lemma 1 and still fail at synthesis (a cell's winning domain is
-empty, or the start lies outside the first one, since the controller rounds
-targets inward and obstacles outward). Each retry excludes the failing cell (and
-maybe its successor, whose small domain may be the cause) and asks the graph for
-the next route; after ``MAX_REROUTES`` retries, ``1 + MAX_REROUTES`` routes in
-all, the last error is raised. Each retry costs up to a route's worth of
-syntheses, so the bound is small.
-"""
+A route can pass Lemma 1 and still fail at synthesis (an empty winning domain, or a
+start outside the first one: targets are rounded inward, obstacles outward). Each
+retry excludes the failing cell (and maybe its successor, whose small domain may be
+the cause) and asks the graph for the next route; after ``1 + MAX_REROUTES`` routes
+the last error is raised. Each retry costs up to a route's worth of syntheses."""
 
 
 @dataclass(eq=False)
@@ -90,24 +90,30 @@ class OfflinePlanner:
             table, or :class:`AbstractionParams` defaults).
         cache: controller cache (default: the user cache directory).
         progress: show progress (None: follow ``ZONOENV_PROGRESS``).
+        refinement: the fine layer tried where the coarse one fails (None: none).
 
     Attributes:
         errors: after :meth:`plan_all` with ``strict=False``, the error of each robot
             whose task is not realisable (empty before).
+        fine: the fine layer (None without refinement).
+        refined: robots whose scenario plan needed the fine layer; their re-plans
+            from other poses may use it too (others' never do: a fine synthesis takes
+            seconds, too long for a decision online).
     """
 
     scenario: Scenario
     params: AbstractionParams | None = None
     cache: ControllerCache | None = None
     progress: bool | None = None
+    refinement: Refinement | None = field(default_factory=Refinement)
     covering: Covering = field(init=False)
     graph: RouteGraph = field(init=False)
     grid: UniformGrid = field(init=False)
+    fine: FineLayer | None = field(init=False)
     errors: dict[int, RealisabilityError] = field(default_factory=dict, init=False)
-    _posts: dict[tuple, UnicyclePosts] = field(default_factory=dict, init=False, repr=False)
-    _stages: ByteLRU[Stage] = field(  # keyed by producer hash
-        default_factory=lambda: ByteLRU(STAGE_CACHE_BYTES), init=False, repr=False
-    )
+    refined: set[int] = field(default_factory=set, init=False)
+    _builder: StageBuilder = field(init=False, repr=False)
+    _fine_graph: RouteGraph | None = field(default=None, init=False, repr=False)
     _plans: ByteLRU[RobotPlan] = field(  # keyed by PlanKey
         default_factory=lambda: ByteLRU(PLAN_CACHE_BYTES), init=False, repr=False
     )
@@ -125,16 +131,21 @@ class OfflinePlanner:
         self.grid = state_grid(
             (x0, y0, -math.pi), (x1, y1, math.pi), p.state_eta, periodic_theta=True
         )
-        self._check_memory(None)
+        tau = self.scenario.tau
+        self.fine = None if self.refinement is None else fine_layer(self.grid, self.refinement, tau)
+        self._builder = StageBuilder(
+            self.scenario, p, self.grid, None, self.cache, self.fine, stages=_stage_cache()
+        )
+        self._builder.check_memory()
         scenario = self.scenario
         if scenario.abstraction != p:
             scenario = scenario.replace(abstraction=p)
-        self.covering = cover_scenario(scenario)
-        self._check_memory(self.covering)
-        self.graph = RouteGraph(scenario, self.covering, min_width=self._min_width())
+        self.covering = self._builder.covering = cover_scenario(scenario)
+        self._builder.check_memory()
+        self.graph = RouteGraph(scenario, self.covering, min_width=self._min_width(p.state_eta))
 
-    def _min_width(self) -> float:
-        """Narrowest overlap [m] the routes may use as a target.
+    def _min_width(self, eta_xy: tuple[float, ...]) -> float:
+        """Narrowest overlap [m] the routes may use as a target, for grid steps ``eta_xy``.
 
         Targets are rounded inward and must hold a post, which spans at least two
         cells in x and y, so three grid steps are asked for; but neighbouring
@@ -142,129 +153,47 @@ class OfflinePlanner:
         more than three quarters of the narrowest overlap (and never less than
         the graph's default of two grid steps).
         """
-        eta = max(self.params.state_eta[0], self.params.state_eta[1])
+        eta = max(eta_xy[0], eta_xy[1])
         side = min(float(np.linalg.norm(g, axis=0).min()) for g in self.covering.generators)
         return float(np.clip(0.75 * self.params.eps * side, 2 * eta, 3 * eta))
 
-    def _check_memory(self, covering: Covering | None) -> None:
-        """Refuse grids that would exceed the memory limit, before anything of their size.
+    @property
+    def _stages(self) -> ByteLRU[Stage]:
+        """The in-memory cache of local controllers (both layers)."""
+        return self._builder.stages
 
-        Without ``covering``: the common grid's (x, y) masks and the posts of every
-        input set; with it: the synthesis of the largest cell window
-        (:func:`~controllers.abstraction.limits.synthesis_bytes`); then posts wider
-        than the solver handles.
+    @property
+    def fine_graph(self) -> RouteGraph:
+        """Alg. 2's graph at the fine layer's clearance (radius + eps_f), built on first use.
 
         Raises:
-            MemoryLimitError: naming ``abstraction.state_eta`` (or ``input_eta``).
-            ControllerError: a step moves further than 63 cells in x.
+            ControllerError: the planner has no fine layer.
         """
-        sizes = {}
-        for r in self.scenario.robots:
-            key = (r.v_range, r.omega_range)
-            if key not in sizes:
-                lo, hi = (r.v_range[0], r.omega_range[0]), (r.v_range[1], r.omega_range[1])
-                sizes[key] = UniformGrid(lo, hi, self.params.input_eta).size
-        windows = None
-        if covering is not None:
-            windows = [self.window(c)[0].shape for c in range(len(covering.polygons))]
-        check_offline_memory(
-            self.grid.shape,
-            list(sizes.values()),
-            windows,
-            (self.params.state_eta, self.params.input_eta),
-            source=f"scenario {self.scenario.name!r}",
-        )
-        if covering is None:
-            return
-        for i in range(self.scenario.n_robots):
-            lo, hi = self.posts_for(i).lo[..., 0], self.posts_for(i).hi[..., 0]
-            span = int(max(np.abs(lo).max(), np.abs(hi).max()))
-            if span > MAX_POST_SPAN:
-                raise ControllerError(
-                    f"scenario {self.scenario.name!r}: abstraction.state_eta: robot {i} moves "
-                    f"up to {span} cells in x in one step, the solver handles at most "
-                    f"{MAX_POST_SPAN}; use an x step of at least about "
-                    f"{self.grid.step[0] * span / MAX_POST_SPAN:.3g} m, "
-                    f"got {self.params.state_eta}"
-                )
+        if self.fine is None:
+            raise ControllerError("OfflinePlanner: no fine layer (refinement=None)")
+        if self._fine_graph is None:
+            clearance = {i: self.margin(i, fine=True) for i in range(self.scenario.n_robots)}
+            self._fine_graph = RouteGraph(
+                self.graph.scenario,
+                self.covering,
+                clearance,
+                min_width=self._min_width(self.fine.grid.step),
+            )
+        return self._fine_graph
 
     # -- building blocks ------------------------------------------------------------------
 
-    def margin(self, robot: int) -> float:
-        """Obstacle growth [m] for robot ``robot``: its radius plus eps."""
-        return self.scenario.robots[robot].radius + self.params.eps
+    def margin(self, robot: int, fine: bool = False) -> float:
+        """Obstacle growth [m] for robot ``robot``: its radius plus eps (``eps_f`` if ``fine``)."""
+        return self._builder.margin(robot, fine)
 
-    def posts_for(self, robot: int) -> UnicyclePosts:
-        """The common grid's posts for the robot's input set (shared by robots with equal U)."""
-        r = self.scenario.robots[robot]
-        key = (r.v_range, r.omega_range)
-        posts = self._posts.get(key)
-        if posts is None:
-            inputs = input_grid(
-                (r.v_range[0], r.omega_range[0]),
-                (r.v_range[1], r.omega_range[1]),
-                self.params.input_eta,
-            )
-            posts = self._posts[key] = unicycle_posts(
-                self.grid, inputs, self.scenario.tau, exact_rest=True
-            )
-        return posts
+    def posts_for(self, robot: int, fine: bool = False) -> UnicyclePosts | None:
+        """The layer's posts for the robot's input set (shared by robots with equal U)."""
+        return self._builder.posts_for(robot, fine)
 
-    def window(self, cell: int) -> tuple[UniformGrid, tuple[int, int]]:
-        """The common grid's window over a cell's bounding box: ``(grid, (i0, j0))``."""
-        return window_over(self.grid, self.covering.polygons[cell].bounds)
-
-    def _stage(
-        self,
-        robot: int,
-        cell: int,
-        exit_region: Any,
-        nxt: Stage | None,
-        obstacles: Any = None,
-    ) -> Stage:
-        """The local controller of ``cell`` toward ``exit_region`` (then ``nxt``'s domain).
-
-        Args:
-            robot: robot index (its inputs and margin).
-            cell: covering cell id.
-            exit_region: the exit overlap (the goal for the last cell), rounded inward.
-            nxt: the next cell's stage (None for the last cell).
-            obstacles: the obstacle union to avoid instead of the map's (shapely).
-        """
-        sub, (i0, j0) = self.window(cell)
-        scenario = self.scenario
-        problem = local_problem(
-            replace(self.posts_for(robot), grid=sub),
-            scenario.obstacle_union if obstacles is None else obstacles,
-            scenario.workspace,
-            self.margin(robot),
-            self.covering.polygons[cell],
-            exit_region,
-            None if nxt is None else winning_in_window(nxt, sub.shape, (i0, j0)),
-        )
-        posts = problem.posts
-
-        def build() -> StaticController:
-            result = solve_reach_avoid(posts, problem.target, problem.avoid_cells)
-            meta = {"cell": cell, "levels": result.levels, "seconds": round(result.seconds, 4)}
-            return StaticController(posts=posts, value_tyx=result.value_tyx, meta=meta)
-
-        producer = problem.producer
-        key = producer_hash(producer)  # the disk cache's key too
-        stage = self._stages.get(key)
-        if stage is None:
-            ctrl = self.cache.get_or_build(producer, build)
-            ctrl = StaticController(posts=posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
-            stage = Stage(cell=cell, offset=(i0, j0), controller=ctrl)
-            self._stages.put(key, stage, _controller_bytes(ctrl))
-        if nxt is not None:
-            stage = Stage(
-                cell=cell,
-                offset=stage.offset,
-                controller=stage.controller,
-                worst_exit=nxt.worst_exit + worst_entry(stage, nxt),
-            )
-        return stage
+    def window(self, cell: int, fine: bool = False) -> tuple[UniformGrid, tuple[int, int]]:
+        """The layer's window over a cell's bounding box: ``(grid, (i0, j0))``."""
+        return self._builder.window(cell, fine)
 
     # -- plans ----------------------------------------------------------------------------
 
@@ -300,16 +229,23 @@ class OfflinePlanner:
             raise failed.with_traceback(None)  # (no traceback piling up on the one object)
         try:
             plan = self._plan_new(key, robot, start)
-        except RealisabilityError as err:
-            plan = None if start is None else self._plan_prefixed(key, robot, start)
+        except RealisabilityError as coarse:
+            plan, err = None if start is None else self._plan_prefixed(key, robot, start), coarse
+            if plan is None and self.fine is not None and (start is None or robot in self.refined):
+                try:  # the fine layer, where the coarse one fails (see the module docstring)
+                    plan = self._plan_new(key, robot, start, refine=True)
+                    if start is None:
+                        self.refined.add(robot)
+                except RealisabilityError as fine:
+                    err = fine
             if plan is None:
                 self._failed[key] = err
                 if len(self._failed) > FAILED_PLANS:
                     self._failed.popitem(last=False)
-                raise
+                raise err from None
         # the scenario's own plans are kept for good; re-routes are forgotten least
         # recently used first (the cache is bounded by size, see PLAN_CACHE_BYTES)
-        nbytes = sum(_controller_bytes(st.controller) for st in plan.stages)
+        nbytes = sum(controller_bytes(st.controller) for st in plan.stages)
         self._plans.put(key, plan, nbytes, pinned=not key.exclude and start is None)
         return plan
 
@@ -317,14 +253,11 @@ class OfflinePlanner:
         """The last resort of :meth:`plan` from a pose that lies in several cells: the
         graph's route with another cell that holds the pose put first, or None.
 
-        The graph starts a route in the cheapest cell holding the start, and when that
-        cell's controller does not win from the pose (it points out of the cell near its
-        edge, say) the retries exclude that cell, which may leave no route at all:
-        measured on ``corridor:n_robots=20`` layout 500081039, a robot stood for 200 s in
-        the overlap of a room's corner cell and the cell the graph chose, off every
-        winning domain, while the corner cell's controller, whose exit is that overlap,
-        won from its pose. Each candidate is an ordinary plan: Lemma 1 on the route, the
-        start checked against the first winning domain."""
+        The graph starts a route in the cheapest cell holding the start; when that
+        cell's controller does not win from the pose (near its edge) and the retries
+        exclude it, no route may be left, while a neighbouring cell whose exit is that
+        overlap wins from it. Each candidate is an ordinary plan (Lemma 1 on the route,
+        the start checked against the first winning domain)."""
         pose = np.asarray(start, dtype=np.float64)
         try:
             first = self.graph.route(robot, exclude=list(key.exclude), start=pose[:2])
@@ -343,20 +276,27 @@ class OfflinePlanner:
                 continue
         return None
 
-    def _plan_new(self, key: PlanKey, robot: int, start: ArrayLike | None) -> RobotPlan:
-        """:meth:`plan` without its caches: route, synthesise, route again on failure."""
+    def _plan_new(
+        self, key: PlanKey, robot: int, start: ArrayLike | None, refine: bool = False
+    ) -> RobotPlan:
+        """:meth:`plan` without its caches: route, synthesise, route again on failure
+        (with ``refine``: on the fine graph, cells refined where needed)."""
         pose = np.asarray(
             self.scenario.robots[robot].start if start is None else start, dtype=np.float64
         )
         obstacles = key.obstacles
+        graph = self.fine_graph if refine else self.graph
         plan = None
         avoid = set(key.exclude)
         for attempt in range(MAX_REROUTES + 1):
-            route = self.graph.route(
+            route = graph.route(
                 robot, exclude=sorted(avoid), start=None if start is None else pose[:2]
             )
             try:
-                plan = self.plan_route(robot, route, pose, obstacles=obstacles)
+                if refine:
+                    plan = self._plan_refined(robot, route, pose, obstacles)
+                else:
+                    plan = self.plan_route(robot, route, pose, obstacles=obstacles)
                 break
             except RealisabilityError as err:
                 # A cell whose local controller fails (empty winning domain, or a
@@ -378,6 +318,29 @@ class OfflinePlanner:
                     avoid.add(route.cells[k + 1])
         return plan
 
+    def _plan_refined(
+        self,
+        robot: int,
+        route: Route,
+        pose: NDArray[np.float64],
+        obstacles: tuple[tuple[float, float, float], ...],
+    ) -> RobotPlan:
+        """:meth:`plan_route` with refinement: a cell whose fine controller fails too
+        may fail because the next cell's coarse domain is too small where they meet,
+        so that next cell is refined as well and the route solved again (each cell at
+        most once; the stages solved before are reused from the cache)."""
+        forced: set[int] = set()
+        while True:
+            try:
+                return self.plan_route(
+                    robot, route, pose, obstacles=obstacles, refine=True, fine=frozenset(forced)
+                )
+            except RealisabilityError as err:
+                k = route.cells.index(err.cell) if err.cell in route.cells else len(route.cells)
+                if k + 1 >= len(route.cells) or route.cells[k + 1] in forced:
+                    raise
+                forced.add(route.cells[k + 1])
+
     def plan_route(
         self,
         robot: int,
@@ -385,6 +348,8 @@ class OfflinePlanner:
         pose: NDArray[np.float64],
         check_start: bool = True,
         obstacles: tuple[tuple[float, float, float], ...] = (),
+        refine: bool = False,
+        fine: frozenset[int] = frozenset(),
     ) -> RobotPlan:
         """The local controllers along ``route``, synthesised backward from its goal.
 
@@ -395,6 +360,9 @@ class OfflinePlanner:
             pose: ``(3,)`` the pose the plan starts from.
             check_start: raise if ``pose`` lies outside every stage's winning domain.
             obstacles: extra squares ``(x, y, half-width)`` [m], as in :meth:`plan`.
+            refine: a cell whose coarse controller has no winning domain (or, for the
+                first, does not win from ``pose``) is solved on the fine layer.
+            fine: cells solved on the fine layer at once.
 
         Raises:
             RealisabilityError: an empty local winning domain (naming its cell), or a
@@ -402,30 +370,32 @@ class OfflinePlanner:
         """
         union = None
         if obstacles:
-            import shapely
-
             squares = [shapely.box(x - h, y - h, x + h, y + h) for x, y, h in obstacles]
             union = shapely.union_all([self.scenario.obstacle_union, *squares])
-        stages: list[Stage] = []
-        nxt = None
-        for k in range(len(route.cells) - 1, -1, -1):
-            stage = self._stage(robot, route.cells[k], route.exits[k], nxt, obstacles=union)
-            if stage.controller.n_winning == 0:
-                raise RealisabilityError(
-                    robot, route.cells[k], "the local controller's winning domain is empty"
-                )
-            stages.append(stage)
-            nxt = stage
-        stages.reverse()
+        refine = refine and self.fine is not None
+        stages = self._builder.chain(robot, route, union, refine, fine)
         plan = RobotPlan(robot=robot, route=route, stages=stages, grid=self.grid)
         if check_start and plan.stage_of(pose, 0, lookahead=len(stages)) is None:
-            raise RealisabilityError(
-                robot,
-                route.cells[0],
-                f"the start pose {tuple(np.round(pose, 4))} is outside the winning domain of "
-                f"the first cell's controller (too close to an obstacle or the boundary for "
-                f"radius + eps = {self.margin(robot):.3g} m?)",
-            )
+            if refine and stages[0].layer == 0:  # the start may need the fine layer
+                first = self._builder.stage(
+                    robot, route.cells[0], route.exits[0], (stages[1:] or [None])[0], union, True
+                )
+                if not _empty(first):
+                    stages[0] = first
+                    plan = RobotPlan(robot=robot, route=route, stages=stages, grid=self.grid)
+            if plan.stage_of(pose, 0, lookahead=len(stages)) is None:
+                margin = f"radius + eps = {self.margin(robot):.3g} m"
+                if refine:
+                    margin += (
+                        f", on the fine layer radius + eps_f = {self.margin(robot, True):.3g} m"
+                    )
+                raise RealisabilityError(
+                    robot,
+                    route.cells[0],
+                    f"the start pose {tuple(np.round(pose, 4))} is outside the winning domain "
+                    f"of the first cell's controller (too close to an obstacle or the boundary "
+                    f"for {margin}?)",
+                )
         return plan
 
     def plan_all(self, strict: bool = True) -> list[RobotPlan | None]:
@@ -456,15 +426,16 @@ class OfflinePlanner:
         return plans
 
 
-def _controller_bytes(ctrl: StaticController) -> int:
-    """Bytes a local controller holds: its values, their padded copy and lookup tables."""
-    return 3 * int(ctrl.value_tyx.nbytes)
+def _stage_cache() -> ByteLRU[Stage]:
+    """The in-memory cache of local controllers (read at construction, for the tests)."""
+    return ByteLRU(STAGE_CACHE_BYTES)
 
 
 __all__ = [
     "MAX_REROUTES",
     "OfflinePlanner",
     "PlanKey",
+    "Refinement",
     "RobotPlan",
     "Stage",
     "check_precision",

@@ -88,6 +88,29 @@ def v_max_of(robot: RobotSpec) -> float:
     return max(abs(robot.v_range[0]), abs(robot.v_range[1]))
 
 
+def stop_problem(index: int, robot: RobotSpec) -> str | None:
+    """Why robot ``index`` cannot stand still (naming ``v_range`` or ``omega_range``, the
+    value given and the least change that works), or None if it can.
+
+    Stopping (``v = 0, omega = 0``, which keeps a unicycle exactly in place) is the
+    controller's safe action: DET stops when no local plan is found, a robot waits for
+    a neighbour standing, and every argument of the online guarantee has a stopped
+    robot as one admissible choice. A robot whose input box excludes it cannot be
+    driven by this design, so it is refused; driving it by one that never stops would
+    need a different safety argument (circling in place has no fixed footprint).
+    """
+    for name, (lo, hi) in (("v_range", robot.v_range), ("omega_range", robot.omega_range)):
+        if not lo <= 0.0 <= hi:
+            fix = (min(lo, 0.0), max(hi, 0.0))
+            return (
+                f"robot {index}: {name} [{lo:g}, {hi:g}] excludes 0, so the robot cannot stop; "
+                "stopping (v = 0, omega = 0) is the controller's safe action (DET's stop, "
+                "waiting for a neighbour, standing in its goal), so it drives only robots "
+                f"that can stand still. Least that works: {name} = [{fix[0]:g}, {fix[1]:g}]"
+            )
+    return None
+
+
 def least_sensing_radius(robots: Sequence[RobotSpec], tau: float) -> float:
     """``R_min`` of condition (P) [m]: the least sensing radius under which no pair can go
     from out of sensing range to contact within the one step before detection (0 for
@@ -211,5 +234,6 @@ __all__ = [
     "least_sensing_radius",
     "sensing_problem",
     "speed_cap",
+    "stop_problem",
     "v_max_of",
 ]

@@ -39,6 +39,8 @@ from typing import Any
 import numpy as np
 
 from controllers.abstraction.planner import OfflinePlanner, check_precision
+from controllers.abstraction.realisability import diagnose
+from controllers.abstraction.refine import Refinement, layer_precision
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
 from controllers.coordination.agent import CoordinationAgent
@@ -50,9 +52,14 @@ from controllers.coordination.messages import EventLog, Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.parked_routes import ParkedRoutes
 from controllers.coordination.parking import ParkingBoard
-from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
+from controllers.coordination.preconditions import (
+    CappedAgent,
+    sensing_problem,
+    speed_cap,
+    stop_problem,
+)
 from controllers.coordination.reservations import narrow_passages
-from controllers.coordination.search import LocalSearch
+from controllers.coordination.search import FALLBACK_EXPANSIONS, LocalSearch
 from controllers.errors import ControllerError
 from controllers.policies.offline import OfflineController
 from zonoenv.scenario import AbstractionParams
@@ -75,14 +82,26 @@ class AbstractionController:
         deadlock_steps: steps of mutual standstill that count as a deadlock (5: on
             crossing and circle_swap:n=8 the mean makespan fell by 10-13 % against 10
             with the same arrivals; 3 lost an episode of crossing).
-        strict: raise if eps is too small for the guarantees, or the sensing radius too
-            small (see :mod:`~controllers.coordination.preconditions`); else only warn
-            in the log.
+        strict: raise at :meth:`reset` if eps is too small for the guarantees, the
+            sensing radius too small (see :mod:`~controllers.coordination.preconditions`),
+            or a robot's task not realisable on either layer of the abstraction (a
+            :class:`ControllerError` naming the robot, the reason, the place and the least
+            parameter that works, :mod:`~controllers.abstraction.realisability`). With
+            False these are only logged: a robot whose task is not realisable gets an
+            ``unrealisable`` event with that text and stands still the whole episode
+            (its outcome is ``unrealisable``). Robots that cannot stop (``v_range`` or
+            ``omega_range`` excluding 0) are refused either way
+            (:func:`~controllers.coordination.preconditions.stop_problem`).
         speed_cap: on a map whose sensing radius is too small, cap every robot's forward
             speed so that it suffices (logged as a ``speed_cap`` event) instead of
             raising.
-        fallback_budget: wall time [s] per decision of the complete fallback search of
-            problem (11) when the beam finds nothing (0: no fallback).
+        refinement: the fine layer of the abstraction, used only where the coarse one
+            has no winning domain (goals close to walls, narrow doors; see
+            :mod:`~controllers.abstraction.refine`); None: none (such maps are refused).
+        fallback_expansions: flows per decision the complete fallback search of problem
+            (11) may spend when the beam finds nothing (0: no fallback); a count, never
+            wall time, so that the same seed drives the same way on any machine
+            (:data:`~controllers.coordination.search.FALLBACK_EXPANSIONS`).
         offline: an :class:`OfflineController` whose offline stage to share (e.g. one
             that just drove the same scenario); default: a new one.
         door_claims: doors in thin walls get passage claims, as narrow passages do
@@ -113,17 +132,22 @@ class AbstractionController:
         strict: bool = True,
         offline: OfflineController | None = None,
         speed_cap: bool = False,
-        fallback_budget: float = 0.05,
+        fallback_expansions: int = FALLBACK_EXPANSIONS,
         door_claims: bool = True,
         parked_routes: bool = True,
         park_order: bool = True,
         loose_home: bool = True,
+        refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
     ):
         _check_flag("speed_cap", speed_cap)
-        if not (isinstance(fallback_budget, (int, float)) and 0 <= fallback_budget < math.inf):
+        if (
+            isinstance(fallback_expansions, bool)
+            or not isinstance(fallback_expansions, (int, np.integer))
+            or fallback_expansions < 0
+        ):
             raise ControllerError(
-                "AbstractionController: fallback_budget must be a finite number of seconds "
-                f">= 0, got {fallback_budget!r}"
+                "AbstractionController: fallback_expansions must be an integer count of "
+                f"flows >= 0, got {fallback_expansions!r}"
             )
         _check_flag("door_claims", door_claims)
         _check_flag("parked_routes", parked_routes)
@@ -134,8 +158,10 @@ class AbstractionController:
         self.park_order = park_order
         self.speed_cap = speed_cap
         self.door_claims = door_claims
-        self.fallback_budget = float(fallback_budget)
-        self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
+        self.fallback_expansions = int(fallback_expansions)
+        self._offline = offline or OfflineController(
+            params=params, cache=cache, progress=progress, refinement=refinement
+        )
         self.beam = beam
         self.deadlock_steps = deadlock_steps
         self.strict = strict
@@ -151,11 +177,16 @@ class AbstractionController:
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline stage and fresh agents for a new episode."""
         scenario = env.scenario
+        cannot_stop = [p for i, r in enumerate(scenario.robots) if (p := stop_problem(i, r))]
+        if cannot_stop:
+            raise ControllerError("AbstractionController: " + "; ".join(cannot_stop))
         params = self._offline.params or scenario.abstraction or AbstractionParams()
+        fine = self._offline.refinement
         problems = [
             f"robot {i}: {p}"
             for i, r in enumerate(scenario.robots)
             for p in check_precision(params, r, scenario.tau)
+            + ([] if fine is None else layer_precision(params, r, scenario.tau, fine))
         ]
         if problems and self.strict:
             raise ControllerError(
@@ -164,6 +195,12 @@ class AbstractionController:
             )
         v_cap, sensing = self._sensing_precondition(scenario)
         planner = self._offline.planner_for(scenario)
+        refused = {i: diagnose(planner, i, e) for i, e in sorted(planner.errors.items())}
+        if refused and self.strict:
+            raise ControllerError(
+                "AbstractionController: not every robot's task is realisable: "
+                + "; ".join(str(r) for r in refused.values())
+            )
         self.log = EventLog()
         if problems:
             self.log.event(0.0, "-", "warning", detail="; ".join(problems))
@@ -205,8 +242,8 @@ class AbstractionController:
                     grid, scenario.obstacle_union, scenario.workspace, margin
                 )
             plan = self._offline.plans[i]
-            if plan is None:  # not realisable: the robot stands still (see unplanned)
-                self.log.event(0.0, name, "unrealisable", detail=self._offline.unplanned.get(i))
+            if plan is None:  # not realisable (strict=False): the robot stands still
+                self.log.event(0.0, name, "unrealisable", detail=str(refused[i]))
                 continue
             inputs = planner.posts_for(i).u
             if v_cap < math.inf:
@@ -228,9 +265,11 @@ class AbstractionController:
                 horizon=params.horizon,
                 half=half,
                 beam=self.beam,
-                fallback_budget=self.fallback_budget,
+                fallback_expansions=self.fallback_expansions,
                 fallback_seconds=stats["FALLBACK"],  # log.timing("FALLBACK")
             )
+            if i in planner.refined:  # a fine stage may hold it inside the coarse margin
+                search.slow = self._slow_search(env, planner, i, search)
             capped = v_cap < math.inf
             self.agents[name] = (CappedAgent if capped else CoordinationAgent)(
                 name=name,
@@ -267,6 +306,33 @@ class AbstractionController:
             ),
         )
         self._step = 0
+
+    def _slow_search(self, env, planner, i: int, search: LocalSearch) -> LocalSearch | None:
+        """The fine layer's local search for robot ``i`` (its inputs with ``|v| <= v_f``,
+        safe cells ``radius + eps_f`` clear; see ``LocalSearch.slow``), None if no such
+        input moves."""
+        scenario = env.scenario
+        inputs = search.inputs[np.abs(search.inputs[:, 0]) <= planner.fine.refinement.speed]
+        if not np.any(inputs[:, 0] != 0):
+            return None
+        margin = planner.margin(i, fine=True)
+        key = (scenario.fingerprint(), margin)
+        if key not in self._safe:
+            self._safe[key] = ~avoid_mask(
+                planner.grid, scenario.obstacle_union, scenario.workspace, margin
+            )
+        return LocalSearch(
+            plan=search.plan,
+            grid=search.grid,
+            safe=self._safe[key],
+            inputs=inputs,
+            tau=search.tau,
+            horizon=search.horizon,
+            half=search.half,
+            beam=search.beam,
+            fallback_expansions=search.fallback_expansions,
+            fallback_seconds=search.fallback_seconds,
+        )
 
     def _sensing_precondition(self, scenario) -> tuple[float, str | None]:
         """Condition (P) of :mod:`~controllers.coordination.preconditions` on this map:

@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
+from controllers.abstraction.refine import Refinement
 from controllers.abstraction.store import ControllerCache
+from controllers.errors import ControllerError
 from zonoenv.scenario import AbstractionParams, Scenario
 
 
@@ -26,6 +28,8 @@ class OfflineController:
         progress: show synthesis progress (None: follow ``ZONOENV_PROGRESS``).
         strict: raise if a robot's task is not realisable; by default such a
             robot stands still and is reported in :attr:`unplanned`.
+        refinement: the fine layer the planner uses where the coarse one fails
+            (:mod:`controllers.abstraction.refine`; None: none).
 
     Attributes:
         planner: the offline stage of the current scenario (built at ``reset``;
@@ -41,7 +45,13 @@ class OfflineController:
         cache: ControllerCache | None = None,
         progress: bool | None = None,
         strict: bool = False,
+        refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
     ):
+        if refinement is not None and not isinstance(refinement, Refinement):
+            raise ControllerError(
+                f"OfflineController: refinement must be a Refinement or None, got {refinement!r}"
+            )
+        self.refinement = refinement
         self.params = params
         self.strict = strict
         self.cache = cache
@@ -57,10 +67,14 @@ class OfflineController:
 
     def planner_for(self, scenario: Scenario) -> OfflinePlanner:
         """The offline stage for ``scenario`` (cached across episodes of the same scenario)."""
-        key = (scenario.fingerprint(), self.params)
+        key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
             self.planner = OfflinePlanner(
-                scenario, params=self.params, cache=self.cache, progress=self.progress
+                scenario,
+                params=self.params,
+                cache=self.cache,
+                progress=self.progress,
+                refinement=self.refinement,
             )
             self.plans = self.planner.plan_all(strict=self.strict)
             self._key = key

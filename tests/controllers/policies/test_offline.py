@@ -70,8 +70,10 @@ def test_unrealisable_robot_is_reported_not_fatal(cache):
     from zonoenv.scenario import Region
 
     s = zonoenv.load("circle_swap:n=2")
-    # a goal squeezed against the wall: no cell of it survives the radius + eps margin
-    r1 = s.robots[1].__class__(**{**s.robots[1].__dict__, "goal": Region.box(0.0, 0.2, 5.4, 5.6)})
+    # a goal squeezed against the wall: no cell of it survives the radius + eps margin,
+    # nor the fine layer's radius + eps_f (it reaches 0.15 m out, the fine layer needs
+    # beyond 0.18 m: docs/realisability.md)
+    r1 = s.robots[1].__class__(**{**s.robots[1].__dict__, "goal": Region.box(0.0, 0.15, 5.4, 5.6)})
     s = s.replace(robots=(s.robots[0], r1))
     policy = OfflineController(cache=cache, progress=False)
     rec = run_episode(zonoenv.parallel_env(s), policy, seed=0, max_steps=40)
