@@ -179,7 +179,11 @@ def diagnose(planner, robot: int, error: RealisabilityError) -> Refusal:
                 eps,
                 eps_name,
                 f"a goal reaching beyond {margin + width:.4f} m from the nearest obstacle "
-                f"or boundary (move or extend it {max(margin - c, 0.0):.4f} m farther out)",
+                + (
+                    f"or boundary (move or extend it {margin - c:.4f} m farther out)"
+                    if c > 0
+                    else f"or boundary and holding a {width:.3g} m square there"
+                ),
             ),
         )
     if not probe.path_ok():

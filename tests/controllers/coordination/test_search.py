@@ -312,3 +312,26 @@ def test_cost_to_go_of_cells_matches_the_stage_values(setup):
             if 0 <= li < value.shape[2] and 0 <= lj < value.shape[1] and value[ck[m], lj, li] >= 0:
                 want[m] = min(want[m], int(value[ck[m], lj, li]) + st.worst_exit)
     assert np.array_equal(got, want) and (got < BIG).any()
+
+
+def test_pose_off_the_safe_cells_is_searched_by_the_slow_layer(setup):
+    """A fine stage may hold a robot in a cell inside the coarse margin: from there the
+    search hands over to the fine layer's search, whose inputs move at most v_f."""
+    scenario, planner, plan, search, half = setup
+    x0 = np.asarray(scenario.robots[0].start)
+    q = cells_of(planner.grid, x0[None])[0]
+    margin_safe = search.safe.copy()
+    margin_safe[q[0], q[1]] = False  # the start's cell is inside the (coarse) margin
+    slow_inputs = search.inputs[search.inputs[:, 0] <= 0.2]
+    slow = LocalSearch(plan, planner.grid, search.safe, slow_inputs, scenario.tau, 3, half)
+    fast = LocalSearch(plan, planner.grid, margin_safe, search.inputs, scenario.tau, 3, half)
+    empty = Constraints(boxes=[np.zeros((0, 4))] * 3)
+    assert np.abs(fast.solve(x0, 0, empty).inputs[:, 0]).max() > 0.2  # full speed, before
+    fast.slow = slow
+    assert not fast.in_safe_cell(x0) and slow.in_safe_cell(x0)
+    found = fast.solve(x0, 0, empty, prefer_motion=True)
+    assert found is not None and np.abs(found.inputs[:, 0]).max() <= 0.2
+    assert slow.verify(x0, found.inputs, 0, empty) is not None  # the slow layer's own check
+    beside = x0 + np.array([-3 * planner.grid.step[0], 0.0, 0.0])  # a safe cell ahead
+    assert fast.in_safe_cell(beside)
+    assert np.abs(fast.solve(beside, 0, empty).inputs[:, 0]).max() > 0.2  # the fast search

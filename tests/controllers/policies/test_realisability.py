@@ -25,6 +25,7 @@ import zonoenv
 from controllers import AbstractionController, run_episode
 from controllers.abstraction.store import ControllerCache
 from controllers.errors import ControllerError
+from zonoenv.scenario import RobotSpec
 
 from ..coordination.oracle import find_contacts
 from .realise_maps import docking, door, open_room
@@ -100,16 +101,30 @@ def test_robots_that_can_stop_cross_the_same_room(cache):
 # -- docking goals -------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("reach", [0.16, 0.18])
-def test_docking_goal_below_the_least_reach_is_refused(reach, cache):
-    scenario = docking(reach, near=reach - 0.04, n_robots=2)
+@pytest.mark.parametrize("reach, near", [(0.175, 0.12), (0.18, 0.12), (0.16, 0.12)])
+def test_docking_goal_below_the_least_reach_is_refused(reach, near, cache):
+    scenario = docking(reach, near=near, n_robots=2)
     message = refusal(scenario, cache)
     for robot in (0, 1):
-        assert f"robot {robot}: the goal region" in message
+        if reach - near >= 0.05:  # deep enough for the square, too close to the wall
+            assert f"robot {robot}: the goal region holds a 0.05 m square only up to " in message
+        else:
+            assert f"robot {robot}: the goal region holds no 0.05 m square" in message
     assert "docking goal" in message and "least that works" in message
     assert "beyond 0.1800 m" in message  # m + w: the reach that works
     for _x, y, _cell in places(message, scenario):
         assert 1.7 < y < 2.0  # the goal, under the wall
+
+
+def test_start_too_close_to_a_wall_is_refused(cache):
+    scenario = open_room((0.0, 1.0))
+    first = RobotSpec(start=(0.12, 1.5, 0.0), goal=scenario.robots[0].goal)
+    scenario = scenario.replace(robots=(first, scenario.robots[1]))
+    message = refusal(scenario, cache)
+    assert "robot 0: the start lies only 0.120 m clear of obstacles and the boundary" in message
+    assert "a start more than 0.130 m clear" in message and "radius below 0.0900 m" in message
+    assert places(message, scenario)[0][:2] == (0.12, 1.5)
+    assert "robot 1" not in message  # the other robot is realisable
 
 
 def test_unrealisable_robots_stand_logged_with_strict_false(cache):
