@@ -37,8 +37,9 @@ def test_fine_cells_tile_their_coarse_cell(factor, x0):
     h = factor // 2
     for n in (0, 3, coarse.shape[0] - 1):
         centre = coarse.first[0] + n * coarse.step[0]
-        kids = layer.grid.first[0] + (factor * n + layer.shift[0] + np.arange(-h, h + 1)) * (
-            layer.grid.step[0]
+        kids = (
+            layer.grid.first[0]
+            + (factor * n + layer.shift[0] + np.arange(-h, h + 1)) * (layer.grid.step[0])
         )
         # the children's extents tile the parent's exactly
         assert kids[0] - layer.grid.step[0] / 2 == pytest.approx(centre - coarse.step[0] / 2)
