@@ -141,9 +141,11 @@ def diagnose(planner, robot: int, error: RealisabilityError) -> Refusal:
     margin = spec.radius + eps
     (x0, x1), (y0, y1) = scenario.bounds
     hi = min(x1 - x0, y1 - y0) / 2
-    probe = _Probe(scenario, robot, width, margin + TOLERANCE)
     sx, sy = float(spec.start[0]), float(spec.start[1])
     how = f"radius + {eps_name} = {spec.radius:g} + {eps:.3g} = {margin:.3g} m"
+    if spec.goal is None:  # a task robot: the planner's own reason
+        return _planner_reason(planner, error, (sx, sy), "")
+    probe = _Probe(scenario, robot, width, margin + TOLERANCE)
     if not probe.start_ok():
         c, _ = _largest(scenario, robot, width, "start_ok", hi)
         return Refusal(
@@ -199,15 +201,21 @@ def diagnose(planner, robot: int, error: RealisabilityError) -> Refusal:
             _cell_at(planner.covering, px, py),
             _least(c, margin, eps, eps_name, f"passages wider than {need:.3f} m"),
         )
+    return _planner_reason(
+        planner,
+        error,
+        (sx, sy),
+        f" (the clearances and widths hold: start, goal and a way between them all keep {how})",
+    )
+
+
+def _planner_reason(planner, error: RealisabilityError, start, note: str) -> Refusal:
+    """The planner's own reason, at the failing cell's centre (else the start)."""
     cell = error.cell
-    if cell is not None:
-        cx, cy = (float(v) for v in planner.covering.centers[cell])
-    else:
-        cx, cy = sx, sy
+    cx, cy = (float(v) for v in planner.covering.centers[cell]) if cell is not None else start
     return Refusal(
-        robot,
-        f"{error.reason} (the clearances and widths hold: start, goal and a way between "
-        f"them all keep {how})",
+        error.robot,
+        f"{error.reason}{note}",
         (cx, cy),
         cell if cell is not None else _cell_at(planner.covering, cx, cy),
         "no geometric change is derived; a finer abstraction may work "
