@@ -63,78 +63,20 @@ from controllers.coordination.geometry import (
     quantise,
     segment_distance,
 )
+from controllers.coordination.search_parts import (
+    FALLBACK_EXPANSIONS,
+    Budget,
+    LocalPlan,
+    first_per_key,
+    has_capsules,
+    rest_in_order,
+    scratch,
+    step_boxes,
+)
 from zonoenv.dynamics import flow, wrap_angle
 
 BIG = 2**30
 CHUNK_CHILDREN = 10_000  # children per chunk of the complete search (budget checks)
-FALLBACK_EXPANSIONS = 500_000
-"""Default flow budget of one complete fallback search (:attr:`LocalSearch.fallback_expansions`).
-
-A count, so that decisions do not depend on the machine or its load. Above the
-largest run measured with no budget on the shipped families (442,000 flows on
-``circle_swap:n=16``), and at the measured 75-120 ms of CPU per million flows
-about 40-60 ms: well under ``tau`` = 300 ms. The measurement and its command are in
-``docs/realisability.md`` (``benchmarks/fallback_budget.py``)."""
-
-
-_NO_BOXES = np.zeros((0, 4))
-
-
-def _has_capsules(cons: Constraints, h: int) -> bool:
-    cap = cons.capsules
-    return cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1] > 0
-
-
-def _boxes(cons: Constraints, h: int) -> NDArray[np.float64]:
-    """The step-``h`` boxes ``(M, 4)`` as the compiled pass takes them."""
-    if h >= len(cons.boxes):
-        return _NO_BOXES
-    return np.ascontiguousarray(cons.boxes[h], dtype=np.float64).reshape(-1, 4)
-
-
-def _rest_in_order(order, best, rank):
-    """The candidates of ``order`` not in ``best``, best rank first (sorted on demand:
-    only when every one of ``best`` was rejected)."""
-    rest = np.setdiff1d(order, best, assume_unique=True)
-    yield from rest[np.argsort(rank[rest], kind="stable")]
-
-
-_SCRATCH: dict[int, NDArray[np.int32]] = {}
-
-
-def _scratch(size: int) -> NDArray[np.int32]:
-    """One ``(size,)`` array of -1 per grid size, shared by every search (it is
-    restored to -1 after each use, and searches run one at a time)."""
-    arr = _SCRATCH.get(size)
-    if arr is None:
-        arr = _SCRATCH[size] = np.full(size, -1, dtype=np.int32)
-    return arr
-
-
-@dataclass
-class _Budget:
-    """The flows one search may spend (``None``: no limit), and those it has spent."""
-
-    flows: int | None
-    used: int = 0
-    exhausted: bool = False
-
-    def spent(self) -> bool:
-        """Whether the budget is used up (remembered in :attr:`exhausted`)."""
-        if self.flows is not None and self.used >= self.flows:
-            self.exhausted = True
-        return self.exhausted
-
-
-@dataclass(frozen=True)
-class LocalPlan:
-    """A found local plan: ``N`` inputs, the states they produce and the final cost to go."""
-
-    inputs: NDArray[np.float64]  # (N, 2)
-    states: NDArray[np.float64]  # (N + 1, 3)
-    cost: int
-    expanded: int  # number of children evaluated
-    fallback: bool = False  # found by the complete fallback search
 
 
 @dataclass(eq=False)
@@ -161,6 +103,9 @@ class LocalSearch:
             step could graze it; the slow search's inputs move at most ``v_f`` and
             its safe cells keep ``radius + eps_f``, the fine layer's inter-sample
             argument. None: no fine stage can put the robot there.
+        exact_values: rank and accept the ends of plans by their concrete states on
+            each stage's own grid rather than by their coarse cells (the slow search:
+            a fine stage's coarse view, rounded INNER, wins nowhere in a narrow door).
 
     Attributes:
         fallback_seconds: wall time [s] of every fallback search run (measured only;
@@ -186,6 +131,7 @@ class LocalSearch:
     lookahead: int = 2
     fallback_expansions: int = FALLBACK_EXPANSIONS
     slow: LocalSearch | None = None
+    exact_values: bool = False
     fallback_seconds: list[float] = field(default_factory=list)
     fallback_flows: list[int] = field(default_factory=list)
     fallback_found: int = 0
@@ -210,7 +156,7 @@ class LocalSearch:
         self._b = d * np.cos(half)
         self._dth = w * self.tau
         self._safe_pad = np.pad(self.safe, 1, constant_values=False)
-        self._seen = _scratch(self.grid.size)
+        self._seen = scratch(self.grid.size)
         g = self.grid
         self._grid_xy = (float(g.first[0]), float(g.first[1]), float(g.step[0]), float(g.step[1]))
         warm_up()
@@ -230,10 +176,35 @@ class LocalSearch:
     def cost_to_go(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
         """``(...)`` upper bound on steps to the goal, ``BIG`` outside the winning domains."""
         flat = states.reshape(-1, 3)
+        if self.exact_values:
+            return self._exact_cost(flat, stage).reshape(states.shape[:-1])
         xy = self._cells(flat)
         return self._cost(xy[:, 0], xy[:, 1], self._theta_cells(flat[:, 2]), stage).reshape(
             states.shape[:-1]
         )
+
+    def _exact_cost(self, states: NDArray[np.float64], stage: int) -> NDArray[np.int64]:
+        """Cost to go of concrete states ``(m, 3)``, read on each stage's own grid (a fine
+        stage's fine cells, not their coarse view): exact for the candidate ends."""
+        best = np.full(len(states), BIG, dtype=np.int64)
+        for s in range(stage, min(len(self.plan.stages), stage + 1 + self.lookahead)):
+            st = self.plan.stages[s]
+            v = st.controller.values_at(states).astype(np.int64)
+            best = np.minimum(best, np.where(v >= 0, v + st.worst_exit, BIG))
+        return best
+
+    def _end_cost(
+        self,
+        states: NDArray[np.float64],
+        cells: NDArray[np.int64],
+        kt: NDArray[np.int64],
+        stage: int,
+    ) -> NDArray[np.int64]:
+        """Cost to go of the last depth's candidates ``(m, 3)`` (their cells ``(m, 2)`` and
+        orientation cells ``(m,)``): by cells, or exactly with :attr:`exact_values`."""
+        if self.exact_values:
+            return self._exact_cost(states, stage)
+        return self._cost(cells[:, 0], cells[:, 1], kt, stage)
 
     def _theta_cells(self, theta: NDArray[np.float64]) -> NDArray[np.int64]:
         g = self.grid
@@ -291,11 +262,11 @@ class LocalSearch:
         """
         if self.slow is not None and not self.in_safe_cell(x0):
             return self.slow.solve(x0, stage, cons, prefer_motion)
-        found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, _Budget(None))
+        found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, Budget(None))
         if found is not None or not cut or self.fallback_expansions <= 0:
             return found
         t0, c0 = time.perf_counter(), time.process_time()  # measured, never decides
-        budget = _Budget(self.fallback_expansions)
+        budget = Budget(self.fallback_expansions)
         found, _ = self._search(x0, stage, cons, prefer_motion, None, budget)
         self.fallback_cpu_seconds.append(time.process_time() - c0)
         self.fallback_seconds.append(time.perf_counter() - t0)
@@ -313,7 +284,7 @@ class LocalSearch:
         cons: Constraints,
         prefer_motion: bool,
         beam: int | None,
-        budget: _Budget,
+        budget: Budget,
     ) -> tuple[LocalPlan | None, bool]:
         """One forward search by depth; ``beam`` None keeps every cell (the complete
         search), parents then expanded best first in chunks until ``budget`` is spent.
@@ -343,9 +314,14 @@ class LocalSearch:
                 sl = live[lo : lo + step]
                 kids = self._children(states[sl])  # (n, U, 3)
                 budget.used += kids.shape[0] * kids.shape[1]
-                if not _has_capsules(cons, h):  # boxes only: the compiled pass
+                if not has_capsules(cons, h):  # boxes only: the compiled pass
                     par, inp, kc, kept = expand_boxes(
-                        kids, cells[sl], *self._grid_xy, self._safe_pad, _boxes(cons, h), *self.half
+                        kids,
+                        cells[sl],
+                        *self._grid_xy,
+                        self._safe_pad,
+                        step_boxes(cons, h),
+                        *self.half,
                     )
                     part = (sl[par], inp, kept, kc)
                 else:
@@ -358,7 +334,7 @@ class LocalSearch:
                     part = (sl[par], inp, kids[par, inp], kc[par, inp])
                 if last and beam is None:  # keep only the winning ends, chunk by chunk
                     kc = part[3]
-                    win = self._cost(kc[:, 0], kc[:, 1], self._theta_cells(part[2][:, 2]), stage)
+                    win = self._end_cost(part[2], kc, self._theta_cells(part[2][:, 2]), stage)
                     part = tuple(a[win < BIG] for a in part)
                 parts.append(part)
             if not parts:
@@ -372,7 +348,7 @@ class LocalSearch:
             kid_moved = moved[par] | (self.inputs[inp, 0] > 0)
             kt = self._theta_cells(kids_ok[:, 2])
             if last:
-                cost = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
+                cost = self._end_cost(kids_ok, kc_ok, kt, stage)
                 rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
                 order = np.flatnonzero(cost < BIG)
                 # the 8 best in stable order without sorting them all (rank, then index)
@@ -382,7 +358,7 @@ class LocalSearch:
                 best = order[top][np.argsort(composite[top])]
                 rest = ()
                 if beam is None and len(order) > k:  # the complete search tries them all
-                    rest = _rest_in_order(order, best, rank)
+                    rest = rest_in_order(order, best, rank)
                 for pick in itertools.chain(best, rest):
                     seq = self._sequence(history, int(par[pick]), int(inp[pick]))
                     checked = self.verify(x0, seq, stage, cons)
@@ -395,7 +371,7 @@ class LocalSearch:
                 return None, cut
             # one state per cell (i, j, k): the domination cut
             key = (kc_ok[:, 0] * ny + kc_ok[:, 1]) * nt + kt
-            first = self._first_per_key(key)
+            first = first_per_key(key, self._seen)
             # the cost to go ranks the kept states only (one per cell)
             rank = np.zeros(len(key), dtype=np.int64)
             rank[first] = self._cost(kc_ok[first, 0], kc_ok[first, 1], kt[first], stage)
@@ -411,15 +387,6 @@ class LocalSearch:
             states = kids_ok[first]
             cells = kc_ok[first]
         return None, cut  # pragma: no cover - horizon >= 1 returns above
-
-    def _first_per_key(self, key: NDArray[np.int64]) -> NDArray[np.int64]:
-        """Indices of the first occurrence of each key, ascending (O(n), no sort)."""
-        idx = np.arange(len(key), dtype=np.int32)
-        seen = self._seen
-        seen[key[::-1]] = idx[::-1]  # the last write wins: the first occurrence
-        first = np.flatnonzero(seen[key] == idx)
-        seen[key] = -1
-        return first
 
     def _sequence(self, history, parent: int, inp: int) -> NDArray[np.float64]:
         """``(N, 2)`` inputs of the path ending with input ``inp`` from ``parent``."""

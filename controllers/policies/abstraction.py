@@ -332,6 +332,7 @@ class AbstractionController:
             beam=search.beam,
             fallback_expansions=search.fallback_expansions,
             fallback_seconds=search.fallback_seconds,
+            exact_values=True,
         )
 
     def _sensing_precondition(self, scenario) -> tuple[float, str | None]:

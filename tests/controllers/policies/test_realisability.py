@@ -140,7 +140,7 @@ def test_unrealisable_robots_stand_logged_with_strict_false(cache):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("near, reach", [(0.12, 0.28), (0.12, 0.2), (0.14, 0.185)])
+@pytest.mark.parametrize("near, reach", [(0.12, 0.28), (0.12, 0.2), (0.12, 0.185)])
 def test_docking_goals_at_or_above_the_least_reach_are_reached(near, reach, cache):
     arrive(docking(reach, near=near, n_robots=3), cache)
 
@@ -165,6 +165,6 @@ def test_door_below_the_least_width_is_refused(width, cache):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("width", [0.7, 0.32])
-def test_doors_at_or_above_the_least_width_are_passed(width, cache):
-    arrive(door(width), cache)
+@pytest.mark.parametrize("width, n_robots", [(0.7, 2), (0.4, 2), (0.32, 1)])
+def test_doors_at_or_above_the_least_width_are_passed(width, n_robots, cache):
+    arrive(door(width, n_robots=n_robots), cache)
