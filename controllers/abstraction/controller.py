@@ -33,6 +33,26 @@ _BIG = np.int32(2**30)
 _OFFSETS: dict[tuple, tuple[NDArray[np.int64], tuple]] = {}
 
 
+_EXTENTS: dict[int, tuple[NDArray[np.int64], tuple[int, tuple[int, int, int]]]] = {}
+
+
+def _post_extent(posts: UnicyclePosts) -> tuple[int, tuple[int, int, int]]:
+    """``(pad, (m_x, m_y, m_t))``: the padding the gathers need (the largest x/y offset
+    plus one) and the most cells a post spans per dimension; per posts object, since
+    every stage controller of a plan shares its robot's posts."""
+    key = id(posts.lo)
+    hit = _EXTENTS.get(key)
+    if hit is not None and hit[0] is posts.lo:
+        return hit[1]
+    lo, hi = posts.lo, posts.hi
+    pad = int(max(np.abs(lo[..., :2]).max(), np.abs(hi[..., :2]).max())) + 1
+    m = tuple(int(e) + 1 for e in (hi - lo).max(axis=(0, 1)))
+    if len(_EXTENTS) > 4096:
+        _EXTENTS.clear()
+    _EXTENTS[key] = (posts.lo, (pad, m))  # holding lo keeps its id unique
+    return pad, m
+
+
 @dataclass(eq=False)
 class StaticController:
     """A reach-avoid controller on a uniform grid.
@@ -56,11 +76,8 @@ class StaticController:
                 f"got {self.value_tyx.shape}"
             )
         self.value_tyx = np.ascontiguousarray(self.value_tyx, dtype=np.int32)
-        lo, hi = self.posts.lo, self.posts.hi
-        self._pad = pad = int(max(np.abs(lo[..., :2]).max(), np.abs(hi[..., :2]).max())) + 1
-        vinf = np.where(self.value_tyx < 0, _BIG, self.value_tyx).astype(np.int32)
-        self._vpad = np.pad(vinf, ((0, 0), (pad, pad), (pad, pad)), constant_values=_BIG)
-        self._vflat = self._vpad.ravel()
+        self._pad, self._m = _post_extent(self.posts)
+        self._padded: NDArray[np.int32] | None = None  # built on the first control query
         self._flat: dict[int, tuple[NDArray[np.int32], NDArray[np.bool_]]] = {}
         g = self.posts.grid
         self._first = tuple(float(v) for v in g.first)
@@ -68,8 +85,23 @@ class StaticController:
         self._shape = g.shape
         self._periodic = bool(g.periodic[2])
         self._all_allowed = np.ones(len(self.posts.u), dtype=bool)
-        ext = hi - lo
-        self._m = tuple(int(e) + 1 for e in ext.max(axis=(0, 1)))
+
+    @property
+    def _vpad(self) -> NDArray[np.int32]:
+        """``(n_theta, n_y + 2 pad, n_x + 2 pad)`` the values, losing cells and the border
+        set to a large number: what the input choice gathers from. Built on first use, as
+        most controllers of an offline stage are never queried before they are needed
+        (and some never: a route's stages are chained through their values alone)."""
+        if self._padded is None:
+            pad = self._pad
+            vinf = np.where(self.value_tyx < 0, _BIG, self.value_tyx).astype(np.int32)
+            self._padded = np.pad(vinf, ((0, 0), (pad, pad), (pad, pad)), constant_values=_BIG)
+        return self._padded
+
+    @property
+    def _vflat(self) -> NDArray[np.int32]:
+        """:attr:`_vpad` flattened (a view)."""
+        return self._vpad.ravel()
 
     # -- views --------------------------------------------------------------------------
 

@@ -254,7 +254,8 @@ class OfflinePlanner:
         stage = self._stages.get(key)
         if stage is None:
             ctrl = self.cache.get_or_build(producer, build)
-            ctrl = StaticController(posts=posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
+            if ctrl.posts is not posts:  # loaded: on the planner's shared posts instead
+                ctrl = StaticController(posts=posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
             stage = Stage(cell=cell, offset=(i0, j0), controller=ctrl)
             self._stages.put(key, stage, _controller_bytes(ctrl))
         if nxt is not None:

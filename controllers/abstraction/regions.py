@@ -29,7 +29,15 @@ A local problem asks three times for its window's boxes, and re-planning online 
 again for the same windows; making them was a third of a re-plan's time
 (``corridor:n_robots=20``)."""
 
+GROWN_REGIONS = 64
+"""How many grown (or shrunk) regions :func:`outer` and :func:`outside` keep, keyed by
+the region and the margin (least recently used first out). Every local problem grows
+the same obstacle union by the same margin: once per map, not once per problem (a
+buffer of the whole union per problem made the offline stage grow with area times
+route length)."""
+
 _boxes: OrderedDict[UniformGrid, NDArray[np.object_]] = OrderedDict()
+_grown: OrderedDict[tuple[BaseGeometry, float, str], BaseGeometry] = OrderedDict()
 
 
 def cell_boxes(grid: UniformGrid) -> NDArray[np.object_]:
@@ -49,6 +57,23 @@ def cell_boxes(grid: UniformGrid) -> NDArray[np.object_]:
     return got
 
 
+def _buffered(region: BaseGeometry, distance: float, join_style: str) -> BaseGeometry:
+    """``region.buffer(distance, quad_segs=16, join_style=join_style)``, prepared, cached by
+    equal region, distance and join style (shapely hashes and compares geometries by their
+    exact coordinates, so an equal region gives the very geometry a fresh buffer would)."""
+    key = (region, float(distance), join_style)
+    got = _grown.get(key)
+    if got is not None:
+        _grown.move_to_end(key)
+        return got
+    got = region.buffer(distance, quad_segs=16, join_style=join_style) if distance else region
+    shapely.prepare(got)
+    _grown[key] = got
+    if len(_grown) > GROWN_REGIONS:
+        _grown.popitem(last=False)
+    return got
+
+
 def inner(grid: UniformGrid, region: BaseGeometry) -> NDArray[np.bool_]:
     """Cells whose extent lies inside ``region`` (closed): INNER rounding of targets."""
     if region.is_empty:
@@ -61,17 +86,16 @@ def outer(grid: UniformGrid, region: BaseGeometry, margin: float = 0.0) -> NDArr
     """Cells whose extent touches ``region`` grown by ``margin`` [m] (OUTER rounding)."""
     if region.is_empty:
         return np.zeros(grid.shape[:2], dtype=bool)
-    grown = region.buffer(margin, quad_segs=16) if margin > 0 else region
-    shapely.prepare(grown)
-    return shapely.intersects(grown, cell_boxes(grid))
+    return shapely.intersects(
+        _buffered(region, margin if margin > 0 else 0.0, "round"), cell_boxes(grid)
+    )
 
 
 def outside(grid: UniformGrid, workspace: Polygon, margin: float = 0.0) -> NDArray[np.bool_]:
     """Cells whose extent leaves ``workspace`` shrunk by ``margin`` [m] (the boundary, OUTER)."""
-    inner_ws = workspace.buffer(-margin, join_style="mitre") if margin > 0 else workspace
+    inner_ws = _buffered(workspace, -margin if margin > 0 else 0.0, "mitre")
     if inner_ws.is_empty:
         return np.ones(grid.shape[:2], dtype=bool)
-    shapely.prepare(inner_ws)
     return ~shapely.covers(inner_ws, cell_boxes(grid))
 
 
