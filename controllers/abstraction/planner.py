@@ -53,7 +53,9 @@ from controllers.abstraction.plan import PlanKey, RobotPlan, Stage, winning_in_w
 from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.precision import check_precision
 from controllers.abstraction.store import ControllerCache, producer_hash
-from controllers.abstraction.synthesis import solve_reach_avoid
+from controllers.abstraction.synthesis import ReachAvoidResult, solve_reach_avoid
+from controllers.abstraction.turns import Turns, plan_fleet
+from controllers.abstraction.workers import Workers, pool_for
 from controllers.errors import ControllerError, RealisabilityError
 from controllers.progress import Progress
 from zonoenv.scenario import AbstractionParams, Scenario
@@ -90,6 +92,11 @@ class OfflinePlanner:
             table, or :class:`AbstractionParams` defaults).
         cache: controller cache (default: the user cache directory).
         progress: show progress (None: follow ``ZONOENV_PROGRESS``).
+        workers: where :meth:`plan_all` solves the local problems
+            (:class:`~controllers.abstraction.workers.Workers`, a number of worker
+            processes, or a string such as ``"ray"``; None: ``ZONOENV_WORKERS``, by
+            default one worker process per core). The plans are the same bit for bit
+            wherever they are solved.
 
     Attributes:
         errors: after :meth:`plan_all` with ``strict=False``, the error of each robot
@@ -100,6 +107,7 @@ class OfflinePlanner:
     params: AbstractionParams | None = None
     cache: ControllerCache | None = None
     progress: bool | None = None
+    workers: Workers | int | str | None = None
     covering: Covering = field(init=False)
     graph: RouteGraph = field(init=False)
     grid: UniformGrid = field(init=False)
@@ -114,12 +122,14 @@ class OfflinePlanner:
     _failed: OrderedDict[PlanKey, RealisabilityError] = field(
         default_factory=OrderedDict, init=False, repr=False
     )
+    _turns: Turns | None = field(default=None, init=False, repr=False)  # during plan_all
 
     def __post_init__(self) -> None:
         if self.params is None:
             self.params = self.scenario.abstraction or AbstractionParams()
         if self.cache is None:
             self.cache = ControllerCache()
+        self.workers = Workers.of(self.workers)
         p = self.params
         (x0, x1), (y0, y1) = self.scenario.bounds
         self.grid = state_grid(
@@ -243,14 +253,14 @@ class OfflinePlanner:
             None if nxt is None else winning_in_window(nxt, sub.shape, (i0, j0)),
         )
         posts = problem.posts
+        producer = problem.producer
+        key = producer_hash(producer)  # the disk cache's key too
 
         def build() -> StaticController:
-            result = solve_reach_avoid(posts, problem.target, problem.avoid_cells)
+            result = self._solve(key, posts, problem.target, problem.avoid_cells)
             meta = {"cell": cell, "levels": result.levels, "seconds": round(result.seconds, 4)}
             return StaticController(posts=posts, value_tyx=result.value_tyx, meta=meta)
 
-        producer = problem.producer
-        key = producer_hash(producer)  # the disk cache's key too
         stage = self._stages.get(key)
         if stage is None:
             ctrl = self.cache.get_or_build(producer, build)
@@ -429,31 +439,36 @@ class OfflinePlanner:
             )
         return plan
 
+    def _solve(
+        self, key: str, posts: UnicyclePosts, target: np.ndarray, avoid: np.ndarray
+    ) -> ReachAvoidResult:
+        """One local reach-avoid problem: in the pool during :meth:`plan_all`, else here."""
+        if self._turns is not None:
+            return self._turns.solve(key, posts, target, avoid)
+        return solve_reach_avoid(posts, target, avoid)
+
     def plan_all(self, strict: bool = True) -> list[RobotPlan | None]:
         """Plans of every robot, with a progress line per robot.
 
+        With more than one worker (:attr:`workers`) the robots are planned at once,
+        their local syntheses in the workers (:func:`~.turns.plan_fleet`); the plans,
+        the errors and the error raised are those of the serial run, bit for bit.
+
         Args:
-            strict: raise the first :class:`RealisabilityError`; with ``False`` a
-                robot whose task is not realisable gets ``None`` and its error is
-                kept in :attr:`errors`.
+            strict: raise the first :class:`RealisabilityError` (in robot order); with
+                ``False`` a robot whose task is not realisable gets ``None`` and its
+                error is kept in :attr:`errors`.
         """
-        bar = Progress(
-            self.scenario.n_robots, desc="offline controllers", unit="robots", enabled=self.progress
-        )
-        plans: list[RobotPlan | None] = []
-        self.errors = {}
-        for i in range(self.scenario.n_robots):
-            try:
-                plans.append(self.plan(i))
-                bar.update(1, postfix=f"{len(plans[-1].stages)} cells")
-            except RealisabilityError as err:
-                if strict:
-                    bar.close()
-                    raise
-                self.errors[i] = err
-                plans.append(None)
-                bar.update(1, postfix=f"robot {i} not realisable")
-        bar.close()
+        n = self.scenario.n_robots
+        bar = Progress(n, desc="offline controllers", unit="robots", enabled=self.progress)
+        pool = pool_for(self.workers) if n > 1 else None
+        if pool is not None:
+            self._turns = Turns(pool)
+        try:
+            plans, self.errors = plan_fleet(self.plan, n, strict, bar, self._turns)
+        finally:
+            self._turns = None
+            bar.close()
         return plans
 
 

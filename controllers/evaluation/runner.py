@@ -44,17 +44,10 @@ from controllers.evaluation.metrics import (
 )
 from controllers.evaluation.policies import make_policy
 from controllers.evaluation.store import RECORD_VERSION
+from controllers.threads import THREAD_ENV
 
 MAX_CACHED = 8
 
-THREAD_ENV = {
-    "OMP_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-    "OPENBLAS_NUM_THREADS": "1",
-    "NUMEXPR_NUM_THREADS": "1",
-    "VECLIB_MAXIMUM_THREADS": "1",
-}
-"""Set in every worker so that W workers use W cores, not W times the BLAS pool."""
 
 _POLICIES: OrderedDict[tuple, tuple[str, Any]] = OrderedDict()
 _ENVS: OrderedDict[tuple, tuple[str, Any]] = OrderedDict()
@@ -75,6 +68,9 @@ def worker_environment() -> dict[str, str]:
     and every ``ZONOENV_*`` variable (the controller cache folder, progress)."""
     env = {k: v for k, v in os.environ.items() if k.startswith("ZONOENV_")}
     env["ZONOENV_PROGRESS"] = "0"  # workers draw no progress bars of their own
+    # an episode's offline stage synthesises in its own worker, not in a pool of its own
+    # beside the bench's W workers (unless the driver's environment asks for one)
+    env.setdefault("ZONOENV_WORKERS", "1")
     return {**env, **THREAD_ENV}
 
 

@@ -41,6 +41,7 @@ import numpy as np
 from controllers.abstraction.planner import OfflinePlanner, check_precision
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.workers import Workers
 from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.cells import cells_half
 from controllers.coordination.deadlock import DeadlockResolver
@@ -97,6 +98,9 @@ class AbstractionController:
             starts outside the winning domains, as the plan to the refuge may
             (:func:`~controllers.coordination.refuge.plan_home_loose`; False: it waits
             for a plan that wins, as before).
+        workers: where the offline stage's local controllers are synthesised (see
+            :class:`OfflineController`; None: ``ZONOENV_WORKERS``, by default one
+            process per core); ignored when ``offline`` is given.
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -118,6 +122,7 @@ class AbstractionController:
         parked_routes: bool = True,
         park_order: bool = True,
         loose_home: bool = True,
+        workers: Workers | int | str | None = None,
     ):
         _check_flag("speed_cap", speed_cap)
         if not (isinstance(fallback_budget, (int, float)) and 0 <= fallback_budget < math.inf):
@@ -135,7 +140,9 @@ class AbstractionController:
         self.speed_cap = speed_cap
         self.door_claims = door_claims
         self.fallback_budget = float(fallback_budget)
-        self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
+        self._offline = offline or OfflineController(
+            params=params, cache=cache, progress=progress, workers=workers
+        )
         self.beam = beam
         self.deadlock_steps = deadlock_steps
         self.strict = strict

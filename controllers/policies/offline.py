@@ -14,6 +14,7 @@ import numpy as np
 
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.workers import Workers
 from zonoenv.scenario import AbstractionParams, Scenario
 
 
@@ -26,6 +27,11 @@ class OfflineController:
         progress: show synthesis progress (None: follow ``ZONOENV_PROGRESS``).
         strict: raise if a robot's task is not realisable; by default such a
             robot stands still and is reported in :attr:`unplanned`.
+        workers: where the local controllers are synthesised
+            (:class:`~controllers.abstraction.workers.Workers`, a number of worker
+            processes, ``"ray"`` or ``"ray:ADDRESS"``; None: ``ZONOENV_WORKERS``, by
+            default one process per core). The controllers are the same wherever
+            they are solved.
 
     Attributes:
         planner: the offline stage of the current scenario (built at ``reset``;
@@ -41,8 +47,10 @@ class OfflineController:
         cache: ControllerCache | None = None,
         progress: bool | None = None,
         strict: bool = False,
+        workers: Workers | int | str | None = None,
     ):
         self.params = params
+        self.workers = None if workers is None else Workers.of(workers)
         self.strict = strict
         self.cache = cache
         self.progress = progress
@@ -60,7 +68,11 @@ class OfflineController:
         key = (scenario.fingerprint(), self.params)
         if self.planner is None or key != self._key:
             self.planner = OfflinePlanner(
-                scenario, params=self.params, cache=self.cache, progress=self.progress
+                scenario,
+                params=self.params,
+                cache=self.cache,
+                progress=self.progress,
+                workers=self.workers,
             )
             self.plans = self.planner.plan_all(strict=self.strict)
             self._key = key
