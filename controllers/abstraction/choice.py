@@ -12,6 +12,7 @@ on the REG path.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 
@@ -63,3 +64,16 @@ def choose_input(values, base, t, y, x, nyp, nxp, once, allowed, bound):  # prag
             continue
         best, best_total, choice = worst, total, u
     return choice, best
+
+
+_WARM = [False]
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) :func:`choose_input` once per process,
+    with the argument types :meth:`StaticController.input_index` passes."""
+    if not _WARM[0]:
+        idx = np.zeros((1, 1), np.int32)
+        once = np.ones((1, 1), np.bool_)
+        choose_input(np.zeros(1, np.int32), 0, idx, idx, idx, 1, 1, once, once[0], 0)
+        _WARM[0] = True

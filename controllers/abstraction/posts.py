@@ -31,7 +31,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
-from zonoenv.dynamics import displacement
 
 MARGIN = 1e-10  # relative widening of cell radii and post boxes (as SCOTS does)
 
@@ -136,6 +135,9 @@ def unicycle_posts(
     r0 = eta / 2.0 + eta * MARGIN
     z = eta * MARGIN
     v, w = u[:, 0], u[:, 1]
+    # (imported here: a synthesis worker, which only unpickles posts, need not load zonoenv)
+    from zonoenv.dynamics import displacement
+
     dx, dy, dth = displacement(theta[:, None], v[None, :], w[None, :], tau)  # (n_t, n_u)
     grow = growth * r0[2] * np.abs(v) * tau
     radius = np.stack([r0[0] + grow, r0[1] + grow, np.full_like(v, r0[2])], axis=1)  # (n_u, 3)

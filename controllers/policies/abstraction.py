@@ -170,7 +170,7 @@ class AbstractionController:
                 + "; ".join(problems)
             )
         v_cap, sensing = self._sensing_precondition(scenario)
-        planner = self._offline.planner_for(scenario)
+        planner = self._offline.planner_for(scenario, search=True)
         self.log = EventLog()
         if problems:
             self.log.event(0.0, "-", "warning", detail="; ".join(problems))

@@ -8,6 +8,7 @@ which the online half (``AbstractionController``) fixes.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -63,19 +64,32 @@ class OfflineController:
         self._stage: list[int] = []
         self.off_plan: list[int] = []
 
-    def planner_for(self, scenario: Scenario) -> OfflinePlanner:
-        """The offline stage for ``scenario`` (cached across episodes of the same scenario)."""
+    def planner_for(self, scenario: Scenario, search: bool = False) -> OfflinePlanner:
+        """The offline stage for ``scenario`` (cached across episodes of the same scenario).
+
+        While a new one is built, a thread compiles (or loads from numba's disk cache)
+        the kernels the first actions need: the input choice, and with ``search`` the
+        local search's expansion. The offline stage mostly waits for its workers, so
+        this costs the first action nothing.
+        """
         key = (scenario.fingerprint(), self.params)
         if self.planner is None or key != self._key:
-            self.planner = OfflinePlanner(
-                scenario,
-                params=self.params,
-                cache=self.cache,
-                progress=self.progress,
-                workers=self.workers,
+            warm = threading.Thread(
+                target=compile_kernels, args=(search,), name="zonoenv-compile", daemon=True
             )
-            self.plans = self.planner.plan_all(strict=self.strict)
-            self._key = key
+            warm.start()
+            try:
+                self.planner = OfflinePlanner(
+                    scenario,
+                    params=self.params,
+                    cache=self.cache,
+                    progress=self.progress,
+                    workers=self.workers,
+                )
+                self.plans = self.planner.plan_all(strict=self.strict)
+                self._key = key
+            finally:
+                warm.join()
         return self.planner
 
     @property
@@ -113,3 +127,15 @@ class OfflineController:
                     self.off_plan[i] += 1
             actions[agent] = np.zeros(2) if u is None else np.asarray(u, dtype=np.float64)
         return actions
+
+
+def compile_kernels(search: bool = False) -> None:
+    """Compile (or load) the numba kernels of the refined controller's input choice and,
+    with ``search``, of the local search (each once per process)."""
+    from controllers.abstraction.choice import warm_up
+
+    warm_up()
+    if search:
+        from controllers.coordination.expand import warm_up as warm_search
+
+        warm_search()

@@ -1,0 +1,150 @@
+"""Cold start (issue 21): a whole process, from nothing to the first action, abstraction vs CBF.
+
+Each run is a fresh ``python`` process with an empty controller cache
+(``ZONOENV_CACHE``) and an empty numba cache (``NUMBA_CACHE_DIR``): it imports
+zonoenv, makes the env, resets it, builds the policy, calls ``policy.reset`` and
+one ``policy.act``, and reports the time of each part. The policies run
+interleaved (CBF, abstraction, abstraction on one core, CBF, ...), so that load
+on the machine affects every side alike; the table has the medians.
+
+Rows:
+
+* ``cbf``: ``CBFController`` (the reference: the same process with another policy);
+* ``abstraction``: ``AbstractionController()`` with its defaults (synthesis on
+  every core);
+* ``abstraction_1core``: the same with ``workers=1`` (everything in one process).
+
+``--warm-numba`` keeps one numba cache for all runs (compiled once, as after a
+first run), to show what compilation costs.
+
+Usage::
+
+    python benchmarks/cold_start.py                  # paper, 5 runs of each
+    python benchmarks/cold_start.py --runs 9 --scenario paper
+
+Prints a table and writes ``benchmarks/results/cold_start.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+
+CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import zonoenv
+t1 = time.perf_counter()
+env = zonoenv.parallel_env(sys.argv[1])
+obs, infos = env.reset(seed=0)
+t2 = time.perf_counter()
+if sys.argv[2] == "cbf":
+    from controllers.baselines import CBFController
+    policy = CBFController()
+else:
+    from controllers import AbstractionController
+    policy = AbstractionController(workers=None if sys.argv[2] == "abstraction" else 1)
+t3 = time.perf_counter()
+policy.reset(env, seed=0)
+t4 = time.perf_counter()
+actions = policy.act(obs, infos)
+t5 = time.perf_counter()
+assert set(actions) == set(env.agents)
+print(json.dumps({"import": t1 - t0, "env": t2 - t1, "policy_import": t3 - t2,
+                  "reset": t4 - t3, "act": t5 - t4, "to_first_action": t5 - t0}))
+"""
+
+POLICIES = ("cbf", "abstraction", "abstraction_1core")
+
+
+def one_run(scenario: str, policy: str, numba_dir: str | None) -> dict[str, float]:
+    """One whole process; its parts [s] and its wall time from start to exit."""
+    with tempfile.TemporaryDirectory(prefix="zonoenv-cold-") as tmp:
+        env = {
+            **os.environ,
+            "ZONOENV_CACHE": str(Path(tmp) / "controllers"),
+            "NUMBA_CACHE_DIR": numba_dir or str(Path(tmp) / "numba"),
+            "ZONOENV_PROGRESS": "0",
+            "SDL_VIDEODRIVER": "dummy",
+        }
+        env.pop("ZONOENV_WORKERS", None)
+        start = time.perf_counter()
+        out = subprocess.run(
+            [sys.executable, "-c", CHILD, scenario, policy],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        wall = time.perf_counter() - start
+    if out.returncode != 0:
+        raise RuntimeError(f"{policy} on {scenario} failed:\n{out.stderr[-3000:]}")
+    parts = json.loads(out.stdout.strip().splitlines()[-1])
+    parts["process"] = wall
+    return parts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="paper")
+    ap.add_argument("--runs", type=int, default=5, help="runs of each policy (default 5)")
+    ap.add_argument("--warm-numba", action="store_true", help="one numba cache for all runs")
+    ap.add_argument("--out", default=str(RESULTS / "cold_start.json"))
+    args = ap.parse_args()
+    numba_dir = tempfile.mkdtemp(prefix="zonoenv-numba-") if args.warm_numba else None
+    if numba_dir:  # compile once, untimed
+        for policy in ("cbf", "abstraction_1core"):
+            one_run(args.scenario, policy, numba_dir)
+    runs: dict[str, list[dict[str, float]]] = {p: [] for p in POLICIES}
+    for k in range(args.runs):
+        for policy in POLICIES:
+            runs[policy].append(one_run(args.scenario, policy, numba_dir))
+            print(
+                f"run {k + 1}/{args.runs} {policy:18s} process {runs[policy][-1]['process']:.2f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+    keys = ("import", "env", "policy_import", "reset", "act", "to_first_action", "process")
+    medians = {p: {k: statistics.median(r[k] for r in runs[p]) for k in keys} for p in POLICIES}
+    ratios = {
+        p: medians[p]["process"] / medians["cbf"]["process"] for p in POLICIES if p != "cbf"
+    }
+    print(f"\ncold start, {args.scenario}, medians of {args.runs} interleaved runs [s]")
+    print(f"{'policy':18s}" + "".join(f"{k:>16s}" for k in keys) + f"{'vs cbf':>10s}")
+    for p in POLICIES:
+        row = "".join(f"{medians[p][k]:16.2f}" for k in keys)
+        print(f"{p:18s}{row}{ratios.get(p, 1.0):10.2f}")
+    result = {
+        "scenario": args.scenario,
+        "runs": args.runs,
+        "numba_cache": "one warm cache" if numba_dir else "empty per run",
+        "medians_s": medians,
+        "process_ratio_vs_cbf": ratios,
+        "all_runs": runs,
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "load_average": os.getloadavg(),
+        },
+        "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
+    }
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
