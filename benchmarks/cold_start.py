@@ -118,9 +118,7 @@ def main() -> None:
             )
     keys = ("import", "env", "policy_import", "reset", "act", "to_first_action", "process")
     medians = {p: {k: statistics.median(r[k] for r in runs[p]) for k in keys} for p in POLICIES}
-    ratios = {
-        p: medians[p]["process"] / medians["cbf"]["process"] for p in POLICIES if p != "cbf"
-    }
+    ratios = {p: medians[p]["process"] / medians["cbf"]["process"] for p in POLICIES if p != "cbf"}
     print(f"\ncold start, {args.scenario}, medians of {args.runs} interleaved runs [s]")
     print(f"{'policy':18s}" + "".join(f"{k:>16s}" for k in keys) + f"{'vs cbf':>10s}")
     for p in POLICIES:

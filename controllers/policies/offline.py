@@ -14,8 +14,10 @@ from typing import Any
 import numpy as np
 
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
+from controllers.abstraction.refine import Refinement
 from controllers.abstraction.store import ControllerCache
 from controllers.abstraction.workers import Workers
+from controllers.errors import ControllerError
 from zonoenv.scenario import AbstractionParams, Scenario
 
 
@@ -28,6 +30,8 @@ class OfflineController:
         progress: show synthesis progress (None: follow ``ZONOENV_PROGRESS``).
         strict: raise if a robot's task is not realisable; by default such a
             robot stands still and is reported in :attr:`unplanned`.
+        refinement: the fine layer the planner uses where the coarse one fails
+            (:mod:`controllers.abstraction.refine`; None: none).
         workers: where the local controllers are synthesised
             (:class:`~controllers.abstraction.workers.Workers`, a number of worker
             processes, ``"ray"`` or ``"ray:ADDRESS"``; None: ``ZONOENV_WORKERS``, by
@@ -48,10 +52,16 @@ class OfflineController:
         cache: ControllerCache | None = None,
         progress: bool | None = None,
         strict: bool = False,
+        refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
         workers: Workers | int | str | None = None,
     ):
-        self.params = params
+        if refinement is not None and not isinstance(refinement, Refinement):
+            raise ControllerError(
+                f"OfflineController: refinement must be a Refinement or None, got {refinement!r}"
+            )
+        self.refinement = refinement
         self.workers = None if workers is None else Workers.of(workers)
+        self.params = params
         self.strict = strict
         self.cache = cache
         self.progress = progress
@@ -72,7 +82,7 @@ class OfflineController:
         local search's expansion. The offline stage mostly waits for its workers, so
         this costs the first action nothing.
         """
-        key = (scenario.fingerprint(), self.params)
+        key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
             warm = threading.Thread(
                 target=compile_kernels, args=(search,), name="zonoenv-compile", daemon=True
@@ -84,6 +94,7 @@ class OfflineController:
                     params=self.params,
                     cache=self.cache,
                     progress=self.progress,
+                    refinement=self.refinement,
                     workers=self.workers,
                 )
                 self.plans = self.planner.plan_all(strict=self.strict)

@@ -205,7 +205,7 @@ class _ExitOnLoad:
 
 
 def test_a_worker_that_dies_fails_its_problem_and_is_replaced(serial):
-    planner, plans = serial
+    _, plans = serial
     stage = plans[0].stages[-1]
     posts = stage.controller.posts
     pool = LocalPool(1)
@@ -217,7 +217,7 @@ def test_a_worker_that_dies_fails_its_problem_and_is_replaced(serial):
         target[shape[0] // 2, shape[1] // 2, :] = True
         result = pool.submit(posts, target, np.zeros(shape, dtype=bool)).result(timeout=60)
         assert result.value_tyx.shape == shape[::-1] and (result.value_tyx == 0).sum() == shape[2]
-        with pytest.raises(ControllerError, match="synthesis worker: ValueError: .*target"):
+        with pytest.raises(ControllerError, match=r"synthesis worker: ValueError: .*target"):
             pool.submit(posts, target[:1], target).result(timeout=60)
     finally:
         pool.close()
