@@ -43,6 +43,7 @@ from controllers.abstraction.realisability import diagnose
 from controllers.abstraction.refine import Refinement, layer_precision
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.workers import Workers
 from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.cells import cells_half
 from controllers.coordination.deadlock import DeadlockResolver
@@ -116,6 +117,9 @@ class AbstractionController:
             starts outside the winning domains, as the plan to the refuge may
             (:func:`~controllers.coordination.refuge.plan_home_loose`; False: it waits
             for a plan that wins, as before).
+        workers: where the offline stage's local controllers are synthesised (see
+            :class:`OfflineController`; None: ``ZONOENV_WORKERS``, by default one
+            process per core); ignored when ``offline`` is given.
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -138,6 +142,7 @@ class AbstractionController:
         park_order: bool = True,
         loose_home: bool = True,
         refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
+        workers: Workers | int | str | None = None,
     ):
         _check_flag("speed_cap", speed_cap)
         if (
@@ -160,7 +165,7 @@ class AbstractionController:
         self.door_claims = door_claims
         self.fallback_expansions = int(fallback_expansions)
         self._offline = offline or OfflineController(
-            params=params, cache=cache, progress=progress, refinement=refinement
+            params=params, cache=cache, progress=progress, refinement=refinement, workers=workers
         )
         self.beam = beam
         self.deadlock_steps = deadlock_steps
@@ -194,7 +199,7 @@ class AbstractionController:
                 + "; ".join(problems)
             )
         v_cap, sensing = self._sensing_precondition(scenario)
-        planner = self._offline.planner_for(scenario)
+        planner = self._offline.planner_for(scenario, search=True)
         refused = {i: diagnose(planner, i, e) for i, e in sorted(planner.errors.items())}
         if refused and self.strict:
             raise ControllerError(
