@@ -29,7 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 SCENARIOS = ("crossing", "circle_swap:n=8", "circle_swap:n=16", "doorways:n_robots=10")
-BUDGETS = (100_000, 200_000, 400_000, 800_000)
+BUDGETS = (100_000, 200_000, 500_000, 1_000_000)
 UNBOUNDED = 10**12
 
 

@@ -14,9 +14,9 @@ FALLBACK_EXPANSIONS = 500_000
 """Default flow budget of one complete fallback search (:attr:`LocalSearch.fallback_expansions`).
 
 A count, so that decisions do not depend on the machine or its load. Above the
-largest run measured with no budget on the shipped families (442,000 flows on
-``circle_swap:n=16``), and at the measured 75-120 ms of CPU per million flows
-about 40-60 ms: well under ``tau`` = 300 ms. The measurement and its command are in
+largest run measured with no budget on the shipped families (460,012 flows on
+``circle_swap:n=16``), and at the measured 76-111 ms of CPU per million flows about
+40-55 ms: under ``tau / 2``. The measurement and its command are in
 ``docs/realisability.md`` (``benchmarks/fallback_budget.py``)."""
 
 NO_BOXES = np.zeros((0, 4))
