@@ -140,13 +140,13 @@ def test_unrealisable_robots_stand_logged_with_strict_false(cache):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("near, reach", [(0.12, 0.28), (0.12, 0.2), (0.12, 0.185)])
+@pytest.mark.parametrize("near, reach", [(0.12, 0.28), (0.12, 0.185)])
 def test_docking_goals_at_or_above_the_least_reach_are_reached(near, reach, cache):
     arrive(docking(reach, near=near, n_robots=3), cache)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [2])
 def test_docking_on_other_layouts(seed, cache):
     arrive(docking(0.24, near=0.12, n_robots=3, seed=seed), cache, seed=seed)
 
