@@ -34,7 +34,8 @@ lengths in m):
   are counted by the collision metrics, which are swept.
 * **task_violation** (LTLf tasks): the robot's automaton reached a state from which
   no continuation satisfies its formula (it entered a region its task forbids, or
-  broke an order); the env then ends it, and its outcome is ``task_failed``.
+  broke an order); the env then ends it, and its outcome is ``task_failed``. These
+  columns appear only for scenarios with tasks.
   **success** of a robot with a task: its task was satisfied (``reached``) without
   contact; **task_violations** of an episode: how many robots violated theirs.
 * **stalled**: a robot that timed out and whose position moved less than
@@ -200,36 +201,37 @@ def robot_metrics(
     for i, name in enumerate(trace.names):
         reached = bool(trace.reached_step[i] >= 0)
         collided = i in first
-        failed = bool(len(trace.failed_step) and trace.failed_step[i] >= 0)
+        tasks = bool(len(trace.failed_step))  # (task columns only for task scenarios)
+        failed = tasks and bool(trace.failed_step[i] >= 0)
         outcome = "collided" if collided else ("reached" if reached else "timeout")
         if failed and not collided:
             outcome = "task_failed"
         arrival = trace.reached_step[i] * trace.tau if reached else None
         counts = kinds[i]
-        rows.append(
-            {
-                "robot": name,
-                "outcome": outcome,
-                "success": reached and not collided,
-                "reached": reached,
-                "collided": collided,
-                "task_violation": failed,
-                "first_contact": first[i].other if collided else None,
-                "first_contact_time": number(first[i].time) if collided else None,
-                "robot_contacts": counts["robot"],
-                "obstacle_contacts": counts["obstacle"] + counts["boundary"],
-                "boundary_contacts": counts["boundary"],
-                "start_time": number(trace.start_times[i]),
-                "arrival_time": number(arrival),
-                "travel_time": number(arrival - trace.start_times[i]) if reached else None,
-                "path_length": number(path[i]),
-                "effort": number(effort_v[i] + effort_w[i]),
-                "effort_v": number(effort_v[i]),
-                "effort_omega": number(effort_w[i]),
-                "min_separation": number(separation[i]),
-                "stalled": outcome == "timeout" and bool(moved[i] < stall_tol),
-            }
-        )
+        row = {
+            "robot": name,
+            "outcome": outcome,
+            "success": reached and not collided,
+            "reached": reached,
+            "collided": collided,
+            "first_contact": first[i].other if collided else None,
+            "first_contact_time": number(first[i].time) if collided else None,
+            "robot_contacts": counts["robot"],
+            "obstacle_contacts": counts["obstacle"] + counts["boundary"],
+            "boundary_contacts": counts["boundary"],
+            "start_time": number(trace.start_times[i]),
+            "arrival_time": number(arrival),
+            "travel_time": number(arrival - trace.start_times[i]) if reached else None,
+            "path_length": number(path[i]),
+            "effort": number(effort_v[i] + effort_w[i]),
+            "effort_v": number(effort_v[i]),
+            "effort_omega": number(effort_w[i]),
+            "min_separation": number(separation[i]),
+            "stalled": outcome == "timeout" and bool(moved[i] < stall_tol),
+        }
+        if tasks:
+            row["task_violation"] = failed
+        rows.append(row)
     return rows
 
 
@@ -245,7 +247,11 @@ def episode_metrics(trace: EpisodeTrace, robots: list[dict[str, Any]]) -> dict[s
         return number(sum(r[key] for r in robots))
 
     separations = [r["min_separation"] for r in robots if r["min_separation"] is not None]
+    tasks = {}
+    if robots and "task_violation" in robots[0]:  # a scenario with LTLf tasks
+        tasks["task_violations"] = sum(r["task_violation"] for r in robots)
     return {
+        **tasks,
         "n_robots": n,
         "steps": trace.steps,
         "duration": number(trace.steps * trace.tau),
@@ -253,7 +259,6 @@ def episode_metrics(trace: EpisodeTrace, robots: list[dict[str, Any]]) -> dict[s
         "robot_success": number(sum(r["success"] for r in robots) / n),
         "reached": sum(r["reached"] for r in robots),
         "collided": sum(r["collided"] for r in robots),
-        "task_violations": sum(r["task_violation"] for r in robots),
         "collisions": len(pairs),
         "robot_collisions": kinds["robot"],
         "obstacle_collisions": kinds["obstacle"] + kinds["boundary"],

@@ -202,7 +202,7 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
         poses=np.asarray(poses),
         actions=np.asarray(actions).reshape(-1, n, 2),
         reached_step=reached_step,
-        failed_step=failed_step,
+        failed_step=failed_step if env.scenario.has_tasks else np.zeros(0, dtype=np.int64),
         contacts=contacts,
         truncated=truncated,
         act_seconds=np.asarray(act_seconds),
