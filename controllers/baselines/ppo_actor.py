@@ -78,7 +78,7 @@ class ObservationFeatures:
         """Raise ValueError unless ``env``'s observation layout is the one these features read."""
         tasks = int(getattr(env, "task_states", 0))
         got = (int(env.k_neighbors), int(env.n_lidar), float(env.lidar_range), tasks)
-        want = (self.k_neighbors, self.n_lidar, self.lidar_range, self.task_states)
+        want = (self.k_neighbors, self.n_lidar, self.lidar_range, getattr(self, "task_states", 0))
         if got != want:
             raise ValueError(
                 "ObservationFeatures: the env's (k_neighbors, n_lidar, lidar_range, task states) "
