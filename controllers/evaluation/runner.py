@@ -44,17 +44,10 @@ from controllers.evaluation.metrics import (
 )
 from controllers.evaluation.policies import make_policy
 from controllers.evaluation.store import RECORD_VERSION
+from controllers.threads import THREAD_ENV
 
 MAX_CACHED = 8
 
-THREAD_ENV = {
-    "OMP_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-    "OPENBLAS_NUM_THREADS": "1",
-    "NUMEXPR_NUM_THREADS": "1",
-    "VECLIB_MAXIMUM_THREADS": "1",
-}
-"""Set in every worker so that W workers use W cores, not W times the BLAS pool."""
 
 _POLICIES: OrderedDict[tuple, tuple[str, Any]] = OrderedDict()
 _ENVS: OrderedDict[tuple, tuple[str, Any]] = OrderedDict()
@@ -75,6 +68,9 @@ def worker_environment() -> dict[str, str]:
     and every ``ZONOENV_*`` variable (the controller cache folder, progress)."""
     env = {k: v for k, v in os.environ.items() if k.startswith("ZONOENV_")}
     env["ZONOENV_PROGRESS"] = "0"  # workers draw no progress bars of their own
+    # an episode's offline stage synthesises in its own worker, not in a pool of its own
+    # beside the bench's W workers (unless the driver's environment asks for one)
+    env.setdefault("ZONOENV_WORKERS", "1")
     return {**env, **THREAD_ENV}
 
 
@@ -174,6 +170,7 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
     act_seconds: list[float] = []
     contacts: list[Contact] = []
     reached_step = np.full(n, -1, dtype=np.int64)
+    failed_step = np.full(n, -1, dtype=np.int64)  # LTLf tasks: the automaton's dead state
     truncated = False
     reset_s = 0.0
     for step in episode_steps(env, policy, seed):
@@ -193,6 +190,8 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
                 contacts.append(Contact(step.number, i, str(c["other"]), float(c["time"])))
             if step.terminations[a] and step.infos[a].get("reached", False) and reached_step[i] < 0:
                 reached_step[i] = step.number
+            if step.infos[a].get("task_failed", False) and failed_step[i] < 0:
+                failed_step[i] = step.number
             if step.truncations[a] and not step.terminations[a]:
                 truncated = True
     trace = EpisodeTrace(
@@ -203,6 +202,7 @@ def rollout(env: Any, policy: Any, seed: int) -> tuple[EpisodeTrace, float]:
         poses=np.asarray(poses),
         actions=np.asarray(actions).reshape(-1, n, 2),
         reached_step=reached_step,
+        failed_step=failed_step if env.scenario.has_tasks else np.zeros(0, dtype=np.int64),
         contacts=contacts,
         truncated=truncated,
         act_seconds=np.asarray(act_seconds),

@@ -8,12 +8,17 @@ which the online half (``AbstractionController``) fixes.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
 
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
+from controllers.abstraction.refine import Refinement
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.workers import Workers
+from controllers.errors import ControllerError
+from controllers.tasks.driver import TaskDriver, planning_scenario
 from zonoenv.scenario import AbstractionParams, Scenario
 
 
@@ -26,10 +31,20 @@ class OfflineController:
         progress: show synthesis progress (None: follow ``ZONOENV_PROGRESS``).
         strict: raise if a robot's task is not realisable; by default such a
             robot stands still and is reported in :attr:`unplanned`.
+        refinement: the fine layer the planner uses where the coarse one fails
+            (:mod:`controllers.abstraction.refine`; None: none).
+        workers: where the local controllers are synthesised
+            (:class:`~controllers.abstraction.workers.Workers`, a number of worker
+            processes, ``"ray"`` or ``"ray:ADDRESS"``; None: ``ZONOENV_WORKERS``, by
+            default one process per core). The controllers are the same wherever
+            they are solved.
+
+    Robots with LTLf tasks follow one leg after another (:mod:`controllers.tasks`).
 
     Attributes:
         planner: the offline stage of the current scenario (built at ``reset``;
             reused while the scenario does not change).
+        tasks: the task robots' legs (None when no robot has a task).
         plans: one :class:`RobotPlan` per robot.
         off_plan: per robot, the number of steps it spent outside every
             remaining winning domain (it then stands still).
@@ -41,13 +56,22 @@ class OfflineController:
         cache: ControllerCache | None = None,
         progress: bool | None = None,
         strict: bool = False,
+        refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
+        workers: Workers | int | str | None = None,
     ):
+        if refinement is not None and not isinstance(refinement, Refinement):
+            raise ControllerError(
+                f"OfflineController: refinement must be a Refinement or None, got {refinement!r}"
+            )
+        self.refinement = refinement
+        self.workers = None if workers is None else Workers.of(workers)
         self.params = params
         self.strict = strict
         self.cache = cache
         self.progress = progress
         self.planner: OfflinePlanner | None = None
         self.plans: list[RobotPlan] = []
+        self.tasks: TaskDriver | None = None
         self._key: tuple | None = None
         self._env: Any = None
         self._names: list[str] = []
@@ -55,16 +79,48 @@ class OfflineController:
         self._stage: list[int] = []
         self.off_plan: list[int] = []
 
-    def planner_for(self, scenario: Scenario) -> OfflinePlanner:
-        """The offline stage for ``scenario`` (cached across episodes of the same scenario)."""
-        key = (scenario.fingerprint(), self.params)
+    def planner_for(self, scenario: Scenario, search: bool = False) -> OfflinePlanner:
+        """The offline stage for ``scenario`` (cached across episodes of the same scenario).
+
+        While a new one is built, a thread compiles (or loads from numba's disk cache)
+        the kernels the first actions need: the input choice, and with ``search`` the
+        local search's expansion. The offline stage mostly waits for its workers, so
+        this costs the first action nothing.
+        """
+        key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
-            self.planner = OfflinePlanner(
-                scenario, params=self.params, cache=self.cache, progress=self.progress
+            warm = threading.Thread(
+                target=compile_kernels, args=(search,), name="zonoenv-compile", daemon=True
             )
-            self.plans = self.planner.plan_all(strict=self.strict)
-            self._key = key
+            warm.start()
+            planning = scenario
+            if scenario.has_tasks:  # the planner's map: a task robot's goal where it ends
+                if self.params is not None and scenario.abstraction != self.params:
+                    scenario = scenario.replace(abstraction=self.params)
+                planning = planning_scenario(scenario)
+            try:
+                self.planner = OfflinePlanner(
+                    planning,
+                    params=self.params,
+                    cache=self.cache,
+                    progress=self.progress,
+                    refinement=self.refinement,
+                    workers=self.workers,
+                )
+                self.tasks = TaskDriver(self.planner, scenario) if scenario.has_tasks else None
+                skip = self.tasks.robots if self.tasks is not None else ()
+                self.plans = self.planner.plan_all(strict=self.strict, skip=skip)
+                self._key = key
+            finally:
+                warm.join()
         return self.planner
+
+    def plan_tasks(self, env: Any) -> None:
+        """The first leg of every task robot from this episode's start poses (into
+        :attr:`plans`; see :mod:`controllers.tasks.driver`)."""
+        if self.tasks is not None:
+            for i, plan in self.tasks.plan_all(np.asarray(env.poses)).items():
+                self.plans[i] = plan
 
     @property
     def unplanned(self) -> dict[int, str]:
@@ -75,6 +131,7 @@ class OfflineController:
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline controllers of ``env.scenario``."""
         self.planner_for(env.scenario)
+        self.plan_tasks(env)
         self._env = env
         self._names = list(env.possible_agents)
         self._index = {a: i for i, a in enumerate(self._names)}
@@ -91,6 +148,10 @@ class OfflineController:
             i = self._index[agent]
             info = infos[agent]
             u = None
+            if self.tasks is not None and i in self.tasks.legs:  # a task: its next leg
+                nxt = self.tasks.update(i, int(info["task_state"]), np.asarray(info["pose"]))
+                if nxt is not None:
+                    self.plans[i], self._stage[i] = nxt.plan, 0
             if info.get("active", True):
                 plan = self.plans[i]
                 if plan is None:
@@ -101,3 +162,15 @@ class OfflineController:
                     self.off_plan[i] += 1
             actions[agent] = np.zeros(2) if u is None else np.asarray(u, dtype=np.float64)
         return actions
+
+
+def compile_kernels(search: bool = False) -> None:
+    """Compile (or load) the numba kernels of the refined controller's input choice and,
+    with ``search``, of the local search (each once per process)."""
+    from controllers.abstraction.choice import warm_up
+
+    warm_up()
+    if search:
+        from controllers.coordination.expand import warm_up as warm_search
+
+        warm_search()

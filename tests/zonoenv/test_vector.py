@@ -180,7 +180,7 @@ def test_state_errors_and_disabled_autoreset() -> None:
         venv.step(np.zeros((2, 3, 2)))
     _, info = venv.reset(options={"reset_mask": np.array([True, False])})
     assert info["mask"][0, 0] and not info["mask"][1].any()
-    with pytest.raises(OptionError, match="num_envs must be a positive integer, got 0"):
+    with pytest.raises(OptionError, match="num_envs must be an integer >= 1, got 0"):
         vector_env("paper", 0)
     with pytest.raises(OptionError, match=r"autoreset_mode .* got 'same_step'"):
         vector_env("paper", 2, autoreset_mode="same_step")

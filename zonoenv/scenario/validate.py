@@ -22,7 +22,13 @@ from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import polygon_problem
 from zonoenv.scenario.connectivity import WorkCounter, unreachable_goal
-from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenario.parts import (
+    AbstractionParams,
+    NamedRegion,
+    Region,
+    RobotDefaults,
+    RobotSpec,
+)
 from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model calls validate)
 
 _NUMBER = "must be a number"
@@ -140,10 +146,20 @@ def validate(s: Scenario) -> None:
         _validate_abstraction(s.abstraction, s.bounds, lim)
     polys = np.array([o.polygon for o in s.obstacles], dtype=object)
     tree = shapely.STRtree(polys)
+    if not isinstance(s.regions, tuple):
+        _fail("regions", s.regions, "must be a list of NamedRegions")
+    for k, nr in enumerate(s.regions):
+        if not isinstance(nr, NamedRegion):
+            _fail(f"regions[{k}]", nr, "must be a NamedRegion (a name and a box or polygon)")
+        _check_region(f"regions[{k}]", nr.region, s.bounds)
     for i, r in enumerate(s.robots):
         _validate_robot(i, r, s, polys, tree, lim)
     _validate_start_overlaps(s)
     _validate_connectivity(s, polys, lim)
+    if s.regions or any(r.task is not None for r in s.robots):
+        from zonoenv.tasks.check import validate_tasks  # (imports shapely-heavy task code)
+
+        validate_tasks(s)
 
 
 def _validate_time(tau: float, max_time: float, lim: limits.Limits) -> None:
@@ -188,9 +204,11 @@ def check_counts(n_robots: int, n_vertices: int, lim: limits.Limits | None = Non
 
 
 def _count_vertices(s: Scenario) -> int:
-    """Vertices of the obstacles (a box counts 4) and of the polygon goals."""
+    """Vertices of the obstacles (a box counts 4) and of the polygon goals and regions."""
     obstacles = list(s.obstacles) if isinstance(s.obstacles, tuple) else []
     goals = [getattr(r, "goal", None) for r in s.robots]
+    regions = s.regions if isinstance(s.regions, tuple) else ()
+    goals += [getattr(nr, "region", None) for nr in regions]
     total = 4 * sum(1 for g in obstacles if isinstance(g, Region) and g.kind == "box")
     return total + sum(
         len(g.coords)
@@ -255,8 +273,13 @@ def _validate_robot(
     _check_positive(f"{p}.radius", r.radius)
     _check_range(f"{p}.v_range", r.v_range, lim.max_speed)
     _check_range(f"{p}.omega_range", r.omega_range, lim.max_speed)
-    _check_region(f"{p}.goal", r.goal, s.bounds)
-    _check_goal_size(p, r)
+    if (r.goal is None) == (r.task is None):
+        _fail(
+            p, "<goal and task>" if r.goal else "<neither>", "must have exactly one of goal or task"
+        )
+    if r.goal is not None:
+        _check_region(f"{p}.goal", r.goal, s.bounds)
+        _check_goal_size(p, r)
     rad = r.radius
     (x0, x1), (y0, y1) = s.bounds
     if not (x0 + rad <= x <= x1 - rad and y0 + rad <= y <= y1 - rad):
@@ -267,6 +290,8 @@ def _validate_robot(
     near = tree.query(centre, predicate="dwithin", distance=rad)
     if len(near) and shapely.distance(polys[near], centre).min() < rad:
         _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) inside an obstacle")
+    if r.goal is None:
+        return  # a task: zonoenv.tasks.check validates it
     goal = r.goal.polygon
     for k in sorted(tree.query(goal, predicate="intersects").tolist()):
         if goal.intersection(s.obstacles[k].polygon).area > 1e-12:
@@ -339,14 +364,17 @@ def _validate_connectivity(s: Scenario, polys: np.ndarray, lim: limits.Limits) -
     (:mod:`zonoenv.scenario.connectivity`)."""
     global _LAST_WORK
     counter = WorkCounter(lim.max_validation_work)
-    starts = np.array([r.start[:2] for r in s.robots], dtype=np.float64)  # (n, 2) [m]
-    radii = np.array([r.radius for r in s.robots], dtype=np.float64)  # (n,) [m]
-    goals = [r.goal.polygon for r in s.robots]
+    ids = [i for i, r in enumerate(s.robots) if r.goal is not None]  # (tasks: tasks.check)
+    robots = [s.robots[i] for i in ids]
+    starts = np.array([r.start[:2] for r in robots], dtype=np.float64).reshape(-1, 2)  # [m]
+    radii = np.array([r.radius for r in robots], dtype=np.float64)  # (n,) [m]
+    goals = [r.goal.polygon for r in robots]
     try:
-        i = unreachable_goal(s.workspace, polys, starts, radii, goals, counter)
+        j = unreachable_goal(s.workspace, polys, starts, radii, goals, counter) if ids else None
     finally:
         _LAST_WORK = counter.spent
-    if i is not None:
+    if j is not None:
+        i = ids[j]
         r = s.robots[i]
         _fail(
             f"robots[{i}].goal",

@@ -35,7 +35,9 @@ def test_every_robot_has_the_room_to_start(path):
         assert s.workspace.buffer(-r.radius + 1e-9).covers(Point(x, y))
         assert s.obstacle_union.is_empty or s.obstacle_union.distance(Point(x, y)) >= r.radius
         assert -math.pi <= theta <= math.pi
-        assert not r.goal.contains(x, y)  # nobody starts at the goal
+        assert r.goal is None or not r.goal.contains(
+            x, y
+        )  # nobody starts at the goal (tasks: own test)
 
 
 def test_paper():

@@ -212,12 +212,17 @@ def test_absurd_numbers_are_refused_in_code_too():
         s.replace(robots=(RobotSpec((1.0, 1.0, 0.0), s.robots[0].goal, omega_range=(-1e9, 1)),))
 
 
-def test_huge_start_time_never_starts_and_does_not_overflow():
-    text = _sub("start_time = 0.0", "start_time = 1e19")
-    env = zonoenv.parallel_env(loads(text), max_cycles=3)
+def test_a_start_time_after_max_time_is_refused_and_does_not_overflow():
+    """Issue 23: a robot that would never start is refused by name, as 1e19 is."""
+    for value in ("1e19", "120.0"):
+        with pytest.raises(
+            ScenarioError, match=r"robots\[0\]\.start_time: must be before max_time"
+        ):
+            loads(_sub("start_time = 0.0", f"start_time = {value}"))
+    env = zonoenv.parallel_env(loads(_sub("start_time = 0.0", "start_time = 119.0")), max_cycles=3)
     env.reset(seed=0)
     start = env.poses[0].copy()
-    assert env.start_times[0] == 1e19
+    assert env.start_times[0] == 119.0
     infos = env.step({a: np.array([1.0, 0.5]) for a in env.agents})[4]
     assert not infos["robot_0"]["active"]
     np.testing.assert_array_equal(env.poses[0], start)

@@ -218,6 +218,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
             omega_range=draw(st.none() | ranges(-3, 3)),
         )
     n = draw(st.integers(1, min(6, int((w - 1) / 0.7))))
+    max_time = draw(pos)  # every start_time below it (a later one never starts: refused)
     robots = []
     for k in range(n):
         kw: dict[str, Any] = {}
@@ -245,7 +246,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
             RobotSpec(
                 start=(x0 + 0.5 + 0.7 * k, y0 + 0.5, draw(st.floats(-math.pi, math.pi))),
                 goal=goal,
-                start_time=draw(st.floats(0, 100)),
+                start_time=draw(st.floats(0, max_time, exclude_max=True)),
                 **kw,
             )
         )
@@ -262,7 +263,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
         name=draw(text.filter(bool)),
         description=draw(text),
         tau=draw(pos),
-        max_time=draw(pos),
+        max_time=max_time,
         sensing_radius=draw(pos),
         bounds=((x0, x1), (y0, y1)),
         obstacles=tuple(obstacles),
@@ -1097,7 +1098,7 @@ def test_available_lists_files_and_generators():
     names = available()
     assert set(SHIPPED) | {"circle_swap", "random"} <= set(names)
     assert names == sorted(names)
-    generators = {"circle_swap", "random", *FAMILIES}
+    generators = {"circle_swap", "random", "tasks", *FAMILIES}
     assert generators <= set(names)
     for name in names:
         if name not in generators:  # a file: it loads under the name it is listed by
@@ -1126,7 +1127,7 @@ def test_load_passes_a_scenario_through():
         (("nope",), {}, "<name>", "unknown scenario"),
         (("circle_swap:n=1",), {}, "<params>", "n must be"),
         (("circle_swap",), {"n": 1}, "<params>", "n must be"),
-        (("circle_swap",), {"n": 500}, "<params>", "n must be at most"),
+        (("circle_swap",), {"n": 500}, "circle_swap.n", "must be <= 200"),
         (("circle_swap:n=abc",), {}, "<params>", "n must be"),
         (("circle_swap",), {"m": 3}, "<params>", "'m'"),
         (("circle_swap:n",), {}, "<name>", "key=value"),
