@@ -70,9 +70,14 @@ class MemoryLimitError(ControllerError, ValueError):
     """
 
     def __init__(
-        self, field: str, value: object, estimate: int, limit: int, source: str | None = None
+        self,
+        field: str,
+        value: object,
+        estimate: int,
+        limit: int,
+        source: str | None = None,
+        reason: str = "set ZONOENV_MEMORY_LIMIT to change it",
     ):
-
         self.field = field
         self.value = value
         self.estimate = int(estimate)
@@ -80,7 +85,7 @@ class MemoryLimitError(ControllerError, ValueError):
         where = f"{source}: " if source else ""
         super().__init__(
             f"{where}{field}: would need about {format_bytes(estimate)} of memory, over the "
-            f"limit of {format_bytes(limit)} (set ZONOENV_MEMORY_LIMIT to change it), "
+            f"limit of {format_bytes(limit)} ({reason}), "
             f"got {value!r}"
         )
 

@@ -246,6 +246,7 @@ class ZonoEnv(ParallelEnv):
         self.task_stage_reward = check_float("task_stage_reward", task_stage_reward)
         self.task_fail_penalty = check_float("task_fail_penalty", task_fail_penalty)
         self.task_obs_states = check_int("task_obs_states", task_obs_states, 1)
+        limits.check_option("ZonoEnv", "task_obs_states", self.task_obs_states, "max_task_states")
 
         s = self.scenario
         n = s.n_robots

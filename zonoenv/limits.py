@@ -36,6 +36,8 @@ limit                        default       what it bounds
                                            (:mod:`zonoenv.scenario.connectivity`)
 ``max_lidar``                1,024         the env option ``n_lidar`` (rays per robot)
 ``max_neighbors``            256           the env option ``k_neighbors``
+``max_task_states``          4,096         the env option ``task_obs_states`` (one-hot
+                                           automaton states in each observation)
 ``max_envs``                 65,536        ``vector_env(num_envs=...)``
 ``max_generated_robots``     200           a generator's ``n_robots`` (``n`` of
                                            ``circle_swap``)
@@ -83,6 +85,7 @@ class Limits:
     max_validation_work: int = 1_000_000
     max_lidar: int = 1024
     max_neighbors: int = 256
+    max_task_states: int = 4096
     max_envs: int = 65_536
     max_generated_robots: int = 200
     max_generated_obstacles: int = 200

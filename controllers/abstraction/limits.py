@@ -37,10 +37,15 @@ FALLBACK_LIMIT = 8 * 2**30  # [bytes] when the physical memory cannot be read
 _UNITS = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
 
 # Bytes per cell and per (orientation, input) pair; see the estimates below.
-SYNTH_BYTES_PER_CELL = 24  # value int32, masks and their transposes, packed sets, tables
+SYNTH_BYTES_PER_CELL = 16  # value int32, the masks, their transposes and the per-level unpack
 PLANE_BYTES_PER_CELL = 512  # one shapely box per (x, y) cell and the masks built from it
 POST_BYTES_PER_PAIR = 160  # lo, hi, centre, block index and the flow temporaries
 CHUNK_WORDS = 4_000_000  # the solver's default temporary size (64-bit words)
+CHUNK_COPIES = 6  # live copies of one chunk in a level: gathers, AND, the x shift's carries
+POST_SHAPES = 64  # distinct (x width, y width, y offset) post shapes the solver keeps tables of
+TABLE_PAD = 32  # [rows] padding of a post-shape table's source rows (the largest y offset)
+PROCESS_RESERVE = 160 * 2**20  # [B] address space the first solve maps whatever its size
+# (thread stacks and malloc arenas; measured 141-151 MiB on Linux x86-64, glibc)
 
 
 def parse_bytes(text: str) -> int:
@@ -145,8 +150,19 @@ def memory_limit(limit: int | None = None) -> int:
     Raises:
         ControllerError: ``ZONOENV_MEMORY_LIMIT`` set to something that is not a size.
     """
+    return limit_and_reason(limit)[0]
+
+
+def limit_and_reason(limit: int | None = None) -> tuple[int, str]:
+    """The memory limit in bytes and what sets it, as a hint for a message: how to
+    change it (``"set ZONOENV_MEMORY_LIMIT to change it"``, ``"the address space left
+    under ulimit -v"``, ``"the memory left in the cgroup"``).
+
+    Raises:
+        ControllerError: ``ZONOENV_MEMORY_LIMIT`` set to something that is not a size.
+    """
     if limit is not None:
-        return int(limit)
+        return int(limit), "the limit given"
     text = os.environ.get(ENV_VAR, "").strip()
     if text:
         try:
@@ -156,10 +172,14 @@ def memory_limit(limit: int | None = None) -> int:
     else:
         phys = physical_memory()
         cap = int(0.75 * phys) if phys else FALLBACK_LIMIT
-    for left in (address_space_left(), cgroup_memory_left()):
-        if left is not None:
-            cap = min(cap, left)
-    return cap
+    reason = f"set {ENV_VAR} to change it"
+    for left, why in (
+        (address_space_left(), "the address space left under ulimit -v (RLIMIT_AS)"),
+        (cgroup_memory_left(), "the memory left in the process's cgroup"),
+    ):
+        if left is not None and left < cap:
+            cap, reason = left, why
+    return cap, reason
 
 
 def posts_bytes(n_theta: int, n_inputs: int) -> int:
@@ -174,21 +194,38 @@ def plane_bytes(nx: int, ny: int) -> int:
 
 
 def synthesis_bytes(shape: tuple[int, int, int], n_inputs: int) -> int:
-    """Upper bound of the bytes one reach-avoid synthesis on a grid of ``shape`` takes.
+    """Upper bound of the bytes one reach-avoid synthesis on a grid of ``shape`` adds.
 
-    ``(nx, ny, nt)`` cells under ``n_inputs`` inputs: the per-cell arrays
-    (:data:`SYNTH_BYTES_PER_CELL`), the region masks of the plane, the posts,
-    and three temporaries of the solver's chunk (at least one orientation's
-    ``(n_inputs, ny, words)`` block).
+    Both to the process's resident memory and to its address space (what
+    ``RLIMIT_AS`` counts), for ``(nx, ny, nt)`` cells under ``n_inputs`` inputs:
+
+    - the per-cell arrays (:data:`SYNTH_BYTES_PER_CELL`);
+    - the solver's post-shape tables: ``POST_SHAPES * nt + 1`` packed copies of the
+      winning set (``ny`` rows of ``ceil(nx / 64)`` words), their padded sources
+      and the eroded copies;
+    - :data:`CHUNK_COPIES` copies of one chunk of the level's temporaries (the
+      solver takes as many orientations as fit :data:`CHUNK_WORDS` words, at least
+      one: ``n_inputs * ny * words`` each);
+    - the region masks of the plane, the posts, and :data:`PROCESS_RESERVE`.
+
+    Measured against peak ``VmHWM`` and ``VmPeak`` in
+    ``tests/controllers/abstraction/test_memory_estimate.py`` and
+    ``benchmarks/synthesis_memory.py``.
     """
     nx, ny, nt = (int(s) for s in shape)
     words = -(-nx // 64)
-    chunk = max(CHUNK_WORDS, n_inputs * ny * words)
+    per_k = n_inputs * ny * words  # [words] of one orientation's temporaries
+    orientations = max(1, min(nt, CHUNK_WORDS // max(per_k, 1)))
+    winning = nt * ny * words * 8  # [B] one packed copy of the winning set
+    tables = (POST_SHAPES * nt + 1) * ny * words * 8 + 2 * nt * (ny + 2 * TABLE_PAD) * words * 8
     return (
         SYNTH_BYTES_PER_CELL * nx * ny * nt
+        + tables
+        + 4 * winning
+        + CHUNK_COPIES * 8 * orientations * per_k
         + plane_bytes(nx, ny)
         + posts_bytes(nt, n_inputs)
-        + 3 * 8 * chunk
+        + PROCESS_RESERVE
     )
 
 
@@ -208,9 +245,9 @@ def check_memory(
         limit: bytes allowed (default :func:`memory_limit`).
         source: file or object the field belongs to, if any.
     """
-    cap = memory_limit(limit)
+    cap, reason = limit_and_reason(limit)
     if estimate > cap:
-        raise MemoryLimitError(field, value, estimate, cap, source)
+        raise MemoryLimitError(field, value, estimate, cap, source, reason)
 
 
 def check_offline_memory(
@@ -261,6 +298,7 @@ __all__ = [
     "check_memory",
     "check_offline_memory",
     "format_bytes",
+    "limit_and_reason",
     "memory_limit",
     "parse_bytes",
     "plane_bytes",

@@ -36,11 +36,10 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.controller import StaticController
 from controllers.abstraction.grid import UniformGrid, input_grid
-from controllers.abstraction.limits import ENV_VAR as LIMIT_VAR
 from controllers.abstraction.limits import (
     MAX_POST_SPAN,
     format_bytes,
-    memory_limit,
+    limit_and_reason,
     synthesis_bytes,
 )
 from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
@@ -257,7 +256,7 @@ def check_resources(problem: Problem, limit: int | None = None) -> int:
     nx, ny, nt = problem.grid.shape
     n_u = problem.inputs.size
     estimate = synthesis_bytes((nx, ny, nt), n_u)
-    cap = memory_limit(limit)
+    cap, reason = limit_and_reason(limit)
     if estimate > cap:
         key, value = "grid.eta", list(problem.grid.eta)
         if synthesis_bytes((nx, ny, nt), 1) <= cap:  # the inputs alone make it so
@@ -267,7 +266,7 @@ def check_resources(problem: Problem, limit: int | None = None) -> int:
             value,
             f"the synthesis would need about {format_bytes(estimate)} of memory for "
             f"{nx} x {ny} x {nt} cells and {n_u} inputs, over the limit of "
-            f"{format_bytes(cap)} (set {LIMIT_VAR} to change it)",
+            f"{format_bytes(cap)} ({reason})",
         )
     return estimate
 

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from controllers.abstraction.grid import UniformGrid
-from controllers.abstraction.limits import memory_limit, posts_bytes
+from controllers.abstraction.limits import limit_and_reason, posts_bytes
 from controllers.errors import ControllerTooLargeError, CorruptControllerError
 
 MAX_DEPTH = 32  # deepest JSON nesting a header may have
@@ -187,9 +187,9 @@ def parse_header(blob: bytes, source: str, limit: int | None = None) -> Header:
     # stored array, its int32 copy and the controller's padded copy, plus the posts
     estimate = cells * (dtype.itemsize + 8) + 4 * (want[1] + 130) * (want[2] + 130) * want[0]
     estimate += posts_bytes(want[0], inputs.size)
-    cap = memory_limit(limit)
+    cap, reason = limit_and_reason(limit)
     if estimate > cap:
-        raise ControllerTooLargeError("shape", list(want), estimate, cap, source)
+        raise ControllerTooLargeError("shape", list(want), estimate, cap, source, reason)
     return Header(h, grid, inputs, tau, growth, h["exact_rest"], want, dtype)
 
 

@@ -19,10 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-from controllers.abstraction.fileio import clean_stale_temps
+from controllers.abstraction.limits import limit_and_reason, synthesis_bytes
 from controllers.abstraction.problem import load_problem, synthesize
 from controllers.abstraction.store import save
-from controllers.errors import ControllerError, ProblemError
+from controllers.errors import ControllerError, ProblemError, format_bytes
+from zonoenv.fileio import clean_stale_temps
 
 
 def build_parser(prog: str = "zonoenv synth") -> argparse.ArgumentParser:
@@ -58,8 +59,10 @@ def main(args: argparse.Namespace) -> int:
         args.check = args.check or str(EXAMPLE_REFERENCE)
     out = Path(args.out)
     clean_stale_temps(out.parent if str(out.parent) else Path("."), out.name)
+    problem, cap, reason = None, None, "unknown"
     try:
         problem = load_problem(args.problem)
+        cap, reason = limit_and_reason()  # (what was left before the synthesis)
         t0 = time.perf_counter()
         ctrl = synthesize(problem, progress=not args.quiet)
     except ProblemError as err:
@@ -69,6 +72,14 @@ def main(args: argparse.Namespace) -> int:
     except ControllerError as err:  # e.g. a ZONOENV_MEMORY_LIMIT that is not a size
         print(f"zonoenv synth: {err}", file=sys.stderr)
         return 2
+    except MemoryError:  # the estimate is an upper bound; this is the last line of defence
+        print(
+            f"zonoenv synth: {args.problem}: out of memory during the synthesis "
+            f"({_sizes(problem, cap)}{reason}); use a coarser grid.eta or inputs.eta, or "
+            "allow more memory",
+            file=sys.stderr,
+        )
+        return 2
     if out.is_dir():
         print(f"zonoenv synth: --out {out}: is a folder, expected a file name", file=sys.stderr)
         return 2
@@ -76,6 +87,9 @@ def main(args: argparse.Namespace) -> int:
         save(ctrl, out, producer={"problem": problem.to_dict()})
     except OSError as err:
         print(f"zonoenv synth: --out {out}: cannot be written ({err})", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"zonoenv synth: --out {out}: out of memory while writing it", file=sys.stderr)
         return 2
     nx, ny, nt = problem.grid.shape
     if not args.quiet:
@@ -87,6 +101,14 @@ def main(args: argparse.Namespace) -> int:
     if args.check:
         return _check(ctrl, args.check)
     return 0
+
+
+def _sizes(problem: object, cap: int | None) -> str:
+    """``"estimated X, limit Y: "`` for the out-of-memory line (what is known of them)."""
+    if problem is None or cap is None:
+        return ""
+    estimate = synthesis_bytes(problem.grid.shape, problem.inputs.size)
+    return f"estimated {format_bytes(estimate)}, limit {format_bytes(cap)}: "
 
 
 def _check(ctrl: object, reference: str) -> int:

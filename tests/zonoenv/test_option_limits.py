@@ -46,6 +46,10 @@ class _Peak:
             "pairwise arrays.*max_env_bytes",
         ),
         (
+            lambda: zonoenv.parallel_env("depot", task_obs_states=10**9),
+            "task_obs_states must be <= 4096.*max_task_states",
+        ),
+        (
             lambda: zonoenv.parallel_env(start_time_jitter=1e308),
             "start_time_jitter must be <= the scenario's max_time",
         ),
