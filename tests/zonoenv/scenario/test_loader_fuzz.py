@@ -5,13 +5,14 @@ The budget per case is a count: each case is loaded under ``max_validation_work 
 CASE_WORK`` vertices, and the work the validator counted
 (``zonoenv.scenario.validate.last_work``) must stay within it; a case whose
 reachability check would need more is refused (a ScenarioError), not computed.
-The CPU-time bound is a generous guard only (the machine is shared).
+The CPU-time bound and the wall deadline are generous guards only (the machine is shared).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from datetime import timedelta
 
 import pytest
 from hypothesis import HealthCheck, event, given, settings
@@ -30,6 +31,7 @@ HOSTILE_NUMBERS = [
 ]  # fmt: skip
 CASE_WORK = 200_000  # [vertices] the per-case budget (a count; the default limit is 1e6)
 GUARD_S = 30.0  # [s] CPU per case: a test-side guard, not the bound being tested
+WALL = timedelta(seconds=120)  # hypothesis's per-case wall deadline: a guard only
 
 
 def _check(text: str) -> None:
@@ -115,20 +117,20 @@ def hostile(draw):
     return "\n".join(parts)
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=WALL, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_mutated_shipped_files_load_or_raise_scenario_error(text):
     _check(text)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=WALL, suppress_health_check=[HealthCheck.too_slow])
 @given(hostile())
 def test_hostile_generated_files_stay_within_the_work_budget(text):
     _check(text)
 
 
 @pytest.mark.slow
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=WALL, suppress_health_check=[HealthCheck.too_slow])
 @given(hostile())
 def test_many_hostile_generated_files_stay_within_the_work_budget(text):
     _check(text)
