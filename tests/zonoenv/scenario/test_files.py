@@ -35,7 +35,10 @@ def test_every_robot_has_the_room_to_start(path):
         assert s.workspace.buffer(-r.radius + 1e-9).covers(Point(x, y))
         assert s.obstacle_union.is_empty or s.obstacle_union.distance(Point(x, y)) >= r.radius
         assert -math.pi <= theta <= math.pi
-        assert not r.goal.contains(x, y)  # nobody starts at the goal
+        # nobody starts at the goal (a task robot has none: its regions are checked by
+        # the task tests)
+        assert r.goal is None or not r.goal.contains(x, y)
+        assert r.goal is not None or r.task is not None
 
 
 def test_paper():
