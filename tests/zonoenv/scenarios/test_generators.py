@@ -216,7 +216,7 @@ def test_circle_swap_parameters():
 
 def test_circle_swap_says_how_many_robots_fit():
     with pytest.raises(ValueError) as info:
-        circle_swap(1000)
+        circle_swap(200)  # (within max_generated_robots: the fit message)
     n_max = int(re.search(r"at most (\d+)", str(info.value)).group(1))
     circle_swap(n_max)  # the stated maximum is valid
     with pytest.raises(ValueError, match="n must be at most"):
