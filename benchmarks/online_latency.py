@@ -1,20 +1,26 @@
-"""Online decision latency (issue 4): REG per robot-step and DET per resolution.
+"""Online latency: the whole-fleet ``act`` of the abstraction controller against CBF's,
+and the REG / DET split of its per-robot decisions.
 
-For each scenario the offline stage is built first (and cached), then
-``--episodes`` episodes are run with the online controller, and every decision
-of every robot is timed: its prediction, message handling, detection and, for
-DET, the local search of problem (11). REG is "a step without search", DET "a
-step with a search" (the complete fallback search included, when the beam found
-nothing). The fallback's own runs are reported apart: how many, how many found a
-plan and how many hit the budget, their p99 and max wall time, and their p99
-CPU time (the search's own cost, without the waits of a shared machine).
-Targets: REG median <= 0.2 ms per robot; DET p99 <= 30 ms and max below tau
-(300 ms), fallback included. Prints a table and writes
-benchmarks/results/online_latency.json.
+For each scenario the offline stage is built first (and cached), then ``--episodes``
+episodes are run with the abstraction controller and with CBF on the same episode
+seeds, the two interleaved episode by episode (so that the load of a shared machine
+falls on both alike). Every call of ``act`` is timed as a whole, wall time
+(``perf_counter``) and CPU time of the calling thread (``thread_time``): for the
+abstraction controller that is everything it does in a step (predictions, messages,
+detection, the local searches, the arrival layer and its re-plans), not only REG/DET.
+Per scenario it reports, for both policies, the median, p99 and max of the fleet's
+``act`` and the median per robot-step (``act`` over the live robots of that step), and
+the ratio of the two medians per robot-step.
+
+Targets (issue 20, on ``circle_swap:n=16``): the abstraction controller's ``act`` CPU
+max below tau / 2 (150 ms at tau = 0.3 s) and its median per robot-step at most 5x CBF's.
+The REG / DET table is the per-robot decision split of the policy's own log (REG: a
+step without search; DET: a step with a search, the complete fallback included).
+Prints the tables and writes benchmarks/results/online_latency.json (or ``--out``).
 
 Usage::
 
-    python benchmarks/online_latency.py [--episodes 3]
+    python benchmarks/online_latency.py [--episodes 3] [--scenarios circle_swap:n=16]
 """
 
 from __future__ import annotations
@@ -26,103 +32,150 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-SCENARIOS = ("paper", "crossing", "circle_swap:n=8")
+SCENARIOS = ("paper", "crossing", "circle_swap:n=8", "circle_swap:n=16")
+ENV_OPTIONS: dict[str, Any] = {"start_noise": (0.02, 0.02, 0.02), "start_time_jitter": 0.5}
+
+
+class Timed:
+    """A policy wrapper that times every ``act``: wall [s], thread CPU [s], live robots."""
+
+    def __init__(self, policy: Any):
+        self.policy = policy
+        self.wall: list[float] = []
+        self.cpu: list[float] = []
+        self.live: list[int] = []
+
+    def reset(self, env: Any, seed: int | None = None) -> None:
+        """Reset the wrapped policy (not timed)."""
+        self.policy.reset(env, seed=seed)
+
+    def act(self, observations: dict, infos: dict) -> dict:
+        """The wrapped policy's ``act``, timed."""
+        w0, c0 = time.perf_counter(), time.thread_time()
+        out = self.policy.act(observations, infos)
+        self.cpu.append(time.thread_time() - c0)
+        self.wall.append(time.perf_counter() - w0)
+        self.live.append(len(observations))
+        return out
+
+
+def _fleet_row(t: Timed) -> dict[str, float]:
+    """Medians, p99 and max [ms] of one policy's ``act`` and its median per robot-step."""
+    wall = np.asarray(t.wall) * 1e3
+    cpu = np.asarray(t.cpu) * 1e3
+    per = cpu / np.maximum(np.asarray(t.live), 1)
+    return {
+        "steps": len(cpu),
+        "wall_median_ms": float(np.median(wall)),
+        "wall_p99_ms": float(np.percentile(wall, 99)),
+        "wall_max_ms": float(wall.max()),
+        "cpu_median_ms": float(np.median(cpu)),
+        "cpu_p99_ms": float(np.percentile(cpu, 99)),
+        "cpu_max_ms": float(cpu.max()),
+        "cpu_per_robot_step_median_ms": float(np.median(per)),
+    }
 
 
 def main() -> int:
     """Run the benchmark; returns the exit status."""
     import zonoenv
     from controllers import AbstractionController, run_episode
+    from controllers.baselines import CBFController
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=3, help="episodes per scenario (seeds 0..)")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
+    parser.add_argument("--out", default=str(RESULTS / "online_latency.json"))
     args = parser.parse_args()
     rows = []
     for name in args.scenarios.split(","):
-        policy = AbstractionController(progress=False)
-        env = zonoenv.parallel_env(name, start_noise=(0.02, 0.02, 0.02), start_time_jitter=0.3)
-        run_episode(env, policy, seed=0, max_steps=1)  # build / load the offline stage
+        policy = Timed(AbstractionController(progress=False))
+        cbf = Timed(CBFController())
+        env = zonoenv.parallel_env(name, **ENV_OPTIONS)
+        tau = float(env.scenario.tau)
+        run_episode(env, policy.policy, seed=0, max_steps=1)  # build / load the offline stage
         reg: list[float] = []
         det: list[float] = []
-        fallback: list[float] = []
-        fallback_cpu: list[float] = []
-        found = rejected = timeouts = 0
-        steps = 0
+        arrived = [0, 0]
         for ep in range(args.episodes):
-            rec = run_episode(env, policy, seed=ep)
-            steps += rec["steps"]
-            reg.extend(policy.log.timing("REG"))
-            det.extend(policy.log.timing("DET"))
-            fallback.extend(policy.log.timing("FALLBACK"))
-            found += sum(ag.search.fallback_found for ag in policy.agents.values())
-            for ag in policy.agents.values():
-                fallback_cpu.extend(ag.search.fallback_cpu_seconds)
-            rejected += sum(ag.search.rejected for ag in policy.agents.values())
-            timeouts += sum(ag.search.fallback_timeouts for ag in policy.agents.values())
-        r = np.asarray(reg) * 1e3
-        d = np.asarray(det) * 1e3
-        f = np.asarray(fallback) * 1e3
-        fc = np.asarray(fallback_cpu) * 1e3
-        row = {
-            "scenario": name,
-            "episodes": args.episodes,
-            "steps": steps,
-            "reg_n": len(r),
-            "reg_median_ms": float(np.median(r)),
-            "reg_p99_ms": float(np.percentile(r, 99)),
-            "reg_max_ms": float(r.max()),
-            "det_n": len(d),
-            "det_median_ms": float(np.median(d)) if len(d) else None,
-            "det_p99_ms": float(np.percentile(d, 99)) if len(d) else None,
-            "det_max_ms": float(d.max()) if len(d) else None,
-            "fallback_n": len(f),
-            "fallback_found": found,
-            "fallback_timeouts": timeouts,
-            "fallback_p99_ms": float(np.percentile(f, 99)) if len(f) else None,
-            "fallback_max_ms": float(f.max()) if len(f) else None,
-            "fallback_cpu_p99_ms": float(np.percentile(fc, 99)) if len(fc) else None,
-            "fallback_cpu_max_ms": float(fc.max()) if len(fc) else None,
-            "rejected_plans": rejected,
-        }
-        rows.append(row)
-    print(
-        f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7} {'max':>7}   "
-        f"{'DET n':>6} {'median':>8} {'p99':>7} {'max':>7}   "
-        f"{'fb n':>5} {'found':>5} {'t/o':>4} {'p99':>7} {'max':>7} {'cpu p99':>8}   [ms]"
-    )
-    for r in rows:
-        if r["det_n"]:
-            det = f"{r['det_n']:>6} {r['det_median_ms']:>8.2f} "
-            det += f"{r['det_p99_ms']:>7.2f} {r['det_max_ms']:>7.2f}"
-        else:
-            det = f"{0:>6} {'-':>8} {'-':>7} {'-':>7}"
-        reg = f"{r['reg_n']:>7} {r['reg_median_ms']:>8.3f} "
-        reg += f"{r['reg_p99_ms']:>7.2f} {r['reg_max_ms']:>7.2f}"
-        fb = f"{r['fallback_n']:>5} {r['fallback_found']:>5} {r['fallback_timeouts']:>4} "
-        if r["fallback_n"]:
-            fb += f"{r['fallback_p99_ms']:>7.2f} {r['fallback_max_ms']:>7.2f} "
-            fb += f"{r['fallback_cpu_p99_ms']:>8.2f}"
-        else:
-            fb += f"{'-':>7} {'-':>7} {'-':>8}"
-        print(f"{r['scenario']:<17} {reg}   {det}   {fb}")
-    RESULTS.mkdir(parents=True, exist_ok=True)
+            for k, pol in enumerate((policy, cbf)):
+                rec = run_episode(env, pol, seed=ep)
+                arrived[k] += all(f.get("reached") for f in rec["final"].values())
+            reg.extend(policy.policy.log.timing("REG"))
+            det.extend(policy.policy.log.timing("DET"))
+        r, d = np.asarray(reg) * 1e3, np.asarray(det) * 1e3
+        mine, theirs = _fleet_row(policy), _fleet_row(cbf)
+        ratio = mine["cpu_per_robot_step_median_ms"] / max(
+            theirs["cpu_per_robot_step_median_ms"], 1e-12
+        )
+        rows.append(
+            {
+                "scenario": name,
+                "episodes": args.episodes,
+                "tau_ms": tau * 1e3,
+                "abstraction": mine,
+                "cbf": theirs,
+                "per_robot_step_ratio": float(ratio),
+                "all_arrived": {"abstraction": arrived[0], "cbf": arrived[1]},
+                "reg_n": len(r),
+                "reg_median_ms": float(np.median(r)) if len(r) else None,
+                "reg_p99_ms": float(np.percentile(r, 99)) if len(r) else None,
+                "det_n": len(d),
+                "det_median_ms": float(np.median(d)) if len(d) else None,
+                "det_p99_ms": float(np.percentile(d, 99)) if len(d) else None,
+                "det_max_ms": float(d.max()) if len(d) else None,
+            }
+        )
+    _print(rows)
     meta = {
         "machine": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
+        "load_1min": os.getloadavg()[0],
         "python": platform.python_version(),
-        "date": time.strftime("%Y-%m-%d"),
-        "targets": {"reg_median_ms": 0.2, "det_p99_ms": 30.0, "det_max_ms": 300.0},
-        "note": "DET includes the complete fallback search; fallback_* are its own runs",
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "command": " ".join(sys.argv),
+        "env_options": {k: list(v) if isinstance(v, tuple) else v for k, v in ENV_OPTIONS.items()},
+        "targets": {"cpu_max_below_tau_over_2": True, "per_robot_step_ratio_max": 5.0},
     }
-    (RESULTS / "online_latency.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    print(f"wrote {RESULTS / 'online_latency.json'}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    print(f"wrote {out}")
     return 0
+
+
+def _print(rows: list[dict]) -> None:
+    print("whole-fleet act, CPU [ms] (per robot-step: median of act / live robots)")
+    print(
+        f"{'scenario':<17} {'policy':<12} {'steps':>6} {'median':>8} {'p99':>8} {'max':>8} "
+        f"{'wall max':>9} {'per robot':>10} {'ratio':>6} {'arrived':>8}"
+    )
+    for row in rows:
+        for pol in ("abstraction", "cbf"):
+            f = row[pol]
+            ratio = f"{row['per_robot_step_ratio']:>6.2f}" if pol == "abstraction" else " " * 6
+            print(
+                f"{row['scenario']:<17} {pol:<12} {f['steps']:>6} {f['cpu_median_ms']:>8.3f} "
+                f"{f['cpu_p99_ms']:>8.2f} {f['cpu_max_ms']:>8.2f} {f['wall_max_ms']:>9.2f} "
+                f"{f['cpu_per_robot_step_median_ms']:>10.4f} {ratio} "
+                f"{row['all_arrived'][pol]:>4}/{row['episodes']}"
+            )
+    print("\nper-robot decisions of the abstraction controller, wall [ms]")
+    print(f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7}   {'DET n':>6} {'p99':>7} {'max':>7}")
+    for row in rows:
+        det = (
+            f"{row['det_n']:>6} {row['det_p99_ms']:>7.2f} {row['det_max_ms']:>7.2f}"
+            if row["det_n"]
+            else f"{0:>6} {'-':>7} {'-':>7}"
+        )
+        print(f"{row['scenario']:<17} {row['reg_n']:>7} {row['reg_median_ms']:>8.3f} "
+              f"{row['reg_p99_ms']:>7.2f}   {det}")
 
 
 if __name__ == "__main__":
