@@ -25,10 +25,11 @@ Each step a robot
      obstacle for the others, and it retries the next step.
 
 **Priority (who yields).** The robot with the smaller key
-``(stop_rank, index)`` (:attr:`CoordinationAgent.priority`) goes first;
-``stop_rank`` is 0 unless the narrow-passage claims set it between steps, so by
-default the lower robot index has priority. Both robots of a conflict hold both
-keys (they are in the messages), so they agree who yields without another exchange.
+``(stop_rank, -yields, index)`` (:attr:`CoordinationAgent.priority`) goes first;
+``stop_rank`` and ``yields`` are 0 unless the arrival layer (:mod:`controllers.arrival`)
+sets them between steps, so by default the lower robot index has priority. Both robots
+of a conflict hold both keys (they are in the messages), so they agree who yields
+without another exchange.
 
 **Why stopping is always safe.** By induction over steps: every robot's step
 avoids the current cells of the lower-priority robots and the whole plans of
@@ -46,7 +47,11 @@ robot takes one exact step apart (:mod:`separate`), then decides again.
 
 **Make way.** A robot that ends its decision standing asks the lower-priority
 robots in its wanted path to leave it; an asked robot first searches for a plan
-that ends out of that path (:mod:`reservations`, priority inheritance).
+that ends out of that path (:mod:`inheritance`, priority inheritance).
+
+**Holds.** The arrival layer may tell a robot zones not to enter (``holds``: a passage
+in use the other way, a goal it may not park in yet); a robot whose intention enters one
+stands instead (WAIT). A hold only adds a stop, which everyone already avoids.
 
 The modes are :class:`~controllers.coordination.modes.Mode`; detection and the
 constraints live in :mod:`detection`, the decision's data in :mod:`decision`.
@@ -66,19 +71,15 @@ from controllers.coordination.det_mode import make_way, predict_from, resolve, r
 from controllers.coordination.detection import (
     AgentCache,
     PredictionBoxes,
+    blocking,
     detect,
     meets_constraints,
     step_constraints,
 )
+from controllers.coordination.inheritance import push_targets, pushers
 from controllers.coordination.messages import Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction, predict, shift
-from controllers.coordination.reservations import (
-    HOLD_STEPS,
-    passage_holder,
-    push_targets,
-    pushers,
-)
 from controllers.coordination.search import LocalSearch
 from zonoenv.dynamics import arc_sagitta
 
@@ -103,10 +104,11 @@ class CoordinationAgent:
         start_step: first step at which the robot may move.
         route_overlap: ``(M, M)`` bool, which covering cells overlap.
         v_max, w_max: bounds on ``|v|`` [m/s] and ``|omega|`` [rad/s].
-        make_way: whether to ask and to answer requests to make way (reservations).
+        make_way: whether to ask and to answer requests to make way (:mod:`inheritance`).
         ask_ahead: also ask lower robots in conflict while moving (no gain measured).
-        zones: the map's narrow passages (reservations).
         stop_rank: the first part of the priority key (0 unless set between steps).
+        yields: how often it gave way in a deadlock (the second part, negated).
+        holds: zones it must not enter (set by the arrival layer between steps).
 
     Attributes:
         mode: the mode of the last decision.
@@ -114,12 +116,11 @@ class CoordinationAgent:
         local: ``(K, 2)`` the rest of a local plan, or None.
         searched: whether the last decision ran the local search.
         conflicts: the last decision's detections (Alg. 3).
-        held: steps held in a row before a narrow passage.
+        hold: the hold the last decision stood for, or None.
+        blockers: when the last decision keeps it in place (not for a hold), the
+            neighbours in the way of the path it wanted.
         push: lower robots asked to make way by the last decision.
         stationary_steps: steps in a row without moving in position.
-        best_cost, no_progress, blocked_by: the best cost to go so far, the steps
-            since it improved, and the neighbours in conflict meanwhile (deadlocks).
-        parked: robots that no longer act, planned around: name -> (x, y, half) [m].
     """
 
     name: str
@@ -136,20 +137,18 @@ class CoordinationAgent:
     w_max: float = 1.5
     make_way: bool = True
     ask_ahead: bool = False
-    zones: list = field(default_factory=list)
     stop_rank: int = 0
+    yields: int = 0
+    holds: tuple = ()
     mode: Mode = Mode.REG
     stage: int = 0
     local: NDArray[np.float64] | None = None
     searched: bool = False
     conflicts: list[str] = field(default_factory=list)
-    held: int = 0
+    hold: object | None = None
+    blockers: tuple[str, ...] = ()
     push: frozenset[str] = frozenset()
     stationary_steps: int = 0
-    best_cost: int | None = None
-    no_progress: int = 0
-    blocked_by: set[str] = field(default_factory=set)
-    parked: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     cache: AgentCache = field(default_factory=AgentCache, repr=False)
     _pose: NDArray[np.float64] | None = field(default=None, repr=False)
     _pred: Prediction | None = field(default=None, repr=False)
@@ -164,9 +163,9 @@ class CoordinationAgent:
         return self._sagitta
 
     @property
-    def priority(self) -> tuple[int, int]:
+    def priority(self) -> tuple[int, int, int]:
         """Priority key: smaller decides first (see the module docstring)."""
-        return (self.stop_rank, self.index)
+        return (self.stop_rank, -self.yields, self.index)
 
     @property
     def pose(self) -> NDArray[np.float64] | None:
@@ -198,9 +197,6 @@ class CoordinationAgent:
         self.stage = found or 0
         self.local = None
         self._pred = None
-        self.best_cost = None
-        self.no_progress = 0
-        self.blocked_by = set()
 
     # -- step 1: intention ------------------------------------------------------------
 
@@ -295,7 +291,7 @@ class CoordinationAgent:
 
         Detection (Alg. 3) and this step's constraints first; then the first branch
         that applies: IDLE before the start time; a plan out of the way of robots
-        that ask for it; WAIT before a narrow passage in use; the intention itself
+        that ask for it; WAIT before a zone it is held from (``holds``); the intention itself
         (REG, or the rest of a DET plan) if it meets the constraints; else DET's
         local search (:func:`~controllers.coordination.det_mode.resolve`). Last, a
         robot that ends standing asks the lower robots in its way to make way.
@@ -305,7 +301,7 @@ class CoordinationAgent:
         idle = (not state.active) if state.active is not None else state.step < self.start_step
         events: list[Event] = []
         searched = False
-        held = self.held
+        hold = None
         move = None
         if idle:
             move = Move(Mode.IDLE, np.zeros(2), prediction, self.local)
@@ -313,12 +309,11 @@ class CoordinationAgent:
             searched = True
             move = make_way(self, prediction, cons, asks, events)
         if move is None:
-            holder = self._passage_holder(prediction, neighbours)
-            held = held + 1 if holder is not None else 0
-            if holder is not None:
-                # a narrow passage ahead is in use the other way: stand (see reservations)
-                if held == 1:
-                    events.append(Event("hold", holder))
+            hold = next((h for h in self.holds if h.blocks(prediction.states)), None)
+            if hold is not None:
+                # a zone ahead is closed to it (see controllers.arrival): stand
+                if self.hold is None or self.mode is not Mode.WAIT:
+                    events.append(Event("hold", ",".join(hold.waits_for) or None))
                 move = Move(Mode.WAIT, np.zeros(2), predict_from(self, prediction), None)
             elif (cons is None or meets_constraints(prediction, cons, self.half)) and (
                 prediction.on_plan or self.mode is Mode.STOP
@@ -331,6 +326,15 @@ class CoordinationAgent:
                 searched = True
                 move = resolve(self, prediction, cons, conflicts, neighbours, events)
         push, wanted = self._requests(prediction, move, conflicts, neighbours)
+        blockers: tuple[str, ...] = ()
+        if hold is None and move.mode is not Mode.IDLE and neighbours and _stays(move.prediction):
+            # who is in the way of the offline controller's path from here (what it wants)
+            want = prediction
+            if self.local is not None:
+                x = prediction.states[0]
+                want = predict(self.plan, x, self.stage, self.horizon, self.tau)
+            swept = self.boxes(want).swept
+            blockers = tuple(blocking(swept, neighbours, self.plan.grid, self.half))
         return Decision(
             action=np.asarray(move.action, dtype=np.float64),
             mode=move.mode,
@@ -338,28 +342,19 @@ class CoordinationAgent:
             local=move.local,
             searched=searched,
             conflicts=conflicts,
-            held=held,
+            hold=hold,
+            blockers=blockers,
             push=push,
             wanted=wanted,
             events=tuple(events),
         )
-
-    def _passage_holder(self, pred: Prediction, neighbours: list[Neighbour]) -> str | None:
-        """The robot to wait for before a narrow passage ahead, or None (at most
-        ``HOLD_STEPS`` in a row; a passage view with claims holds a robot that hears
-        nobody too)."""
-        claims = hasattr(self.zones, "holder")  # the whole passage's claims
-        uncapped = claims and self.zones.uncapped()  # before a corridor: no cap
-        if self.zones and (neighbours or claims) and (uncapped or self.held < HOLD_STEPS):
-            return passage_holder(pred.states, self.zones, neighbours)
-        return None
 
     def _requests(
         self, intent: Prediction, move: Move, conflicts: list[str], neighbours: list[Neighbour]
     ) -> tuple[frozenset[str], NDArray[np.float64] | None]:
         """Whom to ask to make way and the swept boxes ``(N, 4)`` of the path wanted:
         standing, the lower robots in the intended path; with ``ask_ahead``, moving, the
-        lower robots in conflict with the decided path (:mod:`reservations`)."""
+        lower robots in conflict with the decided path (:mod:`inheritance`)."""
         if not self.make_way:
             return frozenset(), None
         if move.mode in (Mode.STOP, Mode.WAIT):
@@ -373,28 +368,22 @@ class CoordinationAgent:
         return push, (wanted if push else None)
 
     def commit(self, decision: Decision) -> None:
-        """Apply a decision of :meth:`decide`: mode, plan, broadcast, progress count."""
+        """Apply a decision of :meth:`decide`: mode, plan, broadcast."""
         self.mode = decision.mode
         self.local = decision.local
         self._pred = decision.prediction
-        self.held = decision.held
+        self.hold = decision.hold
+        self.blockers = decision.blockers
         self.conflicts = decision.conflicts
         self.push, self._wanted = decision.push, decision.wanted
         self.searched = decision.searched
-        if decision.mode is not Mode.IDLE:
-            self._track_progress(decision.prediction.states[0], decision.conflicts)
 
-    def _track_progress(self, pose: NDArray[np.float64], conflicts: list[str]) -> None:
-        """Count steps without progress (the cost to go not improving) while blocked."""
-        cost = self.plan.cost_to_go(pose, self.stage)
-        if cost is not None and (self.best_cost is None or cost < self.best_cost):
-            self.best_cost = cost
-            self.no_progress = 0
-            self.blocked_by = set()
-        else:
-            self.no_progress += 1
-            if conflicts:
-                self.blocked_by = set(conflicts)
+
+def _stays(pred: Prediction) -> bool:
+    """Whether a decided prediction keeps the robot where it is this step (in position;
+    it may turn in place)."""
+    a, b = pred.states[0], pred.states[1]
+    return a[0] == b[0] and a[1] == b[1]
 
 
 def _close(a: NDArray[np.float64], b: NDArray[np.float64], tol: float = 1e-9) -> bool:

@@ -60,8 +60,10 @@ class Decision:
         local: ``(K, 2)`` the rest of its local plan after this step, or None.
         searched: whether the decision ran the local search (timed as DET).
         conflicts: this step's detections (Alg. 3), names of neighbours.
-        held: steps held in a row before a narrow passage (``reservations``).
-        push: lower-priority robots asked to make way (``reservations``).
+        hold: the arrival layer's hold it stood for (``controllers.arrival``), or None.
+        blockers: when it stands and not for a hold, the neighbours in the way of the
+            path it wanted (the arrival layer's wait-for graph).
+        push: lower-priority robots asked to make way (``inheritance``).
         wanted: ``(N, 4)`` the swept eps-boxes of the path it wanted, when it asks.
         events: what to log, in order.
     """
@@ -72,7 +74,8 @@ class Decision:
     local: NDArray[np.float64] | None
     searched: bool = False
     conflicts: list[str] = field(default_factory=list)
-    held: int = 0
+    hold: Any = None
+    blockers: tuple[str, ...] = ()
     push: frozenset[str] = frozenset()
     wanted: NDArray[np.float64] | None = None
     events: tuple[Event, ...] = ()

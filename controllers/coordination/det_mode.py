@@ -7,7 +7,7 @@ is none, a robot closer to a neighbour than the cells resolve takes one exact
 step apart (SEPARATE, :mod:`separate`); else it stops as a static obstacle
 (STOP: v = 0, omega = 0 keeps it exactly in place) and retries next step.
 :func:`make_way` answers a higher-priority robot's request to make way
-(:mod:`reservations`) with a moving plan out of its wanted path.
+(:mod:`inheritance`) with a moving plan out of its wanted path.
 
 These functions read the agent (plan, stage, search, mode) and change nothing;
 what they choose is a :class:`~controllers.coordination.decision.Move`, and the
@@ -28,7 +28,7 @@ from controllers.coordination.detection import meets_constraints
 from controllers.coordination.messages import Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction, predict
-from controllers.coordination.reservations import make_way_constraints
+from controllers.coordination.inheritance import make_way_constraints
 from controllers.coordination.search import LocalSearch
 from controllers.coordination.separate import Separation, separation_step
 
@@ -117,7 +117,7 @@ def make_way(
     asks: list[Message],
     events: list[Event],
 ) -> Move | None:
-    """Answer requests to make way (:mod:`reservations`): a moving plan that ends
+    """Answer requests to make way (:mod:`inheritance`): a moving plan that ends
     out of the askers' wanted paths, or None (decide as usual; also when the
     intention already leaves their way)."""
     way = make_way_constraints(cons, asks, agent.horizon)

@@ -153,6 +153,33 @@ def detect(
     return out
 
 
+def blocking(
+    swept: NDArray[np.float64],
+    neighbours: list[Neighbour],
+    grid: UniformGrid,
+    half: tuple[float, float],
+) -> list[str]:
+    """The neighbours whose constraint the path ``swept`` ``(N, 4)`` meets (the robots
+    in the way of a path a robot wanted and did not take; cell test, as
+    :func:`step_constraints` builds them): a higher one's plan step by step, a lower
+    one's current cell at step 0 (every step if it stands), one that no longer acts
+    every step.
+    """
+    mine = swept.tolist()
+    out = []
+    for nb in neighbours:
+        msg = nb.message
+        if msg is None or not nb.higher:
+            box = msg.box0 if msg is not None else point_boxes(cells_of(grid, nb.pose), half)
+            box = box.tolist()
+            steps = mine if msg is None or msg.standing else mine[:1]
+            if any(boxes_meet_one(a, box) for a in steps):
+                out.append(nb.name)
+        elif any(boxes_meet_one(a, b) for a, b in zip(mine, msg.swept.tolist(), strict=True)):
+            out.append(nb.name)
+    return out
+
+
 def step_constraints(
     box0: NDArray[np.float64],
     neighbours: list[Neighbour],
@@ -163,11 +190,13 @@ def step_constraints(
 ) -> Constraints:
     """What this step's motion must avoid, from the neighbours' messages.
 
-    A robot that no longer acts, or a lower-priority one: its current cell, over
-    the whole horizon if it stands still (a static obstacle), else at step 0 only
-    (it will move on, or yield to us). A higher-priority one: its final plan, every
-    step. At close range (our current boxes meet) the exact test instead: the step
-    chords as capsules (see ``agent``'s docstring).
+    A lower-priority one: its current cell, over the whole horizon if it stands still
+    (a static obstacle), else at step 0 only (it will move on, or yield to us). A
+    higher-priority one: its final plan, every step. At close range (our current boxes
+    meet) the exact test instead: the step chords as capsules (see ``agent``'s
+    docstring); and for a robot that no longer acts (parked for good, or ended by a
+    contact) always the exact test: its sensed disk, every step, which is exact for a
+    body that never moves again and lets a robot park next to one in a shared goal.
 
     Args:
         box0: ``(4,)`` our current eps-box.
@@ -187,7 +216,9 @@ def step_constraints(
             box = msg.box0 if msg is not None else point_boxes(cells_of(grid, nb.pose), half)
             p0 = msg.states[0, :2] if msg is not None else nb.pose[:2]
             static = msg is None or msg.standing
-            if boxes_meet_one(box0, box):
+            if msg is None or boxes_meet_one(box0, box):
+                # close range, or a robot that no longer acts (its pose is sensed exactly
+                # and it never moves again): the exact test, its disk against our chord
                 seg = np.zeros((n, 2, 2))
                 seg[:] = p0
                 if not static:
@@ -240,6 +271,7 @@ def meets_constraints(pred: Prediction, cons: Constraints, half: tuple[float, fl
 __all__ = [
     "AgentCache",
     "PredictionBoxes",
+    "blocking",
     "detect",
     "meets_constraints",
     "prediction_boxes",

@@ -13,21 +13,12 @@ within the sensing radius R of each other (``infos[agent]["neighbors"]``).
 Agents decide in priority order, so an agent receives its higher-priority
 neighbours' final decisions of this step; nothing else crosses between agents.
 
-Deadlock (beyond the paper): when a robot has stood still for
-``deadlock_steps`` steps, blocked by neighbours that stand still as well
-(stopped robots, or robots that no longer act), the lower-priority robot of
-the pair (or the blocked one, if the blocker no longer acts) re-routes at
-the graph level: the covering cells holding the blocker are removed from its
-graph, a new route is planned from where it stands, and the local controllers
-of new cells are synthesised on demand (and cached). If no route avoids
-them, it retreats to the nearest free cell off the blocker's remaining route
-(a refuge), waits there until the blocker has gone by, and re-plans to its
-goal. Each deadlock and how it ended is in the event log.
-
-Before it comes to that (``reservations``, ``separate``, ``deadlock``): robots
-packed closer than the cells resolve step apart, a robot that ends standing
-asks the lower-priority robots in its way to make way, and a robot whose
-prediction meets a robot that no longer acts re-plans around it at once.
+Arrival (beyond the paper) is one layer above REG/DET, :mod:`controllers.arrival`:
+after every step's decisions it reads the fleet and tells the robots which zones not
+to enter (passages in use the other way, goals they may not park in yet), their
+priority ranks, and new targets (re-plans around parked robots, refuges, the way
+back); deadlocks are found exactly, as cycles of its wait-for graph. Its liveness
+argument is ``docs/arrival.md``.
 """
 
 from __future__ import annotations
@@ -41,17 +32,14 @@ import numpy as np
 from controllers.abstraction.planner import OfflinePlanner, check_precision
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
+from controllers.arrival.wiring import Arrival
 from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.cells import cells_half
-from controllers.coordination.deadlock import DeadlockResolver
 from controllers.coordination.decision import RobotState
 from controllers.coordination.detection import route_overlaps
 from controllers.coordination.messages import EventLog, Message, Neighbour
 from controllers.coordination.modes import Mode
-from controllers.coordination.parked_routes import ParkedRoutes
-from controllers.coordination.parking import ParkingBoard
 from controllers.coordination.preconditions import CappedAgent, sensing_problem, speed_cap
-from controllers.coordination.reservations import narrow_passages
 from controllers.coordination.search import LocalSearch
 from controllers.errors import ControllerError
 from controllers.policies.offline import OfflineController
@@ -72,9 +60,6 @@ class AbstractionController:
         cache: controller cache (default: the user cache directory).
         progress: show offline synthesis progress.
         beam: cells kept per depth of the local search.
-        deadlock_steps: steps of mutual standstill that count as a deadlock (5: on
-            crossing and circle_swap:n=8 the mean makespan fell by 10-13 % against 10
-            with the same arrivals; 3 lost an episode of crossing).
         strict: raise if eps is too small for the guarantees, or the sensing radius too
             small (see :mod:`~controllers.coordination.preconditions`); else only warn
             in the log.
@@ -85,18 +70,6 @@ class AbstractionController:
             problem (11) when the beam finds nothing (0: no fallback).
         offline: an :class:`OfflineController` whose offline stage to share (e.g. one
             that just drove the same scenario); default: a new one.
-        door_claims: doors in thin walls get passage claims, as narrow passages do
-            (:mod:`~controllers.coordination.doors`; False: they get none, as before).
-        parked_routes: re-plans around parked robots may take a route found with them
-            in the route graph (:mod:`~controllers.coordination.parked_routes`; False:
-            only the planner's own routes, as before).
-        park_order: a robot whose parking at its goal would block a robot still to come
-            holds in a refuge until it has gone by (:mod:`~controllers.coordination.parking`;
-            False: robots park as they arrive, as before).
-        loose_home: a robot in a refuge whose pose no plan home wins from takes one that
-            starts outside the winning domains, as the plan to the refuge may
-            (:func:`~controllers.coordination.refuge.plan_home_loose`; False: it waits
-            for a plan that wins, as before).
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -109,15 +82,10 @@ class AbstractionController:
         cache: ControllerCache | None = None,
         progress: bool | None = None,
         beam: int = 96,
-        deadlock_steps: int = 5,
         strict: bool = True,
         offline: OfflineController | None = None,
         speed_cap: bool = False,
         fallback_budget: float = 0.05,
-        door_claims: bool = True,
-        parked_routes: bool = True,
-        park_order: bool = True,
-        loose_home: bool = True,
     ):
         _check_flag("speed_cap", speed_cap)
         if not (isinstance(fallback_budget, (int, float)) and 0 <= fallback_budget < math.inf):
@@ -125,28 +93,25 @@ class AbstractionController:
                 "AbstractionController: fallback_budget must be a finite number of seconds "
                 f">= 0, got {fallback_budget!r}"
             )
-        _check_flag("door_claims", door_claims)
-        _check_flag("parked_routes", parked_routes)
-        _check_flag("park_order", park_order)
-        _check_flag("loose_home", loose_home)
-        self.loose_home = loose_home
-        self.parked_routes = parked_routes
-        self.park_order = park_order
         self.speed_cap = speed_cap
-        self.door_claims = door_claims
         self.fallback_budget = float(fallback_budget)
         self._offline = offline or OfflineController(params=params, cache=cache, progress=progress)
         self.beam = beam
-        self.deadlock_steps = deadlock_steps
         self.strict = strict
         self.log = EventLog()
         self.agents: dict[str, CoordinationAgent] = {}
         self._safe: dict[tuple[str, float], np.ndarray] = {}
+        self._arrival = Arrival()
 
     @property
     def planner(self) -> OfflinePlanner | None:
         """The offline stage of the current scenario."""
         return self._offline.planner
+
+    @property
+    def arrival(self):
+        """The episode's arrival layer (None before the first reset)."""
+        return self._arrival.layer
 
     def reset(self, env: Any, seed: int | None = None) -> None:
         """Build (or reuse) the offline stage and fresh agents for a new episode."""
@@ -193,6 +158,7 @@ class AbstractionController:
         start_times = np.asarray(
             getattr(env, "start_times", [r.start_time for r in scenario.robots]), dtype=float
         )
+        safe_masks: dict[float, np.ndarray] = {}
         for i, name in enumerate(env.possible_agents):
             r = scenario.robots[i]
             margin = planner.margin(i)
@@ -204,6 +170,7 @@ class AbstractionController:
                 safe = self._safe[key] = ~avoid_mask(
                     grid, scenario.obstacle_union, scenario.workspace, margin
                 )
+            safe_masks[margin] = safe
             plan = self._offline.plans[i]
             if plan is None:  # not realisable: the robot stands still (see unplanned)
                 self.log.event(0.0, name, "unrealisable", detail=self._offline.unplanned.get(i))
@@ -247,25 +214,7 @@ class AbstractionController:
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
                 **({"v_cap": v_cap} if capped else {}),
             )
-        zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
-        for agent in self.agents.values():
-            agent.zones = zones  # narrow passages: hold outside while in use (reservations)
-        routes = ParkedRoutes(planner)
-        self._resolver = DeadlockResolver(
-            planner,
-            self.agents,
-            self.log,
-            self.deadlock_steps,
-            _tau=scenario.tau,
-            doors=self.door_claims,
-            parked_routes=routes if self.parked_routes else None,
-            loose_home=self.loose_home,
-            parking=(
-                ParkingBoard(planner, self.agents, routes, self.log, scenario.tau)
-                if self.park_order
-                else None
-            ),
-        )
+        self._arrival.reset(planner, self.agents, safe_masks, self.log)
         self._step = 0
 
     def _sensing_precondition(self, scenario) -> tuple[float, str | None]:
@@ -342,7 +291,7 @@ class AbstractionController:
             bucket["DET" if agent.searched else "REG"].append(spent[a])
             actions[a] = u
             modes[a] = agent.mode.value  # the log keeps the names as plain text
-        self._resolver.update(now, live, infos)
+        self._arrival.step(step, now, live, self.agents, infos, self._radius)
         modes.update({a: Mode.NOPLAN.value for a in idle})
         self.log.modes.append(modes)
         self.log.times.append(now)
@@ -356,13 +305,14 @@ class AbstractionController:
 
     def outcomes(self, final_infos: dict[str, dict]) -> dict[str, str]:
         """How each robot's episode ended: ``reached``, ``collided``, ``unrealisable``
-        (no admissible route or plan), ``deadlocked`` (blocked without progress at
-        the end), or ``timeout``.
+        (no admissible route or plan), ``deadlocked`` (in a deadlock of the arrival
+        layer's wait-for graph at the end), or ``timeout``.
 
         Args:
             final_infos: per agent, the last info the env gave (``run_episode``'s ``final``).
         """
         out = {}
+        stuck = self._arrival.layer.deadlocked if self._arrival.layer is not None else ()
         for name, info in final_infos.items():
             if info.get("reached"):
                 out[name] = "reached"
@@ -370,7 +320,7 @@ class AbstractionController:
                 out[name] = "collided"
             elif name not in self.agents:
                 out[name] = "unrealisable"
-            elif self.agents[name].no_progress >= self.deadlock_steps:
+            elif name in stuck:
                 out[name] = "deadlocked"
             else:
                 out[name] = "timeout"

@@ -32,7 +32,7 @@ def agent(policy):
     """A fresh copy of robot 0's agent (its plan and search shared, its memory new)."""
     _, pol = policy
     base = pol.agents["robot_0"]
-    return dataclasses.replace(base, cache=type(base.cache)(), blocked_by=set(), parked={})
+    return dataclasses.replace(base, cache=type(base.cache)(), holds=())
 
 
 def start(env, i=0) -> np.ndarray:
@@ -64,10 +64,9 @@ def memory(agent) -> tuple:
         agent.mode,
         agent.stage,
         None if agent.local is None else agent.local.tobytes(),
-        agent.held,
+        agent.hold,
         id(agent.prediction),
-        agent.no_progress,
-        agent.best_cost,
+        agent.blockers,
         tuple(agent.conflicts),
         agent.push,
     )
@@ -101,7 +100,7 @@ def test_before_its_start_time_it_is_idle_and_standing(policy, agent):
     states = decision.prediction.states
     np.testing.assert_array_equal(states[1, :2], states[0, :2])
     agent.commit(decision)
-    assert agent.no_progress == 0 and agent.best_cost is None  # idle steps are not counted
+    assert decision.blockers == () and decision.hold is None  # idle: it waits for no one
     assert agent.message(final=True).standing
 
 

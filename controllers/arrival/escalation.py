@@ -1,0 +1,170 @@
+"""The one escalation of a deadlock, and the way back out of a refuge.
+
+:func:`escalate` gives way in a deadlock (a cycle of the wait-for graph, :mod:`.waitfor`):
+its members in order of least priority first, each first by a *re-route* (a route
+around the covering cells that hold the other members but not itself), then each by a
+*refuge* (the nearest free cell off the other members' remaining routes and off other
+refuges, reached without the cells that hold them, :meth:`~.replan.Replanner.refuge`).
+The deadlock's attempt count (per set of members) says where to start, so when the same
+robots deadlock again the next way is taken; the robot that gave way counts a ``yield``.
+
+:func:`leave_refuges` sends a robot in a refuge back (to the target it left, re-planned
+from where it stands) when none of the robots it gave way to still has a cell of its
+way back on its remaining route; until then it waits for them (an edge of the graph).
+It decides this when it stands (at its refuge, or held up on its way there).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import shapely
+
+from controllers.arrival.directives import ArrivalEvent, WaitReason
+from controllers.arrival.fleet import RobotView, Shelter
+from controllers.arrival.parking import Body
+from controllers.arrival.target import Target, TargetKind
+from controllers.arrival.waitfor import Wait
+from controllers.errors import ControllerError
+
+
+def route_cells(r: RobotView) -> frozenset[int]:
+    """The covering cells of ``r``'s remaining route."""
+    return frozenset(st.cell for st in r.plan.stages[r.stage :])
+
+
+def _holding(layer, pose, eps: float) -> set[int]:
+    """The covering cells that meet the eps-box of a position ``(2,)``."""
+    tree = layer.cell_tree()
+    box = shapely.box(pose[0] - eps, pose[1] - eps, pose[0] + eps, pose[1] + eps)
+    return {int(c) for c in tree.query(box, predicate="intersects")}
+
+
+def _reroute(layer, m: RobotView, others: list[RobotView], parked, known) -> Target | None:
+    eps = layer.planner.params.eps
+    mine = _holding(layer, m.pose[:2], 1e-9)
+    exclude = set()
+    for o in others:
+        exclude |= _holding(layer, o.pose[:2], eps)
+    exclude = (exclude & route_cells(m)) - mine
+    if not exclude:
+        return None
+    t = layer.targets[m.name]
+    bodies = [parked[n] for n in sorted(known.get(m.name, ())) if n in parked]
+    squares = [layer.replanner.square(m.index, b) for b in bodies]
+    try:
+        plan = layer.replanner.to_region(m.index, t.region, m.pose, squares, exclude)
+    except (ControllerError, ValueError):
+        return None
+    return t.with_plan(plan)
+
+
+def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | None:
+    eps = layer.planner.params.eps
+    avoid: set[int] = set()
+    holding: set[int] = set()
+    for o in others:
+        avoid |= route_cells(o)
+        holding |= _holding(layer, o.pose[:2], eps)
+    for n, _ in shelters.items():
+        if n != m.name and n in layer.targets:
+            avoid |= set(layer.targets[n].plan.route.cells[-1:])
+    mine = _holding(layer, m.pose[:2], 1e-9)
+    try:
+        region, plan = layer.replanner.refuge(
+            m.index, m.pose, avoid | holding, exclude=holding - mine
+        )
+    except (ControllerError, ValueError):
+        return None
+    return layer.targets[m.name].refuge(region, plan)
+
+
+def escalate(
+    layer,
+    cycle: tuple[str, ...],
+    robots: Mapping[str, RobotView],
+    parked: Mapping[str, Body],
+    known: dict,
+    targets: dict,
+    shelters: dict,
+    attempts: dict,
+    yields: dict,
+    events: list,
+) -> None:
+    """Give way in one deadlock (see the module docstring); fills ``targets``,
+    ``shelters``, ``attempts``, ``yields`` and ``events``."""
+    members = sorted(cycle, key=lambda n: robots[n].priority, reverse=True)
+    ways = [(n, "reroute") for n in members] + [(n, "refuge") for n in members]
+    tried = attempts.get(cycle, 0)
+    others_of = {n: [robots[o] for o in cycle if o != n] for n in cycle}
+    events.append(
+        ArrivalEvent(members[0], "deadlock", ",".join(members[1:]), (("attempt", tried + 1),))
+    )
+    for k in range(len(ways)):
+        name, how = ways[(tried + k) % len(ways)]
+        m = robots[name]
+        if how == "reroute":
+            new = _reroute(layer, m, others_of[name], parked, known)
+        else:
+            new = _refuge(layer, m, others_of[name], shelters)
+        if new is None:
+            continue
+        targets[name] = new
+        attempts[cycle] = tried + k + 1
+        yields[name] = yields.get(name, 0) + 1
+        if how == "refuge":
+            shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
+        detail = (("cells", list(new.plan.route.cells)),)
+        events.append(ArrivalEvent(name, how, ",".join(sorted(cycle)), detail))
+        return
+    attempts[cycle] = tried + 1
+    events.append(ArrivalEvent(members[0], "unresolved", ",".join(members[1:])))
+
+
+def leave_refuges(
+    layer,
+    robots: Mapping[str, RobotView],
+    parked: Mapping[str, Body],
+    known: dict,
+    shelters: dict,
+    targets: dict,
+    waits: list,
+    events: list,
+) -> None:
+    """Send back the robots whose refuge is no longer needed (module docstring)."""
+    for name in sorted(shelters):
+        sh = shelters[name]
+        t = layer.targets.get(name)
+        if name not in robots or t is None or t.kind is not TargetKind.REFUGE:
+            del shelters[name]
+            continue
+        r = robots[name]
+        if name in targets or not (r.standing or r.plan.at_goal(r.pose)):
+            continue
+        there = [b for b in sh.gave_way_to if b in robots]
+        back = t.back
+        bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
+        plan = layer.replanner.home(r.index, back.region, r.pose, bodies, loose=True)
+        if plan is None:
+            waits.extend(Wait(name, b, WaitReason.REFUGE) for b in there)
+            continue
+        start = plan.stage_of(r.pose, 0, lookahead=len(plan.stages)) or 0
+        way = {st.cell for st in plan.stages[start:]}
+        need = [b for b in there if way & route_cells(robots[b])]
+        if need:
+            waits.extend(Wait(name, b, WaitReason.REFUGE) for b in need)
+            continue
+        targets[name] = back.with_plan(plan)
+        del shelters[name]
+        events.append(
+            ArrivalEvent(name, "resume", ",".join(there) or None, (("detail", "left the refuge"),))
+        )
+
+
+def cell_tree(polygons) -> shapely.STRtree:
+    """An STRtree of the covering cells (for the cells holding a position)."""
+    return shapely.STRtree(np.asarray(polygons, dtype=object))
+
+
+__all__ = ["cell_tree", "escalate", "leave_refuges", "route_cells"]

@@ -1,0 +1,96 @@
+"""What the arrival layer reads of the fleet each step, and what it decided.
+
+:class:`RobotView` is one live robot after the step's REG/DET decision (built by the
+policy from the agent's public state); :class:`ArrivalPlan` is the layer's decision
+for the step: the directives and the next state of the layer, which
+:meth:`~controllers.arrival.layer.ArrivalLayer.commit` applies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controllers.abstraction.plan import RobotPlan
+from controllers.arrival.board import Claim
+from controllers.arrival.directives import ArrivalEvent, Directive, Hold
+from controllers.arrival.parking import Body
+from controllers.arrival.waitfor import Wait
+
+
+@dataclass(frozen=True, eq=False)
+class RobotView:
+    """One live robot after this step's decision.
+
+    Attributes:
+        name, index: its name and index.
+        pose: ``(3,)`` its pose after the decided action [m, m, rad].
+        plan, stage: its offline plan and the stage it is in.
+        states: ``(N + 1, 3)`` its decided prediction.
+        standing: its decided step keeps it where it is (in position: it may turn in
+            place; not before its start time).
+        stood: it did not move in position the step before either.
+        hold: the hold it stood for, or None.
+        blockers: when standing and not held, the robots in the way of its wanted path.
+        conflicts: this step's detections (Alg. 3).
+        local: it follows a local plan (it may be between winning domains).
+        radius, margin: its radius and its obstacle growth (radius + eps) [m].
+        priority: its priority key (smaller decides first).
+    """
+
+    name: str
+    index: int
+    pose: NDArray[np.float64]
+    plan: RobotPlan
+    stage: int
+    states: NDArray[np.float64]
+    standing: bool
+    stood: bool
+    hold: Hold | None
+    blockers: tuple[str, ...]
+    conflicts: tuple[str, ...]
+    local: bool
+    radius: float
+    margin: float
+    priority: tuple
+
+
+@dataclass(frozen=True)
+class Shelter:
+    """A robot in a refuge: whom it gave way to (it comes back when they have gone by)."""
+
+    gave_way_to: tuple[str, ...]
+
+
+@dataclass
+class ArrivalPlan:
+    """The layer's decision for one step (applied by ``ArrivalLayer.commit``).
+
+    Attributes:
+        directives: per live robot.
+        claims: the passage claims from now on.
+        parked: every robot parked for good (or ended by a contact), by name.
+        known: per robot, the parked robots its plan goes around.
+        shelters: the robots in refuges.
+        yields: per robot, how often it gave way in a deadlock (its priority rises).
+        attempts: per deadlock (its members), how many ways out were taken.
+        waits: this step's wait-for edges.
+        deadlocked: the members of this step's deadlocks.
+        events: what to log.
+    """
+
+    directives: dict[str, Directive]
+    claims: dict[str, Claim]
+    parked: dict[str, Body]
+    known: dict[str, frozenset[str]]
+    shelters: dict[str, Shelter]
+    yields: dict[str, int]
+    attempts: dict[tuple[str, ...], int]
+    waits: list[Wait] = field(default_factory=list)
+    deadlocked: frozenset[str] = frozenset()
+    events: list[ArrivalEvent] = field(default_factory=list)
+
+
+__all__ = ["ArrivalPlan", "RobotView", "Shelter"]

@@ -1,0 +1,203 @@
+"""New plans for a robot: into any region, into a refuge, and home around parked robots.
+
+Every plan here is an offline plan like the robot's first one (a Lemma 1 route of the
+covering and reach-avoid controllers along it, :meth:`~controllers.abstraction.planner.
+OfflinePlanner.plan_route`), so a robot keeps the offline guarantees on its way; only
+where it goes changes. Synthesised local controllers are cached by the planner.
+
+* :class:`Replanner.to_region`: a plan from a pose into a region (a goal, a slot of a
+  shared goal, a mission's region), routing again without a cell whose local controller
+  fails, at most ``RETRIES`` times.
+* :class:`Replanner.refuge`: the nearest covering cell off given cells (the routes of the
+  robots it gives way to) whose free part holds a square of side ``2 REFUGE_HALF``,
+  at most ``REFUGE_TRIES`` candidates, nearest first.
+* :class:`Replanner.home`: into a region around robots parked for good: around their
+  detection squares (half-width ``2 eps + eta - margin / sqrt(2)``, which grown by the
+  margin covers every cell whose eps-box meets theirs), else around their bodies alone
+  (the local layer's exact constraints then decide near them), else, for a robot that
+  stands off every winning domain (in a refuge, say), a plan that may start outside the
+  first one (the local search steers it in).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+import shapely.ops
+from numpy.typing import NDArray
+
+from controllers.abstraction.planner import OfflinePlanner, RobotPlan
+from controllers.arrival.parking import Body
+from controllers.errors import ControllerError, RealisabilityError
+from zonoenv.scenario import Region
+
+RETRIES = 3  # routes tried again without a failing cell
+REFUGE_HALF = 0.3  # [m] half the side of a refuge's goal square, and its depth in the cell
+REFUGE_TRIES = 6  # refuge cells tried, nearest first
+PLAN_CACHE = 1024  # plans (and failures) kept per planner
+
+
+@dataclass(eq=False)
+class Replanner:
+    """New plans over one scenario's offline stage (see the module docstring)."""
+
+    planner: OfflinePlanner
+    _cache: OrderedDict[tuple, RobotPlan | None] = field(default_factory=OrderedDict)
+
+    def square(self, robot: int, body: Body) -> tuple[float, float, float]:
+        """The square ``(x, y, half)`` [m] that ``robot`` plans around for a parked body."""
+        p = self.planner.params
+        eta = max(p.state_eta[:2])
+        half = max(2 * p.eps + eta - self.planner.margin(robot) / math.sqrt(2), body.radius)
+        return (round(body.x, 4), round(body.y, 4), round(half, 4))
+
+    def to_region(
+        self,
+        robot: int,
+        region: Region,
+        start: NDArray[np.float64],
+        obstacles: Iterable[tuple[float, float, float]] = (),
+        exclude: Iterable[int] = (),
+        check_start: bool = True,
+    ) -> RobotPlan:
+        """A plan of ``robot`` from ``start`` ``(3,)`` into ``region``.
+
+        Raises:
+            RealisabilityError: no route, or no local controller along any tried route.
+        """
+        pose = np.asarray(start, dtype=np.float64)
+        obstacles = tuple(sorted(tuple(float(v) for v in o) for o in obstacles))
+        avoid = set(int(c) for c in exclude)
+        key = (robot, region.kind, region.coords, tuple(np.round(pose, 9)), obstacles,
+               tuple(sorted(avoid)), check_start)  # fmt: skip
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            got = self._cache[key]
+            if got is None:
+                raise RealisabilityError(robot, None, "no plan into the region (as before)")
+            return got
+        try:
+            plan = self._plan(robot, region, pose, obstacles, avoid, check_start)
+        except (RealisabilityError, ValueError) as err:
+            self._put(key, None)
+            if isinstance(err, RealisabilityError):
+                raise
+            raise RealisabilityError(robot, None, str(err)) from err
+        self._put(key, plan)
+        return plan
+
+    def _put(self, key: tuple, plan: RobotPlan | None) -> None:
+        self._cache[key] = plan
+        if len(self._cache) > PLAN_CACHE:
+            self._cache.popitem(last=False)
+
+    def _plan(self, robot, region, pose, obstacles, avoid, check_start) -> RobotPlan:
+        if check_start and region == self.planner.scenario.robots[robot].goal:
+            # its own goal: the planner's plan (its caches, and its last-resort routes)
+            return self.planner.plan(robot, exclude=avoid, start=pose, obstacles=obstacles)
+        graph = self.planner.graph
+        origin = pose[:2] if check_start else self.free_point(robot, pose[:2])
+        for attempt in range(RETRIES + 1):
+            route = graph.route(robot, exclude=sorted(avoid), start=origin, goal=region.polygon)
+            try:
+                return self.planner.plan_route(
+                    robot, route, pose, check_start=check_start, obstacles=obstacles
+                )
+            except RealisabilityError as err:
+                if err.cell is None or err.cell in avoid or attempt == RETRIES:
+                    raise
+                if err.cell == route.cells[-1] and len(route.cells) > 1:
+                    avoid.add(route.cells[-2])  # keep the goal's cell: try another way in
+                else:
+                    avoid.add(err.cell)
+        raise RealisabilityError(robot, None, "no route")  # pragma: no cover
+
+    def refuge(
+        self,
+        robot: int,
+        start: NDArray[np.float64],
+        avoid_cells: Iterable[int],
+        exclude: Iterable[int] = (),
+    ) -> tuple[Region, RobotPlan]:
+        """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
+        ``exclude``: ``(its goal square, the plan there)``; the plan may start outside
+        the first winning domain.
+
+        Raises:
+            RealisabilityError: no refuge among the ``REFUGE_TRIES`` nearest candidates.
+        """
+        planner = self.planner
+        pose = np.asarray(start, dtype=np.float64)
+        avoid = set(int(c) for c in avoid_cells) | set(int(c) for c in exclude)
+        nodes = set(planner.graph.graph.nodes)
+        centres = planner.covering.centers
+        order = np.argsort(np.linalg.norm(centres - pose[:2], axis=1), kind="stable")
+        last: Exception | None = None
+        tried = 0
+        for c in (int(c) for c in order):
+            if c in avoid or c not in nodes:
+                continue
+            parts = planner.graph.free_parts(c, robot)
+            core = max(parts, key=lambda g: g.area).buffer(-REFUGE_HALF) if parts else None
+            if core is None or core.is_empty:
+                continue
+            p = core.representative_point()
+            h = REFUGE_HALF
+            region = Region.box(p.x - h, p.x + h, p.y - h, p.y + h)
+            try:
+                plan = self.to_region(robot, region, pose, exclude=exclude, check_start=False)
+                return region, plan
+            except RealisabilityError as err:
+                last = err
+            tried += 1
+            if tried >= REFUGE_TRIES:
+                break
+        raise RealisabilityError(robot, None, f"no refuge cell reachable ({last})")
+
+    def home(
+        self,
+        robot: int,
+        region: Region,
+        start: NDArray[np.float64],
+        parked: Iterable[Body] = (),
+        loose: bool = False,
+    ) -> RobotPlan | None:
+        """A plan into ``region`` from ``start`` around the parked bodies (see the module
+        docstring), or None; ``loose``: it may start outside the first winning domain."""
+        bodies = tuple(parked)
+        tries = [tuple(sorted(self.square(robot, b) for b in bodies))]
+        tight = tuple(sorted((round(b.x, 4), round(b.y, 4), b.radius) for b in bodies))
+        if tight != tries[0]:
+            tries.append(tight)
+        for check in (True, False) if loose else (True,):
+            for obstacles in tries:
+                try:
+                    return self.to_region(robot, region, start, obstacles, check_start=check)
+                except ControllerError:
+                    continue
+        return None
+
+    def free_point(self, robot: int, point: NDArray[np.float64], reach: float = 0.5) -> NDArray:
+        """``point`` ``(2,)`` [m] if it lies in a cell's free part at ``robot``'s clearance,
+        else the nearest point of a free part within ``reach`` [m] (1 cm inside it),
+        else ``point``: a robot squeezed into a corner still routes from there."""
+        p = shapely.Point(float(point[0]), float(point[1]))
+        polys = self.planner.covering.polygons
+        near = np.flatnonzero(shapely.distance(np.asarray(polys, dtype=object), p) <= reach)
+        parts = [g for c in near for g in self.planner.graph.free_parts(int(c), robot)]
+        if not parts:
+            return point
+        free = shapely.union_all(parts)
+        if free.covers(p) or free.distance(p) > reach:
+            return point
+        inner = free.buffer(-0.01)
+        q = shapely.ops.nearest_points(inner if not inner.is_empty else free, p)[0]
+        return np.array([q.x, q.y], dtype=np.float64)
+
+
+__all__ = ["PLAN_CACHE", "REFUGE_HALF", "REFUGE_TRIES", "RETRIES", "Replanner"]
