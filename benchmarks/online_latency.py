@@ -167,15 +167,19 @@ def _print(rows: list[dict]) -> None:
                 f"{row['all_arrived'][pol]:>4}/{row['episodes']}"
             )
     print("\nper-robot decisions of the abstraction controller, wall [ms]")
-    print(f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7}   {'DET n':>6} {'p99':>7} {'max':>7}")
+    print(
+        f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7}   {'DET n':>6} {'p99':>7} {'max':>7}"
+    )
     for row in rows:
         det = (
             f"{row['det_n']:>6} {row['det_p99_ms']:>7.2f} {row['det_max_ms']:>7.2f}"
             if row["det_n"]
             else f"{0:>6} {'-':>7} {'-':>7}"
         )
-        print(f"{row['scenario']:<17} {row['reg_n']:>7} {row['reg_median_ms']:>8.3f} "
-              f"{row['reg_p99_ms']:>7.2f}   {det}")
+        print(
+            f"{row['scenario']:<17} {row['reg_n']:>7} {row['reg_median_ms']:>8.3f} "
+            f"{row['reg_p99_ms']:>7.2f}   {det}"
+        )
 
 
 if __name__ == "__main__":

@@ -25,10 +25,10 @@ from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.constraints import Constraints
 from controllers.coordination.decision import Event, Move
 from controllers.coordination.detection import meets_constraints
+from controllers.coordination.inheritance import make_way_constraints
 from controllers.coordination.messages import Message, Neighbour
 from controllers.coordination.modes import Mode
 from controllers.coordination.prediction import Prediction, predict
-from controllers.coordination.inheritance import make_way_constraints
 from controllers.coordination.search import LocalSearch
 from controllers.coordination.separate import Separation, separation_step
 
