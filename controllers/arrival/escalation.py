@@ -4,14 +4,21 @@
 its members in order of least priority first, each first by a *re-route* (a route
 around the covering cells that hold the other members but not itself), then each by a
 *refuge* (the nearest free cell off the other members' remaining routes and off other
-refuges, reached without the cells that hold them, :meth:`~.replan.Replanner.refuge`).
+refuges, reached without the cells that hold them, behind it from the members within
+``AWAY`` first, :meth:`~.replan.Replanner.refuge`).
 The deadlock's attempt count (per set of members) says where to start, so when the same
 robots deadlock again the next way is taken; the robot that gave way counts a ``yield``.
 
+The cells holding a robot are the covering cells that meet its eps-box.
+
 :func:`leave_refuges` sends a robot in a refuge back (to the target it left, re-planned
-from where it stands) when none of the robots it gave way to still has a cell of its
-way back on its remaining route; until then it waits for them (an edge of the graph).
-It decides this when it stands (at its refuge, or held up on its way there).
+from where it stands) when none of the robots it gave way to still holds, or has on its
+remaining route, a cell of its way back; until then it waits for them (an edge).
+A robot it gave way to that now waits for it by the order of a resource (a passage
+claim, a file, a parking) does not keep it: the resource's order comes first; nor does
+one that shelters itself and has a lower priority (of two robots sheltering from each
+other, the higher goes first). It decides
+this when it stands (at its refuge, or held up on its way there).
 """
 
 from __future__ import annotations
@@ -27,6 +34,10 @@ from controllers.arrival.parking import Body
 from controllers.arrival.target import Target, TargetKind
 from controllers.arrival.waitfor import Wait
 from controllers.errors import ControllerError
+
+AWAY = 2.0  # [m] a refuge lies behind the robot from the members of its deadlock this near
+
+_ORDERED = frozenset({WaitReason.PASSAGE, WaitReason.FILE, WaitReason.PARKING})
 
 
 def route_cells(r: RobotView) -> frozenset[int]:
@@ -72,8 +83,9 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
             avoid |= set(layer.targets[n].plan.route.cells[-1:])
     mine = _holding(layer, m.pose[:2], 1e-9)
     try:
+        near = [o.pose[:2] for o in others if np.hypot(*(o.pose[:2] - m.pose[:2])) <= AWAY]
         region, plan = layer.replanner.refuge(
-            m.index, m.pose, avoid | holding, exclude=holding - mine
+            m.index, m.pose, avoid | holding, exclude=holding - mine, away_from=near
         )
     except (ControllerError, ValueError):
         return None
@@ -133,6 +145,7 @@ def leave_refuges(
     events: list,
 ) -> None:
     """Send back the robots whose refuge is no longer needed (module docstring)."""
+    ordered = {(w.robot, w.on) for w in waits if w.reason in _ORDERED}
     for name in sorted(shelters):
         sh = shelters[name]
         t = layer.targets.get(name)
@@ -151,7 +164,16 @@ def leave_refuges(
             continue
         start = plan.stage_of(r.pose, 0, lookahead=len(plan.stages)) or 0
         way = {st.cell for st in plan.stages[start:]}
-        need = [b for b in there if way & route_cells(robots[b])]
+        # the robots it gave way to and that still need its way back, unless they now
+        # wait for it by the order of a resource (then it goes first)
+        eps = layer.planner.params.eps
+        need = [
+            b
+            for b in there
+            if way & (route_cells(robots[b]) | _holding(layer, robots[b].pose[:2], eps))
+            and (b, name) not in ordered
+            and not (b in shelters and robots[b].priority > r.priority)
+        ]
         if need:
             waits.extend(Wait(name, b, WaitReason.REFUGE) for b in need)
             continue

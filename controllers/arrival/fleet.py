@@ -32,6 +32,7 @@ class RobotView:
         standing: its decided step keeps it where it is (in position: it may turn in
             place; not before its start time).
         stood: it did not move in position the step before either.
+        halted: its decided input is zero (it neither drives nor turns).
         hold: the hold it stood for, or None.
         blockers: when standing and not held, the robots in the way of its wanted path.
         conflicts: this step's detections (Alg. 3).
@@ -48,6 +49,7 @@ class RobotView:
     states: NDArray[np.float64]
     standing: bool
     stood: bool
+    halted: bool
     hold: Hold | None
     blockers: tuple[str, ...]
     conflicts: tuple[str, ...]
@@ -78,6 +80,8 @@ class ArrivalPlan:
         attempts: per deadlock (its members), how many ways out were taken.
         waits: this step's wait-for edges.
         deadlocked: the members of this step's deadlocks.
+        fresh: robots at work on a new target (not counted as waiting until they move in
+            position or halt).
         events: what to log.
     """
 
@@ -90,6 +94,7 @@ class ArrivalPlan:
     attempts: dict[tuple[str, ...], int]
     waits: list[Wait] = field(default_factory=list)
     deadlocked: frozenset[str] = frozenset()
+    fresh: frozenset[str] = frozenset()
     events: list[ArrivalEvent] = field(default_factory=list)
 
 

@@ -58,6 +58,9 @@ from controllers.arrival.waitfor import Wait, deadlocks
 from zonoenv.scenario import Region
 
 
+_ORDERED = frozenset({WaitReason.PASSAGE, WaitReason.FILE, WaitReason.PARKING})
+
+
 @dataclass(eq=False)
 class ArrivalLayer:
     """The fleet's arrival layer (see the module docstring).
@@ -190,8 +193,12 @@ class ArrivalLayer:
             r = robots[n]
             if r.standing and r.hold is None:
                 waits.extend(Wait(n, b, WaitReason.BLOCKED) for b in r.blockers)
-        # a robot with a new plan since the last step has not decided on it twice yet
-        still = {n for n in order if robots[n].standing and robots[n].stood} - self.fresh
+        # a robot with a new target is at work on it until it moves in position or
+        # decides to stand (zero input): turning in place towards a refuge is not waiting
+        fresh = {
+            n for n in self.fresh if n in robots and robots[n].standing and not robots[n].halted
+        }
+        still = {n for n in order if robots[n].standing and robots[n].stood} - fresh
         cycles = deadlocks(waits, still)
         attempts = dict(self.attempts)
         yields = dict(self.yields)
@@ -201,13 +208,20 @@ class ArrivalLayer:
             escalate(self, cycle, robots, parked, known, targets, shelters, attempts,
                      yields, events)  # fmt: skip
         directives = {}
+        waiting = {w.robot for w in waits if w.reason in _ORDERED}
         for n in order:
-            rank = RANK_YIELD if n in yielding else RANK_DEFAULT
-            if board.holding(n):
+            # the order of the resources is the local layer's order too: robots that wait
+            # for a resource yield to everyone, robots that hold one go first
+            rank = RANK_DEFAULT
+            if n in waiting or n in yielding:
+                rank = RANK_YIELD
+            elif board.holding(n):
                 rank = RANK_PASSAGE
             directives[n] = Directive(tuple(holds.get(n, ())), rank, targets.get(n))
+        fresh |= {n for n, t in targets.items()}
         return ArrivalPlan(
             directives=directives,
+            fresh=frozenset(fresh),
             claims=board.claims,
             parked=parked,
             known=known,
@@ -243,7 +257,7 @@ class ArrivalLayer:
         self.attempts = plan.attempts
         self.waits = plan.waits
         self.deadlocked = plan.deadlocked
-        self.fresh = frozenset(n for n, d in plan.directives.items() if d.target is not None)
+        self.fresh = plan.fresh
 
     # -- the rules ----------------------------------------------------------------------
 

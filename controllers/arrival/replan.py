@@ -123,10 +123,13 @@ class Replanner:
         start: NDArray[np.float64],
         avoid_cells: Iterable[int],
         exclude: Iterable[int] = (),
+        away_from: Iterable[NDArray[np.float64]] = (),
     ) -> tuple[Region, RobotPlan]:
         """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
         ``exclude``: ``(its goal square, the plan there)``; the plan may start outside
-        the first winning domain.
+        the first winning domain. Cells whose centre lies on the far side of ``start``
+        from every point of ``away_from`` ``(2,)`` (the robots it gives way to) come first:
+        a refuge behind a robot is no way out of its way.
 
         Raises:
             RealisabilityError: no refuge among the ``REFUGE_TRIES`` nearest candidates.
@@ -136,7 +139,12 @@ class Replanner:
         avoid = set(int(c) for c in avoid_cells) | set(int(c) for c in exclude)
         nodes = set(planner.graph.graph.nodes)
         centres = planner.covering.centers
-        order = np.argsort(np.linalg.norm(centres - pose[:2], axis=1), kind="stable")
+        rel = centres - pose[:2]
+        behind = np.ones(len(centres), dtype=bool)
+        for q in away_from:
+            behind &= rel @ (np.asarray(q, dtype=np.float64)[:2] - pose[:2]) <= 0.0
+        dist = np.linalg.norm(rel, axis=1)
+        order = np.lexsort((dist, ~behind))  # behind first, then nearest
         last: Exception | None = None
         tried = 0
         for c in (int(c) for c in order):

@@ -139,6 +139,7 @@ class Arrival:
                 states=ag.prediction.states,
                 standing=ag.mode is not Mode.IDLE and _stays(ag),
                 stood=ag.stationary_steps >= 1,
+                halted=not np.any(ag.prediction.inputs[0]),
                 hold=ag.hold,
                 blockers=tuple(ag.blockers),
                 conflicts=tuple(ag.conflicts),
