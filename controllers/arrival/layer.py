@@ -57,7 +57,6 @@ from controllers.arrival.traversal import Traversals
 from controllers.arrival.waitfor import Wait, deadlocks
 from zonoenv.scenario import Region
 
-
 _ORDERED = frozenset({WaitReason.PASSAGE, WaitReason.FILE, WaitReason.PARKING})
 
 
