@@ -5,7 +5,7 @@ controllers inside ``act``; a robot sheltering with no way home used to ask for 
 same failing plan every step. For each episode (bench label and episode seed, the
 issue's start noise 0.02 m / 0.02 m / 0.02 rad and start-time jitter 0.5 s) this runs
 the abstraction controller once to warm the controller cache, then again, timed:
-CPU seconds of the whole of ``act``, of the graph layer (``DeadlockResolver.update``),
+CPU seconds of the whole of ``act``, of the arrival layer (``ArrivalLayer.decide``, its re-plans included),
 the number of :meth:`OfflinePlanner.plan` calls and how many of them searched and
 synthesised (not served from the plan caches), and the slowest fleet step [s] (wall).
 Prints a table and writes benchmarks/results/replan_cost.json.
@@ -56,7 +56,7 @@ def run(label: str, seed: int) -> dict:
     """One episode, timed (after a warm-up run of the same episode)."""
     import controllers.abstraction.planner as planner_module
     import zonoenv
-    from controllers.coordination.deadlock import DeadlockResolver
+    from controllers.arrival.layer import ArrivalLayer
     from controllers.evaluation.episodes import resolve_scenario
     from controllers.evaluation.runner import rollout
     from controllers.policies.abstraction import AbstractionController
@@ -70,7 +70,7 @@ def run(label: str, seed: int) -> dict:
     act, resolver, plans, searched = [0.0, 0], [0.0, 0], [0.0, 0], [0.0, 0]
     policy = AbstractionController(progress=False)
     _timed(policy, "act", act)
-    real_update = DeadlockResolver.update
+    real_update = ArrivalLayer.decide
     real_plan = planner_module.OfflinePlanner.plan
     real_route = planner_module.OfflinePlanner.plan_route
 
@@ -90,13 +90,13 @@ def run(label: str, seed: int) -> dict:
         searched[1] += 1
         return real_route(self, *args, **kwargs)
 
-    DeadlockResolver.update = update
+    ArrivalLayer.decide = update
     planner_module.OfflinePlanner.plan = plan
     planner_module.OfflinePlanner.plan_route = plan_route
     try:
         trace, _ = rollout(env, policy, seed)
     finally:
-        DeadlockResolver.update = real_update
+        ArrivalLayer.decide = real_update
         planner_module.OfflinePlanner.plan = real_plan
         planner_module.OfflinePlanner.plan_route = real_route
     arrived = int((trace.reached_step >= 0).sum())

@@ -22,7 +22,8 @@ the next claims, the robots' holds and their waits:
   gets an inside claim.
 * **In file.** At a corridor, pocket or door, granted robots at one mouth go in one at
   a time, the one whose goal lies deepest first (robots going through count as
-  deepest), then by key: a robot never parks in front of one bound deeper.
+  deepest), then the one nearest to the mouth, then by key: a robot never parks in
+  front of one bound deeper.
 * **Holds.** A robot with a request stands outside the passage and its apron; a granted
   one waiting in file stands outside the zone; a robot with no claim stands outside
   every passage that someone holds near it.
@@ -42,7 +43,7 @@ import shapely
 from numpy.typing import NDArray
 
 from controllers.arrival.directives import Hold, WaitReason
-from controllers.arrival.passages import Passage
+from controllers.arrival.passages import Passage, PassageKind
 from controllers.arrival.traversal import Traversal
 
 REQUEST_AHEAD = 6  # stages ahead within which a robot requests a passage
@@ -220,7 +221,7 @@ def _older(
 ) -> str | None:
     """An older conflicting request that ``c`` must wait for, or None (counting the
     bypasses of the older requests it passes, see the module docstring)."""
-    junction = not passages[c.passage].in_file
+    kind = passages[c.passage].kind
     passed = []
     for o in requests:
         if o.key >= c.key:
@@ -229,10 +230,10 @@ def _older(
             continue
         cur = claims[o.robot]
         may_pass = (
-            junction
+            kind is not PassageKind.DOOR
             and o.robot in by_grant
             and cur.bypassed < BYPASS
-            and c.traversal.exit != o.traversal.entry
+            and (kind is PassageKind.CORRIDOR or c.traversal.exit != o.traversal.entry)
         )
         if not may_pass:
             return o.robot
@@ -250,7 +251,7 @@ def _holds(
 ) -> dict[str, tuple[Hold, ...]]:
     """Every robot's holds for the next step (see the module docstring)."""
     out: dict[str, tuple[Hold, ...]] = {}
-    ahead = _file_order(passages, claims)
+    ahead = _file_order(passages, claims, robots)
     held_by: dict[int, list[str]] = {}
     for c in claims.values():
         if c.holds:
@@ -278,16 +279,27 @@ def _holds(
     return out
 
 
-def _file_order(passages: list[Passage], claims: dict[str, Claim]) -> dict[str, str]:
+def _file_order(
+    passages: list[Passage], claims: dict[str, Claim], robots: list[BoardRobot]
+) -> dict[str, str]:
     """Granted robots that wait in file: robot -> the robot at its mouth that goes first
-    (deepest goal first, then key), for the passages taken in file."""
+    (deepest goal first, then the nearest to the mouth, then key), for the passages
+    taken in file."""
     files: dict[tuple[int, int], list[Claim]] = {}
     for c in claims.values():
         if c.state is ClaimState.GRANTED and passages[c.passage].in_file:
             files.setdefault((c.passage, c.traversal.entry), []).append(c)
+    where = {r.name: r.pose for r in robots}
     out = {}
-    for group in files.values():
-        group.sort(key=lambda c: (-c.traversal.depth, c.key))
+    for (k, entry), group in files.items():
+        mouth = passages[k].mouths[entry] if entry >= 0 else None
+
+        def order(c: Claim, mouth=mouth) -> tuple:
+            p = where.get(c.robot)
+            d = float(np.hypot(*(p - mouth))) if p is not None and mouth is not None else 0.0
+            return (-c.traversal.depth, round(d, 6), c.key)
+
+        group.sort(key=order)
         for before, c in itertools.pairwise(group):
             out[c.robot] = before.robot
     return out

@@ -4,8 +4,8 @@
 its members in order of least priority first, each first by a *re-route* (a route
 around the covering cells that hold the other members but not itself), then each by a
 *refuge* (the nearest free cell off the other members' remaining routes and off other
-refuges, reached without the cells that hold them, behind it from the members within
-``AWAY`` first, :meth:`~.replan.Replanner.refuge`).
+refuges, reached without the cells that hold them and through no passage but the one
+it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`).
 The deadlock's attempt count (per set of members) says where to start, so when the same
 robots deadlock again the next way is taken; the robot that gave way counts a ``yield``.
 
@@ -85,11 +85,23 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
     try:
         near = [o.pose[:2] for o in others if np.hypot(*(o.pose[:2] - m.pose[:2])) <= AWAY]
         region, plan = layer.replanner.refuge(
-            m.index, m.pose, avoid | holding, exclude=holding - mine, away_from=near
+            m.index,
+            m.pose,
+            avoid | holding,
+            exclude=holding - mine,
+            away_from=near,
+            accept=lambda plan: _clear_of_passages(layer, plan, m),
         )
     except (ControllerError, ValueError):
         return None
     return layer.targets[m.name].refuge(region, plan)
+
+
+def _clear_of_passages(layer, plan, m: RobotView) -> bool:
+    """Whether a refuge's way uses no passage but the one the robot is in (a refuge
+    through a passage would wait in it, or for it)."""
+    trav = layer.traversals.next(plan, 0, len(plan.stages))
+    return trav is None or layer.passages[trav.passage].contains(float(m.pose[0]), float(m.pose[1]))
 
 
 def escalate(

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -124,12 +124,14 @@ class Replanner:
         avoid_cells: Iterable[int],
         exclude: Iterable[int] = (),
         away_from: Iterable[NDArray[np.float64]] = (),
+        accept: Callable[[RobotPlan], bool] | None = None,
     ) -> tuple[Region, RobotPlan]:
         """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
         ``exclude``: ``(its goal square, the plan there)``; the plan may start outside
         the first winning domain. Cells whose centre lies on the far side of ``start``
         from every point of ``away_from`` ``(2,)`` (the robots it gives way to) come first:
-        a refuge behind a robot is no way out of its way.
+        a refuge behind a robot is no way out of its way. A plan that ``accept`` refuses
+        (its way uses a passage, say) is not taken.
 
         Raises:
             RealisabilityError: no refuge among the ``REFUGE_TRIES`` nearest candidates.
@@ -159,7 +161,9 @@ class Replanner:
             region = Region.box(p.x - h, p.x + h, p.y - h, p.y + h)
             try:
                 plan = self.to_region(robot, region, pose, exclude=exclude, check_start=False)
-                return region, plan
+                if accept is None or accept(plan):
+                    return region, plan
+                last = RealisabilityError(robot, c, "the way there was refused")
             except RealisabilityError as err:
                 last = err
             tried += 1

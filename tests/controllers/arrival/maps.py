@@ -91,5 +91,7 @@ def shared_goal(seed: int = 0, n: int = 2, side: float = 0.5) -> Scenario:
     for k in range(n):
         a = turn + 2 * math.pi * k / n
         x, y = c[0] + 2.5 * math.cos(a), c[1] + 2.5 * math.sin(a)
-        robots.append(RobotSpec(start=(round(x, 3), round(y, 3), round(a + math.pi, 3)), goal=goal, **_KW))
+        robots.append(
+            RobotSpec(start=(round(x, 3), round(y, 3), round(a + math.pi, 3)), goal=goal, **_KW)
+        )
     return _scenario(f"shared-{seed}", (7.0, 7.0), [], robots, 60.0)
