@@ -71,7 +71,7 @@ def test_the_older_request_wins_and_the_other_holds_until_release():
     assert hold.waits_for == ("robot_2",) and hold.reason is WaitReason.PASSAGE
     # the hold closes the zone and the apron from outside, not the room beyond
     path = np.array([[7.5, 0.0, 0], [7.2, 0.0, 0], [6.9, 0.0, 0], [6.6, 0.0, 0]])
-    assert hold.blocks(path) and not hold.blocks(path + [[0, 3, 0]])
+    assert hold.blocks(path) and not hold.blocks(path + np.array([0.0, 3.0, 0.0]))
     inside = robot("robot_2", 3.0, 0.0, 0, 1)
     step = step_board(p, step.claims, [inside, east], 2)
     assert step.claims["robot_2"].state is ClaimState.INSIDE
