@@ -41,6 +41,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import shapely
@@ -359,6 +360,7 @@ class OfflinePlanner:
         obstacles: tuple[tuple[float, float, float], ...] = (),
         refine: bool = False,
         fine: frozenset[int] = frozenset(),
+        extra: Any = None,
     ) -> RobotPlan:
         """The local controllers along ``route``, synthesised backward from its goal.
 
@@ -372,15 +374,18 @@ class OfflinePlanner:
             refine: a cell whose coarse controller has no winning domain (or, for the
                 first, does not win from ``pose``) is solved on the fine layer.
             fine: cells solved on the fine layer at once.
+            extra: more obstacles as one shapely geometry (grown like every obstacle; a
+                task's regions to keep out of, :mod:`controllers.tasks`).
 
         Raises:
             RealisabilityError: an empty local winning domain (naming its cell), or a
                 start outside the winning domains.
         """
         union = None
-        if obstacles:
+        more = [] if extra is None or extra.is_empty else [extra]
+        if obstacles or more:
             squares = [shapely.box(x - h, y - h, x + h, y + h) for x, y, h in obstacles]
-            union = shapely.union_all([self.scenario.obstacle_union, *squares])
+            union = shapely.union_all([self.scenario.obstacle_union, *squares, *more])
         refine = refine and self.fine is not None
         stages = self._builder.chain(robot, route, union, refine, fine)
         plan = RobotPlan(robot=robot, route=route, stages=stages, grid=self.grid)
@@ -407,7 +412,7 @@ class OfflinePlanner:
                 )
         return plan
 
-    def plan_all(self, strict: bool = True) -> list[RobotPlan | None]:
+    def plan_all(self, strict: bool = True, skip: Iterable[int] = ()) -> list[RobotPlan | None]:
         """Plans of every robot, with a progress line per robot.
 
         With more than one worker (:attr:`workers`) the robots are planned at once,
@@ -418,14 +423,20 @@ class OfflinePlanner:
             strict: raise the first :class:`RealisabilityError` (in robot order); with
                 ``False`` a robot whose task is not realisable gets ``None`` and its
                 error is kept in :attr:`errors`.
+            skip: robots planned elsewhere (LTLf tasks, :mod:`controllers.tasks`): None.
         """
         n = self.scenario.n_robots
+        skipped = frozenset(skip)
+
+        def plan(i: int) -> RobotPlan | None:
+            return None if i in skipped else self.plan(i)
+
         bar = Progress(n, desc="offline controllers", unit="robots", enabled=self.progress)
         pool = pool_for(self.workers) if n > 1 else None
         if pool is not None:
             self._builder.turns = Turns(pool)
         try:
-            plans, self.errors = plan_fleet(self.plan, n, strict, bar, self._builder.turns)
+            plans, self.errors = plan_fleet(plan, n, strict, bar, self._builder.turns)
         finally:
             self._builder.turns = None
             bar.close()

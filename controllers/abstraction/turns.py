@@ -140,6 +140,8 @@ def plan_fleet(
 
 def _postfix(robot: int, outcome: RobotPlan | Exception) -> str:
     """The progress line's note on one robot's outcome."""
+    if outcome is None:  # a robot the planner's caller plans (an LTLf task's legs)
+        return f"robot {robot} planned by its task"
     if isinstance(outcome, RealisabilityError):
         return f"robot {robot} not realisable"
     if isinstance(outcome, Exception):
