@@ -167,9 +167,8 @@ def _print(rows: list[dict]) -> None:
                 f"{row['all_arrived'][pol]:>4}/{row['episodes']}"
             )
     print("\nper-robot decisions of the abstraction controller, wall [ms]")
-    print(
-        f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7}   {'DET n':>6} {'p99':>7} {'max':>7}"
-    )
+    head = f"{'scenario':<17} {'REG n':>7} {'median':>8} {'p99':>7}"
+    print(f"{head}   {'DET n':>6} {'p99':>7} {'max':>7}")
     for row in rows:
         det = (
             f"{row['det_n']:>6} {row['det_p99_ms']:>7.2f} {row['det_max_ms']:>7.2f}"

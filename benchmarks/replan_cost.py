@@ -5,7 +5,8 @@ controllers inside ``act``; a robot sheltering with no way home used to ask for 
 same failing plan every step. For each episode (bench label and episode seed, the
 issue's start noise 0.02 m / 0.02 m / 0.02 rad and start-time jitter 0.5 s) this runs
 the abstraction controller once to warm the controller cache, then again, timed:
-CPU seconds of the whole of ``act``, of the arrival layer (``ArrivalLayer.decide``, its re-plans included),
+CPU seconds of the whole of ``act``, of the arrival layer (``ArrivalLayer.decide``, its
+re-plans included),
 the number of :meth:`OfflinePlanner.plan` calls and how many of them searched and
 synthesised (not served from the plan caches), and the slowest fleet step [s] (wall).
 Prints a table and writes benchmarks/results/replan_cost.json.

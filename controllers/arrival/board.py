@@ -17,8 +17,10 @@ the next claims, the robots' holds and their waits:
   not come out where the older one waits, at most ``BYPASS`` times: a count, so the
   older one is served after a bounded number of others.
 * **Inside, release.** A claim becomes inside when the robot is in the zone, stays so
-  while it is in the apron on its way out, and is released when it has left both, or
-  when its route no longer uses the passage. A robot found inside without a claim
+  on its way out while it is within ``OUT`` apron radii of a mouth (past the robots
+  waiting outside the apron, which yield to it) unless its route's next traversal is of
+  another passage (then it requests that one), and is released beyond, or when its
+  route no longer uses the passage. A robot found inside without a claim
   gets an inside claim.
 * **In file.** At a corridor, pocket or door, granted robots at one mouth go in one at
   a time, the one whose goal lies deepest first (robots going through count as
@@ -50,6 +52,7 @@ REQUEST_AHEAD = 6  # stages ahead within which a robot requests a passage
 REACH = 2.5  # [m] a robot requests only within this distance of the passage's zone
 NEAR = 3.0  # [m] a robot without a claim is held off held passages this close to it
 BYPASS = 4  # times an older junction request held by a grant may be passed
+OUT = 2.0  # a robot out of a passage keeps its claim within this many apron radii
 
 
 class ClaimState(str, Enum):
@@ -157,8 +160,9 @@ def _update(
         p = passages[cur.passage]
         if p.contains(x, y):
             return replace(cur, state=ClaimState.INSIDE)
-        if cur.state is ClaimState.INSIDE and shapely.contains_xy(p.apron, x, y):
-            return cur  # on its way out: keeps the mouth clear
+        onward = trav is not None and trav.passage != cur.passage
+        if cur.state is ClaimState.INSIDE and not onward and _near_mouth(p, x, y):
+            return cur  # on its way out: keeps its right of way past the robots waiting
         same = trav is not None and trav.passage == cur.passage
         if cur.state is ClaimState.GRANTED and same:
             return replace(cur, traversal=trav)
@@ -185,6 +189,14 @@ def _update(
         return replace(cur, traversal=trav)
     events.append((r.name, "claim", trav.passage, {"entry": trav.entry, "exit": trav.exit}))
     return Claim(r.name, r.index, trav, step, ClaimState.REQUEST)
+
+
+def _near_mouth(p: Passage, x: float, y: float) -> bool:
+    """Whether ``(x, y)`` lies within ``OUT`` apron radii of one of ``p``'s mouths."""
+    if not len(p.mouths):
+        return False
+    d = np.hypot(p.mouths[:, 0] - x, p.mouths[:, 1] - y)
+    return bool(d.min() <= OUT * p.apron_radius)
 
 
 def _grant(

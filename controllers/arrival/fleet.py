@@ -8,6 +8,7 @@ for the step: the directives and the next state of the layer, which
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,8 +81,9 @@ class ArrivalPlan:
         attempts: per deadlock (its members), how many ways out were taken.
         waits: this step's wait-for edges.
         deadlocked: the members of this step's deadlocks.
-        fresh: robots at work on a new target (not counted as waiting until they move in
-            position or halt).
+        fresh: robots at work on a new target, with the steps since (not counted as
+            waiting until they move in position, halt, or have turned in place for as
+            many steps as a half turn takes).
         events: what to log.
     """
 
@@ -94,7 +96,7 @@ class ArrivalPlan:
     attempts: dict[tuple[str, ...], int]
     waits: list[Wait] = field(default_factory=list)
     deadlocked: frozenset[str] = frozenset()
-    fresh: frozenset[str] = frozenset()
+    fresh: Mapping[str, int] = field(default_factory=dict)
     events: list[ArrivalEvent] = field(default_factory=list)
 
 

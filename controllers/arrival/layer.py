@@ -30,6 +30,7 @@ holds unchanged. Nothing counts time: every rule is a condition on the state.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
@@ -89,7 +90,7 @@ class ArrivalLayer:
     attempts: dict[tuple[str, ...], int] = field(default_factory=dict)
     deadlocked: frozenset[str] = frozenset()
     waits: list[Wait] = field(default_factory=list)
-    fresh: frozenset[str] = frozenset()
+    fresh: Mapping[str, int] = field(default_factory=dict)
     replanner: Replanner = field(init=False)
     traversals: Traversals = field(init=False)
     _pending: dict[str, Target] = field(default_factory=dict, repr=False)
@@ -167,7 +168,7 @@ class ArrivalLayer:
             Wait(n, w, h.reason)
             for n, hs in board.holds.items()
             for h in hs
-            if h.reason is not WaitReason.CROSS or robots[n].hold is h
+            if h.reason is not WaitReason.CROSS or _same_hold(robots[n].hold, h)
             for w in h.waits_for
         ]
         yielding = set()
@@ -192,12 +193,19 @@ class ArrivalLayer:
             r = robots[n]
             if r.standing and r.hold is None:
                 waits.extend(Wait(n, b, WaitReason.BLOCKED) for b in r.blockers)
-        # a robot with a new target is at work on it until it moves in position or
-        # decides to stand (zero input): turning in place towards a refuge is not waiting
+        # a robot with a new target is at work on it until it moves in position, decides
+        # to stand (zero input), or has turned in place for as many steps as a half turn
+        # takes at its largest turn rate: turning towards a refuge is not waiting, turning
+        # back and forth for longer is
         fresh = {
-            n for n in self.fresh if n in robots and robots[n].standing and not robots[n].halted
+            n: age + 1
+            for n, age in self.fresh.items()
+            if n in robots
+            and robots[n].standing
+            and not robots[n].halted
+            and age < self._turn_steps(robots[n].index)
         }
-        still = {n for n in order if robots[n].standing and robots[n].stood} - fresh
+        still = {n for n in order if robots[n].standing and robots[n].stood} - set(fresh)
         cycles = deadlocks(waits, still)
         attempts = dict(self.attempts)
         yields = dict(self.yields)
@@ -217,10 +225,10 @@ class ArrivalLayer:
             elif board.holding(n):
                 rank = RANK_PASSAGE
             directives[n] = Directive(tuple(holds.get(n, ())), rank, targets.get(n))
-        fresh |= {n for n, t in targets.items()}
+        fresh.update({n: 0 for n in targets})
         return ArrivalPlan(
             directives=directives,
-            fresh=frozenset(fresh),
+            fresh=fresh,
             claims=board.claims,
             parked=parked,
             known=known,
@@ -259,6 +267,12 @@ class ArrivalLayer:
         self.fresh = plan.fresh
 
     # -- the rules ----------------------------------------------------------------------
+
+    def _turn_steps(self, index: int) -> int:
+        """Steps a half turn in place takes robot ``index`` at its largest turn rate."""
+        sc = self.planner.scenario
+        w = max(abs(v) for v in sc.robots[index].omega_range)
+        return math.ceil(math.pi / (w * sc.tau)) if w > 0 else 0
 
     def _others(self, me: str, robots: Mapping[str, RobotView]):
         """``(name, x, y, goal region, margin)`` of the other robots still to come."""
@@ -348,6 +362,12 @@ class ArrivalLayer:
             return None
         events.append(ArrivalEvent(r.name, "recover", None, (("cells", list(plan.route.cells)),)))
         return t.with_plan(plan)
+
+
+def _same_hold(a: Hold | None, b: Hold) -> bool:
+    """Whether the hold that stopped a robot this step (``a``, from the last step's
+    directives) is the board's hold ``b`` of this step: the same reason and passage."""
+    return a is not None and a.reason is b.reason and a.passage == b.passage
 
 
 def goal_target(plan, region: Region, final: bool = True) -> Target:

@@ -58,6 +58,7 @@ class Passage:
         zone: the passage (prepared polygon).
         apron: the zone with the discs around its mouths (prepared).
         mouths: ``(K, 2)`` mouth centres [m].
+        apron_radius: the radius of the apron's discs [m].
     """
 
     index: int
@@ -65,6 +66,7 @@ class Passage:
     zone: BaseGeometry
     apron: BaseGeometry
     mouths: NDArray[np.float64]
+    apron_radius: float = APRON
 
     @property
     def in_file(self) -> bool:
@@ -152,7 +154,7 @@ def _passage(
     apron = zone.union(shapely.union_all(discs)) if discs else zone
     shapely.prepare(zone)
     shapely.prepare(apron)
-    return Passage(index, kind, zone, apron, mouths)
+    return Passage(index, kind, zone, apron, mouths, apron_radius)
 
 
 def _door(

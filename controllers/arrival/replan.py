@@ -14,9 +14,13 @@ where it goes changes. Synthesised local controllers are cached by the planner.
 * :class:`Replanner.home`: into a region around robots parked for good: around their
   detection squares (half-width ``2 eps + eta - margin / sqrt(2)``, which grown by the
   margin covers every cell whose eps-box meets theirs), else around their bodies alone
-  (the local layer's exact constraints then decide near them), else, for a robot that
-  stands off every winning domain (in a refuge, say), a plan that may start outside the
-  first one (the local search steers it in).
+  (the local layer's exact constraints then decide near them), else on a route found
+  in a route graph of the map with the squares as obstacles (the planner's graph does
+  not know them: a square in the exit overlap of a route cell leaves that cell's
+  controller no winning domain, and a route around it may need cells the planner's few
+  retries never try), else, for a robot that stands off every winning domain (in a
+  refuge, say), a plan that may start outside the first one (the local search steers
+  it in).
 """
 
 from __future__ import annotations
@@ -25,12 +29,14 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import shapely
 import shapely.ops
 from numpy.typing import NDArray
 
+from controllers.abstraction.graph import RouteGraph
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.arrival.parking import Body
 from controllers.errors import ControllerError, RealisabilityError
@@ -40,6 +46,18 @@ RETRIES = 3  # routes tried again without a failing cell
 REFUGE_HALF = 0.3  # [m] half the side of a refuge's goal square, and its depth in the cell
 REFUGE_TRIES = 6  # refuge cells tried, nearest first
 PLAN_CACHE = 1024  # plans (and failures) kept per planner
+GRAPHS = 16  # route graphs with parked squares kept (one per set of squares)
+
+
+@dataclass(frozen=True, eq=False)
+class _WithSquares:
+    """What :class:`RouteGraph` reads of a scenario, with parked squares as obstacles."""
+
+    scenario: Any
+    obstacle_union: Any
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.scenario, name)
 
 
 @dataclass(eq=False)
@@ -48,6 +66,50 @@ class Replanner:
 
     planner: OfflinePlanner
     _cache: OrderedDict[tuple, RobotPlan | None] = field(default_factory=OrderedDict)
+    _graphs: OrderedDict[tuple, RouteGraph] = field(default_factory=OrderedDict, repr=False)
+
+    def graph(self, squares: tuple[tuple[float, float, float], ...]) -> RouteGraph:
+        """The route graph of the map with the squares ``(x, y, half)`` [m] added to its
+        obstacles (grown by each robot's clearance like every obstacle; kept per set)."""
+        key = tuple(sorted(squares))
+        got = self._graphs.get(key)
+        if got is None:
+            sc = self.planner.scenario
+            boxes = [shapely.box(x - h, y - h, x + h, y + h) for x, y, h in key]
+            base = self.planner.graph
+            got = RouteGraph(
+                _WithSquares(sc, shapely.union_all([sc.obstacle_union, *boxes])),
+                self.planner.covering,
+                {i: base.clearance_of(i) for i in range(sc.n_robots)},
+                min_width=base.min_width,
+                hop_cost=base.hop_cost,
+            )
+            self._graphs[key] = got
+            if len(self._graphs) > GRAPHS:
+                self._graphs.popitem(last=False)
+        else:
+            self._graphs.move_to_end(key)
+        return got
+
+    def around(
+        self, robot: int, region: Region, start: NDArray[np.float64], squares: tuple
+    ) -> RobotPlan | None:
+        """A plan into ``region`` on a route of :meth:`graph` of ``squares`` (the squares
+        also obstacles of its local controllers), or None."""
+        if not squares:
+            return None
+        key = ("around", robot, region.kind, region.coords, tuple(np.round(start, 9)), squares)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        pose = np.asarray(start, dtype=np.float64)
+        try:
+            route = self.graph(squares).route(robot, start=pose[:2], goal=region.polygon)
+            plan = self.planner.plan_route(robot, route, pose, obstacles=squares)
+        except (ControllerError, ValueError):
+            plan = None
+        self._put(key, plan)
+        return plan
 
     def square(self, robot: int, body: Body) -> tuple[float, float, float]:
         """The square ``(x, y, half)`` [m] that ``robot`` plans around for a parked body."""
@@ -192,6 +254,10 @@ class Replanner:
                     return self.to_region(robot, region, start, obstacles, check_start=check)
                 except ControllerError:
                     continue
+            if check:
+                plan = self.around(robot, region, np.asarray(start, np.float64), tries[0])
+                if plan is not None:
+                    return plan
         return None
 
     def free_point(self, robot: int, point: NDArray[np.float64], reach: float = 0.5) -> NDArray:
@@ -212,4 +278,4 @@ class Replanner:
         return np.array([q.x, q.y], dtype=np.float64)
 
 
-__all__ = ["PLAN_CACHE", "REFUGE_HALF", "REFUGE_TRIES", "RETRIES", "Replanner"]
+__all__ = ["GRAPHS", "PLAN_CACHE", "REFUGE_HALF", "REFUGE_TRIES", "RETRIES", "Replanner"]

@@ -30,8 +30,10 @@ EXHAUSTIVE = 4  # groups up to this size are solved exhaustively
 def shared_groups(goals: Sequence[Region], radii: Sequence[float]) -> list[list[int]]:
     """Groups (indices, sorted) of two or more robots whose goal regions lie closer than
     the sum of their radii plus ``GAP`` (connected components of that relation)."""
-    polys = [g.polygon for g in goals]
+    polys = np.asarray([g.polygon for g in goals], dtype=object)
     n = len(polys)
+    if n < 2:
+        return []
     parent = list(range(n))
 
     def find(i: int) -> int:

@@ -131,3 +131,30 @@ def test_at_a_junction_a_request_held_by_a_grant_is_passed_a_bounded_number_of_t
     fresh = {n: c for n, c in step_board(p, {}, [granted], 0).claims.items()}
     fresh = step_board(p, fresh, [granted, old], 1).claims
     assert step_board(p, fresh, [granted, old, west], 2).claims["new_w"].state is ClaimState.REQUEST
+
+
+def test_a_robot_coming_out_keeps_its_claim_near_the_mouth_unless_it_goes_on_to_another():
+    """Out of the zone, within ``OUT`` apron radii of a mouth, a robot keeps its inside
+    claim (it passes the robots waiting outside the apron first); but a robot whose
+    route goes on into another passage releases it there and requests that one
+    (``corridor_swap``: kept, it could never request the next corridor, and the two
+    robots stood in the bay between them for the rest of the episode)."""
+    from controllers.arrival.board import OUT
+
+    west = corridor()
+    east = _passage(1, PassageKind.CORRIDOR, shapely.box(10.0, -0.5, 16.0, 0.5),
+                    np.array([[10.0, 0.0], [16.0, 0.0]]), 1.0)  # fmt: skip
+    p = [west, east]
+    inside = BoardRobot("robot_0", 0, np.array([5.0, 0.0]), Traversal(0, -1, 1, 0))
+    claims = step_board(p, {}, [inside], 0).claims
+    assert claims["robot_0"].state is ClaimState.INSIDE
+    x = 6.0 + 0.9 * OUT * west.apron_radius  # out of the zone, near its east mouth
+    done = BoardRobot("robot_0", 0, np.array([x, 0.0]), None)  # no passage ahead
+    assert step_board(p, claims, [done], 1).claims["robot_0"].state is ClaimState.INSIDE
+    far = BoardRobot("robot_0", 0, np.array([6.0 + 1.1 * OUT, 0.0]), None)
+    assert "robot_0" not in step_board(p, claims, [far], 1).claims
+    onward = BoardRobot("robot_0", 0, np.array([x, 0.0]), Traversal(1, 0, 1, 1))
+    step = step_board(p, claims, [onward], 1)
+    assert step.claims["robot_0"].passage == 1
+    assert step.claims["robot_0"].state is ClaimState.GRANTED  # nobody else holds it
+    assert [e[1] for e in step.events] == ["release", "claim", "grant"]

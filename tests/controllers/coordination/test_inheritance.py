@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from controllers.coordination.agent import Neighbour
+from controllers.coordination.inheritance import make_way_constraints, push_targets, pushers
 from controllers.coordination.messages import Message
-from controllers.coordination.reservations import make_way_constraints, push_targets, pushers
 from controllers.coordination.search import Capsules, Constraints
 
 N = 3
@@ -96,58 +96,3 @@ def test_make_way_without_other_constraints():
     out = make_way_constraints(None, [ask], N)
     assert [len(b) for b in out.boxes] == [0, 0, len(WANTED)]
     assert out.capsules is None
-
-
-# -- narrow passages --------------------------------------------------------------------
-
-
-def test_the_narrow_passage_of_a_corridor_map_is_exactly_its_corridor():
-    import shapely
-
-    from controllers.coordination.reservations import narrow_passages
-    from zonoenv.scenarios import corridor, doorways
-
-    s = corridor(4, seed=0)
-    zones = narrow_passages(s.bounds, s.obstacle_union)
-    walls = sorted(s.obstacles, key=lambda o: o.coords[2])
-    x0, x1, _, y0 = walls[0].coords
-    lane = shapely.box(x0, y0, x1, walls[1].coords[2])  # the 1 m lane between the walls
-    assert len(zones) == 1
-    assert zones[0].symmetric_difference(lane).area < 1e-9
-    # rooms joined by 1 m doors in 0.2 m walls: wide rooms, doors too short to count
-    s = doorways(4, seed=0)
-    assert narrow_passages(s.bounds, s.obstacle_union) == []
-    assert narrow_passages(((0.0, 5.0), (0.0, 5.0)), None) == []
-
-
-def moving(name: str, xs: list[float], y: float = 0.5, final: bool = False) -> Message:
-    msg = message(name, (0, 0))
-    states = np.zeros((N + 1, 3))
-    states[:, 0], states[:, 1] = xs, y
-    return Message(**{**msg.__dict__, "states": states, "final": final})
-
-
-def test_a_robot_waits_before_a_passage_in_use_the_other_way_only():
-    import shapely
-
-    from controllers.coordination.reservations import passage_holder
-
-    zone = shapely.box(2.0, 0.0, 10.0, 1.0)
-    shapely.prepare(zone)
-    me = moving("robot_5", [1.5, 1.8, 2.1, 2.4]).states  # entering from the left
-    towards = nb(moving("robot_1", [6.0, 5.7, 5.4, 5.1]), higher=False)  # inside, coming
-    assert passage_holder(me, [zone], [towards]) == "robot_1"
-    ahead = nb(moving("robot_1", [6.0, 6.3, 6.6, 6.9]), higher=False)  # inside, same way
-    assert passage_holder(me, [zone], [ahead]) is None
-    standing = nb(moving("robot_1", [6.0] * 4), higher=False)  # inside, not moving
-    assert passage_holder(me, [zone], [standing]) == "robot_1"
-    # a robot about to enter from the other end: only a higher one's final decision counts
-    other_end = moving("robot_1", [10.3, 10.0, 9.7, 9.4], final=True)
-    assert passage_holder(me, [zone], [nb(other_end, higher=True)]) == "robot_1"
-    assert passage_holder(me, [zone], [nb(other_end, higher=False)]) is None
-    # inside already, or not entering: never holds
-    inside = moving("robot_5", [2.5, 2.8, 3.1, 3.4]).states
-    assert passage_holder(inside, [zone], [towards]) is None
-    away = moving("robot_5", [1.5, 1.2, 0.9, 0.6]).states
-    assert passage_holder(away, [zone], [towards]) is None
-    assert passage_holder(me, [zone], [nb(None, higher=True, name="robot_7")]) is None
