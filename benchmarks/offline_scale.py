@@ -178,7 +178,8 @@ def measure(spec: dict) -> dict:
         env = {**os.environ, "ZONOENV_CACHE": tmp, "ZONOENV_PROGRESS": "0"}
         env.pop("ZONOENV_WORKERS", None)
         args = [sys.executable, "-c", CHILD, str(Path(__file__).parent), json.dumps(spec)]
-        out = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
+        # (from the temp folder: ``python -c`` puts the working folder first on the path)
+        out = subprocess.run(args, env=env, cwd=tmp, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{spec}: failed\n{out.stderr[-3000:]}")
     return {**spec, **json.loads(out.stdout.strip().splitlines()[-1])}

@@ -12,6 +12,8 @@ that reuse a cell reuse its controller.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -192,17 +194,34 @@ class StageBuilder:
             return StaticController(posts=local_posts, value_tyx=result.value_tyx, meta=meta)
 
         stage = self.stages.get(key)
+        if stage is None and self.turns is not None and self.turns.await_build(key):
+            stage = self.stages.get(key)  # built meanwhile by another robot's thread
         if stage is None:
-            ctrl = self.cache.get_or_build(producer, build)
-            if ctrl.posts is not local_posts:  # loaded: on the builder's shared posts instead
-                ctrl = StaticController(posts=local_posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
-            stage = Stage(cell=cell, offset=(i0, j0), controller=ctrl, layer=int(fine))
-            if fine:
-                window, offset = self.window(cell)
-                stage.common = (common_view(stage, window.shape, offset, self.fine), offset)
-            self.stages.put(key, stage, controller_bytes(ctrl))
+            with nullcontext() if self.turns is None else self.turns.building(key):
+                stage = self._build_stage(key, producer, build, local_posts, cell, (i0, j0), fine)
         if nxt is not None:
             stage = replace(stage, worst_exit=nxt.worst_exit + self._entry(stage, nxt))
+        return stage
+
+    def _build_stage(
+        self,
+        key: str,
+        producer: dict[str, Any],
+        build: Callable[[], StaticController],
+        local_posts: UnicyclePosts,
+        cell: int,
+        offset: tuple[int, int],
+        fine: bool,
+    ) -> Stage:
+        """A new stage: its controller loaded from the cache or built, kept in memory."""
+        ctrl = self.cache.get_or_build(producer, build)
+        if ctrl.posts is not local_posts:  # loaded: on the builder's shared posts instead
+            ctrl = StaticController(posts=local_posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
+        stage = Stage(cell=cell, offset=offset, controller=ctrl, layer=int(fine))
+        if fine:
+            window, common = self.window(cell)
+            stage.common = (common_view(stage, window.shape, common, self.fine), common)
+        self.stages.put(key, stage, controller_bytes(ctrl))
         return stage
 
     def chain(

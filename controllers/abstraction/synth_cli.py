@@ -1,5 +1,10 @@
 """``zonoenv synth PROBLEM.toml --out CONTROLLER``: one reach-avoid problem, SCOTS's job.
 
+``zonoenv synth --scenario NAME`` synthesises a scenario's whole offline stage
+(every robot's route and local controllers) into the controller cache, with
+``--workers`` choosing where (``auto``: every core, ``N``, ``ray``, ``ray:ADDRESS``; see
+:mod:`controllers.abstraction.workers`), so that a later run of the scenario loads it.
+
 ``zonoenv synth --example --out CONTROLLER`` solves the packaged 1 x 1 m SCOTS
 problem and checks the result against SCOTS v0.2's, cell for cell
 (:mod:`controllers.abstraction.reference`); ``--check REFERENCE.npz`` does the
@@ -35,7 +40,27 @@ def build_parser(prog: str = "zonoenv synth") -> argparse.ArgumentParser:
         help="solve the packaged 1 x 1 m SCOTS problem and check it against SCOTS's result",
     )
     p.add_argument("--check", metavar="REFERENCE.npz", help="compare with a SCOTS value file")
-    p.add_argument("--out", required=True, help="controller file to write")
+    p.add_argument("--out", help="controller file to write (with PROBLEM.toml or --example)")
+    p.add_argument(
+        "--scenario",
+        metavar="NAME",
+        help="instead: synthesise the offline stage of a scenario (a name, an inline form such "
+        "as random:n_robots=10,seed=3, or a .toml file) into the controller cache",
+    )
+    p.add_argument(
+        "--workers",
+        default=None,
+        metavar="SPEC",
+        help="with --scenario: where the local controllers are solved: auto (every core, the "
+        "default), N worker processes, 1 (this process), ray or ray:ADDRESS",
+    )
+    p.add_argument(
+        "--cache",
+        default=None,
+        metavar="DIR",
+        help="with --scenario: the controller cache folder (default ZONOENV_CACHE, else the "
+        "user cache folder)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress output")
     return p
 
@@ -48,8 +73,22 @@ def main(args: argparse.Namespace) -> int:
     (``ZONOENV_MEMORY_LIMIT``); a problem over it, or with posts too wide for the
     solver, is refused with one line naming the key.
     """
+    if args.scenario is not None:
+        if args.problem is not None or args.example or args.out or args.check:
+            print(
+                "zonoenv synth: --scenario takes no PROBLEM.toml, --example, --out or --check",
+                file=sys.stderr,
+            )
+            return 2
+        return _scenario(args)
+    if args.workers is not None or args.cache is not None:
+        print("zonoenv synth: --workers and --cache go with --scenario", file=sys.stderr)
+        return 2
     if (args.problem is None) == (not args.example):
         print("zonoenv synth: give PROBLEM.toml or --example (not both)", file=sys.stderr)
+        return 2
+    if args.out is None:
+        print("zonoenv synth: --out CONTROLLER is required", file=sys.stderr)
         return 2
     if args.example:
         from controllers.abstraction.reference import EXAMPLE_PROBLEM, EXAMPLE_REFERENCE
@@ -87,6 +126,36 @@ def main(args: argparse.Namespace) -> int:
     if args.check:
         return _check(ctrl, args.check)
     return 0
+
+
+def _scenario(args: argparse.Namespace) -> int:
+    """``--scenario``: the offline stage into the cache; 0 if every robot got a plan, 1 if
+    some task is not realisable (each named), 2 for a bad scenario or option."""
+    from controllers.abstraction.planner import OfflinePlanner
+    from controllers.abstraction.store import ControllerCache
+    from controllers.abstraction.workers import Workers
+    from zonoenv.errors import ScenarioError
+    from zonoenv.scenario import load
+
+    try:
+        scenario = load(args.scenario)
+        workers = Workers.parse(args.workers or "auto", source="--workers")
+        cache = ControllerCache(args.cache)
+        t0 = time.perf_counter()
+        planner = OfflinePlanner(scenario, cache=cache, progress=not args.quiet, workers=workers)
+        plans = planner.plan_all(strict=False)
+    except (ScenarioError, ControllerError) as err:
+        print(f"zonoenv synth: {err}", file=sys.stderr)
+        return 2
+    stages = sum(len(p.stages) for p in plans if p is not None)
+    print(
+        f"{scenario.name}: {scenario.n_robots - len(planner.errors)} of {scenario.n_robots} "
+        f"robots planned, {stages} stages; {cache.misses} controllers synthesised, "
+        f"{cache.hits} loaded, {time.perf_counter() - t0:.1f} s; cache {cache.directory}"
+    )
+    for robot, err in sorted(planner.errors.items()):
+        print(f"zonoenv synth: robot {robot}: {err}", file=sys.stderr)
+    return 1 if planner.errors else 0
 
 
 def _check(ctrl: object, reference: str) -> int:

@@ -12,15 +12,17 @@ runs at the same time is the syntheses, in the pool's workers.
 Each plan is a pure function of its robot and the scenario (the caches the robots
 share only memoise pure functions), so which thread takes the next turn changes
 no plan: the plans equal the serial run's bit for bit, whatever the number of
-workers. Two robots that need the same local problem at the same time share one
-synthesis.
+workers. Two robots that need the same local controller at the same time share it:
+the second waits for the first (:meth:`Turns.await_build`), so each is synthesised,
+counted and written to the cache once.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import TypeVar
 
 import numpy as np
@@ -47,6 +49,7 @@ class Turns:
         self.pool = pool
         self._turn = threading.Lock()
         self._in_flight: dict[str, Future[ReachAvoidResult]] = {}
+        self._building: dict[str, threading.Event] = {}
 
     def run(self, tasks: Sequence[Callable[[], T]], threads: int) -> list[T | Exception]:
         """Run every task in a thread of ``threads``, each holding the turn; results in order.
@@ -65,6 +68,29 @@ class Turns:
         with ThreadPoolExecutor(max_workers=max(1, threads), thread_name_prefix="plan") as ex:
             futures = [ex.submit(take_turns, task) for task in tasks]
             return [f.result() for f in futures]
+
+    def await_build(self, key: str) -> bool:
+        """If another thread builds the stage ``key`` now, wait for it without the turn
+        (and take the turn back); whether it waited. The caller holds the turn."""
+        event = self._building.get(key)
+        if event is None:
+            return False
+        self._turn.release()
+        try:
+            event.wait()
+        finally:
+            self._turn.acquire()
+        return True
+
+    @contextmanager
+    def building(self, key: str) -> Iterator[None]:
+        """Mark the stage ``key`` as being built by this thread (see :meth:`await_build`)."""
+        event = self._building[key] = threading.Event()
+        try:
+            yield
+        finally:
+            del self._building[key]
+            event.set()
 
     def solve(
         self,

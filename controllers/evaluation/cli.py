@@ -107,6 +107,14 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     )
     parser.add_argument("--backend", default="process", help="process (default) or ray")
     parser.add_argument(
+        "--synth-workers",
+        default=None,
+        metavar="SPEC",
+        help="where an episode's offline stage synthesises its local controllers: 1 (default: "
+        "in the episode's own worker), N worker processes, auto (every core), ray or "
+        "ray:ADDRESS (sets ZONOENV_WORKERS for the workers)",
+    )
+    parser.add_argument(
         "--address",
         default=None,
         help="Ray cluster address, e.g. ray://head:10001 or auto; its workers need zonoenv "
@@ -205,6 +213,25 @@ def set_policy_path(paths: list[str] | None) -> None:
         os.environ[POLICY_PATH_ENV] = os.pathsep.join(dict.fromkeys([*folders, *old]))
 
 
+def set_synth_workers(spec: str | None) -> None:
+    """Check ``--synth-workers`` and pass it to the workers as ``ZONOENV_WORKERS``.
+
+    Raises:
+        BenchError: a spec that :meth:`~controllers.abstraction.workers.Workers.parse`
+            refuses (the message names the option and the value).
+    """
+    if spec is None:
+        return
+    from controllers.abstraction.workers import ENV_VAR, Workers
+    from controllers.errors import ControllerError
+
+    try:
+        Workers.parse(spec, source="--synth-workers")
+    except ControllerError as err:
+        raise BenchError(str(err)) from None
+    os.environ[ENV_VAR] = spec.strip()
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """Bench warnings as one line on stderr, without the source location."""
     if issubclass(category, BenchWarning):
@@ -229,6 +256,7 @@ def main(args: argparse.Namespace) -> int:
     warnings.showwarning = _show_warning
     try:
         set_policy_path(getattr(args, "policy_path", None))
+        set_synth_workers(getattr(args, "synth_workers", None))
         result = run_sweep(
             config,
             args.out,
@@ -271,4 +299,5 @@ __all__ = [
     "config_from_args",
     "main",
     "set_policy_path",
+    "set_synth_workers",
 ]

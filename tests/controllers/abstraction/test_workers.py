@@ -171,6 +171,7 @@ def test_the_cache_written_by_a_parallel_run_serves_a_serial_one(serial, tmp_pat
     n = len({id(st.controller) for p in serial[1] for st in p.stages})  # distinct problems
     cache = ControllerCache(tmp_path / "cache")
     offline_stage(small_map(), 2, cache=cache)
+    assert cache.misses == n  # a controller two robots need at once is built once
     assert len(list((tmp_path / "cache").glob("*.zctl"))) == n
     assert not list((tmp_path / "cache").glob(".*.tmp"))  # written through temp files
     again = ControllerCache(tmp_path / "cache")

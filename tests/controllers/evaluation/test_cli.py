@@ -11,6 +11,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+from controllers.evaluation.cli import build_parser, set_synth_workers
+from controllers.evaluation.errors import BenchError
+from controllers.evaluation.runner import worker_environment
 from controllers.evaluation.tables import read_csv
 from tests.controllers.evaluation.helpers import HELPERS
 
@@ -135,3 +140,16 @@ def test_resume_after_interruption_gives_exactly_k_episodes(tmp_path):
     assert all(files[p] == t for p, t in kept.items())  # finished episodes were not rerun
     rows = read_csv(tmp_path / "episodes.csv")
     assert sorted(int(r["index"]) for r in rows) == list(range(7))  # exactly K, no duplicate
+
+
+def test_synth_workers_reach_the_episode_workers(monkeypatch):
+    monkeypatch.setenv("ZONOENV_WORKERS", "restored after the test")
+    monkeypatch.delenv("ZONOENV_WORKERS")
+    assert worker_environment()["ZONOENV_WORKERS"] == "1"  # default: in the episode's worker
+    with pytest.raises(BenchError, match=r"--synth-workers: .*'lots'"):
+        set_synth_workers("lots")
+    assert "ZONOENV_WORKERS" not in os.environ  # a refused value changes nothing
+    set_synth_workers("ray:auto")
+    assert worker_environment()["ZONOENV_WORKERS"] == "ray:auto"
+    args = build_parser("zonoenv bench").parse_args(["--synth-workers", "3"])
+    assert args.synth_workers == "3"
