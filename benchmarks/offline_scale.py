@@ -15,19 +15,22 @@ the free space is connected), ``n`` robots with random starts and 1 x 1 m goals
 at least ``min(W, H) / 2`` m from their starts, and the covering's ``M`` chosen
 as ``random_scenario`` and the families choose it (about 2.5 m^2 a cell, the
 paper's 64 on 16 x 10 m). Seeded: the same arguments give the same map.
-``--fixed-m`` adds the same maps with ``M = 64`` whatever their size (the
-default of a scenario file without ``zonotopes``): its cells, and each local
-synthesis, grow with the map.
+``--fixed-m`` adds maps of 3 robots with ``M = 64`` whatever their size (the
+default of a scenario file without ``zonotopes``) beside the same maps with the
+area rule: with M fixed the cells, and each local synthesis, grow with the map.
 
 Series: area (16 x 10 up to 64 x 40 m at 12 robots), robots (3 to 40 on 40 x 25 m),
 and the shipped ``paper``; each on one core (``workers=1``) and on all cores.
-The headline ratio is the 40 x 25 m / 12-robot map over ``paper``, one core.
+The headline ratio is the 40 x 25 m / 12-robot map over ``paper`` on one core,
+the medians of ``--repeat`` interleaved runs of the pair (wall and CPU time), so
+that load on the machine weighs on both alike.
 
 Usage::
 
     python benchmarks/offline_scale.py            # the full sweep (tens of minutes)
     python benchmarks/offline_scale.py --quick    # paper and 40 x 25 / 12 only
-    python benchmarks/offline_scale.py --fixed-m  # and the fixed-M series
+    python benchmarks/offline_scale.py --fixed-m  # and the fixed-M comparison
+    python benchmarks/offline_scale.py --no-sweep --repeat 5  # the headline ratio only
 
 Prints a table, writes ``benchmarks/results/offline_scale.json`` and, with
 matplotlib, ``benchmarks/results/offline_scale.png``.
@@ -40,10 +43,11 @@ import json
 import math
 import os
 import platform
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -167,22 +171,28 @@ print(json.dumps({
     "cells": planner.covering.m, "stages": sum(len(p.stages) for p in plans if p is not None),
     "syntheses": len(ctrls), "unrealisable": sorted(planner.errors),
     "cell_levels": sum(c.value_tyx.size * c.meta.get("levels", 0) for c in ctrls.values()),
+    "cells_synthesised": sum(c.value_tyx.size for c in ctrls.values()),
     "solve_s": sum(c.meta.get("seconds", 0.0) for c in ctrls.values()),
 }))
 """
 
 
 def measure(spec: dict) -> dict:
-    """One cold offline stage in a fresh process (empty controller cache)."""
+    """One cold offline stage in a fresh process (empty controller cache); with the CPU
+    time [s] of that process and its workers (``cpu_s``, less sensitive than the wall
+    time to what else runs on the machine)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory(prefix="zonoenv-scale-") as tmp:
         env = {**os.environ, "ZONOENV_CACHE": tmp, "ZONOENV_PROGRESS": "0"}
         env.pop("ZONOENV_WORKERS", None)
         args = [sys.executable, "-c", CHILD, str(Path(__file__).parent), json.dumps(spec)]
         # (from the temp folder: ``python -c`` puts the working folder first on the path)
         out = subprocess.run(args, env=env, cwd=tmp, capture_output=True, text=True, check=False)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise RuntimeError(f"{spec}: failed\n{out.stderr[-3000:]}")
-    return {**spec, **json.loads(out.stdout.strip().splitlines()[-1])}
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {**spec, **json.loads(out.stdout.strip().splitlines()[-1]), "process_cpu_s": cpu}
 
 
 def specs(quick: bool, fixed_m: bool) -> list[dict]:
@@ -193,13 +203,17 @@ def specs(quick: bool, fixed_m: bool) -> list[dict]:
     else:
         maps += [("scale", w, h, HEADLINE[2], None) for w, h in AREAS]
         maps += [("scale", *HEADLINE[:2], n, None) for n in ROBOTS if n != HEADLINE[2]]
-    if fixed_m:
-        maps += [("scale", w, h, HEADLINE[2], 64) for w, h in AREAS if w * h <= 1000]
+    fixed = []
+    if fixed_m:  # 3 robots, one core: M = 64 against the area rule, up to 40 x 25 m
+        for w, h in (a for a in AREAS if a[0] * a[1] <= 1000):
+            fixed += [
+                ("scale", w, h, 3, m) for m in (None, 64) if (w, h, 3, m) != (40, 25, 3, None)
+            ]
     out = []
-    for kind, w, h, n, m in maps:
+    for kind, w, h, n, m in maps + fixed:
         for workers in (1, None):
-            if m is not None and workers is None:
-                continue  # the fixed-M series on one core only
+            if (kind, w, h, n, m) in fixed and workers is None:
+                continue  # the fixed-M comparison on one core only
             out.append(
                 {
                     "map": kind,
@@ -222,73 +236,74 @@ def label(r: dict) -> str:
     return f"{r['width']}x{r['height']} m, {r['robots']} robots{m}"
 
 
+def key_of(r: dict) -> tuple:
+    """A row's map (without the workers)."""
+    return (r["map"], r["width"], r["height"], r["robots"], r["m"])
+
+
+def headline(repeat: int) -> dict:
+    """``paper`` and the 40 x 25 m / 12-robot map on one core, interleaved ``repeat`` times."""
+    runs: dict[str, list[dict]] = {"paper": [], "40x25/12": []}
+    for k in range(repeat):
+        for name, spec in (
+            ("paper", {"map": "paper", "width": 16, "height": 10, "robots": 3}),
+            ("40x25/12", {"map": "scale", "width": 40, "height": 25, "robots": 12}),
+        ):
+            runs[name].append(measure({**spec, "seed": 0, "m": None, "workers": 1}))
+            print(
+                f"headline {k + 1}/{repeat} {name:9s} {runs[name][-1]['offline_s']:7.1f} s "
+                f"(cpu {runs[name][-1]['process_cpu_s']:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+    med = {
+        n: {q: statistics.median(r[q] for r in rs) for q in ("offline_s", "process_cpu_s")}
+        for n, rs in runs.items()
+    }
+    return {
+        "runs": runs,
+        "medians": med,
+        "ratio_wall": med["40x25/12"]["offline_s"] / med["paper"]["offline_s"],
+        "ratio_cpu": med["40x25/12"]["process_cpu_s"] / med["paper"]["process_cpu_s"],
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="paper and the 40 x 25 m / 12-robot map")
     ap.add_argument("--fixed-m", action="store_true", help="add the M = 64 series (slow)")
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="interleaved runs of the headline pair (default 3)"
+    )
+    ap.add_argument("--no-sweep", action="store_true", help="the headline pair only")
     ap.add_argument("--out", default=str(RESULTS / "offline_scale.json"))
     args = ap.parse_args()
     load_before = os.getloadavg()
+    head = headline(args.repeat) if args.repeat > 0 else None
     rows = []
-    for spec in specs(args.quick, args.fixed_m):
-        t = time.perf_counter()
+    for spec in [] if args.no_sweep else specs(args.quick, args.fixed_m):
         rows.append(measure(spec))
         cores = "1 core" if spec["workers"] == 1 else "all cores"
         print(
-            f"{label(spec):32s} {cores:9s} {rows[-1]['offline_s']:8.1f} s "
-            f"(wall {time.perf_counter() - t:.0f} s)",
+            f"{label(spec):32s} {cores:9s} {rows[-1]['offline_s']:8.1f} s",
             file=sys.stderr,
             flush=True,
         )
-    paper1 = next(r for r in rows if r["map"] == "paper" and r["workers"] == 1)
-    print("\ncold offline stage [s] (covering, graph and every robot's controllers; empty cache)")
-    print(
-        f"{'map':32s} {'area m2':>8s} {'cells':>6s} {'synth':>6s} {'G cell-lev':>10s} "
-        f"{'1 core':>8s} {'all':>8s} {'speedup':>8s} {'vs paper':>8s} {'s/G':>6s}"
-    )
-    seen = set()
-    for r in rows:
-        key = (r["map"], r["width"], r["height"], r["robots"], r["m"])
-        if key in seen:
-            continue
-        seen.add(key)
-        one = next(
-            x
-            for x in rows
-            if (x["map"], x["width"], x["height"], x["robots"], x["m"]) == key and x["workers"] == 1
-        )
-        allc = next(
-            (
-                x
-                for x in rows
-                if (x["map"], x["width"], x["height"], x["robots"], x["m"]) == key
-                and x["workers"] is None
-            ),
-            None,
-        )
-        g = one["cell_levels"] / 1e9
+    if rows:
+        print_table(rows)
+    if head is not None:
+        med = head["medians"]
         print(
-            f"{label(r):32s} {r['width'] * r['height']:8d} {one['cells']:6d} {one['syntheses']:6d} "
-            f"{g:10.2f} {one['offline_s']:8.1f} "
-            f"{(allc['offline_s'] if allc else float('nan')):8.1f} "
-            f"{(one['offline_s'] / allc['offline_s'] if allc else float('nan')):8.2f} "
-            f"{one['offline_s'] / paper1['offline_s']:8.2f} {one['offline_s'] / max(g, 1e-12):6.1f}"
+            f"\n40 x 25 m / 12 robots over paper, one core, medians of {args.repeat} interleaved "
+            f"runs: {med['40x25/12']['offline_s']:.1f} s / {med['paper']['offline_s']:.1f} s = "
+            f"{head['ratio_wall']:.2f}x wall, {head['ratio_cpu']:.2f}x CPU (target <= 8x)"
         )
-    head = next(
-        (
-            r
-            for r in rows
-            if (r["map"], r["width"], r["height"], r["robots"], r["m"], r["workers"])
-            == ("scale", *HEADLINE, None, 1)
-        ),
-        None,
+    command = "python benchmarks/offline_scale.py" + " ".join(
+        f" {a}" for a in sys.argv[1:] if not a.startswith("--out")
     )
-    ratio = None if head is None else head["offline_s"] / paper1["offline_s"]
-    if ratio is not None:
-        print(f"\n40 x 25 m / 12 robots over paper, one core: {ratio:.2f}x (target <= 8x)")
     result = {
+        "headline": head,
         "rows": rows,
-        "headline_ratio_one_core": ratio,
         "machine": {
             "platform": platform.platform(),
             "python": platform.python_version(),
@@ -297,15 +312,43 @@ def main() -> None:
             "load_average_after": os.getloadavg(),
         },
         "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
-        "command": "python benchmarks/offline_scale.py"
-        + (" --quick" if args.quick else "")
-        + (" --fixed-m" if args.fixed_m else ""),
+        "command": command,
     }
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1) + "\n")
     print(f"wrote {out}")
-    plot(rows, out.with_suffix(".png"))
+    if rows:
+        plot(rows, out.with_suffix(".png"))
+
+
+def print_table(rows: list[dict]) -> None:
+    """One line per map: the work (syntheses, cells synthesised) and the cost."""
+    paper = next((r for r in rows if r["map"] == "paper" and r["workers"] == 1), None)
+    print("\ncold offline stage [s] (covering, graph and every robot's controllers; empty cache)")
+    print(
+        f"{'map':32s} {'area m2':>7s} {'cells':>5s} {'synth':>5s} {'Mcells':>7s} "
+        f"{'1 core':>7s} {'all':>7s} {'speedup':>7s} {'vs paper':>8s} {'s/synth':>7s}"
+    )
+    done = []
+    for r in rows:
+        if key_of(r) in done:
+            continue
+        done.append(key_of(r))
+        same = [x for x in rows if key_of(x) == key_of(r)]
+        one = next((x for x in same if x["workers"] == 1), None)
+        allc = next((x for x in same if x["workers"] is None), None)
+        if one is None:
+            continue
+        wall1 = one["offline_s"]
+        walla = allc["offline_s"] if allc else float("nan")
+        print(
+            f"{label(r):32s} {r['width'] * r['height']:7d} {one['cells']:5d} "
+            f"{one['syntheses']:5d} {one['cells_synthesised'] / 1e6:7.1f} {wall1:7.1f} "
+            f"{walla:7.1f} {wall1 / walla:7.2f} "
+            f"{(wall1 / paper['offline_s'] if paper else float('nan')):8.2f} "
+            f"{wall1 / max(one['syntheses'], 1):7.2f}"
+        )
 
 
 def plot(rows: list[dict], path: Path) -> None:
