@@ -2,7 +2,8 @@
 
 Profiles ``OfflinePlanner(scenario)`` and ``plan_all()`` on one core (an empty
 controller cache, everything in this process) and sums the profile's own time
-(``tottime``) of every function by the part of the offline stage it belongs to:
+(``tottime``) of every function by the part of the offline stage it belongs to
+(numpy, shapely and builtins are charged to the part that called them):
 Alg. 1 (covering), Alg. 2 (graph, routes), local problems (region sets, masks),
 synthesis (the reach-avoid solver), controllers (the stage controllers and their
 chaining), files (the cache), other. ``--code DIR`` profiles another source tree
@@ -66,18 +67,54 @@ planner.plan_all(strict=False)
 prof.disable()
 total = time.perf_counter() - t0
 stats = pstats.Stats(prof)
-# (file:function, own time, cumulative time)
-rows = [(f"{k[0]}:{k[2]}", v[2], v[3]) for k, v in stats.stats.items()]
+# (file:function, own time, cumulative time, [(caller, own time charged to that caller)])
+name = lambda k: f"{k[0]}:{k[2]}"
+rows = [
+    (name(k), v[2], v[3], [(name(c), cv[2]) for c, cv in v[4].items()])
+    for k, v in stats.stats.items()
+]
 print(json.dumps({"total_s": total, "functions": rows}))
 """
 
 
-def part_of(where: str) -> str:
-    """The offline stage's part that a ``file:function`` belongs to."""
+def part_of(where: str) -> str | None:
+    """The offline stage's part that a ``file:function`` belongs to, None if none."""
     for part, fragments in PARTS:
         if any(f in where for f in fragments):
             return part
-    return "other"
+    return None
+
+
+def attribute(functions: list) -> dict[str, float]:
+    """Own time [s] by part. A function of no part (numpy, shapely, builtins) is charged
+    to its callers in proportion to the time each caller spent in it, up the call graph
+    until a part's function (``other`` at the top, or around a cycle)."""
+    callers = {where: calls for where, _, _, calls in functions}
+    memo: dict[str, dict[str, float]] = {}
+
+    def shares(where: str) -> dict[str, float]:
+        """The fractions of ``where``'s time that belong to each part."""
+        if where in memo:
+            return memo[where]
+        part = part_of(where)
+        up = [(c, t) for c, t in callers.get(where, []) if t > 0]
+        total = sum(t for _, t in up)
+        if part is not None or total <= 0:
+            memo[where] = {part or "other": 1.0}
+            return memo[where]
+        memo[where] = {"other": 1.0}  # a cycle back to here counts as other
+        out: dict[str, float] = {}
+        for caller, t in up:
+            for p, f in shares(caller).items():
+                out[p] = out.get(p, 0.0) + f * t / total
+        memo[where] = out
+        return out
+
+    parts: dict[str, float] = {}
+    for where, tottime, _, _ in functions:
+        for p, f in shares(where).items():
+            parts[p] = parts.get(p, 0.0) + f * tottime
+    return parts
 
 
 def main() -> None:
@@ -98,23 +135,21 @@ def main() -> None:
     if out.returncode != 0:
         sys.exit(f"profile failed:\n{out.stderr[-3000:]}")
     data = json.loads(out.stdout.strip().splitlines()[-1])
-    parts: dict[str, float] = {}
-    for where, tottime, _ in data["functions"]:
-        parts[part_of(where)] = parts.get(part_of(where), 0.0) + tottime
+    parts = attribute(data["functions"])
     profiled = sum(parts.values())
     print(f"cold offline stage of {args.map}, one core: {data['total_s']:.1f} s")
     print(f"{'part':28s} {'own time [s]':>12s} {'share':>7s}")
     for part, sec in sorted(parts.items(), key=lambda kv: -kv[1]):
         print(f"{part:28s} {sec:12.2f} {sec / profiled:7.1%}")
     print(f"\ntop {args.top} functions by own time")
-    for where, tottime, cum in sorted(data["functions"], key=lambda r: -r[1])[: args.top]:
+    for where, tottime, cum, _ in sorted(data["functions"], key=lambda r: -r[1])[: args.top]:
         print(f"{tottime:8.2f} s  (cumulative {cum:7.2f} s)  {where[-90:]}")
     result = {
         "map": args.map,
         "code": args.code or str(ROOT),
         "total_s": data["total_s"],
         "parts_s": parts,
-        "top": sorted(data["functions"], key=lambda r: -r[1])[: args.top],
+        "top": [r[:3] for r in sorted(data["functions"], key=lambda r: -r[1])[: args.top]],
         "load_average": os.getloadavg(),
         "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
     }
