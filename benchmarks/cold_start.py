@@ -31,6 +31,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -70,7 +71,8 @@ POLICIES = ("cbf", "abstraction", "abstraction_1core")
 
 
 def one_run(scenario: str, policy: str, numba_dir: str | None) -> dict[str, float]:
-    """One whole process; its parts [s] and its wall time from start to exit."""
+    """One whole process; its parts [s], its wall time from start to exit (``process``)
+    and the CPU time of it and its workers (``process_cpu``, less sensitive to load)."""
     with tempfile.TemporaryDirectory(prefix="zonoenv-cold-") as tmp:
         env = {
             **os.environ,
@@ -80,6 +82,7 @@ def one_run(scenario: str, policy: str, numba_dir: str | None) -> dict[str, floa
             "SDL_VIDEODRIVER": "dummy",
         }
         env.pop("ZONOENV_WORKERS", None)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         out = subprocess.run(
             [sys.executable, "-c", CHILD, scenario, policy],
@@ -89,10 +92,12 @@ def one_run(scenario: str, policy: str, numba_dir: str | None) -> dict[str, floa
             check=False,
         )
         wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise RuntimeError(f"{policy} on {scenario} failed:\n{out.stderr[-3000:]}")
     parts = json.loads(out.stdout.strip().splitlines()[-1])
     parts["process"] = wall
+    parts["process_cpu"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return parts
 
 
@@ -103,6 +108,7 @@ def main() -> None:
     ap.add_argument("--warm-numba", action="store_true", help="one numba cache for all runs")
     ap.add_argument("--out", default=str(RESULTS / "cold_start.json"))
     args = ap.parse_args()
+    load_before = os.getloadavg()
     numba_dir = tempfile.mkdtemp(prefix="zonoenv-numba-") if args.warm_numba else None
     if numba_dir:  # compile once, untimed
         for policy in ("cbf", "abstraction_1core"):
@@ -117,26 +123,36 @@ def main() -> None:
                 flush=True,
             )
     keys = ("import", "env", "policy_import", "reset", "act", "to_first_action", "process")
+    keys += ("process_cpu",)
     medians = {p: {k: statistics.median(r[k] for r in runs[p]) for k in keys} for p in POLICIES}
     ratios = {p: medians[p]["process"] / medians["cbf"]["process"] for p in POLICIES if p != "cbf"}
+    cpu_ratios = {
+        p: medians[p]["process_cpu"] / medians["cbf"]["process_cpu"] for p in POLICIES if p != "cbf"
+    }
     print(f"\ncold start, {args.scenario}, medians of {args.runs} interleaved runs [s]")
-    print(f"{'policy':18s}" + "".join(f"{k:>16s}" for k in keys) + f"{'vs cbf':>10s}")
+    heads = "".join(f"{k:>16s}" for k in keys)
+    print(f"{'policy':18s}{heads}{'vs cbf':>10s}{'cpu vs cbf':>11s}")
     for p in POLICIES:
         row = "".join(f"{medians[p][k]:16.2f}" for k in keys)
-        print(f"{p:18s}{row}{ratios.get(p, 1.0):10.2f}")
+        print(f"{p:18s}{row}{ratios.get(p, 1.0):10.2f}{cpu_ratios.get(p, 1.0):11.2f}")
+    print("(target: process within 1.5x of cbf)")
     result = {
         "scenario": args.scenario,
         "runs": args.runs,
         "numba_cache": "one warm cache" if numba_dir else "empty per run",
         "medians_s": medians,
         "process_ratio_vs_cbf": ratios,
+        "process_cpu_ratio_vs_cbf": cpu_ratios,
         "all_runs": runs,
         "machine": {
             "platform": platform.platform(),
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
-            "load_average": os.getloadavg(),
+            "load_average_before": load_before,
+            "load_average_after": os.getloadavg(),
         },
+        "command": "python benchmarks/cold_start.py"
+        + "".join(f" {a}" for a in sys.argv[1:] if not a.startswith("--out")),
         "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

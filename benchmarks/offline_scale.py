@@ -31,9 +31,11 @@ Usage::
     python benchmarks/offline_scale.py --quick    # paper and 40 x 25 / 12 only
     python benchmarks/offline_scale.py --fixed-m  # and the fixed-M comparison
     python benchmarks/offline_scale.py --no-sweep --repeat 5  # the headline ratio only
+    python benchmarks/offline_scale.py --replot   # table and figure of the last JSON
 
-Prints a table, writes ``benchmarks/results/offline_scale.json`` and, with
-matplotlib, ``benchmarks/results/offline_scale.png``.
+Prints a table, writes ``benchmarks/results/offline_scale.json`` (after every
+measurement, with ``"complete": false`` until the sweep ends, so a run cut short
+keeps what it measured) and, with matplotlib, ``benchmarks/results/offline_scale.png``.
 """
 
 from __future__ import annotations
@@ -179,7 +181,7 @@ print(json.dumps({
 
 def measure(spec: dict) -> dict:
     """One cold offline stage in a fresh process (empty controller cache); with the CPU
-    time [s] of that process and its workers (``cpu_s``, less sensitive than the wall
+    time [s] of that process and its workers (``process_cpu_s``, less sensitive than the wall
     time to what else runs on the machine)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory(prefix="zonoenv-scale-") as tmp:
@@ -276,50 +278,73 @@ def main() -> None:
         "--repeat", type=int, default=3, help="interleaved runs of the headline pair (default 3)"
     )
     ap.add_argument("--no-sweep", action="store_true", help="the headline pair only")
+    ap.add_argument(
+        "--replot", action="store_true", help="table and figure of the --out JSON, measure nothing"
+    )
     ap.add_argument("--out", default=str(RESULTS / "offline_scale.json"))
     args = ap.parse_args()
-    load_before = os.getloadavg()
-    head = headline(args.repeat) if args.repeat > 0 else None
-    rows = []
+    out = Path(args.out)
+    if args.replot:
+        result = json.loads(out.read_text())
+        report(result["headline"], result["rows"])
+        if result["rows"]:
+            plot(result["rows"], out.with_suffix(".png"))
+        return
+    command = "python benchmarks/offline_scale.py" + " ".join(
+        f" {a}" for a in sys.argv[1:] if not a.startswith("--out")
+    )
+    result = {
+        "headline": None,
+        "rows": [],
+        "complete": False,
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "load_average_before": os.getloadavg(),
+        },
+        "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
+        "command": command,
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def save() -> None:  # after every measurement: a sweep cut short keeps what it measured
+        result["machine"]["load_average_after"] = os.getloadavg()
+        out.write_text(json.dumps(result, indent=1) + "\n")
+
+    if args.repeat > 0:
+        result["headline"] = headline(args.repeat)
+        save()
+    rows = result["rows"]
     for spec in [] if args.no_sweep else specs(args.quick, args.fixed_m):
         rows.append(measure(spec))
+        save()
         cores = "1 core" if spec["workers"] == 1 else "all cores"
         print(
             f"{label(spec):32s} {cores:9s} {rows[-1]['offline_s']:8.1f} s",
             file=sys.stderr,
             flush=True,
         )
-    if rows:
-        print_table(rows)
-    if head is not None:
-        med = head["medians"]
-        print(
-            f"\n40 x 25 m / 12 robots over paper, one core, medians of {args.repeat} interleaved "
-            f"runs: {med['40x25/12']['offline_s']:.1f} s / {med['paper']['offline_s']:.1f} s = "
-            f"{head['ratio_wall']:.2f}x wall, {head['ratio_cpu']:.2f}x CPU (target <= 8x)"
-        )
-    command = "python benchmarks/offline_scale.py" + " ".join(
-        f" {a}" for a in sys.argv[1:] if not a.startswith("--out")
-    )
-    result = {
-        "headline": head,
-        "rows": rows,
-        "machine": {
-            "platform": platform.platform(),
-            "python": platform.python_version(),
-            "cpus": os.cpu_count(),
-            "load_average_before": load_before,
-            "load_average_after": os.getloadavg(),
-        },
-        "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
-        "command": command,
-    }
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1) + "\n")
+    result["complete"] = True
+    save()
+    report(result["headline"], rows)
     print(f"wrote {out}")
     if rows:
         plot(rows, out.with_suffix(".png"))
+
+
+def report(head: dict | None, rows: list[dict]) -> None:
+    """The sweep's table and the headline ratio."""
+    if rows:
+        print_table(rows)
+    if head is not None:
+        med, n = head["medians"], len(head["runs"]["paper"])
+        big, paper = med["40x25/12"]["offline_s"], med["paper"]["offline_s"]
+        print(
+            f"\n40 x 25 m / 12 robots over paper, one core, medians of {n} interleaved runs: "
+            f"{big:.1f} s / {paper:.1f} s = {head['ratio_wall']:.2f}x wall, "
+            f"{head['ratio_cpu']:.2f}x CPU (target <= 8x)"
+        )
 
 
 def print_table(rows: list[dict]) -> None:
@@ -328,7 +353,8 @@ def print_table(rows: list[dict]) -> None:
     print("\ncold offline stage [s] (covering, graph and every robot's controllers; empty cache)")
     print(
         f"{'map':32s} {'area m2':>7s} {'cells':>5s} {'synth':>5s} {'Mcells':>7s} "
-        f"{'1 core':>7s} {'all':>7s} {'speedup':>7s} {'vs paper':>8s} {'s/synth':>7s}"
+        f"{'1 core':>7s} {'cpu':>6s} {'all':>7s} {'cpu':>6s} {'speedup':>7s} {'vs paper':>8s} "
+        f"{'s/synth':>7s}"
     )
     done = []
     for r in rows:
@@ -342,10 +368,11 @@ def print_table(rows: list[dict]) -> None:
             continue
         wall1 = one["offline_s"]
         walla = allc["offline_s"] if allc else float("nan")
+        cpua = allc["process_cpu_s"] if allc else float("nan")
         print(
             f"{label(r):32s} {r['width'] * r['height']:7d} {one['cells']:5d} "
             f"{one['syntheses']:5d} {one['cells_synthesised'] / 1e6:7.1f} {wall1:7.1f} "
-            f"{walla:7.1f} {wall1 / walla:7.2f} "
+            f"{one['process_cpu_s']:6.1f} {walla:7.1f} {cpua:6.1f} {wall1 / walla:7.2f} "
             f"{(wall1 / paper['offline_s'] if paper else float('nan')):8.2f} "
             f"{wall1 / max(one['syntheses'], 1):7.2f}"
         )

@@ -304,11 +304,13 @@ class RayPool:
             ray.init(address=address, **kwargs)
         self.size = count or max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._task = ray.remote(num_cpus=1, max_retries=1)(solve)
+        self.submitted = 0  # tasks started so far
 
     def submit(
         self, posts: UnicyclePosts, target: NDArray[np.bool_], avoid: NDArray[np.bool_]
     ) -> Future[ReachAvoidResult]:
         """Start one task; its result as a concurrent future."""
+        self.submitted += 1
         return self._task.remote(posts, target, avoid).future()
 
     def alive(self) -> bool:

@@ -15,11 +15,12 @@ import pytest
 import shapely
 
 from controllers.abstraction.planner import OfflinePlanner
-from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.store import ControllerCache, load
 from controllers.abstraction.workers import (
     ENV_VAR,
     Backend,
     LocalPool,
+    RayPool,
     Workers,
     pool_for,
     shutdown,
@@ -247,15 +248,36 @@ def _tiny_problem():
     return posts, target, np.zeros(grid.shape, dtype=bool)
 
 
+def _zctl(directory) -> dict[str, tuple[dict, bytes]]:
+    """The controller files of a cache folder by name (the producer hash): each one's
+    producer and value bytes (the header's timing and the zip's dates differ by run)."""
+    files = {}
+    for path in sorted(directory.glob("*.zctl")):
+        ctrl = load(path, expected_hash=path.stem)
+        files[path.name] = (ctrl.meta["producer"], ctrl.value_tyx.tobytes())
+    return files
+
+
 @pytest.mark.slow
-def test_ray_gives_the_serial_plans_bit_for_bit(serial):
+def test_ray_gives_the_serial_plans_and_cache_bit_for_bit(tmp_path):
+    """A local Ray cluster of one CPU: the serial run's plans, and its cache files under
+    the same keys with the same controllers (the planner's process writes them alone)."""
     ray = pytest.importorskip("ray")
+    _, plans = offline_stage(small_map(), 1, cache=ControllerCache(tmp_path / "serial"))
+    serial_files = _zctl(tmp_path / "serial")
+    assert serial_files
     started = not ray.is_initialized()
     if started:
-        ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+        ray.init(num_cpus=1, include_dashboard=False, logging_level="WARNING")
     try:
-        _, plans = offline_stage(small_map(), Workers(backend=Backend.RAY))
-        assert_same_plans(serial[1], plans)
+        workers = Workers(backend=Backend.RAY)
+        pool = pool_for(workers)
+        assert isinstance(pool, RayPool) and pool.size >= 1
+        cache = ControllerCache(tmp_path / "ray")
+        _, on_ray = offline_stage(small_map(), workers, cache=cache)
+        assert_same_plans(plans, on_ray)
+        assert cache.misses == len(serial_files) == pool.submitted and cache.hits == 0
+        assert _zctl(tmp_path / "ray") == serial_files
     finally:
         if started:
             ray.shutdown()
