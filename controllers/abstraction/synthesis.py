@@ -9,15 +9,27 @@ The value function ``V`` of the abstraction is the least fixed point of::
 computed level by level: ``W_0`` is the target, ``W_{k+1}`` adds every non-avoid
 cell with an allowed input whose whole post lies in ``W_k``, and a cell's value
 is the level at which it enters. "The post lies in ``W``" is an erosion of
-``W`` by the post's offset box (see :mod:`controllers.abstraction.posts`),
-so one level is, per orientation cell and input, an AND over the post's theta
-slices, an AND over its rows and an AND over bit-shifts of packed x words.
-Inputs whose post leaves the grid are not allowed: the zero fill outside the
-packed grid makes such posts fail the test automatically.
+``W`` by the post's offset box (see :mod:`controllers.abstraction.posts`).
 
-Only orientation slices whose posts read a slice that changed in the previous
-level are recomputed (a slice none of whose inputs sees new cells cannot gain
-any), which is what keeps late, thin levels cheap.
+Three facts keep a level cheap (:mod:`controllers.abstraction.synthesis_kernels`):
+
+* **Minimal boxes.** An input whose offset box contains another input's box
+  (at the same orientation) never gives a smaller value, so per orientation
+  only the inclusion-minimal boxes are tested (about a third of the inputs at
+  the paper's grid). Duplicates go the same way.
+* **Erosion tables.** With ``W`` packed as bits along x, ``W`` eroded by each
+  distinct ``wx x wy`` window is one table per window; a box test is then one
+  shifted word per theta slice of the box. The tables are updated only on the
+  rows that changed in the last level.
+* **Frontier.** A cell not won at level ``k`` can be won at ``k + 1`` only if
+  one of its posts reads a cell won at level ``k`` (else the same post was in
+  ``W_{k-1}``). Only cells whose union of boxes meets the last level's new
+  cells are tested, and a cell stops testing inputs once won.
+
+Inputs whose post leaves the grid are not allowed: the zero padding outside
+the packed grid makes such posts fail the test automatically. The result is
+the same value function, cell for cell, as the plain fixed point (the SCOTS
+reference and an explicit-transition oracle in the tests check it).
 """
 
 from __future__ import annotations
@@ -30,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.abstraction import bitset
+from controllers.abstraction import synthesis_kernels as kernels
 from controllers.abstraction.posts import UnicyclePosts
 
 UNREACHABLE = -1
@@ -70,7 +83,6 @@ def solve_reach_avoid(
     avoid: NDArray[np.bool_],
     *,
     max_levels: int | None = None,
-    chunk_words: int = 4_000_000,
     progress: ProgressFn | None = None,
 ) -> ReachAvoidResult:
     """Solve the reach-avoid game: minimal worst-case steps to ``target`` avoiding ``avoid``.
@@ -81,12 +93,14 @@ def solve_reach_avoid(
         avoid: ``(n_x, n_y, n_theta)`` bool, the avoid cells (already rounded outward).
             Avoid cells never win, even when also targets.
         max_levels: stop after this many levels (``None``: until the fixed point).
-        chunk_words: bound on the size of the temporaries (in 64-bit words); lower
-            it to trade speed for memory.
         progress: called after every level with (level, cells won, grid size).
 
     Returns:
         The value function and solve statistics.
+
+    Raises:
+        ValueError: masks of another shape than the grid, or posts spanning more
+            than 63 cells in x.
     """
     grid = posts.grid
     nx, ny, nt = grid.shape
@@ -97,122 +111,104 @@ def solve_reach_avoid(
                 f"got {arr.shape}"
             )
     t0 = time.perf_counter()
+    boxes = _Boxes(posts)
     target_tyx = np.ascontiguousarray(np.transpose(target, (2, 1, 0)))
     avoid_tyx = np.ascontiguousarray(np.transpose(avoid, (2, 1, 0)))
     win = bitset.pack(target_tyx & ~avoid_tyx)  # (nt, ny, nw)
     nw = win.shape[-1]
     allowed = bitset.pack(~avoid_tyx) & bitset.valid_bits(nx)  # cells that may be added
     value = np.full((nt, ny, nx), UNREACHABLE, dtype=np.int32)
-    value[bitset.unpack(win, nx)] = 0
-    plan = _Plan(posts)
-    per_k = posts.n_inputs * ny * nw
-    chunk = max(1, min(nt, chunk_words // max(per_k, 1)))
-    dirty = np.ones(nt, dtype=bool)
+    value[target_tyx & ~avoid_tyx] = 0
+    table = np.zeros((len(boxes.widths), nt, ny + 2 * boxes.pad_y, nw + 4), dtype=np.uint64)
+    all_t, all_r = np.divmod(np.arange(nt * ny, dtype=np.int64), ny)
+    kernels.erode_rows(win, table, boxes.widths, boxes.pad_y, all_t, all_r)
+    fresh = win.copy()
+    fresh_t = fresh.any(axis=(1, 2))
+    new = np.zeros_like(win)
     level = 0
-    won = int((value >= 0).sum())
+    won = int(np.count_nonzero(value >= 0))
     total = nx * ny * nt
-    while max_levels is None or level < max_levels:
-        todo = np.flatnonzero(plan.reads[:, dirty].any(axis=1))
-        if len(todo) == 0:
-            break
-        table = plan.table(win)
-        new = np.zeros_like(win)
-        for start in range(0, len(todo), chunk):
-            ks = todo[start : start + chunk]
-            new[ks] = plan.level(table, ks) & allowed[ks] & ~win[ks]
-        gained = new.any(axis=(1, 2))
-        if not gained.any():
+    while (max_levels is None or level < max_levels) and fresh_t.any():
+        new[:] = 0
+        gained = kernels.level(win, allowed, fresh, fresh_t, table, boxes.pad_y, *boxes.arrays, new)
+        if gained == 0:
             break
         level += 1
-        win |= new
-        value[bitset.unpack(new, nx)] = level
-        dirty = gained
+        rows_t, rows_r, fresh_t = kernels.commit(win, new, value, level, nx)
+        kernels.erode_rows(win, table, boxes.widths, boxes.pad_y, rows_t, rows_r)
+        fresh, new = new, fresh
+        won += gained
         if progress is not None:
-            won += bitset.count(new)
             progress(level, won, total)
     return ReachAvoidResult(value_tyx=value, levels=level, seconds=time.perf_counter() - t0)
 
 
-class _Plan:
-    """Index tables that turn one level into block gathers and one bit shift per input.
+class _Boxes:
+    """The kept (inclusion-minimal) post boxes of every orientation, as kernel arrays.
 
-    The test "the post of (i, j, k) under u lies in W" is, with the post's x and
-    y widths ``wx, wy``, offsets ``lo_x, lo_y`` and theta slices ``T``::
-
-        AND_{t in T} EY[wx, wy, lo_y][t][j][i + lo_x]
-
-    where ``EY`` is ``W`` eroded by ``wx`` along x and by ``wy`` along y and
-    shifted by ``lo_y`` rows. ``EY`` has one copy of ``W`` per distinct
-    ``(wx, wy, lo_y)`` triple, a few dozen, far fewer than the (k, u) pairs,
-    so it is cheap to rebuild each level; the per-input work is then gathering
-    whole ``(n_y, n_words)`` blocks and one shift along x.
+    Attributes:
+        widths: ``(n_combo, 2)`` the distinct ``(wx, wy)`` windows of the kept boxes.
+        pad_y: row padding of the erosion tables (more than any box's y offset).
+        arrays: the ``box_*``, ``n_box`` and ``uni_*`` arguments of
+            :func:`controllers.abstraction.synthesis_kernels.level`, in order.
     """
 
     def __init__(self, posts: UnicyclePosts):
         grid = posts.grid
-        self.nt = nt = grid.shape[2]
-        self.ny = grid.shape[1]
+        nt = grid.shape[2]
         lo, hi = posts.lo, posts.hi
         if max(abs(int(lo[..., 0].min())), abs(int(hi[..., 0].max()))) >= bitset.WORD:
             raise ValueError(
                 "solve_reach_avoid: posts span more than 63 cells in x; refine tau or eta"
             )
-        wx = hi[..., 0] - lo[..., 0] + 1
-        wy = hi[..., 1] - lo[..., 1] + 1
-        ly = lo[..., 1]
-        base = int(max(wx.max(), wy.max(), np.abs(ly).max())) * 2 + 3
-        key = (wx * base + wy) * base + (ly + base // 2)
-        keys, tri_id = np.unique(key.ravel(), return_inverse=True)
-        triples = np.stack(
-            [keys // (base * base), (keys // base) % base, keys % base - base // 2], axis=1
-        )
-        self.triples = triples  # (n_tri, 3) (wx, wy, lo_y)
-        self.widths_x = np.unique(triples[:, 0])
-        tri_id = tri_id.reshape(wx.shape)
-        # theta slices of each post, padded by repetition (AND is idempotent)
-        lt, ht = lo[..., 2], hi[..., 2]
-        mt = int((ht - lt).max()) + 1
-        steps = np.minimum(np.arange(mt)[None, None, :], (ht - lt)[..., None])
-        tidx = lt[..., None] + steps
+        volume = np.prod(hi - lo + 1, axis=2)  # (nt, nu)
+        order = np.argsort(volume, axis=1, kind="stable")
+        keep, n_box = kernels.minimal_boxes(lo, hi, np.ascontiguousarray(posts.theta_ok), order)
+        nb = max(1, int(n_box.max()))
+        keep = keep[:, :nb]
+        valid = np.arange(nb)[None, :] < n_box[:, None]  # (nt, nb)
+        k_idx = np.arange(nt)[:, None]
+        blo = lo[k_idx, keep]  # (nt, nb, 3)
+        bhi = hi[k_idx, keep]
+        wx = bhi[..., 0] - blo[..., 0] + 1
+        wy = bhi[..., 1] - blo[..., 1] + 1
+        span = int(max(wx.max(), wy.max())) + 1
+        pair_key = wx * span + wy
+        if valid.any():  # unused slots take a used window (never read)
+            pair_key = np.where(valid, pair_key, pair_key[valid].min())
+        keys, combo = np.unique(pair_key, return_inverse=True)
+        self.widths = np.stack([keys // span, keys % span], axis=1).astype(np.int64)
+        box_c = combo.reshape(nt, nb).astype(np.int64)
+        self.pad_y = int(np.abs(blo[..., 1][valid]).max(initial=0)) + 1
+        # theta slices of each box: absolute indices, wrapped on a periodic grid
+        box_nt = np.where(valid, bhi[..., 2] - blo[..., 2] + 1, 0).astype(np.int64)
+        mt = max(1, int(box_nt.max()))
+        tidx = blo[..., 2][..., None] + np.arange(mt)[None, None, :]
         if grid.periodic[2]:
             tidx = (np.arange(nt)[:, None, None] + tidx) % nt
-        tidx = np.clip(tidx, 0, nt - 1)
-        zero_block = len(triples) * nt  # index of an all-zero block: disallowed inputs
-        self.block = np.where(
-            posts.theta_ok[..., None], tri_id[..., None] * nt + tidx, zero_block
-        )  # (nt, nu, mt)
-        self.shift = bitset.shift_amounts(lo[..., 0])  # per (k, u) x shift of the gathered block
+        box_t = np.where(np.arange(mt) < box_nt[..., None], tidx, 0)
+        box_t = np.clip(box_t, 0, nt - 1).astype(np.int64)
+        # union of the kept boxes per orientation: the frontier test
         reads = np.zeros((nt, nt), dtype=bool)
-        for m in range(mt):
-            reads[np.arange(nt)[:, None], tidx[..., m]] |= posts.theta_ok
-        self.reads = reads  # reads[k, t]: orientation k's posts read slice t
-
-    def table(self, win: NDArray[np.uint64]) -> NDArray[np.uint64]:
-        """``(n_tri * nt + 1, ny, nw)`` eroded, row-shifted copies of ``win``, plus a zero block."""
-        nt, ny, nw = win.shape
-        ex = {}
-        for w in self.widths_x:
-            acc = win.copy()
-            for a in range(1, int(w)):
-                acc &= bitset.shift_x(win, np.int64(a))
-            ex[int(w)] = acc
-        pad = int(np.abs(self.triples[:, 2]).max() + self.triples[:, 1].max()) + 1
-        out = np.zeros((len(self.triples) * nt + 1, ny, nw), dtype=np.uint64)
-        for n, (w_x, w_y, l_y) in enumerate(self.triples):
-            src = np.zeros((nt, ny + 2 * pad, nw), dtype=np.uint64)
-            src[:, pad : pad + ny] = ex[int(w_x)]
-            acc = src[:, pad + l_y : pad + l_y + ny].copy()
-            for b in range(1, int(w_y)):
-                acc &= src[:, pad + l_y + b : pad + l_y + b + ny]
-            out[n * nt : (n + 1) * nt] = acc
-        return out
-
-    def level(self, table: NDArray[np.uint64], ks: NDArray[np.int64]) -> NDArray[np.uint64]:
-        """``(len(ks), ny, nw)`` cells of orientations ``ks`` with an input whose post is in W."""
-        block = self.block[ks]  # (K, U, mt)
-        acc = np.take(table, block[..., 0], axis=0)  # (K, U, ny, nw)
-        for m in range(1, block.shape[2]):
-            acc &= np.take(table, block[..., m], axis=0)
-        sp, sn = self.shift
-        acc = bitset.shift_x(acc, amounts=(sp[ks][..., None], sn[ks][..., None]))
-        return np.bitwise_or.reduce(acc, axis=1)
+        used = np.arange(mt) < box_nt[..., None]  # (nt, nb, mt), False on unused slots
+        reads[np.broadcast_to(k_idx[..., None], used.shape)[used], box_t[used]] = True
+        n_uni = reads.sum(axis=1).astype(np.int64)
+        uni_t = np.argsort(~reads, axis=1, kind="stable").astype(np.int64)  # read slices first
+        big = np.iinfo(np.int64).max
+        uni = []
+        for d in (0, 1):
+            lo_d = np.where(valid, blo[..., d], big).min(axis=1)
+            hi_d = np.where(valid, bhi[..., d], -big).max(axis=1)
+            uni.append(np.stack([np.where(n_box > 0, lo_d, 0), np.where(n_box > 0, hi_d, 0)], 1))
+        self.arrays = (
+            np.ascontiguousarray(blo[..., 0]),
+            np.ascontiguousarray(blo[..., 1]),
+            box_c,
+            box_t,
+            box_nt,
+            n_box.astype(np.int64),
+            uni_t,
+            n_uni,
+            uni[0].astype(np.int64),
+            uni[1].astype(np.int64),
+        )
