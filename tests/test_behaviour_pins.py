@@ -9,8 +9,13 @@ only reorganised. Groups:
 * ``vector``: the same through ``zonoenv.vector_env``;
 * ``bench``: ``zonoenv bench`` records (episode and robot rows, trajectories) of the
   classic policies;
-* ``abstraction``: the same for the paper's controller (with a fallback budget so large
-  that wall time never enters a decision, so the rows do not depend on machine load).
+* ``abstraction``: the same for the paper's controller (with a fallback budget of flows
+  so large that no search here spends it: the rows are those of the complete search).
+
+The ``bench`` and ``abstraction`` goldens were regenerated on 2026-12-24 on an AVX2
+machine (AMD EPYC): the earlier ones held only on AVX-512 machines, whose numpy SVML
+``sin``/``cos`` differ from glibc's in the last ulp; the tests now run numpy without its
+AVX-512 kernels (``tests/cpu_dispatch.py``), so the goldens hold on any x86-64 with AVX2.
 
 A change that moves a pin on purpose regenerates that group and says so in its commit::
 
@@ -54,7 +59,7 @@ BENCH_CASES = [
     ("circle_swap:n=4", "orca", 0),
     ("paper", "offline", 0),
 ]
-ABSTRACTION = "abstraction:fallback_budget=10.0"
+ABSTRACTION = "abstraction:fallback_expansions=1000000000"
 ABSTRACTION_CASES = [
     ("paper", ABSTRACTION, 0),
     ("crossing", ABSTRACTION, 0),
@@ -149,6 +154,18 @@ def run_bench(scenario: str, policy: str, index: int) -> dict[str, Any]:
     record = run_episode(spec)
     keep = ("scenario", "policy", "index", "seed", "fingerprint", "episode", "robots", "trajectory")
     return json.loads(json.dumps({k: record[k] for k in keep}))
+
+
+@pytest.fixture(autouse=True)
+def _one_dispatch_class() -> None:
+    """The pins hold for numpy's non-AVX-512 kernels (see ``tests/cpu_dispatch.py``)."""
+    from numpy._core import _multiarray_umath as umath
+
+    if umath.__cpu_features__.get("X86_V4"):
+        pytest.fail(
+            "numpy uses its AVX-512 kernels here: run pytest with -p tests.cpu_dispatch "
+            "(pyproject's addopts do) or NPY_DISABLE_CPU_FEATURES set before numpy loads"
+        )
 
 
 def _cases(group: str) -> list[tuple[str, tuple]]:
