@@ -51,6 +51,9 @@ class CopyArrays:
         self.t_full, self.t_zero = f(n), f(n)
         self.lo, self.hi, self.check_lo, self.check_hi = f(n, 2), f(n, 2), f(n, 2), f(n, 2)
         self.has_poly = np.zeros(c, dtype=bool)
+        # the narrow phase's obstacle boundary segments (padded) and workspace box
+        self.seg, self.n_seg = np.zeros((c, 0, 4)), np.zeros(c, dtype=np.int64)
+        self.seg_bounds = f(4)
         # episode state
         self.start_poses, self.poses = f(n, 3), f(n, 3)
         self.dist = np.full((c, n * n), np.inf)
@@ -96,6 +99,15 @@ class CopyArrays:
         self.tau[c] = lay.tau
         self.max_steps[c] = lay.max_steps
         self.has_poly[c] = lay.has_polygon_goals
+        seg = env.world.segments
+        if len(seg) > self.seg.shape[1]:
+            grown = np.zeros((self.c, len(seg), 4))
+            grown[:, : self.seg.shape[1]] = self.seg
+            self.seg = grown
+        self.seg[c] = 0.0
+        self.seg[c, : len(seg)] = seg
+        self.n_seg[c] = len(seg)
+        self.seg_bounds[c] = env.world.bounds4
 
     def start_episode(
         self, c: int, env: ZonoEnv, rng: np.random.Generator, noise: NDArray, jitter: float

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from zonoenv.environment import ZonoEnv
 from zonoenv.sim.kernels import FLAG_NEAR, FLAG_PAIRS
+from zonoenv.sim.sweep_kernel import sweep_copies as kernel_sweep_copies
 from zonoenv.vector_state import CopyArrays
 
 NO_CONTACT = -3  # ``contact_other`` of a robot without contact
@@ -59,43 +60,25 @@ def sweep_copies(
     boundary (``a.touch_obs``, ``a.touch_wall``), so that the next step checks them.
     """
     result = no_contacts(a.c, a.n_max)
-    hit, count, other, when = result["hit"], result["count"], result["other"], result["time"]
     flagged = copies[(out["flags"][copies] & (FLAG_NEAR | FLAG_PAIRS)) != 0]
     if not terminate:
         a.touch_obs[copies] = False
         a.touch_wall[copies] = False
     stop_t = a.t_full.copy() if terminate and len(flagged) else None
-    stopped: list[int] = []
-    for c in flagged.tolist():
-        n = int(a.n[c])
-        sl = slice(0, n)
-        sweep = envs[c].world.sweep(
-            a.poses[c, sl],
-            out["u"][c, sl],
-            float(a.params[c, 0]),
-            near_wall=out["near_wall"][c, sl],
-            near_obstacle=out["near_obs"][c, sl],
-            centre_distance=a.dist[c, : n * n].reshape(n, n),
-            check_mask=a.live[c, sl],
-            stop_on_contact=terminate,
-            pairs_possible=bool(out["flags"][c] & FLAG_PAIRS),
-        )
-        if not terminate:
-            a.touch_obs[c, sl] = sweep.obstacle_mask
-            a.touch_wall[c, sl] = sweep.boundary_mask
-        elif sweep.contacts:
-            stop_t[c, sl] = sweep.stop_time
-            stopped.append(c)
-        t0 = float(a.step_count[c]) * float(a.params[c, 0])
-        for ct in sweep.contacts:
-            i = ct.robot
-            if a.live[c, i]:
-                if count[c, i] == 0:
-                    other[c, i] = ct.other
-                    when[c, i] = t0 + ct.time
-                count[c, i] += 1
-                hit[c, i] = True
-    return CopySweeps(result, stopped, stop_t if stopped else None)
+    if not len(flagged):
+        return CopySweeps(result, [], None)
+    stopped = np.zeros(a.c, dtype=bool)
+    pairs_flag = (out["flags"] & FLAG_PAIRS) != 0
+    stalls = kernel_sweep_copies(
+        flagged, a.n, a.poses, out["u"], a.params, a.radii, out["near_wall"], out["near_obs"],
+        a.dist, a.live, terminate, pairs_flag, a.seg_bounds, a.seg, a.n_seg, a.step_count,
+        result["hit"], result["count"], result["other"], result["time"],
+        stop_t if stop_t is not None else a.t_full, stopped, a.touch_obs, a.touch_wall,
+    )  # fmt: skip
+    for c in flagged[stalls[flagged] > 0].tolist():  # the ParallelEnv's world counts them too
+        envs[c].world._stalls += int(stalls[c])
+    hit_copies = np.flatnonzero(stopped).tolist()
+    return CopySweeps(result, hit_copies, stop_t if hit_copies else None)
 
 
 __all__ = ["NO_CONTACT", "CopySweeps", "no_contacts", "sweep_copies"]

@@ -14,9 +14,9 @@ How (and what is exact):
   differs from its tangent line by at most ``|v omega| s^2 / 2`` (the centre's
   acceleration is ``|v omega|``), so the clearance is bounded below by that of
   the straight tangent motion minus this remainder. The straight-motion first
-  contact with the remainder added is solved in closed form (robots, walls) or
-  by a pymunk swept-capsule query (``Space.segment_query_first`` of a
-  ``radius`` segment against the obstacles, split into convex pieces). Near a
+  contact with the remainder added is solved in closed form (robots, walls, and
+  the obstacles' boundary segments: a disk against each segment's end circles
+  and offset lines, :func:`zonoenv.sim.narrow.capsule_first`). Near a
   contact the remainder shrinks quadratically, so a handful of iterations
   reach the contact; straight motions (``omega = 0``) are solved in one.
 * **Tolerance.** A contact is reported once the clearance drops below
@@ -30,20 +30,26 @@ How (and what is exact):
   search not converge in :data:`MAX_ITER` iterations (pathological grazing),
   the contact is reported at the current certified time: conservative, never
   a miss; ``CollisionWorld.stalls`` counts such cases (none in the tests).
-* **Walls** are lines: the same certified advancement in scalar arithmetic
-  (exact geometry, no pymunk; :func:`zonoenv.sim.contacts.line_contact`). **Robot
-  pairs** (both moving, or one standing) are vectorised over the pairs in numpy
-  (:mod:`zonoenv.sim.pairs`).
+* **Compiled.** The whole sweep of a step is one numba call
+  (:func:`zonoenv.sim.sweep_kernel.sweep_fleet`): walls are lines
+  (:func:`zonoenv.sim.narrow.line_contact`, the arithmetic of
+  :func:`zonoenv.sim.contacts.line_contact`), obstacles the boundary segments of
+  their union (clearance signed by an even-odd crossing count), robot pairs
+  one at a time (:func:`zonoenv.sim.narrow.pair_contacts`). The vector env runs
+  the same function for all its flagged copies
+  (:func:`zonoenv.sim.sweep_kernel.sweep_copies`), so the two agree bit for bit.
+  The Python version it replaced (pymunk queries against convex pieces, numpy
+  pairs) is the tests' reference (``tests/zonoenv/sim/sweep_reference.py``).
 * **Broad phase.** The env calls :meth:`CollisionWorld.sweep` only for
   robots whose swept capsule may reach something (the broad phase of
   :func:`zonoenv.sim.kernels.advance`), and the obstacle search starts with one
-  pymunk capsule query of the whole step (chord, radius ``r`` + sagitta bound).
+  capsule test of the whole step (chord, radius ``r`` + sagitta bound).
 
 The pymunk space (a fresh ``pymunk.Space(threaded=False)`` per :meth:`reset`)
-holds the obstacles as static convex polygons; the robots' kinematic disks are
-added and moved on demand (:meth:`CollisionWorld.sync_robots`) for disk
-queries such as :meth:`CollisionWorld.disk_is_free`, not on every step (robot
-pairs are checked in numpy, moving or not).
+holds the obstacles as static convex polygons for the static queries
+(:meth:`CollisionWorld.obstacle_distance`, :meth:`CollisionWorld.disk_is_free`); the
+robots' kinematic disks are added and moved on demand
+(:meth:`CollisionWorld.sync_robots`), not on every step. The swept checks do not use it.
 """
 
 from __future__ import annotations
@@ -54,14 +60,11 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
-from zonoenv.dynamics import flow_one
 from zonoenv.geometry import convex_pieces, polygon_edges
 from zonoenv.scenario import Scenario
-from zonoenv.sim.contacts import BOUNDARY, MAX_ITER, OBSTACLE, TOL, Contact, Sweep, line_contact
-from zonoenv.sim.kernels import loose_pairs
+from zonoenv.sim.contacts import Contact, Sweep
 from zonoenv.sim.pairs import RobotPairs
-
-_MIN_QUERY_LENGTH = 1e-2  # [m] shortest pymunk segment query (see _segment_first_hit)
+from zonoenv.sim.sweep_kernel import sweep_fleet
 
 _OBSTACLE_CAT = 0b01
 _ROBOT_CAT = 0b10
@@ -98,6 +101,8 @@ class CollisionWorld:
             self.edges = polygon_edges(scenario.obstacle_union)
         else:
             self.edges = np.zeros((0, 2, 2))
+        self.segments = np.ascontiguousarray(self.edges.reshape(-1, 4), dtype=np.float64)
+        self.bounds4 = np.array([self.xmin, self.xmax, self.ymin, self.ymax], dtype=np.float64)
         self.pairs = RobotPairs(self.radii)
         self._stalls = 0  # walls and obstacles; the pairs keep their own count
         self.space: pymunk.Space | None = None
@@ -249,167 +254,22 @@ class CollisionWorld:
             The stop times and contacts (see :class:`Sweep`).
         """
         n = len(poses)
-        radii = self.radii
-        stop = np.full(n, float(tau))
-        t_wall: dict[int, float] = {}  # robot -> first boundary contact [s]
-        t_obs: dict[int, float] = {}  # robot -> first obstacle contact [s]
-        idx = np.flatnonzero(near_wall & check_mask)
-        if len(idx):
-            walls = self._wall_contacts(poses[idx], u[idx], tau, radii[idx])
-            for i, t in zip(idx.tolist(), walls.tolist(), strict=True):
-                if t < math.inf:
-                    t_wall[i] = t
-        for i in np.flatnonzero(near_obstacle & check_mask).tolist():
-            (x, y, th), (v, w) = poses[i].tolist(), u[i].tolist()
-            t = self._obstacle_contact(x, y, th, v, w, tau, float(radii[i]))
-            if t < math.inf:
-                t_obs[i] = t
-        if stop_on_contact:
-            for i, t in (*t_wall.items(), *t_obs.items()):
-                stop[i] = min(stop[i], t)
-
-        contacts: list[Contact] = []
-        early = stop_on_contact and (t_wall or t_obs)  # some robots stop early
-        if pairs_possible or early:
-            loose = np.empty((n, n), dtype=bool)  # compiled test, as RobotPairs.loose_pairs
-            any_loose = loose_pairs(centre_distance, u, float(tau), radii, check_mask, TOL, loose)
-            if any_loose and stop_on_contact:
-                self.pairs.resolve_in_time_order(
-                    poses, u, tau, stop, loose, pairs_possible, contacts
-                )
-            elif any_loose:
-                pair_i, pair_j = np.nonzero(loose)
-                t_pair = self.pairs.contacts(poses, u, stop, pair_i, pair_j)
-                for k in np.flatnonzero(np.isfinite(t_pair)).tolist():
-                    i, j, t = int(pair_i[k]), int(pair_j[k]), float(t_pair[k])
-                    contacts.append(Contact(i, j, t))
-                    contacts.append(Contact(j, i, t))
-
-        obstacle_mask = np.zeros(n, dtype=bool)
-        boundary_mask = np.zeros(n, dtype=bool)
-        for i, t in t_wall.items():
-            if not stop_on_contact or t <= stop[i]:
-                contacts.append(Contact(i, BOUNDARY, t))
-                boundary_mask[i] = True
-        for i, t in t_obs.items():
-            if not stop_on_contact or t <= stop[i]:
-                contacts.append(Contact(i, OBSTACLE, t))
-                obstacle_mask[i] = True
-        contacts.sort(key=lambda c: (c.time, c.robot))
-        return Sweep(stop, tuple(contacts), obstacle_mask, boundary_mask)
-
-    # -- walls -------------------------------------------------------------------------------
-
-    def _wall_contacts(
-        self, poses: NDArray, u: NDArray, tau: float, radii: NDArray
-    ) -> NDArray[np.float64]:
-        """First time [s] each robot's disk crosses the boundary (inf if never), ``(m,)``."""
-        out = [math.inf] * len(poses)
-        walls = (
-            (1.0, 0.0, self.xmin),
-            (-1.0, 0.0, -self.xmax),
-            (0.0, 1.0, self.ymin),
-            (0.0, -1.0, -self.ymax),
-        )
-        for k, ((x, y, th), (v, w), r) in enumerate(
-            zip(poses.tolist(), u.tolist(), radii.tolist(), strict=True)
-        ):
-            reach = abs(v) * tau + TOL
-            for nx, ny, b in walls:
-                if nx * x + ny * y - b - r < reach:
-                    t, converged = line_contact(x, y, th, v, w, tau, nx, ny, b + r)
-                    self._stalls += not converged
-                    out[k] = min(out[k], t)
-        return np.array(out)
-
-    # -- obstacles -------------------------------------------------------------------------
-
-    def _obstacle_contact(
-        self, x: float, y: float, th: float, v: float, w: float, tau: float, r: float
-    ) -> float:
-        """First time [s] the disk meets an obstacle in ``[0, tau]`` (inf if never).
-
-        Certified advancement with pymunk queries: the clearance by
-        ``point_query_nearest``, the straight-motion first contact by
-        ``segment_query_first`` of a segment of radius ``r`` (exact for a
-        capsule against a convex polygon), the arc's remainder added to the
-        radius.
-        """
-        space = self._space()
-        acc = abs(v * w)
-        speed = abs(v)
-        if speed == 0.0:
-            info = space.point_query_nearest((x, y), r + 2 * TOL, _OBSTACLE_FILTER)
-            return 0.0 if info is not None and info.distance - r < TOL else math.inf
-        # Mid phase: the swept disk lies in the capsule of the chord, radius r + sagitta.
-        x1, y1, _ = flow_one(x, y, th, v, w, tau)
-        phi = abs(w) * tau
-        sag = speed * tau * (phi / 8.0 if phi <= math.pi else 0.5)
-        dx, dy = x1 - x, y1 - y
-        chord = math.hypot(dx, dy)
-        if chord > 0.0:
-            scale = max(1.0, _MIN_QUERY_LENGTH / chord)
-            end = (x + dx * scale, y + dy * scale)
-            hit = space.segment_query_first((x, y), end, r + sag + TOL, _OBSTACLE_FILTER)
-            if hit is None or hit.alpha * scale > 1.0:
-                return math.inf
-        t = 0.0
-        hint = tau
-        for _ in range(MAX_ITER):
-            remaining = tau - t
-            cx, cy, ct = flow_one(x, y, th, v, w, t)
-            info = space.point_query_nearest(
-                (cx, cy), r + speed * remaining + 2 * TOL, _OBSTACLE_FILTER
+        cap = n * (n + 1)
+        stop = np.empty(n)
+        c_robot, c_other, c_time = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
+        obstacle_mask, boundary_mask = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        m, stalls = sweep_fleet(
+            np.ascontiguousarray(poses, np.float64), np.ascontiguousarray(u, np.float64),
+            float(tau), self.radii, near_wall, near_obstacle,
+            np.ascontiguousarray(centre_distance, np.float64), check_mask,
+            bool(stop_on_contact), bool(pairs_possible), self.bounds4, self.segments,
+            stop, c_robot, c_other, c_time, obstacle_mask, boundary_mask,
+        )  # fmt: skip
+        self._stalls += stalls
+        contacts = tuple(
+            Contact(i, j, t)
+            for i, j, t in zip(
+                c_robot[:m].tolist(), c_other[:m].tolist(), c_time[:m].tolist(), strict=True
             )
-            if info is None:
-                return math.inf
-            g = info.distance - r
-            if g < TOL:
-                return t
-            if remaining <= 0.0 or speed == 0.0:
-                return math.inf
-            vx, vy = v * math.cos(ct), v * math.sin(ct)
-            s_lin = _segment_first_hit(space, cx, cy, vx, vy, speed, remaining, r)
-            hmax = min(remaining, 2.0 * s_lin if math.isfinite(s_lin) else hint)
-            if acc > 0.0:
-                hmax = min(hmax, math.sqrt(g / acc))  # remainder <= g / 2: start stays clear
-                slack = 0.5 * acc * hmax * hmax
-                s = _segment_first_hit(space, cx, cy, vx, vy, speed, hmax, r + slack)
-            else:
-                s = s_lin
-            if s >= hmax:
-                t = tau if hmax == remaining else t + hmax
-                hint = 2.0 * hmax
-            else:
-                t += s
-                hint = 2.0 * s
-        self._stalls += 1
-        return t
-
-
-def _segment_first_hit(
-    space: pymunk.Space,
-    cx: float,
-    cy: float,
-    vx: float,
-    vy: float,
-    speed: float,
-    h: float,
-    radius: float,
-) -> float:
-    """First time in ``[0, h]`` at which a disk of ``radius`` moving straight from
-    ``(cx, cy)`` at velocity ``(vx, vy)`` meets an obstacle (inf if it does not).
-
-    pymunk's swept query misses hits on segments shorter than about 1e-4 m, so
-    the query segment is at least :data:`_MIN_QUERY_LENGTH` long (the same
-    line, extended) and hits beyond ``h`` are discarded.
-    """
-    length = speed * h
-    reach = h if length >= _MIN_QUERY_LENGTH else h * (_MIN_QUERY_LENGTH / length)
-    q = space.segment_query_first(
-        (cx, cy), (cx + vx * reach, cy + vy * reach), radius, _OBSTACLE_FILTER
-    )
-    if q is None:
-        return math.inf
-    s = q.alpha * reach
-    return s if s <= h else math.inf
+        )
+        return Sweep(stop, contacts, obstacle_mask, boundary_mask)

@@ -179,16 +179,16 @@ def advance(
             free1_obs[i] = free0_obs[i]
             free1_wall[i] = free0_wall[i]
             continue
-        c_obs = np.inf
+        c_obs2 = np.inf  # squared clearance: one square root per robot, not per edge
         c_wall = np.inf
         for e in range(n_edges):
             dl = edges[2, e] - (edges[0, e] * x1 - edges[1, e] * y1)
             if e >= n_obs_edges:
                 c_wall = min(c_wall, dl)
             else:
-                du = edges[0, e] * y1 + edges[1, e] * x1 - edges[3, e]
-                c_obs = min(c_obs, math.hypot(dl, max(abs(du) - edges[4, e], 0.0)))
-        free1_obs[i] = c_obs - radii[i]
+                du = max(abs(edges[0, e] * y1 + edges[1, e] * x1 - edges[3, e]) - edges[4, e], 0.0)
+                c_obs2 = min(c_obs2, dl * dl + du * du)
+        free1_obs[i] = math.sqrt(c_obs2) - radii[i]
         free1_wall[i] = c_wall - radii[i]
     for i in range(n):
         dist1[i, i] = np.inf
@@ -327,10 +327,12 @@ def sense(
         for r in range(n_rays):
             rc[r] = c * ray_c[r] - s * ray_s[r]
             rs[r] = s * ray_c[r] + c * ray_s[r]
+        range2 = lidar_range * lidar_range
         for e in range(n_edges):
             dl = edges[2, e] - (edges[0, e] * x - edges[1, e] * y)
             du = edges[0, e] * y + edges[1, e] * x - edges[3, e]
-            if math.hypot(dl, max(abs(du) - edges[4, e], 0.0)) > lidar_range:
+            off = max(abs(du) - edges[4, e], 0.0)
+            if dl * dl + off * off > range2:  # the edge is out of range: no ray reaches it
                 continue
             for r in range(n_rays):
                 qr = edges[0, e] * rc[r] - edges[1, e] * rs[r]

@@ -15,10 +15,11 @@ from zonoenv import dynamics
 from zonoenv.dynamics import flow_arrays, flow_complex
 from zonoenv.errors import ScenarioError
 from zonoenv.scenario import Region, RobotSpec
-from zonoenv.sim.collision import CollisionWorld, _segment_first_hit
+from zonoenv.sim.collision import CollisionWorld
 from zonoenv.sim.contacts import TOL
 
 from ..env_helpers import box_scenario, clearance_reference, dense_path
+from .sweep_reference import _segment_first_hit
 
 # numerical trouble (overflow, division by zero, invalid values) is a bug here
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
