@@ -41,6 +41,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import shapely
@@ -57,6 +58,8 @@ from controllers.abstraction.refine import FineLayer, Refinement, fine_layer
 from controllers.abstraction.stages import StageBuilder, controller_bytes
 from controllers.abstraction.stages import empty as _empty
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.turns import Turns, plan_fleet
+from controllers.abstraction.workers import Workers, pool_for
 from controllers.errors import ControllerError, RealisabilityError
 from controllers.progress import Progress
 from zonoenv.scenario import AbstractionParams, Scenario
@@ -91,6 +94,11 @@ class OfflinePlanner:
         cache: controller cache (default: the user cache directory).
         progress: show progress (None: follow ``ZONOENV_PROGRESS``).
         refinement: the fine layer tried where the coarse one fails (None: none).
+        workers: where :meth:`plan_all` solves the local problems
+            (:class:`~controllers.abstraction.workers.Workers`, a number of worker
+            processes, or a string such as ``"ray"``; None: ``ZONOENV_WORKERS``, by
+            default one worker process per core). The plans are the same bit for bit
+            wherever they are solved.
 
     Attributes:
         errors: after :meth:`plan_all` with ``strict=False``, the error of each robot
@@ -106,6 +114,7 @@ class OfflinePlanner:
     cache: ControllerCache | None = None
     progress: bool | None = None
     refinement: Refinement | None = field(default_factory=Refinement)
+    workers: Workers | int | str | None = None
     covering: Covering = field(init=False)
     graph: RouteGraph = field(init=False)
     grid: UniformGrid = field(init=False)
@@ -126,6 +135,7 @@ class OfflinePlanner:
             self.params = self.scenario.abstraction or AbstractionParams()
         if self.cache is None:
             self.cache = ControllerCache()
+        self.workers = Workers.of(self.workers)
         p = self.params
         (x0, x1), (y0, y1) = self.scenario.bounds
         self.grid = state_grid(
@@ -350,6 +360,7 @@ class OfflinePlanner:
         obstacles: tuple[tuple[float, float, float], ...] = (),
         refine: bool = False,
         fine: frozenset[int] = frozenset(),
+        extra: Any = None,
     ) -> RobotPlan:
         """The local controllers along ``route``, synthesised backward from its goal.
 
@@ -363,15 +374,18 @@ class OfflinePlanner:
             refine: a cell whose coarse controller has no winning domain (or, for the
                 first, does not win from ``pose``) is solved on the fine layer.
             fine: cells solved on the fine layer at once.
+            extra: more obstacles as one shapely geometry (grown like every obstacle; a
+                task's regions to keep out of, :mod:`controllers.tasks`).
 
         Raises:
             RealisabilityError: an empty local winning domain (naming its cell), or a
                 start outside the winning domains.
         """
         union = None
-        if obstacles:
+        more = [] if extra is None or extra.is_empty else [extra]
+        if obstacles or more:
             squares = [shapely.box(x - h, y - h, x + h, y + h) for x, y, h in obstacles]
-            union = shapely.union_all([self.scenario.obstacle_union, *squares])
+            union = shapely.union_all([self.scenario.obstacle_union, *squares, *more])
         refine = refine and self.fine is not None
         stages = self._builder.chain(robot, route, union, refine, fine)
         plan = RobotPlan(robot=robot, route=route, stages=stages, grid=self.grid)
@@ -398,31 +412,34 @@ class OfflinePlanner:
                 )
         return plan
 
-    def plan_all(self, strict: bool = True) -> list[RobotPlan | None]:
+    def plan_all(self, strict: bool = True, skip: Iterable[int] = ()) -> list[RobotPlan | None]:
         """Plans of every robot, with a progress line per robot.
 
+        With more than one worker (:attr:`workers`) the robots are planned at once,
+        their local syntheses in the workers (:func:`~.turns.plan_fleet`); the plans,
+        the errors and the error raised are those of the serial run, bit for bit.
+
         Args:
-            strict: raise the first :class:`RealisabilityError`; with ``False`` a
-                robot whose task is not realisable gets ``None`` and its error is
-                kept in :attr:`errors`.
+            strict: raise the first :class:`RealisabilityError` (in robot order); with
+                ``False`` a robot whose task is not realisable gets ``None`` and its
+                error is kept in :attr:`errors`.
+            skip: robots planned elsewhere (LTLf tasks, :mod:`controllers.tasks`): None.
         """
-        bar = Progress(
-            self.scenario.n_robots, desc="offline controllers", unit="robots", enabled=self.progress
-        )
-        plans: list[RobotPlan | None] = []
-        self.errors = {}
-        for i in range(self.scenario.n_robots):
-            try:
-                plans.append(self.plan(i))
-                bar.update(1, postfix=f"{len(plans[-1].stages)} cells")
-            except RealisabilityError as err:
-                if strict:
-                    bar.close()
-                    raise
-                self.errors[i] = err
-                plans.append(None)
-                bar.update(1, postfix=f"robot {i} not realisable")
-        bar.close()
+        n = self.scenario.n_robots
+        skipped = frozenset(skip)
+
+        def plan(i: int) -> RobotPlan | None:
+            return None if i in skipped else self.plan(i)
+
+        bar = Progress(n, desc="offline controllers", unit="robots", enabled=self.progress)
+        pool = pool_for(self.workers) if n > 1 else None
+        if pool is not None:
+            self._builder.turns = Turns(pool)
+        try:
+            plans, self.errors = plan_fleet(plan, n, strict, bar, self._builder.turns)
+        finally:
+            self._builder.turns = None
+            bar.close()
         return plans
 
 

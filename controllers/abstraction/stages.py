@@ -33,6 +33,7 @@ from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.refine import FineLayer, common_view, project
 from controllers.abstraction.store import ControllerCache, producer_hash
 from controllers.abstraction.synthesis import solve_reach_avoid
+from controllers.abstraction.turns import Turns
 from controllers.errors import ControllerError, RealisabilityError
 from zonoenv.scenario import AbstractionParams, Scenario
 
@@ -59,6 +60,8 @@ class StageBuilder:
     fine: FineLayer | None = None
     _posts: dict[tuple, UnicyclePosts | None] = field(default_factory=dict, repr=False)
     stages: ByteLRU[Stage] = field(default_factory=lambda: ByteLRU(256 * 2**20), repr=False)
+    turns: Turns | None = field(default=None, repr=False)
+    """Where syntheses go while the planner plans every robot at once (else: here)."""
 
     def margin(self, robot: int, fine: bool = False) -> float:
         """Obstacle growth [m] for ``robot``: its radius plus eps (``eps_f`` if ``fine``)."""
@@ -176,18 +179,23 @@ class StageBuilder:
             None if nxt is None else project(nxt, sub.shape, (i0, j0), fine, self.fine) >= 0,
         )
         local_posts = problem.posts
+        producer = problem.producer
+        key = producer_hash(producer)  # the disk cache's key too
 
         def build() -> StaticController:
-            result = solve_reach_avoid(local_posts, problem.target, problem.avoid_cells)
+            target, avoid = problem.target, problem.avoid_cells
+            if self.turns is None:
+                result = solve_reach_avoid(local_posts, target, avoid)
+            else:  # in a worker, while the other robots plan
+                result = self.turns.solve(key, local_posts, target, avoid)
             meta = {"cell": cell, "levels": result.levels, "seconds": round(result.seconds, 4)}
             return StaticController(posts=local_posts, value_tyx=result.value_tyx, meta=meta)
 
-        producer = problem.producer
-        key = producer_hash(producer)  # the disk cache's key too
         stage = self.stages.get(key)
         if stage is None:
             ctrl = self.cache.get_or_build(producer, build)
-            ctrl = StaticController(posts=local_posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
+            if ctrl.posts is not local_posts:  # loaded: on the builder's shared posts instead
+                ctrl = StaticController(posts=local_posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
             stage = Stage(cell=cell, offset=(i0, j0), controller=ctrl, layer=int(fine))
             if fine:
                 window, offset = self.window(cell)

@@ -43,6 +43,7 @@ from controllers.abstraction.realisability import diagnose
 from controllers.abstraction.refine import Refinement, layer_precision
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.workers import Workers
 from controllers.coordination.agent import CoordinationAgent
 from controllers.coordination.cells import cells_half
 from controllers.coordination.deadlock import DeadlockResolver
@@ -116,6 +117,9 @@ class AbstractionController:
             starts outside the winning domains, as the plan to the refuge may
             (:func:`~controllers.coordination.refuge.plan_home_loose`; False: it waits
             for a plan that wins, as before).
+        workers: where the offline stage's local controllers are synthesised (see
+            :class:`OfflineController`; None: ``ZONOENV_WORKERS``, by default one
+            process per core); ignored when ``offline`` is given.
 
     Attributes:
         log: the :class:`EventLog` of the current episode.
@@ -138,6 +142,7 @@ class AbstractionController:
         park_order: bool = True,
         loose_home: bool = True,
         refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
+        workers: Workers | int | str | None = None,
     ):
         _check_flag("speed_cap", speed_cap)
         if (
@@ -160,7 +165,7 @@ class AbstractionController:
         self.door_claims = door_claims
         self.fallback_expansions = int(fallback_expansions)
         self._offline = offline or OfflineController(
-            params=params, cache=cache, progress=progress, refinement=refinement
+            params=params, cache=cache, progress=progress, refinement=refinement, workers=workers
         )
         self.beam = beam
         self.deadlock_steps = deadlock_steps
@@ -194,13 +199,14 @@ class AbstractionController:
                 + "; ".join(problems)
             )
         v_cap, sensing = self._sensing_precondition(scenario)
-        planner = self._offline.planner_for(scenario)
+        planner = self._offline.planner_for(scenario, search=True)
         refused = {i: diagnose(planner, i, e) for i, e in sorted(planner.errors.items())}
         if refused and self.strict:
             raise ControllerError(
                 "AbstractionController: not every robot's task is realisable: "
                 + "; ".join(str(r) for r in refused.values())
             )
+        self._offline.plan_tasks(env)  # robots with LTLf tasks: their first legs
         self.log = EventLog()
         if problems:
             self.log.event(0.0, "-", "warning", detail="; ".join(problems))
@@ -286,6 +292,12 @@ class AbstractionController:
                 w_max=max(abs(r.omega_range[0]), abs(r.omega_range[1])),
                 **({"v_cap": v_cap} if capped else {}),
             )
+        tasks = self._offline.tasks
+        for i in [] if tasks is None else tasks.robots:
+            leg = tasks.current.get(i)
+            name = env.possible_agents[i]
+            if leg is not None and name in self.agents:
+                self.agents[name].search.use_safe(leg.safe)
         zones = narrow_passages(scenario.bounds, scenario.obstacle_union)
         for agent in self.agents.values():
             agent.zones = zones  # narrow passages: hold outside while in use (reservations)
@@ -332,6 +344,7 @@ class AbstractionController:
             beam=search.beam,
             fallback_expansions=search.fallback_expansions,
             fallback_seconds=search.fallback_seconds,
+            exact_values=True,
         )
 
     def _sensing_precondition(self, scenario) -> tuple[float, str | None]:
@@ -366,6 +379,7 @@ class AbstractionController:
             return idle
         step = self._step
         now = float(infos[live[0]].get("time", step * self._tau))
+        self._task_legs(live, infos, now)
         first: dict[str, Message] = {}
         spent: dict[str, float] = {}
         states: dict[str, RobotState] = {}
@@ -415,6 +429,25 @@ class AbstractionController:
         self._step += 1
         actions.update(idle)
         return actions
+
+    def _task_legs(self, live: list[str], infos: dict, now: float) -> None:
+        """Robots with LTLf tasks whose automaton moved on take their next leg: its plan
+        and its safe cells (:mod:`controllers.tasks.driver`), swapped in here only."""
+        tasks = self._offline.tasks
+        if tasks is None:
+            return
+        for a in live:
+            i = self.agents[a].index
+            if i not in tasks.legs or "task_state" not in infos[a]:
+                continue
+            pose = np.asarray(infos[a]["pose"], dtype=np.float64)
+            nxt = tasks.update(i, int(infos[a]["task_state"]), pose)
+            if nxt is None:  # a plan home from the arrival layer: back to the current leg
+                nxt = tasks.reclaim(i, self.agents[a].plan, pose)
+            if nxt is not None:
+                self.agents[a].replace_plan(nxt.plan, pose)
+                self.agents[a].search.use_safe(nxt.safe)
+                self.log.event(now, a, "task_leg", detail=f"state {nxt.leg.q_from}")
 
     def _finished(self, info: dict) -> bool:
         """Whether the env's info says the robot no longer acts (it left ``env.agents``)."""
