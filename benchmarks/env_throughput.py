@@ -28,15 +28,16 @@ env was made). ``robot_steps_per_s`` counts every robot slot of every copy per
 step (VMAS's convention: agents x envs); ``live_robot_steps_per_s`` only the
 robots still live (random actions end many episodes early by collisions).
 VMAS ``navigation`` (3 agents, ``num_envs`` = 64 and 1024, one torch thread,
-CPU) and MPE2 ``simple_spread`` (3 agents) are timed in the same run, each in
-its own venv (mpe2's ``pygame-ce`` clashes with ``pygame``), when present::
+CPU; from this interpreter when it has vmas, else ``/tmp/vmas_venv``) and MPE2
+``simple_spread`` (3 agents, its own venv: mpe2's ``pygame-ce`` clashes with
+``pygame``) are timed in the same run when present; ``--vmas-python`` /
+``--mpe-python`` name other interpreters. The table ends with live robot-steps/s
+over VMAS's at the same ``num_envs`` (issue 21's targets: 4x on ``paper`` and 3x
+on ``random:n_robots=10`` at 1024). ``--repeats R`` interleaves R rounds of all
+batched cases and keeps each case's median; ``--big-only`` runs num_envs=1024 only.
 
-    python3 -m venv /tmp/vmas_venv && /tmp/vmas_venv/bin/pip install vmas torch==2.13.0
-    python3 -m venv /tmp/mpe_venv && /tmp/mpe_venv/bin/pip install mpe2
-
-(``--vmas-python`` / ``--mpe-python`` name other interpreters.)
-
-Usage: ``python benchmarks/env_throughput.py [--seconds 5] [--out PATH] [--skip-parallel]``.
+Usage: ``python benchmarks/env_throughput.py [--seconds 5] [--out PATH] [--skip-parallel]
+[--repeats 3] [--big-only]``.
 Writes JSON to ``benchmarks/results/env_throughput.json`` by default.
 """
 
@@ -56,6 +57,9 @@ from pathlib import Path
 import numpy as np
 
 import zonoenv
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from throughput_workers import MPE_WORKER, VMAS_WORKER
 
 TARGETS = {"paper": 15_000, "random_10": 5_000, "random_100": 500}  # [steps/s] on 2 cores
 
@@ -126,87 +130,17 @@ def _mpe_cases() -> dict[str, Callable[[], object]]:
 
 # ---------------------------------------------------------------------- batched envs, one core
 
-VECTOR_CASES = [("paper", 1), ("paper", 64), ("paper", 1024), ("random:n_robots=10", 64)]
+VECTOR_CASES = [
+    ("paper", 1),
+    ("paper", 64),
+    ("paper", 1024),
+    ("random:n_robots=10", 64),
+    ("random:n_robots=10", 1024),
+]
 VMAS_CASES = [64, 1024]
 TARGET_VECTOR = 250_000  # [robot-steps/s] paper at num_envs=1024, one core
-
-_RSS = """
-def rss_mb():
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-"""
-
-VMAS_WORKER = (
-    "import json, os, sys, time\n"
-    + _RSS
-    + """
-import torch
-torch.set_num_threads(1)
-import vmas
-num_envs, seconds = int(sys.argv[1]), float(sys.argv[2])
-base = rss_mb()
-env = vmas.make_env("navigation", num_envs=num_envs, device="cpu", continuous_actions=True,
-                    n_agents=3, max_steps=100, seed=0)
-env.reset()
-g = torch.Generator().manual_seed(0)
-acts = [torch.rand((8, num_envs, 2), generator=g) * 2 - 1 for _ in env.agents]
-steps = 0
-cpu0, t0 = time.process_time(), time.perf_counter()
-while True:
-    _, _, dones, _ = env.step([a[steps % 8] for a in acts])
-    steps += 1
-    if dones.all():  # navigation's episodes end together at max_steps with random actions
-        env.reset()
-    elif dones.any():
-        for i in torch.nonzero(dones).flatten().tolist():
-            env.reset_at(i)
-    if steps % 16 == 0 and time.perf_counter() - t0 > seconds:
-        break
-dt = time.perf_counter() - t0
-n = len(env.agents)
-print(json.dumps({"num_envs": num_envs, "agents": n, "env_steps_per_s": steps * num_envs / dt,
-    "robot_steps_per_s": steps * num_envs * n / dt, "calls_per_s": steps / dt,
-    "cpu_share": (time.process_time() - cpu0) / dt,
-    "robot_steps_per_cpu_s": steps * num_envs * n / (time.process_time() - cpu0),
-    "rss_mb": rss_mb() - base,
-    "vmas": vmas.__version__, "torch": torch.__version__}))
-"""
-)
-
-MPE_WORKER = (
-    "import json, os, sys, time\n"
-    + _RSS
-    + """
-import numpy as np
-try:
-    from mpe2 import simple_spread_v4 as spread
-except ImportError:
-    from mpe2 import simple_spread_v3 as spread
-n_agents, seconds = int(sys.argv[1]), float(sys.argv[2])
-env = spread.parallel_env(N=n_agents, continuous_actions=True, max_cycles=25)
-env.reset(seed=0)
-agents = list(env.possible_agents)
-low = np.array([env.action_space(a).low for a in agents], dtype=np.float32)
-high = np.array([env.action_space(a).high for a in agents], dtype=np.float32)
-block = np.random.default_rng(0).uniform(low, high, (4096, *low.shape)).astype(np.float32)
-steps = live = 0
-cpu0, t0 = time.process_time(), time.perf_counter()
-while True:
-    if not env.agents:
-        env.reset()
-    row = block[steps % 4096]
-    acts = {a: row[i] for i, a in enumerate(agents) if a in env.agents}
-    live += len(acts)
-    env.step(acts)
-    steps += 1
-    if steps % 64 == 0 and time.perf_counter() - t0 > seconds:
-        break
-dt = time.perf_counter() - t0
-print(json.dumps({"agents": n_agents, "env": spread.__name__, "env_steps_per_s": steps / dt,
-    "robot_steps_per_s": live / dt, "cpu_share": (time.process_time() - cpu0) / dt,
-    "robot_steps_per_cpu_s": live / (time.process_time() - cpu0)}))
-"""
-)
+# issue 21: live robot-steps/s over VMAS navigation (3 agents) at the same num_envs
+TARGET_LIVE_VS_VMAS = {("paper", 1024): 4.0, ("random:n_robots=10", 1024): 3.0}
 
 
 def _vector_worker(scenario: str, num_envs: int, seconds: float) -> dict:
@@ -283,38 +217,90 @@ def _run_pinned(cmd: list[str], timeout: float) -> dict | None:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def run_batched(seconds: float, vmas_python: str, mpe_python: str) -> dict[str, dict]:
-    """The vector env, VMAS and MPE2, each case in a pinned one-core subprocess."""
-    out: dict[str, dict] = {}
+def _default_vmas_python() -> str:
+    """This interpreter if it has vmas (the main venv does), else ``/tmp/vmas_venv``."""
+    import importlib.util
+
+    return sys.executable if importlib.util.find_spec("vmas") else "/tmp/vmas_venv/bin/python"
+
+
+def _median_case(runs: list[dict]) -> dict:
+    """The run with the median live robot-steps/s (robot-steps/s for VMAS), and the spread."""
+    key = "live_robot_steps_per_s" if "live_robot_steps_per_s" in runs[0] else "robot_steps_per_s"
+    ranked = sorted(runs, key=lambda r: r[key])
+    out = dict(ranked[(len(ranked) - 1) // 2])
+    out["repeats"] = len(runs)
+    out[f"{key}_all"] = [r[key] for r in runs]
+    return out
+
+
+def run_batched(
+    seconds: float, vmas_python: str, mpe_python: str, repeats: int = 1, big_only: bool = False
+) -> dict[str, dict]:
+    """The vector env, VMAS and MPE2, each case in a pinned one-core subprocess.
+
+    With ``repeats`` > 1 every repetition runs all cases in turn (so machine load hits
+    both sides alike) and each case keeps its median run. ``big_only``: num_envs=1024.
+    """
     me = str(Path(__file__).resolve())
-    for scenario, num_envs in VECTOR_CASES:
-        cmd = [sys.executable, me, "--worker", scenario, str(num_envs), str(seconds)]
-        r = _run_pinned(cmd, timeout=120 + 10 * seconds)
-        if r is not None:
-            out[f"vector_{scenario.split(':')[0]}_{num_envs}"] = r
-            print(
-                f"  vector {scenario:<20} num_envs={num_envs:<5} "
-                f"{r['robot_steps_per_s']:>12,.0f} robot-steps/s "
-                f"({r['live_robot_steps_per_s']:,.0f} live), RSS +{r['rss_mb']:.1f} MB",
-                flush=True,
-            )
-    if Path(vmas_python).exists():
-        for num_envs in VMAS_CASES:
+    runs: dict[str, list[dict]] = {}
+    have_vmas = Path(vmas_python).exists()
+    for rep in range(repeats):
+        for scenario, num_envs in VECTOR_CASES:
+            if big_only and num_envs != 1024:
+                continue
+            cmd = [sys.executable, me, "--worker", scenario, str(num_envs), str(seconds)]
+            r = _run_pinned(cmd, timeout=120 + 10 * seconds)
+            if r is not None:
+                runs.setdefault(f"vector_{scenario.split(':')[0]}_{num_envs}", []).append(r)
+                print(
+                    f"  [{rep}] vector {scenario:<20} num_envs={num_envs:<5} "
+                    f"{r['robot_steps_per_s']:>12,.0f} robot-steps/s "
+                    f"({r['live_robot_steps_per_s']:,.0f} live), RSS +{r['rss_mb']:.1f} MB",
+                    flush=True,
+                )
+        for num_envs in VMAS_CASES if have_vmas else ():
+            if big_only and num_envs != 1024:
+                continue
             cmd = [vmas_python, "-c", VMAS_WORKER, str(num_envs), str(seconds)]
             r = _run_pinned(cmd, timeout=300 + 10 * seconds)
             if r is not None:
-                out[f"vmas_navigation_{num_envs}"] = r
+                runs.setdefault(f"vmas_navigation_{num_envs}", []).append(r)
                 print(
-                    f"  VMAS navigation        num_envs={num_envs:<5} "
+                    f"  [{rep}] VMAS navigation        num_envs={num_envs:<5} "
                     f"{r['robot_steps_per_s']:>12,.0f} robot-steps/s, RSS +{r['rss_mb']:.1f} MB",
                     flush=True,
                 )
+    out = {name: _median_case(rs) for name, rs in runs.items()}
     if Path(mpe_python).exists():
         cmd = [mpe_python, "-c", MPE_WORKER, "3", str(seconds)]
         r = _run_pinned(cmd, timeout=120 + 10 * seconds)
         if r is not None:
             out["mpe2_simple_spread_3_one_core"] = r
             print(f"  MPE2 simple_spread 3   {r['robot_steps_per_s']:>12,.0f} robot-steps/s")
+    return out
+
+
+def live_vs_vmas(batched: dict[str, dict]) -> dict[str, dict]:
+    """Live robot-steps/s of each vector case over VMAS navigation's at the same num_envs.
+
+    VMAS steps every agent of every copy (its agents never finish), so all its
+    robot-steps are live. Both per wall second and per CPU second of the process.
+    """
+    out = {}
+    for scenario, num_envs in VECTOR_CASES:
+        ours = batched.get(f"vector_{scenario.split(':')[0]}_{num_envs}")
+        vmas = batched.get(f"vmas_navigation_{num_envs}")
+        if not ours or not vmas:
+            continue
+        live_cpu = ours["live_robot_steps_per_s"] / ours["cpu_share"]
+        out[f"{scenario}|{num_envs}"] = {
+            "live_robot_steps_per_s": ours["live_robot_steps_per_s"],
+            "vmas_robot_steps_per_s": vmas["robot_steps_per_s"],
+            "ratio": ours["live_robot_steps_per_s"] / vmas["robot_steps_per_s"],
+            "ratio_per_cpu_s": live_cpu / vmas["robot_steps_per_cpu_s"],
+            "target": TARGET_LIVE_VS_VMAS.get((scenario, num_envs)),
+        }
     return out
 
 
@@ -329,7 +315,9 @@ def main(argv: list[str] | None = None) -> int:
         help="JSON output path",
     )
     parser.add_argument("--skip-parallel", action="store_true", help="time only the batched envs")
-    parser.add_argument("--vmas-python", default="/tmp/vmas_venv/bin/python")
+    parser.add_argument("--vmas-python", default=_default_vmas_python())
+    parser.add_argument("--repeats", type=int, default=1, help="interleaved batched runs")
+    parser.add_argument("--big-only", action="store_true", help="batched: num_envs=1024 only")
     parser.add_argument("--mpe-python", default="/tmp/mpe_venv/bin/python")
     parser.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -362,8 +350,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['mean_live_agents']:>10.1f} {ratio:>8} {r['cpu_share']:>5.0%}"
         )
     print("\nbatched, one core each (taskset, NUMBA_NUM_THREADS=1, one torch thread):")
-    batched = run_batched(args.seconds, args.vmas_python, args.mpe_python)
-    _print_batched(batched)
+    batched = run_batched(
+        args.seconds, args.vmas_python, args.mpe_python, args.repeats, args.big_only
+    )
+    ratios = live_vs_vmas(batched)
+    _print_batched(batched, ratios)
     record = {
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "machine": {
@@ -379,6 +370,8 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
         "batched_one_core": batched,
         "target_vector_paper_1024_robot_steps_per_s": TARGET_VECTOR,
+        "live_vs_vmas_same_num_envs": ratios,
+        "command": " ".join(["benchmarks/env_throughput.py", *(argv or sys.argv[1:])]),
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(record, indent=2) + "\n")
@@ -387,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _print_batched(batched: dict[str, dict]) -> None:
+def _print_batched(batched: dict[str, dict], ratios: dict[str, dict]) -> None:
     print(
         f"\n{'batched case':<28} {'robot-steps/s':>14} {'live':>12} {'RSS MB':>8} {'cpu':>5} "
         f"{'per CPU-s':>12}"
@@ -401,12 +394,10 @@ def _print_batched(batched: dict[str, dict]) -> None:
             f"{name:<28} {r['robot_steps_per_s']:>14,.0f} {live_s} {rss_s} {r['cpu_share']:>5.0%} "
             f"{r['robot_steps_per_cpu_s']:>12,.0f}"
         )
-    best = batched.get("vector_paper_1024")
-    vmas = batched.get("vmas_navigation_64")
-    if best and vmas:
-        ratio = best["robot_steps_per_s"] / vmas["robot_steps_per_s"]
-        print(f"vector paper 1024 / VMAS navigation 64: {ratio:.1f}x")
-        best["ratio_vs_vmas_64"] = ratio
+    print("\nlive robot-steps/s over VMAS navigation at the same num_envs (per wall s, per CPU s):")
+    for key, q in ratios.items():
+        target = f"  target >= {q['target']:.0f}x" if q["target"] else ""
+        print(f"  {key:<26} {q['ratio']:5.2f}x  {q['ratio_per_cpu_s']:5.2f}x{target}")
 
 
 if __name__ == "__main__":
