@@ -24,6 +24,7 @@ figures recorded on this machine kind (the issue's: 4.54 s, 28.9 s, 108 s).
 Usage::
 
     python benchmarks/synthesis.py --scots ~/SCOTSv0.2 --repeats 3 --global
+    python benchmarks/synthesis.py --sizes "" --global --skip-paper --out /tmp/global.json
 """
 
 from __future__ import annotations
@@ -210,28 +211,33 @@ def main() -> int:
     parser.add_argument(
         "--global", dest="stretch", action="store_true", help="also the 16 x 10 m case"
     )
+    parser.add_argument("--skip-paper", action="store_true", help="leave out paper_offline")
+    parser.add_argument(
+        "--out", type=Path, default=RESULTS / "synthesis.json", help="JSON output path"
+    )
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     args.cases = [c for c in args.sizes.split(",") if c]
     unknown = sorted(set(args.cases) - set(SIZES))
-    if unknown or not args.cases:
+    if unknown or not (args.cases or args.stretch):
         parser.error(f"--sizes: unknown cases {unknown}, choose among {', '.join(SIZES)}")
     env = {**os.environ, "ZONOENV_PROGRESS": "0", "OMP_NUM_THREADS": "1"}
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        rows = synth_cases(args, env, tmp)
-        wall, st = python(_PAPER, {**env, "ZONOENV_CACHE": tmp_name})
-        rows.append(
-            {
-                "case": "paper_offline",
-                "seconds": st["SECONDS"],
-                "peak_gb": st["PEAK_KB"] / 2**20,
-                "process": wall,
-                "local_controllers": int(st["CELLS"]),
-            }
-        )
+        rows = synth_cases(args, env, tmp) if args.cases else []
+        if not args.skip_paper:
+            wall, st = python(_PAPER, {**env, "ZONOENV_CACHE": tmp_name})
+            rows.append(
+                {
+                    "case": "paper_offline",
+                    "seconds": st["SECONDS"],
+                    "peak_gb": st["PEAK_KB"] / 2**20,
+                    "process": wall,
+                    "local_controllers": int(st["CELLS"]),
+                }
+            )
         if args.stretch:
             wall, st = python(_GLOBAL, env)
             rows.append(
@@ -261,7 +267,7 @@ def main() -> int:
             f"{fmt(r, 'speedup_compute', '.0f'):>7} {fmt(r, 'speedup_first_call', '.0f'):>6} "
             f"{fmt(r, 'speedup_process', '.0f'):>7} {r.get('value_equal_to_scots', '-')!s:>6}"
         )
-    RESULTS.mkdir(parents=True, exist_ok=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     meta = {
         "machine": platform.platform(),
         "processor": platform.processor() or platform.machine(),
@@ -272,8 +278,8 @@ def main() -> int:
         "load_average_after": os.getloadavg(),
         "command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]),
     }
-    (RESULTS / "synthesis.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    print(f"wrote {RESULTS / 'synthesis.json'}")
+    args.out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2) + "\n")
+    print(f"wrote {args.out}")
     return 0
 
 
