@@ -101,7 +101,7 @@ def test_demo_writes_only_inside_out(tmp_path, monkeypatch):
             "state_eta = [0.1, 0.1, 0.2]",
             "input_eta = [0.25, 0.5]",
             "horizon = 3",
-            "zonotopes = 8",
+            "zonotopes = 4",  # 8 cells of this map leave no route at eps 0.2 (refused at reset)
         ]
     )
     scenario = tmp_path / "tiny.toml"
