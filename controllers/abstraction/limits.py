@@ -44,8 +44,9 @@ CHUNK_WORDS = 4_000_000  # the solver's default temporary size (64-bit words)
 CHUNK_COPIES = 6  # live copies of one chunk in a level: gathers, AND, the x shift's carries
 POST_SHAPES = 64  # distinct (x width, y width, y offset) post shapes the solver keeps tables of
 TABLE_PAD = 32  # [rows] padding of a post-shape table's source rows (the largest y offset)
-PROCESS_RESERVE = 160 * 2**20  # [B] address space the first solve maps whatever its size
-# (thread stacks and malloc arenas; measured 141-151 MiB on Linux x86-64, glibc)
+PROCESS_RESERVE = 256 * 2**20  # [B] address space the first solve maps whatever its size
+# (numba and the solver's cached kernels, thread stacks, malloc arenas: measured 218-221 MiB
+# on the smallest grids, Linux x86-64, glibc)
 
 
 def parse_bytes(text: str) -> int:

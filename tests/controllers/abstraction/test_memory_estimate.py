@@ -52,7 +52,8 @@ def test_the_estimate_bounds_the_measured_peak(size, eta_theta):
 @pytest.mark.slow
 def test_the_estimate_bounds_the_peak_of_the_issue_grid():
     """168 x 168 x 629 cells (the issue's 167 x 167 x 628 grid, estimated at 539 MiB and
-    measured at 2.27 GB then; 830 MiB now, 463 MiB resident and 534 MiB mapped measured)."""
+    measured at 2.27 GB then; 925 MiB now; 463 MiB resident and 534 MiB mapped measured with
+    the solver before the compiled one)."""
     row = _bench().measure(8.35, 0.01, ROOT, timeout=1800)
     assert row["shape"] == [168, 168, 629]
     assert row["estimate"] >= max(row["rss_added"], row["vm_added"]), row
@@ -87,8 +88,11 @@ def test_a_600m_limit_refuses_the_issue_grid_before_allocating(tmp_path, monkeyp
 
 
 # The synth CLI in a process whose address space is limited to what it maps once
-# imported plus HEADROOM (too little for the 61 x 61 x 315 synthesis: 177 MiB measured).
-HEADROOM = 60  # [MiB]
+# imported plus a headroom: 60 MiB, under the estimate of the 61 x 61 x 315 synthesis
+# (refused before it starts); 5 MiB with the estimate switched off, so that the first
+# large array fails with numpy's MemoryError (with 15-30 MiB the solver's numba loading
+# fails first, with a SystemError, which the estimate's reserve is there to prevent).
+HEADROOM = {"seen": 60, "blind": 5}  # [MiB]
 CHILD = (
     "import resource, sys\n"
     "from zonoenv.cli import main\n"
@@ -106,7 +110,7 @@ def _limited_synth(tmp_path: Path, mode: str) -> subprocess.CompletedProcess:
     path = _toml(tmp_path, 3.0, 0.02)
     args = ["synth", str(path), "--out", str(tmp_path / "c.zctl"), "--quiet"]
     return subprocess.run(
-        [sys.executable, "-c", CHILD, mode, str(HEADROOM), *args],
+        [sys.executable, "-c", CHILD, mode, str(HEADROOM[mode]), *args],
         capture_output=True,
         text=True,
         cwd=ROOT,
