@@ -17,6 +17,7 @@ any state of a winning cell the value drops by at least one per step.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,7 +34,10 @@ _BIG = np.int32(2**30)
 _OFFSETS: dict[tuple, tuple[NDArray[np.int64], tuple]] = {}
 
 
-_EXTENTS: dict[int, tuple[NDArray[np.int64], tuple[int, tuple[int, int, int]]]] = {}
+_EXTENTS: dict[int, tuple[weakref.ref, tuple[int, tuple[int, int, int]]]] = {}
+"""Extents by ``id(posts.lo)``, with a weak reference to ``lo`` that tells a live entry
+from one whose id was reused: the table must not keep posts alive (a controller loaded
+from disk has posts of its own, and a strong reference here held every one of them)."""
 
 
 def _post_extent(posts: UnicyclePosts) -> tuple[int, tuple[int, int, int]]:
@@ -42,14 +46,14 @@ def _post_extent(posts: UnicyclePosts) -> tuple[int, tuple[int, int, int]]:
     every stage controller of a plan shares its robot's posts."""
     key = id(posts.lo)
     hit = _EXTENTS.get(key)
-    if hit is not None and hit[0] is posts.lo:
+    if hit is not None and hit[0]() is posts.lo:
         return hit[1]
     lo, hi = posts.lo, posts.hi
     pad = int(max(np.abs(lo[..., :2]).max(), np.abs(hi[..., :2]).max())) + 1
     m = tuple(int(e) + 1 for e in (hi - lo).max(axis=(0, 1)))
     if len(_EXTENTS) > 4096:
         _EXTENTS.clear()
-    _EXTENTS[key] = (posts.lo, (pad, m))  # holding lo keeps its id unique
+    _EXTENTS[key] = (weakref.ref(posts.lo), (pad, m))
     return pad, m
 
 
@@ -85,6 +89,21 @@ class StaticController:
         self._shape = g.shape
         self._periodic = bool(g.periodic[2])
         self._all_allowed = np.ones(len(self.posts.u), dtype=bool)
+
+    def held_bytes(self) -> int:
+        """Bytes this controller holds, an upper bound for the caches' budgets.
+
+        Its values, their padded copy (built on first use: counted whether built or
+        not) and its posts' tables (``(n_theta, n_u, 3)`` int64 ``lo`` and ``hi``, often
+        larger than a local controller's values; posts shared with other controllers
+        are counted for each).
+        """
+        nt, ny, nx = self.value_tyx.shape
+        pad = self._pad
+        padded = nt * (ny + 2 * pad) * (nx + 2 * pad) * 4  # int32
+        p = self.posts
+        posts = sum(int(a.nbytes) for a in (p.lo, p.hi, p.theta_ok, p.u, p.center, p.radius))
+        return int(self.value_tyx.nbytes) + padded + posts
 
     @property
     def _vpad(self) -> NDArray[np.int32]:

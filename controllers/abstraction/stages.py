@@ -282,8 +282,8 @@ def empty(stage: Stage | None) -> bool:
 
 
 def controller_bytes(ctrl: StaticController) -> int:
-    """Bytes a local controller holds: its values, their padded copy and lookup tables."""
-    return 3 * int(ctrl.value_tyx.nbytes)
+    """Bytes a local controller holds (:meth:`StaticController.held_bytes`)."""
+    return ctrl.held_bytes()
 
 
 __all__ = ["StageBuilder", "controller_bytes", "empty"]

@@ -132,3 +132,24 @@ def test_abstraction_controller_memory_is_flat_over_30_episodes(tmp_path, monkey
 
 WARM_UP = 5  # episodes
 MAX_STEPS = 40  # [steps] enough for the robots to meet in the middle and re-route
+
+
+def test_a_controller_gone_leaves_no_posts_behind():
+    """The extents table of controller.py must not keep posts alive: a controller loaded
+    from disk has posts of its own, and a strong reference there kept every one (the
+    30-episode heap grew 254 -> 706 MB)."""
+    import math
+    import weakref
+
+    from controllers.abstraction import input_grid, state_grid, unicycle_posts
+    from controllers.abstraction.controller import StaticController
+
+    grid = state_grid((0.0, 0.0, -math.pi), (0.5, 0.5, math.pi), (0.05, 0.05, math.pi / 8))
+    posts = unicycle_posts(grid, input_grid((0.0, -1.0), (0.6, 1.0), (0.2, 0.5)), 0.3)
+    nx, ny, nt = grid.shape
+    ctrl = StaticController(posts=posts, value_tyx=np.zeros((nt, ny, nx), dtype=np.int32))
+    assert ctrl.held_bytes() >= ctrl.value_tyx.nbytes + posts.lo.nbytes + posts.hi.nbytes
+    lo = weakref.ref(posts.lo)
+    del ctrl, posts
+    gc.collect()
+    assert lo() is None
