@@ -20,7 +20,9 @@ default of a scenario file without ``zonotopes``) beside the same maps with the
 area rule: with M fixed the cells, and each local synthesis, grow with the map.
 
 Series: area (16 x 10 up to 64 x 40 m at 12 robots), robots (3 to 40 on 40 x 25 m),
-and the shipped ``paper``; each on one core (``workers=1``) and on all cores.
+and the shipped ``paper``; each on one core (``workers=1``) and on all cores, the
+maps in order of their expected cost (robots times half the perimeter), so that a
+sweep cut short has the small end of both series.
 The headline ratio is the 40 x 25 m / 12-robot map over ``paper`` on one core,
 the medians of ``--repeat`` interleaved runs of the pair (wall and CPU time), so
 that load on the machine weighs on both alike.
@@ -205,6 +207,7 @@ def specs(quick: bool, fixed_m: bool) -> list[dict]:
     else:
         maps += [("scale", w, h, HEADLINE[2], None) for w, h in AREAS]
         maps += [("scale", *HEADLINE[:2], n, None) for n in ROBOTS if n != HEADLINE[2]]
+        maps.sort(key=lambda m: m[3] * (m[1] + m[2]))  # cheapest first: a cut sweep keeps both
     fixed = []
     if fixed_m:  # 3 robots, one core: M = 64 against the area rule, up to 40 x 25 m
         for w, h in (a for a in AREAS if a[0] * a[1] <= 1000):
