@@ -9,6 +9,10 @@ Before a command does any work, the optional dependencies it needs (given its
 options) are imported; a missing one prints one line naming the extra to
 install (``pip install 'zonoenv[render]'``) and exits with status 2. Any other
 error of the package (a bad scenario file, ...) also prints one line and exits 2.
+
+Help texts are plain text: the reST markup that descriptions taken from
+docstrings carry (````zonoenv synth````, ``:mod:`x```) is removed by
+:func:`plain_text` before argparse prints them.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Callable, Sequence
 
@@ -54,9 +59,34 @@ def missing_extra(name: str, args: argparse.Namespace) -> str | None:
     return None
 
 
+_ROLE = re.compile(r":[a-z]+:`(~?)([^`]+)`")  # :mod:`a.b` -> a.b, :class:`~a.B` -> B
+_LITERAL = re.compile(r"``([^`]+)``")  # ``x`` -> 'x'
+
+
+def _role(match: re.Match[str]) -> str:
+    short, name = match.groups()
+    return name.rsplit(".", 1)[-1] if short else name
+
+
+def plain_text(text: str | None) -> str | None:
+    """``text`` without reST markup: roles become the bare name, literals 'quoted'."""
+    if text is None:
+        return None
+    return _LITERAL.sub(r"'\1'", _ROLE.sub(_role, text))
+
+
+def _plain_help(parser: argparse.ArgumentParser) -> None:
+    """Make the parser's description, epilog and every option's help plain text."""
+    parser.description = plain_text(parser.description)
+    parser.epilog = plain_text(parser.epilog)
+    for action in parser._actions:
+        if isinstance(action.help, str):
+            action.help = plain_text(action.help)
+
+
 def _usage() -> str:
     width = max(len(n) for n in COMMANDS)
-    lines = ["usage: zonoenv COMMAND [options]", "", "commands:"]
+    lines = ["usage: zonoenv [--version] COMMAND [options]", "", "commands:"]
     lines += [f"  {n.ljust(width)}  {h}" for n, (_, h) in COMMANDS.items()]
     lines += ["", "Run 'zonoenv COMMAND --help' for a command's options."]
     return "\n".join(lines)
@@ -68,6 +98,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
         return 0 if argv else 2
+    if argv[0] in ("-V", "--version"):
+        from zonoenv import __version__
+
+        print(f"zonoenv {__version__}")
+        return 0
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:
         print(f"zonoenv: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
@@ -80,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"zonoenv {name}: {err}", file=sys.stderr)
         return 2
     parser = module.build_parser(f"zonoenv {name}")
+    _plain_help(parser)
     args = parser.parse_args(rest)
     args.command = name
     problem = missing_extra(name, args)

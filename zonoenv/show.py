@@ -11,6 +11,7 @@ obstacles, starts, goals) with matplotlib and prints the file's path. Without
 from __future__ import annotations
 
 import argparse
+import textwrap
 from pathlib import Path
 
 from zonoenv.errors import ZonoEnvError
@@ -90,7 +91,8 @@ def _list() -> int:
             print(f"{name:<16} (invalid: {err})")
             continue
         first = s.description.split(". ")[0].strip().rstrip(".")
-        print(f"{name:<16} {s.n_robots:>3} robot(s)  {first[:70]}")
+        short = textwrap.shorten(first, 68, placeholder=" ...")  # whole words only
+        print(f"{name:<16} {s.n_robots:>3} robot(s)  {short}")
     return 0
 
 

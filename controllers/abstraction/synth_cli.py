@@ -1,9 +1,10 @@
 """``zonoenv synth PROBLEM.toml --out CONTROLLER``: one reach-avoid problem, SCOTS's job.
 
-``zonoenv synth --example --out CONTROLLER`` solves the packaged 1 x 1 m SCOTS
+``zonoenv synth --example`` solves the packaged 1 x 1 m SCOTS
 problem and checks the result against SCOTS v0.2's, cell for cell
 (:mod:`controllers.abstraction.reference`); ``--check REFERENCE.npz`` does the
-check for any problem.
+check for any problem. Without ``--out`` the controller goes to
+``out/<problem file's stem>.zctl`` (the folder is made), and the path is printed.
 
 Reads a problem file (see :mod:`controllers.abstraction.problem`), builds the
 abstraction, solves the reach-avoid game and writes the controller file
@@ -35,7 +36,11 @@ def build_parser(prog: str = "zonoenv synth") -> argparse.ArgumentParser:
         help="solve the packaged 1 x 1 m SCOTS problem and check it against SCOTS's result",
     )
     p.add_argument("--check", metavar="REFERENCE.npz", help="compare with a SCOTS value file")
-    p.add_argument("--out", required=True, help="controller file to write")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="controller file to write (default: out/<problem file's stem>.zctl)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress output")
     return p
 
@@ -56,6 +61,12 @@ def main(args: argparse.Namespace) -> int:
 
         args.problem = str(EXAMPLE_PROBLEM)
         args.check = args.check or str(EXAMPLE_REFERENCE)
+    chosen = args.out is not None
+    if not chosen:
+        from zonoenv.files import output_path
+
+        args.out = str(output_path("out", Path(args.problem).stem, ".zctl"))
+        Path("out").mkdir(exist_ok=True)
     out = Path(args.out)
     clean_stale_temps(out.parent if str(out.parent) else Path("."), out.name)
     try:
@@ -84,6 +95,8 @@ def main(args: argparse.Namespace) -> int:
             f"{ctrl.n_winning} winning cells, max value {int(ctrl.value_tyx.max())}, "
             f"{ctrl.meta['levels']} levels, {time.perf_counter() - t0:.2f} s; wrote {args.out}"
         )
+    if not chosen:
+        print(out)  # a path the user did not give: say where it went
     if args.check:
         return _check(ctrl, args.check)
     return 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -50,6 +52,14 @@ def test_synth_example_writes_and_checks(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "equals" in printed and "cell for cell" in printed and "28066 winning" in printed
     assert load(out).value.shape == (21, 21, 125)
+
+
+def test_synth_example_without_out_writes_into_the_folder_out(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(build_parser().parse_args(["--example", "--quiet"])) == 0
+    written = tmp_path / "out" / "scots_unicycle_1x1.zctl"
+    assert str(Path("out") / "scots_unicycle_1x1.zctl") in capsys.readouterr().out.splitlines()
+    assert load(written).value.shape == (21, 21, 125)
 
 
 def test_synth_check_fails_on_a_different_reference(tmp_path, capsys):
