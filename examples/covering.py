@@ -2,6 +2,8 @@
 
 python examples/covering.py                      # the paper's Fig. 1(a), to covering.png
 python examples/covering.py scots_vehicle maze.png
+
+Needs: pip install 'zonoenv[render]' (tests/test_extras.py checks that it is enough).
 """
 
 from __future__ import annotations

@@ -30,6 +30,8 @@ moving averages) and ``<exp-name>_curve.png`` (both curves).
         --eval-layouts 1 --out-dir /tmp/ppo                          # a smoke run
 
 ``python examples/train_ppo.py --help`` lists every option.
+
+Needs: pip install 'zonoenv[rl]' (tests/test_extras.py checks that it is enough).
 """
 
 from __future__ import annotations

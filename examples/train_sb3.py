@@ -17,6 +17,8 @@ reached their goals.
 
     python examples/train_sb3.py --scenario crossing --steps 200000 --out my_ppo
     python examples/train_sb3.py --steps 200 --out /tmp/sb3_smoke      # a smoke run
+
+Needs: pip install 'zonoenv[rl]' (tests/test_extras.py checks that it is enough).
 """
 
 from __future__ import annotations
@@ -35,7 +37,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenario", default="crossing", help="a zonoenv scenario spec")
     p.add_argument("--envs", type=int, default=1, help="parallel envs of the scenario")
-    p.add_argument("--steps", type=int, default=100_000, help="robot-steps of experience")
+    p.add_argument(
+        "--steps", type=int, default=100_000, help="robot-steps of experience (env steps x robots)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-cycles", type=int, default=300, help="steps before truncation")
     p.add_argument("--episodes", type=int, default=3, help="evaluation episodes")

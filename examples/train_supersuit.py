@@ -12,6 +12,8 @@ the robot episodes that ended during training, then evaluates the model through
 
     python examples/train_supersuit.py --scenario crossing --steps 100000 --out ss_ppo
     python examples/train_supersuit.py --steps 200 --out /tmp/ss_smoke      # a smoke run
+
+Needs: pip install 'zonoenv[supersuit]' (tests/test_extras.py checks that it is enough).
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenario", default="crossing", help="a zonoenv scenario spec")
     p.add_argument("--copies", type=int, default=2, help="copies of the env in the vector")
-    p.add_argument("--steps", type=int, default=100_000, help="robot-steps of experience")
+    p.add_argument(
+        "--steps", type=int, default=100_000, help="robot-steps of experience (env steps x robots)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-cycles", type=int, default=300, help="steps before truncation")
     p.add_argument("--episodes", type=int, default=1, help="evaluation episodes")

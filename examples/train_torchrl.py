@@ -12,8 +12,14 @@ sees the masked steps of finished robots (zero reward, done), as in TorchRL's
 multi-agent tutorials. Saves the actor's ``state_dict`` as ``OUT/actor.pt`` and prints the
 mean per-robot return of each batch.
 
+``--steps`` and ``--batch`` count robot-steps, as in every ``examples/train_*.py``: one env
+step of a fleet of n robots is n robot-steps (TorchRL's frames are env steps of the whole
+group, so the collector gets ``ceil(steps / n)`` frames).
+
     python examples/train_torchrl.py --scenario crossing --steps 100000 --out trl_ppo
     python examples/train_torchrl.py --steps 200 --out /tmp/trl_smoke      # a smoke run
+
+Needs: pip install 'zonoenv[torchrl]' (tests/test_extras.py checks that it is enough).
 """
 
 from __future__ import annotations
@@ -28,8 +34,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """The command line (see the module docstring)."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenario", default="crossing", help="a zonoenv scenario spec")
-    p.add_argument("--steps", type=int, default=100_000, help="env steps of experience")
-    p.add_argument("--batch", type=int, default=1000, help="env steps per PPO batch")
+    p.add_argument(
+        "--steps", type=int, default=100_000, help="robot-steps of experience (env steps x robots)"
+    )
+    p.add_argument("--batch", type=int, default=4000, help="robot-steps per PPO batch")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-cycles", type=int, default=300, help="steps before truncation")
     p.add_argument("--out", default="torchrl_ppo", help="folder for actor.pt")
@@ -106,17 +114,20 @@ def main(argv: list[str] | None = None) -> int:
         in_keys=[(group, "observation")],
         out_keys=[(group, "state_value")],
     )
+    # robot-steps -> TorchRL frames (one frame: one env step of the whole group)
+    frames_per_batch = -(-args.batch // n_agents)
+    total_frames = -(-args.steps // n_agents)
     collector = Collector(
         env,
         actor,
-        frames_per_batch=args.batch,
-        total_frames=args.steps,
+        frames_per_batch=frames_per_batch,
+        total_frames=total_frames,
         device="cpu",
         auto_register_policy_transforms=False,
     )
-    minibatch = max(1, min(256, args.batch))
+    minibatch = max(1, min(256, frames_per_batch))
     buffer = ReplayBuffer(
-        storage=LazyTensorStorage(args.batch),
+        storage=LazyTensorStorage(frames_per_batch),
         sampler=SamplerWithoutReplacement(),
         batch_size=minibatch,
     )
@@ -144,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         buffer.extend(data.reshape(-1))
         for _ in range(4):  # epochs
-            for _ in range(max(1, args.batch // minibatch)):
+            for _ in range(max(1, frames_per_batch // minibatch)):
                 part = loss(buffer.sample())
                 total = part["loss_objective"] + part["loss_critic"] + part["loss_entropy"]
                 total.backward()
@@ -154,14 +165,15 @@ def main(argv: list[str] | None = None) -> int:
         collector.update_policy_weights_()
         frames += data.numel()
         reward = data["next", group, "reward"].sum(0).mean().item()
-        bar.set(min(frames, args.steps), postfix=f"batch reward per robot {reward:.2f}")
+        bar.set(min(frames * n_agents, args.steps), postfix=f"batch reward per robot {reward:.2f}")
     bar.close()
     collector.shutdown()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     torch.save(actor.state_dict(), out / "actor.pt")
     print(
-        f"trained {frames} env steps ({n_agents} robots) on {args.scenario} with TorchRL in "
+        f"trained {frames * n_agents} robot-steps ({frames} env steps x {n_agents} robots) on "
+        f"{args.scenario} with TorchRL in "
         f"{time.perf_counter() - t0:.1f} s; wrote {out / 'actor.pt'}"
     )
     return 0

@@ -53,6 +53,16 @@ def test_readme_lists_exactly_these_commands():
     assert [ln for ln in lines if ln.startswith("python ")] == COMMANDS
 
 
+@pytest.mark.parametrize("script", sorted((ROOT / "examples").glob("train_*.py")))
+def test_steps_means_robot_steps_in_every_training_example(script):
+    text = script.read_text(encoding="utf-8")
+    if "--steps" not in text:  # train_ppo.py counts --total-timesteps (SB3's robot-steps)
+        assert "--total-timesteps" in text
+        return
+    helps = re.findall(r'"--steps",[^)]*help="([^"]+)"', text, re.S)
+    assert helps == ["robot-steps of experience (env steps x robots)"], script.name
+
+
 def test_sb3_example_trains_saves_and_evaluates_through_ppopolicy(tmp_path):
     from stable_baselines3 import PPO
 
@@ -92,7 +102,8 @@ def test_torchrl_example_rolls_out_with_array_infos(tmp_path):
     import torch
 
     out = _run(COMMANDS[2], tmp_path)
-    assert re.search(r"trained 200 env steps \(4 robots\) on crossing with TorchRL", out), out
+    m = re.search(r"trained (\d+) robot-steps \((\d+) env steps x 4 robots\) on crossing", out)
+    assert m and int(m.group(1)) == 4 * int(m.group(2)) == 200, out  # --steps: robot-steps
     state = torch.load(tmp_path / "torchrl_ppo" / "actor.pt", weights_only=True)
     assert state and all(torch.isfinite(v).all() for v in state.values())
 
@@ -100,5 +111,6 @@ def test_torchrl_example_rolls_out_with_array_infos(tmp_path):
 @pytest.mark.slow
 def test_rllib_example_trains_and_checkpoints(tmp_path):
     out = _run(COMMANDS[3], tmp_path, timeout=400)
-    assert re.search(r"trained \d+ env steps on crossing with RLlib", out), out
+    m = re.search(r"trained (\d+) robot-steps \((\d+) env steps x 4 robots\) on crossing", out)
+    assert m and int(m.group(1)) == 4 * int(m.group(2)) >= 200, out  # --steps: robot-steps
     assert any((tmp_path / "rllib_ppo" / "checkpoint").iterdir())
