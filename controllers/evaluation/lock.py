@@ -1,16 +1,17 @@
-"""One ``zonoenv bench`` per output folder: a lock file that names the PID holding it.
+"""One ``zonoenv bench`` per output folder: ``DIR/.bench.lock``, held through ``filelock``.
 
 Two sweeps writing the same folder would race on its tables and summary and
 run the same episodes twice, so a sweep holds ``DIR/.bench.lock`` while it
-runs. Where ``fcntl`` exists (Linux, macOS) the lock is an exclusive
-``flock`` on that file: the kernel drops it when its holder ends, however it
-ends (SIGKILL included), so a lock left by a dead process is simply taken.
-Elsewhere the file is created exclusively and holds the PID; a file whose PID
-is no longer running is taken over. A second sweep on a held folder gets a
+runs. The lock is a :class:`filelock.FileLock` (an OS lock, ``flock`` on
+Linux and macOS): the kernel drops it when its holder ends, however it ends
+(SIGKILL included), so a lock left by a dead process is simply taken. The
+holder writes its PID to ``DIR/.bench.pid`` after taking the lock, so that a
+second sweep on a held folder gets a
 :class:`~controllers.evaluation.errors.BenchError` naming the folder and the PID.
 
 Within one process the lock is re-entrant (``run_sweep`` holds it around
-``run_episodes``, which takes it too).
+``run_episodes``, which takes it too): ``is_singleton=True`` gives every
+``folder_lock`` of a folder the same lock object, which counts its holds.
 """
 
 from __future__ import annotations
@@ -20,72 +21,29 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
+from filelock import FileLock, Timeout
+
 from controllers.evaluation.errors import BenchError
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover (Windows)
-    fcntl = None  # type: ignore[assignment]
-
 LOCK_NAME = ".bench.lock"
+PID_NAME = ".bench.pid"
 
-_HELD: dict[str, tuple[int, int]] = {}  # resolved folder -> (fd, depth) in this process
 
-
-def _holder(path: Path) -> str:
-    """The PID written in the lock file, as text ('unknown' if unreadable)."""
+def _holder(root: Path) -> str:
+    """The PID the holder wrote, as text ('unknown' if unreadable)."""
     try:
-        text = path.read_text(encoding="ascii", errors="replace")[:32].strip()
+        with open(root / PID_NAME, "rb") as f:
+            text = f.read(32).decode("ascii", errors="replace").strip()
     except OSError:
         return "unknown"
     return text if text.isdigit() else "unknown"
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process
-        return True
-    return True
-
-
-def _refuse(root: Path, pid: str) -> BenchError:
-    return BenchError(
-        f"--out {str(root)!r} is in use by another zonoenv bench (PID {pid}, lock file "
-        f"{LOCK_NAME}); wait for it to finish, or give another --out folder"
-    )
-
-
-def _acquire(root: Path) -> int:
-    """Take the lock of ``root``; returns the open file descriptor that holds it."""
-    path = root / LOCK_NAME
-    if path.is_symlink() or (path.exists() and not path.is_file()):
-        raise BenchError(f"--out {str(root)!r}: {LOCK_NAME} is not a regular file; remove it")
-    if fcntl is not None:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise _refuse(root, _holder(path)) from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        return fd
-    for _ in range(2):  # pragma: no cover (Windows)
-        try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
-        except FileExistsError:
-            pid = _holder(path)
-            if pid.isdigit() and not _pid_alive(int(pid)):
-                with contextlib.suppress(OSError):
-                    path.unlink()  # a dead holder's lock: take it over
-                continue
-            raise _refuse(root, pid) from None
-        os.write(fd, f"{os.getpid()}\n".encode())
-        return fd
-    raise _refuse(root, _holder(path))  # pragma: no cover
+def _write_pid(root: Path) -> None:
+    """Write this process's PID for the message of a refused sweep (a hint: a half-written
+    file reads as 'unknown')."""
+    with contextlib.suppress(OSError):
+        (root / PID_NAME).write_text(f"{os.getpid()}\n", encoding="ascii")
 
 
 @contextlib.contextmanager
@@ -93,7 +51,8 @@ def folder_lock(root: str | os.PathLike[str]) -> Iterator[Path]:
     """Hold the lock of output folder ``root`` (made if missing) for the ``with`` block.
 
     Raises:
-        BenchError: another live process holds it (the message names the folder and PID).
+        BenchError: another live process holds it (the message names the folder and
+            PID), or the folder or its lock file is not what it must be.
     """
     root = Path(root)
     try:
@@ -102,27 +61,26 @@ def folder_lock(root: str | os.PathLike[str]) -> Iterator[Path]:
         raise BenchError(f"--out {str(root)!r} cannot be made: {err}") from None
     if not root.is_dir():
         raise BenchError(f"--out {str(root)!r} is not a folder")
-    key = str(root.resolve())
-    if key in _HELD:
-        fd, depth = _HELD[key]
-        _HELD[key] = (fd, depth + 1)
-    else:
-        _HELD[key] = (_acquire(root), 1)
+    path = root.resolve() / LOCK_NAME
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise BenchError(f"--out {str(root)!r}: {LOCK_NAME} is not a regular file; remove it")
+    lock = FileLock(path, timeout=0, is_singleton=True)
     try:
+        lock.acquire()
+    except Timeout:
+        raise BenchError(
+            f"--out {str(root)!r} is in use by another zonoenv bench (PID {_holder(root)}, "
+            f"lock file {LOCK_NAME}); wait for it to finish, or give another --out folder"
+        ) from None
+    try:
+        if lock.lock_counter == 1:
+            _write_pid(root)
         yield root
     finally:
-        fd, depth = _HELD[key]
-        if depth > 1:
-            _HELD[key] = (fd, depth - 1)
-        else:
-            del _HELD[key]
-            if fcntl is None:  # pragma: no cover (Windows)
-                with contextlib.suppress(OSError):
-                    (root / LOCK_NAME).unlink()
-            else:
-                with contextlib.suppress(OSError):
-                    os.ftruncate(fd, 0)  # the file stays (unlinking it would race)
-            os.close(fd)
+        if lock.lock_counter == 1:
+            with contextlib.suppress(OSError):
+                (root / PID_NAME).unlink()
+        lock.release()
 
 
-__all__ = ["LOCK_NAME", "folder_lock"]
+__all__ = ["LOCK_NAME", "PID_NAME", "folder_lock"]

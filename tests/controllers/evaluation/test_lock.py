@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from controllers.evaluation import BenchError, SweepConfig, run_sweep
-from controllers.evaluation.lock import LOCK_NAME, folder_lock
+from controllers.evaluation.lock import LOCK_NAME, PID_NAME, folder_lock
 from controllers.evaluation.store import EpisodeStore
 from tests.controllers.evaluation.helpers import HELPERS
 
@@ -70,14 +70,19 @@ def test_a_stale_lock_file_of_a_dead_process_is_taken_over(tmp_path):
     assert result.computed == 1 and result.errors == 0
 
 
-def _out() -> dict:
-    return {"capture_output": True, "text": True, "check": True}
+def _out(check: bool = True) -> dict:
+    return {"capture_output": True, "text": True, "check": check, "timeout": 60}
 
 
 def test_the_lock_is_reentrant_in_one_process_and_exclusive_across_opens(tmp_path):
     with folder_lock(tmp_path), folder_lock(tmp_path):  # run_sweep holds it around run_episodes
-        assert (tmp_path / LOCK_NAME).read_text().strip() == str(os.getpid())
-    with folder_lock(tmp_path):  # released, taken again
+        assert (tmp_path / PID_NAME).read_text().strip() == str(os.getpid())
+        other = subprocess.run(  # another process is refused while this one holds it
+            [sys.executable, "-c", _HOLD, str(tmp_path)], cwd=ROOT, **_out(check=False)
+        )
+        assert other.returncode == 1 and f"PID {os.getpid()}" in other.stderr
+    assert not (tmp_path / PID_NAME).exists()  # released: no holder to name
+    with folder_lock(tmp_path):  # taken again
         pass
 
 
