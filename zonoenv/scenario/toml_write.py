@@ -1,7 +1,8 @@
 """Writing a scenario as TOML: :func:`to_dict`, :func:`dumps`, :func:`dump` (atomic).
 
 ``loads(dumps(s)) == s`` (:mod:`zonoenv.scenario.toml_read`); the schema is in
-:mod:`zonoenv.scenario`.
+:mod:`zonoenv.scenario`. The TOML text is ``tomli_w``'s (the writer of ``tomllib``'s
+format, as ``tomllib`` is its reader); this module only builds the nested dict.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 from typing import Any
+
+import tomli_w
 
 from zonoenv.scenario.parts import ScenarioFields as Scenario  # (the model imports this module)
 
@@ -57,48 +60,14 @@ def to_dict(s: Scenario) -> dict[str, Any]:
     return out
 
 
-_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
-
-
-def _toml_char(ch: str) -> str:
-    """A character of a TOML basic string: control characters (but tab) as ``\\uXXXX``."""
-    code = ord(ch)
-    return f"\\u{code:04X}" if code < 0x20 or code == 0x7F else ch
-
-
-def _toml_scalar(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + "".join(_TOML_ESCAPES.get(ch) or _toml_char(ch) for ch in v) + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_scalar(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_scalar(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def dumps(s: Scenario) -> str:
-    """The scenario as TOML text; ``loads(dumps(s)) == s``."""
-    d = to_dict(s)
-    lines = [f"{k} = {_toml_scalar(d[k])}" for k in ("name", "description")]
-    lines += [f"{k} = {_toml_scalar(d[k])}" for k in ("tau", "max_time", "sensing_radius")]
-    lines += ["", "[workspace]", f"bounds = {_toml_scalar(d['workspace']['bounds'])}"]
-    for o in d.get("obstacles", []):
-        lines += ["", "[[obstacles]]"] + [f"{k} = {_toml_scalar(v)}" for k, v in o.items()]
-    if "robot_defaults" in d:
-        lines += ["", "[robot_defaults]"]
-        lines += [f"{k} = {_toml_scalar(v)}" for k, v in d["robot_defaults"].items()]
-    for r in d["robots"]:
-        lines += ["", "[[robots]]"] + [f"{k} = {_toml_scalar(v)}" for k, v in r.items()]
-    if "abstraction" in d:
-        lines += ["", "[abstraction]"]
-        lines += [f"{k} = {_toml_scalar(v)}" for k, v in d["abstraction"].items()]
-    return "\n".join(lines) + "\n"
+    """The scenario as TOML text; ``loads(dumps(s)) == s``.
+
+    ``tomli_w`` writes it (strings escaped, floats in their shortest exact form, so
+    every value reads back bit for bit); the text is canonical: equal scenarios give
+    equal text.
+    """
+    return tomli_w.dumps(to_dict(s))
 
 
 def dump(s: Scenario, path: str | os.PathLike[str]) -> Path:

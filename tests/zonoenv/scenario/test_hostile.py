@@ -17,9 +17,9 @@ import pytest
 import zonoenv
 from zonoenv import limits
 from zonoenv.errors import ScenarioError, ZonoEnvError
-from zonoenv.scenario import RobotSpec, dumps, load, loads
+from zonoenv.scenario import SCENARIO_DIR, RobotSpec, dumps, load, loads
 
-PAPER = dumps(load("paper"))
+PAPER = (SCENARIO_DIR / "paper.toml").read_text(encoding="utf-8")  # the shipped file
 
 
 def _sub(old: str, new: str) -> str:
