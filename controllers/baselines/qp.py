@@ -27,6 +27,32 @@ FEAS_TOL = 1e-9  # slack on a constraint (rows scaled to unit normals, so in uni
 def solve_qp2(
     target: ArrayLike, a: ArrayLike, c: ArrayLike, weight: ArrayLike = (1.0, 1.0)
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """quadprog, one call per QP."""
+    import quadprog
+
+    u0 = np.asarray(target, dtype=np.float64)
+    a = np.asarray(a, dtype=np.float64)
+    c = np.asarray(c, dtype=np.float64)
+    b = len(u0)
+    w = np.broadcast_to(np.asarray(weight, dtype=np.float64), (b, 2))
+    out = u0.copy()
+    ok = np.ones(b, dtype=bool)
+    for k in range(b):
+        keep = np.any(a[k] != 0.0, axis=1)
+        if np.any(~keep & (c[k] > 0.0)):
+            ok[k] = False
+            continue
+        g = np.diag(2.0 * w[k])
+        try:
+            out[k] = quadprog.solve_qp(g, 2.0 * w[k] * u0[k], a[k][keep].T.copy(), c[k][keep], 0)[0]
+        except ValueError:
+            ok[k] = False
+    return out, ok
+
+
+def solve_qp2_enumerate(
+    target: ArrayLike, a: ArrayLike, c: ArrayLike, weight: ArrayLike = (1.0, 1.0)
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Solve ``b`` independent QPs ``min sum_k w_k (u_k - u0_k)^2 s.t. a u >= c`` exactly.
 
     Args:

@@ -1,7 +1,8 @@
 """The sweep's summary: mean and 95 % interval per scenario and policy, as Markdown.
 
-Rates of episodes (success) get Wilson intervals, everything else a t
-interval over episodes (:mod:`controllers.evaluation.stats`). Makespan and
+Rates of episodes (success) get Wilson intervals, everything else a percentile
+bootstrap interval over episodes (:mod:`controllers.evaluation.stats`), which stays
+within the values measured and so within the quantity's range. Makespan and
 flowtime are averaged over the successful episodes only, and their cell
 says over how many when that is fewer than all. Failed episodes (errors) are
 left out of every metric, counted in the ``errors`` column and listed at the
@@ -11,13 +12,17 @@ end with their messages.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from controllers.evaluation.splits import IN_DISTRIBUTION, split_of, training_of
-from controllers.evaluation.stats import Estimate, mean_interval, wilson_interval
+from controllers.evaluation.stats import (
+    BOOTSTRAP_RESAMPLES,
+    Estimate,
+    bootstrap_interval,
+    wilson_interval,
+)
 
 # (column, heading) of the three tables; each column is an episode metric or timing.
 # Units in the headings (controllers/evaluation/units.py): "/ep." is per episode.
@@ -45,8 +50,6 @@ COST = (
     ("ev_deadlock", "deadlock events [/ep.]"),
 )
 _SUCCESS_ONLY = {"makespan", "flowtime"}
-_UNIT_RANGE = {"robot_success"}  # in [0, 1]
-_SIGNED = {"min_separation"}  # may be negative (overlaps with --collisions continue)
 
 
 @dataclass
@@ -94,17 +97,9 @@ def summarize(
                 sum(bool(_value(r, "success")) for r in ok), len(ok)
             )
             for key in metrics:
-                g.estimates[key] = _clip(key, mean_interval(_value(r, key) for r in ok))
+                g.estimates[key] = bootstrap_interval(_value(r, key) for r in ok)
             groups.append(g)
     return groups
-
-
-def _clip(key: str, e: Estimate) -> Estimate:
-    """Clip a t interval to the metric's range (counts, times, lengths are >= 0)."""
-    if e.low is None or e.high is None or key in _SIGNED:
-        return e
-    top = 1.0 if key in _UNIT_RANGE else math.inf
-    return Estimate(e.mean, max(0.0, e.low), min(top, e.high), e.n)
 
 
 def _num(x: float) -> str:
@@ -210,8 +205,9 @@ def markdown(
         lines.append(f"- {key}: {value}")
     lines += [
         "",
-        "Mean and 95 % interval over episodes (success: Wilson interval; others: t interval, "
-        "clipped to the metric's range). "
+        "Mean and 95 % interval over episodes (success: Wilson interval; others: percentile "
+        f"bootstrap, {BOOTSTRAP_RESAMPLES:,} seeded resamples, which stays within the values "
+        "measured). "
         "Collisions, timeouts and deadlocked robots (timed out, standing still for their last "
         "steps: the same test for every policy) are per episode; makespan and flowtime over the "
         "successful episodes; DET, stop and deadlock events are the policy's own log "

@@ -7,7 +7,7 @@ import json
 
 from controllers.evaluation import SweepConfig, run_sweep
 from controllers.evaluation.report import format_estimate
-from controllers.evaluation.stats import Estimate, mean_interval
+from controllers.evaluation.stats import Estimate, bootstrap_interval
 from controllers.evaluation.tables import read_csv
 from controllers.evaluation.units import COLUMNS
 from tests.controllers.evaluation.helpers import HELPERS
@@ -67,8 +67,8 @@ def test_every_column_has_a_unit_and_meaning(tmp_path):
 
 
 def test_zero_width_intervals_say_so_with_their_n():
-    assert format_estimate(mean_interval([1 / 3] * 3)) == "0.33 (n=3, all equal)"
-    assert format_estimate(mean_interval([2.0])) == "2.00 (n=1, no interval)"
-    assert format_estimate(mean_interval([1.0, 2.0, 3.0])) == "2.00 [-0.48, 4.48]"
+    assert format_estimate(bootstrap_interval([1 / 3] * 3)) == "0.33 (n=3, all equal)"
+    assert format_estimate(bootstrap_interval([2.0])) == "2.00 (n=1, no interval)"
+    assert format_estimate(bootstrap_interval([1.0, 2.0, 3.0])) == "2.00 [1.00, 3.00]"
     assert format_estimate(Estimate(0.5, 0.2, 0.8, 2), of=4) == "0.50 [0.20, 0.80] (n=2)"
     assert format_estimate(Estimate(None, None, None, 0)) == "-"
