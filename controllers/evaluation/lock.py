@@ -24,6 +24,7 @@ from pathlib import Path
 from filelock import FileLock, Timeout
 
 from controllers.evaluation.errors import BenchError
+from zonoenv.fileio import atomic_write, read_bounded
 
 LOCK_NAME = ".bench.lock"
 PID_NAME = ".bench.pid"
@@ -32,18 +33,17 @@ PID_NAME = ".bench.pid"
 def _holder(root: Path) -> str:
     """The PID the holder wrote, as text ('unknown' if unreadable)."""
     try:
-        with open(root / PID_NAME, "rb") as f:
-            text = f.read(32).decode("ascii", errors="replace").strip()
+        text = read_bounded(root / PID_NAME, 64, follow_links=False).decode("ascii", "replace")
+        text = text.strip()
     except OSError:
         return "unknown"
     return text if text.isdigit() else "unknown"
 
 
 def _write_pid(root: Path) -> None:
-    """Write this process's PID for the message of a refused sweep (a hint: a half-written
-    file reads as 'unknown')."""
+    """Write this process's PID, for the message of a refused sweep (a hint only)."""
     with contextlib.suppress(OSError):
-        (root / PID_NAME).write_text(f"{os.getpid()}\n", encoding="ascii")
+        atomic_write(root / PID_NAME, f"{os.getpid()}\n")
 
 
 @contextlib.contextmanager
