@@ -3,6 +3,7 @@
 Layout of ``DIR``::
 
     .bench.lock                                  held while a sweep runs (lock.py)
+    .bench.pid                                   the PID of the sweep holding it
     sweep.json                                   what the episodes depend on (seed, env options)
     episodes/<scenario>/<policy>/<index>.json    one record per finished episode
     episodes.csv, robots.csv, summary.md, *.png  rebuilt from the records after every run
@@ -54,6 +55,7 @@ from zonoenv.fileio import atomic_write, is_temp_name, read_bounded
 
 MANIFEST = "sweep.json"
 LOCK_FILE = ".bench.lock"  # (controllers.evaluation.lock.LOCK_NAME)
+PID_FILE = ".bench.pid"  # the lock holder's PID (controllers.evaluation.lock.PID_NAME)
 RECORD_VERSION = 2
 """Version of the record layout (2: with key fields and checksum); others are recomputed."""
 KEY_FIELDS = ("scenario", "policy", "index", "seed")
@@ -185,7 +187,7 @@ def check_folder(root: Path) -> None:
     if not stat.S_ISDIR(info.st_mode):
         raise BenchError(f"--out {str(root)!r} is not a folder")
     try:
-        names = set(os.listdir(root)) - {LOCK_FILE}
+        names = set(os.listdir(root)) - {LOCK_FILE, PID_FILE}
     except OSError as err:
         raise BenchError(f"--out {str(root)!r} cannot be read: {err.strerror or err}") from None
     if names and MANIFEST not in names:  # (a sweep.json that is not a manifest: read_manifest)
