@@ -1,59 +1,64 @@
-"""An exact solver for a batch of two-variable QPs: ``min |W^(1/2) (u - u0)|^2  s.t.  A u >= c``.
+"""The CBF filter's QPs: ``min |W^(1/2) (u - u0)|^2  s.t.  A u >= c`` in two variables.
 
-Why our own and not a QP package: every QP of the CBF filter has two variables
-``(v, omega)``, a diagonal cost and a few tens of half-plane constraints, and
-there is one per robot per step. Two variables make the exact method small: in
-the scaled variable ``z = W^(1/2) u`` the problem is the Euclidean projection
-of ``z0`` onto a convex polygon, whose minimiser is ``z0`` itself, the
-projection of ``z0`` onto one constraint line, or the intersection of two
-constraint lines. Enumerating those ``1 + m + m (m - 1) / 2`` candidates, keeping
-the feasible ones and taking the nearest is exact (no iterations, no solver
-tolerances beyond one feasibility slack), detects infeasibility exactly (no
-candidate is feasible), is deterministic, and runs for all robots at once as a
-few numpy array operations, which a call into quadprog, OSQP or Clarabel per
-robot would not (their per-call Python overhead alone exceeds this solve at the
-sizes here), and it adds no dependency. Its cost grows as ``m^3`` per QP, which
-is fine for ``m`` up to a few dozen, the filter's size.
+Every QP of the CBF filter has two variables ``(v, omega)``, a diagonal cost and a
+few tens of half-plane constraints, one QP per robot per step.
+:func:`solve_qp2` solves them with ``quadprog`` (Goldfarb-Idnani's dual active-set
+method), one call per robot. :func:`solve_qp2_enumerate` is the exact method for two
+variables: in ``z = W^(1/2) u`` the problem is the Euclidean projection of ``z0`` onto
+a convex polygon, whose minimiser is ``z0`` itself, its projection onto one
+constraint line, or the intersection of two; enumerating those ``1 + m + m (m - 1) / 2``
+candidates for every QP of the batch at once in numpy, keeping the feasible ones and
+taking the nearest, is exact and detects infeasibility exactly.
+
+Which one the filter uses is measured, not argued: ``benchmarks/qp_solvers.py``
+records the QPs the CBF filter solves on ``circle_swap``, ``random`` and ``packed``
+at 10 and 20 robots and times both methods on the same inputs (the docs' benchmark
+page has the figures). The enumeration's fixed cost (some forty numpy calls) and its
+``m^3`` growth lose to quadprog's per-call cost wherever few robots are filtered at
+once, which is most steps; it wins only when a whole crowd of 20 is constrained in
+the same step. Over every recorded batch quadprog takes less CPU time, and the two
+give the same feasibility on every batch and answers within ``1e-8``, so the filter
+uses quadprog. The enumeration stays as the exact reference the tests check
+quadprog against.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import quadprog
 from numpy.typing import ArrayLike, NDArray
 
 FEAS_TOL = 1e-9  # slack on a constraint (rows scaled to unit normals, so in units of z)
 
 
-def solve_qp2(
-    target: ArrayLike, a: ArrayLike, c: ArrayLike, weight: ArrayLike = (1.0, 1.0)
-) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """quadprog, one call per QP."""
-    import quadprog
-
+def _checked(
+    target: ArrayLike, a: ArrayLike, c: ArrayLike, weight: ArrayLike, who: str
+) -> tuple[NDArray[np.float64], ...]:
+    """``(u0, a, c, w)`` as float arrays of shapes ``(b, 2)``, ``(b, m, 2)``, ``(b, m)``,
+    ``(b, 2)``; ValueError naming ``who`` otherwise."""
     u0 = np.asarray(target, dtype=np.float64)
     a = np.asarray(a, dtype=np.float64)
     c = np.asarray(c, dtype=np.float64)
-    b = len(u0)
+    if u0.ndim != 2 or u0.shape[1] != 2:
+        raise ValueError(f"{who}: target must have shape (b, 2), got {u0.shape}")
+    b = u0.shape[0]
+    if a.ndim != 3 or a.shape[0] != b or a.shape[2] != 2:
+        raise ValueError(f"{who}: a must have shape ({b}, m, 2), got {a.shape}")
+    m = a.shape[1]
+    if c.shape != (b, m):
+        raise ValueError(f"{who}: c must have shape ({b}, {m}), got {c.shape}")
     w = np.broadcast_to(np.asarray(weight, dtype=np.float64), (b, 2))
-    out = u0.copy()
-    ok = np.ones(b, dtype=bool)
-    for k in range(b):
-        keep = np.any(a[k] != 0.0, axis=1)
-        if np.any(~keep & (c[k] > 0.0)):
-            ok[k] = False
-            continue
-        g = np.diag(2.0 * w[k])
-        try:
-            out[k] = quadprog.solve_qp(g, 2.0 * w[k] * u0[k], a[k][keep].T.copy(), c[k][keep], 0)[0]
-        except ValueError:
-            ok[k] = False
-    return out, ok
+    if not (np.all(np.isfinite(u0)) and np.all(np.isfinite(a)) and np.all(np.isfinite(c))):
+        raise ValueError(f"{who}: target, a and c must be finite")
+    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
+        raise ValueError(f"{who}: weight must be positive and finite, got {weight!r}")
+    return u0, a, c, w
 
 
-def solve_qp2_enumerate(
+def solve_qp2(
     target: ArrayLike, a: ArrayLike, c: ArrayLike, weight: ArrayLike = (1.0, 1.0)
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Solve ``b`` independent QPs ``min sum_k w_k (u_k - u0_k)^2 s.t. a u >= c`` exactly.
+    """Solve ``b`` independent QPs ``min sum_k w_k (u_k - u0_k)^2 s.t. a u >= c`` (quadprog).
 
     Args:
         target: ``(b, 2)`` the unconstrained minimisers ``u0``.
@@ -69,29 +74,55 @@ def solve_qp2_enumerate(
     Raises:
         ValueError: for wrong shapes, non-finite values or non-positive weights.
     """
-    u0 = np.asarray(target, dtype=np.float64)
-    a = np.asarray(a, dtype=np.float64)
-    c = np.asarray(c, dtype=np.float64)
-    if u0.ndim != 2 or u0.shape[1] != 2:
-        raise ValueError(f"solve_qp2: target must have shape (b, 2), got {u0.shape}")
-    b = u0.shape[0]
-    if a.ndim != 3 or a.shape[0] != b or a.shape[2] != 2:
-        raise ValueError(f"solve_qp2: a must have shape ({b}, m, 2), got {a.shape}")
-    m = a.shape[1]
-    if c.shape != (b, m):
-        raise ValueError(f"solve_qp2: c must have shape ({b}, {m}), got {c.shape}")
-    w = np.broadcast_to(np.asarray(weight, dtype=np.float64), (b, 2))
-    if not (np.all(np.isfinite(u0)) and np.all(np.isfinite(a)) and np.all(np.isfinite(c))):
-        raise ValueError("solve_qp2: target, a and c must be finite")
-    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
-        raise ValueError(f"solve_qp2: weight must be positive and finite, got {weight!r}")
+    u0, a, c, w = _checked(target, a, c, weight, "solve_qp2")
+    b = len(u0)
+    out = u0.copy()
+    ok = np.ones(b, dtype=bool)
+    rows_mask = np.any(a != 0.0, axis=2)  # (b, m); the others are met iff c <= 0
+    ok &= ~np.any(~rows_mask & (c > 0.0), axis=1)
+    ct = np.ascontiguousarray(a.transpose(0, 2, 1))  # (b, 2, m): quadprog's C
+    lin = w * u0  # quadprog minimises x G x / 2 - lin x, with G = diag(w)
+    g = np.zeros((b, 2, 2))
+    g[:, 0, 0], g[:, 1, 1] = w[:, 0], w[:, 1]
+    for k in np.flatnonzero(ok).tolist():  # one call per QP (see the module docstring)
+        keep = rows_mask[k]
+        try:
+            if keep.all():
+                out[k] = quadprog.solve_qp(g[k], lin[k], ct[k], c[k], 0)[0]
+            elif keep.any():
+                out[k] = quadprog.solve_qp(g[k], lin[k], ct[k][:, keep], c[k][keep], 0)[0]
+        except ValueError:  # "constraints are inconsistent, no solution"
+            ok[k] = False
+    return out, ok
+
+
+def solve_qp2_enumerate(
+    target: ArrayLike, a: ArrayLike, c: ArrayLike, weight: ArrayLike = (1.0, 1.0)
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`solve_qp2` by exact enumeration, every QP of the batch at once (the reference).
+
+    Args:
+        target: ``(b, 2)`` the unconstrained minimisers ``u0``.
+        a: ``(b, m, 2)`` constraint rows. A zero row with ``c <= 0`` is always met
+            (use it to pad batches to one ``m``); a zero row with ``c > 0`` is never met.
+        c: ``(b, m)`` right-hand sides.
+        weight: ``(2,)`` or ``(b, 2)`` positive cost weights ``w``.
+
+    Returns:
+        ``(u, feasible)``: ``(b, 2)`` the minimisers (``u0`` where infeasible) and
+        ``(b,)`` whether each QP has a feasible point.
+
+    Raises:
+        ValueError: for wrong shapes, non-finite values or non-positive weights.
+    """
+    u0, a, c, w = _checked(target, a, c, weight, "solve_qp2_enumerate")
+    b = len(u0)
     if b == 0:
         return np.zeros((0, 2)), np.zeros(0, dtype=bool)
     trivial = np.all(a == 0.0, axis=2) & (c <= 0.0)  # (b, m) rows met by every u
     if trivial.any():
         keep = ~trivial.all(axis=0)
         a, c = a[:, keep], c[:, keep]
-        m = a.shape[1]
     root = np.sqrt(w)
     z0 = u0 * root
     az = a / root[:, None, :]  # rows in z: a u = (a / root) z
@@ -101,8 +132,32 @@ def solve_qp2_enumerate(
     n = az / safe[..., None]  # unit normals (zero rows stay zero)
     r = np.where(real, c / safe, c)
 
-    # Candidates: z0, projections onto each line, intersections of each pair of lines.
     gap = r - np.einsum("bmd,bd->bm", n, z0)  # (b, m): > 0 where z0 violates the row
+    tol = FEAS_TOL * (1.0 + np.abs(r))
+    # z0 meets every row: it is the minimiser (cost 0), as the enumeration would find
+    free = np.all(gap <= tol, axis=1)
+    z = z0.copy()
+    feasible = np.ones(b, dtype=bool)
+    hard = np.flatnonzero(~free)
+    if len(hard):
+        z[hard], feasible[hard] = _enumerate(z0[hard], n[hard], r[hard], gap[hard], real[hard])
+    return z / root, feasible
+
+
+def _enumerate(
+    z0: NDArray[np.float64],
+    n: NDArray[np.float64],
+    r: NDArray[np.float64],
+    gap: NDArray[np.float64],
+    real: NDArray[np.bool_],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The nearest feasible candidate of each QP in z (``z0`` where none is feasible).
+
+    Candidates: z0, its projections onto each line, the intersections of each pair of
+    lines. ``n`` ``(b, m, 2)`` unit normals (zero rows zero), ``r`` ``(b, m)`` offsets,
+    ``gap`` ``(b, m)`` = ``r - n z0``, ``real`` ``(b, m)`` the non-zero rows.
+    """
+    b, m = r.shape
     proj = z0[:, None, :] + gap[..., None] * n  # (b, m, 2)
     i, j = np.triu_indices(m, k=1)
     ni, nj = n[:, i], n[:, j]  # (b, q, 2)
@@ -121,7 +176,7 @@ def solve_qp2_enumerate(
     best = np.argmin(cost, axis=1)
     feasible = np.isfinite(cost[np.arange(b), best])
     z = np.where(feasible[:, None], cand[np.arange(b), best], z0)
-    return z / root, feasible
+    return z, feasible
 
 
 def box_rows(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 import zonoenv
 from controllers.base import run_episode
 from controllers.baselines import CBFController, GoToGoal
-from controllers.baselines.qp import box_rows, solve_qp2
+from controllers.baselines.qp import box_rows, solve_qp2, solve_qp2_enumerate
 from zonoenv.scenario import Region, RobotSpec, Scenario
 
 
@@ -178,7 +178,25 @@ def test_qp_solution_is_feasible_and_optimal(data: st.DataObject, m: int) -> Non
         assert np.all(lam >= -1e-6)
 
 
-def test_qp_known_solutions() -> None:
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 8), b=st.integers(1, 6))
+def test_quadprog_equals_the_exact_enumeration(seed: int, m: int, b: int) -> None:
+    # generic random problems (no exact degeneracy): the same feasibility, the same minimiser
+    rng = np.random.default_rng(seed)
+    u0 = rng.normal(size=(b, 2))
+    ab, cb = box_rows(np.full((b, 2), -1.0), np.full((b, 2), 1.0))
+    a = np.concatenate([ab, rng.normal(size=(b, m, 2))], axis=1)
+    c = np.concatenate([cb, rng.normal(size=(b, m)) - 0.5], axis=1)
+    w = rng.uniform(0.05, 5.0, size=2)
+    u, ok = solve_qp2(u0, a, c, w)
+    ref, ref_ok = solve_qp2_enumerate(u0, a, c, w)
+    assert np.array_equal(ok, ref_ok)
+    np.testing.assert_allclose(u[ok], ref[ok], atol=1e-8)
+    np.testing.assert_array_equal(u[~ok], u0[~ok])
+
+
+@pytest.mark.parametrize("solve", [solve_qp2, solve_qp2_enumerate])
+def test_qp_known_solutions(solve) -> None:
+    solve_qp2 = solve
     # min |u - (1, 1)|^2 s.t. u_0 + u_1 <= 1: the projection (0.5, 0.5).
     u, ok = solve_qp2([[1.0, 1.0]], [[[-1.0, -1.0]]], [[-1.0]])
     assert ok[0] and np.allclose(u, [[0.5, 0.5]])
@@ -217,8 +235,9 @@ def test_qp_batch_equals_single_solves() -> None:
     ],
 )
 def test_qp_bad_input_raises(target, a, c, w) -> None:
-    with pytest.raises(ValueError, match="solve_qp2"):
-        solve_qp2(target, a, c, w)
+    for solve in (solve_qp2, solve_qp2_enumerate):
+        with pytest.raises(ValueError, match=solve.__name__):
+            solve(target, a, c, w)
 
 
 def test_episode_stats_report_the_filter_counts() -> None:
