@@ -9,6 +9,7 @@ against in :mod:`zonoenv.scenario.validate`; the manual and the file schema in
 from __future__ import annotations
 
 import hashlib
+import json
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
@@ -28,7 +29,7 @@ from zonoenv.scenario.parts import (
     _num,
     _set,
 )
-from zonoenv.scenario.toml_write import dumps
+from zonoenv.scenario.toml_write import to_dict
 from zonoenv.scenario.validate import validate
 
 
@@ -106,8 +107,14 @@ class Scenario:
         return free_space(self.workspace, self.obstacle_union, margin)
 
     def fingerprint(self) -> str:
-        """A SHA-256 of the canonical file form, for caches keyed by scenario."""
-        return hashlib.sha256(dumps(self).encode()).hexdigest()
+        """A SHA-256 of the scenario's content, for caches keyed by scenario.
+
+        It hashes the file form's nested dict as canonical JSON (sorted keys, every
+        float in its shortest exact form), not the TOML text, so that the writer's
+        layout can change without moving a fingerprint.
+        """
+        text = json.dumps(to_dict(self), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()
 
     def replace(self, **changes: Any) -> Scenario:
         """A validated copy with some fields changed (``dataclasses.replace``)."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import re
@@ -265,19 +264,21 @@ FINGERPRINTS = Path(__file__).with_name("random_scenario_fingerprints.json")
 
 
 def _fingerprint(kwargs: dict) -> str:
-    """sha256 of the scenario's TOML (lossless: ``loads(dumps(s)) == s``), or its ValueError."""
+    """The scenario's fingerprint (a sha256 of its whole content), or its ValueError."""
     try:
         s = random_scenario(**kwargs)
     except ValueError as e:
         return f"ValueError: {e}"
-    return hashlib.sha256(dumps(s).encode()).hexdigest()
+    return s.fingerprint()
 
 
 def test_random_scenarios_are_those_of_the_implementation_before_the_speed_up():
     """202 argument sets (the vector env's seeds, many sizes, failures) against stored hashes.
 
-    The hashes were computed with the generator as it was before its speed-up (commit
-    9e00fbf); the layouts trained on and benchmarked must not change with it.
+    The layouts were pinned with the generator as it was before its speed-up (commit
+    9e00fbf); the layouts trained on and benchmarked must not change with it. (The
+    stored hashes are ``Scenario.fingerprint()`` since the TOML writer became tomli-w's;
+    every layout was checked equal to the old hashes of the old writer's text first.)
     """
     rows = json.loads(FINGERPRINTS.read_text(encoding="utf-8"))
     assert len(rows) == 202 and sum(r["sha256"].startswith("ValueError") for r in rows) == 18
