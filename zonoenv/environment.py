@@ -19,8 +19,9 @@ from pettingzoo import ParallelEnv
 
 from zonoenv import spaces as fleet_spaces
 from zonoenv.actions import LiveActions
-from zonoenv.errors import EnvStateError, OptionError
+from zonoenv.errors import EnvStateError, OptionError, ScenarioError
 from zonoenv.infos import array_infos, dict_infos
+from zonoenv.layout_stream import LayoutStream, is_generator, reset_options
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
 from zonoenv.sim.contacts import TOL
@@ -138,7 +139,13 @@ class ZonoEnv(ParallelEnv):
     ``zonoenv.parallel_env(scenario="paper", render_mode=None, **options)``:
 
     * ``scenario``: a name (``zonoenv.scenario.available()``, generators with
-      inline parameters such as ``"circle_swap:n=6"``), a path, or a Scenario.
+      inline parameters such as ``"circle_swap:n=6"``), a path, or a Scenario. A
+      generator that takes a ``seed`` and is given none (``"random:n_robots=10"``,
+      ``"maze:n_robots=5"``) draws a new layout at every ``reset``, from the reset
+      seed (:mod:`zonoenv.layout_stream`: the vector env's rule); its layouts must
+      keep the robot count and spaces of the first (the generator's seed-0 layout).
+    * ``fixed_layout`` (False): keep such a generator's seed-0 layout for every
+      episode (``seed=`` in the spec picks another one).
     * ``render_mode``: ``None``, ``"human"`` (pygame window) or ``"rgb_array"``.
     * ``max_cycles`` (int or None): truncate after this many steps.
     * ``clip_actions`` (False): clip out-of-bound actions instead of raising.
@@ -157,7 +164,11 @@ class ZonoEnv(ParallelEnv):
     exceed ``max_env_bytes`` of :mod:`zonoenv.limits` (about 40 n^2 bytes, 4 GiB by
     default: some 10,000 robots) raises :class:`~zonoenv.errors.ScenarioError`
     before anything is allocated.
-    ``reset(options=...)`` accepts a dict for API compatibility and ignores it.
+    ``reset(options=...)``: ``{"layout_seed": k}`` makes a generator env's next episode
+    the layout ``seed=k`` of its spec (an env with one layout refuses it with
+    :class:`~zonoenv.errors.OptionError`); other keys are not options of this env and
+    get a warning naming them (never silently ignored; PettingZoo's own API test
+    passes ``{"options": 1}``, so they are not an error).
 
     ## Version History
 
@@ -189,8 +200,13 @@ class ZonoEnv(ParallelEnv):
         start_noise: float | tuple[float, float, float] = 0.0,
         start_time_jitter: float = 0.0,
         array_infos: bool = False,
+        fixed_layout: bool = False,
     ) -> None:
         self.scenario: Scenario = load(scenario)
+        self.fixed_layout = check_bool("fixed_layout", fixed_layout)
+        self._layouts = (
+            LayoutStream(scenario) if not fixed_layout and is_generator(scenario) else None
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise OptionError(
                 f"ZonoEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -219,19 +235,52 @@ class ZonoEnv(ParallelEnv):
         self.agent_name_mapping = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.tau}
-        self._world = CollisionWorld(s)
-        self.layout = FleetLayout.build(s, self._world)
         self.sensors = SensorConfig.build(
             self.n_lidar, self.lidar_range, self.k_neighbors, not self.terminate_on_collision
         )
-        self._fleet = Fleet(self.layout, self._world)
-        self._action_spaces, self._observation_spaces, self.state_space = fleet_spaces.build(
-            s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
-            self.terminate_on_collision,
-        )  # fmt: skip
+        self._action_spaces, self._observation_spaces, self.state_space = self._spaces(s)
+        self._use(s)
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self._renderer = None
+
+    def _spaces(self, s: Scenario) -> tuple[dict, dict, spaces.Box]:
+        return fleet_spaces.build(
+            s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
+            self.terminate_on_collision, self.max_cycles,
+        )  # fmt: skip
+
+    def _use(self, s: Scenario) -> None:
+        """Make ``s`` the layout of the coming episodes (its world, fleet layout, fleet)."""
+        self.scenario = s
+        self._world = CollisionWorld(s)
+        self.layout = FleetLayout.build(s, self._world)
+        self._fleet = Fleet(self.layout, self._world)
+
+    def _next_layout(self, seed: int | None, layout_seed: int | None) -> None:
+        """A generator's next layout (:mod:`zonoenv.layout_stream`); seeds ``np_random``."""
+        if seed is not None or self._layouts.rng is None:
+            self._layouts.seed(seed)
+        s, episode_seed = self._layouts.next(layout_seed)
+        if s.n_robots != len(self.possible_agents) or s.tau != self.tau:
+            raise ScenarioError(
+                "<layout>", s.name, f"has {s.n_robots} robots and tau {s.tau} s, the env "
+                f"{len(self.possible_agents)} and {self.tau} s: use fixed_layout=True or a "
+                "vector env",
+            )  # fmt: skip
+        act, obs, state = self._spaces(s)
+        inside = all(_within(obs[a], self._observation_spaces[a]) for a in obs)
+        if act != self._action_spaces or not (inside and _within(state, self.state_space)):
+            raise ScenarioError(
+                "<layout>", s.name, "leaves the spaces of the first layout (other robot "
+                "bounds, a larger workspace, or with terminate_on_collision=False a longer "
+                "max_time): give max_cycles, or use fixed_layout=True or a vector env",
+            )  # fmt: skip
+        self._use(s)
+        if self._renderer is not None:  # drawn for the old map
+            self._renderer.close()
+            self._renderer = None
+        self.np_random, self.np_random_seed = seeding.np_random(episode_seed)
 
     # ------------------------------------------------------------------ spaces
 
@@ -290,15 +339,24 @@ class ZonoEnv(ParallelEnv):
         Args:
             seed: seeds ``self.np_random`` (the only source of randomness, used by
                 ``start_noise`` and ``start_time_jitter``); ``None`` continues the
-                current stream (or seeds from entropy on the first reset).
-            options: accepted for API compatibility and ignored.
+                current stream (or seeds from entropy on the first reset). For a
+                generator spec it seeds the layout stream instead, and each reset
+                draws a layout and the episode's seed from it.
+            options: ``{"layout_seed": k}`` (generator envs): this episode's layout is the
+                spec's ``seed=k``; the episode seed is drawn as usual. Other keys are
+                warned about (see the class docstring).
 
         Returns:
             ``(observations, infos)`` for every agent.
+
+        Raises:
+            OptionError: a bad ``layout_seed``, or one for an env with a single layout
+                (nothing changes).
         """
-        if options is not None and not isinstance(options, dict):
-            raise TypeError(f"ZonoEnv.reset: options must be a dict or None, got {options!r}")
-        if seed is not None or self.np_random is None:
+        layout_seed = reset_options(options, self._layouts is not None)
+        if self._layouts is not None:
+            self._next_layout(seed, layout_seed)
+        elif seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         layout = self.layout
         self._world.reset()
@@ -458,6 +516,15 @@ class ZonoEnv(ParallelEnv):
 
 
 # ---------------------------------------------------------------------- constructors
+
+
+def _within(inner: spaces.Box, outer: spaces.Box) -> bool:
+    """Whether every point of ``inner`` lies in ``outer`` (same shape and dtype)."""
+    return (
+        inner.shape == outer.shape
+        and inner.dtype == outer.dtype
+        and bool(np.all(inner.low >= outer.low) and np.all(inner.high <= outer.high))
+    )
 
 
 def parallel_env(

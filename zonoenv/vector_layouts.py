@@ -9,16 +9,17 @@ copy gets a new layout at every reset. Each layout is held by a
 form, goals) and pymunk world the vector env reads, so that both share one
 definition of every quantity.
 
-Seeds of a generator copy: its reset seed ``s`` (see
+Seeds of a generator copy follow :mod:`zonoenv.layout_stream`, the rule the
+ParallelEnv follows too: its reset seed ``s`` (see
 :meth:`zonoenv.vector.VectorZonoEnv.reset`) seeds ``np.random.default_rng(s)``;
 every reset of the copy then draws two integers in ``[0, 2**31 - 1)`` from it,
 the layout seed and the episode seed: the episode is exactly
-``parallel_env(f"{spec},seed={layout_seed}", **options).reset(seed=episode_seed)``.
+``parallel_env(f"{spec},seed={layout_seed}", **options).reset(seed=episode_seed)``,
+and so ``parallel_env(spec, **options)`` reset with ``seed=s``.
 """
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,25 +27,9 @@ import numpy as np
 
 from zonoenv.environment import ZonoEnv
 from zonoenv.errors import OptionError, ScenarioError
-from zonoenv.scenario import Scenario, find_generator, parse_params
-
-_SEED_HIGH = 2**31 - 1
-
-
-def is_generator(spec: str | Scenario) -> bool:
-    """Whether ``spec`` names a seeded generator without a ``seed`` (a new layout per reset)."""
-    if not isinstance(spec, str):
-        return False
-    name, _, inline = spec.partition(":")
-    fn = find_generator(name)
-    if fn is None or "seed" not in inspect.signature(fn).parameters:
-        return False
-    return "seed" not in parse_params(inline)
-
-
-def seeded(spec: str, seed: int) -> str:
-    """The generator spec with its seed inline: ``"random:n_robots=10"`` -> ``"...,seed=7"``."""
-    return f"{spec}{',' if ':' in spec else ':'}seed={seed}"
+from zonoenv.layout_stream import SEED_HIGH as _SEED_HIGH
+from zonoenv.layout_stream import is_generator, seeded
+from zonoenv.scenario import Scenario
 
 
 class Layouts:

@@ -55,16 +55,17 @@ def bootstrap_interval(
     n = len(xs)
     if n == 0:
         return Estimate(None, None, None, 0)
-    mean = math.fsum(xs.tolist()) / n
+    lo_x, hi_x = float(xs.min()), float(xs.max())
+    mean = min(max(math.fsum(xs.tolist()) / n, lo_x), hi_x)  # (rounding may step outside)
     if n == 1:
         return Estimate(mean, None, None, 1)
-    if np.all(xs == xs[0]):
-        return Estimate(mean, mean, mean, n)
+    if lo_x == hi_x:
+        return Estimate(lo_x, lo_x, lo_x, n)
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     means = xs[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
     low, high = np.quantile(means, [0.025, 0.975])
     # the mean of a resample lies in [min, max]; rounding of .mean() cannot push it out
-    low, high = max(float(low), float(xs.min())), min(float(high), float(xs.max()))
+    low, high = max(float(low), lo_x), min(float(high), hi_x)
     return Estimate(mean, min(low, mean), max(high, mean), n)
 
 

@@ -24,6 +24,9 @@ def _no_warnings_from_the_env():
     """PettingZoo's tests report problems as warnings: make the env's own ones errors."""
     with warnings.catch_warnings():
         warnings.filterwarnings("error", module="zonoenv")
+        # PettingZoo's API tests probe reset with options={"options": 1}: the env names
+        # the key in a warning (tests/zonoenv/test_env_layouts.py), which is right here
+        warnings.filterwarnings("ignore", message=r".*\['options'\] are not options of this env")
         yield
 
 
@@ -33,12 +36,17 @@ def test_every_shipped_scenario_is_tested():
     )
 
 
+def _flag(w: warnings.WarningMessage) -> bool:
+    """A warning PettingZoo's test raised itself (not the env's answer to its options probe)."""
+    return "are not options of this env" not in str(w.message)
+
+
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_parallel_api(name, recwarn):
     env = zonoenv.parallel_env(name)
     parallel_api_test(env, num_cycles=300)
     # PettingZoo flags soft violations with warnings (dead agents given data, ...).
-    assert not [w for w in recwarn if "pettingzoo" in str(w.filename)], [
+    assert not [w for w in recwarn if "pettingzoo" in str(w.filename) and _flag(w)], [
         str(w.message) for w in recwarn
     ]
 

@@ -46,12 +46,16 @@ def _assert_rows(expected: dict, got: np.ndarray, mask: np.ndarray, what: str) -
 
 
 def _run_against_parallel_envs(
-    scenario: str | list[str], num_envs: int, steps: int, **options
+    scenario: str | list[str], num_envs: int, steps: int, direct: bool = False, **options
 ) -> int:
+    """Step the vector env and its oracle alike; ``direct``: the oracle of a generator copy is
+    the ParallelEnv of the generator spec itself (a new layout per reset), not the reference's
+    re-made seeded envs."""
     seed = 11
     venv = vector_env(scenario, num_envs, **options)
     specs = [scenario] * num_envs if isinstance(scenario, str) else scenario
-    ref = _Reference(specs, seed, venv.layouts.generator, **options)
+    generator = np.zeros(num_envs, bool) if direct else venv.layouts.generator
+    ref = _Reference(specs, seed, generator, **options)
     obs, info = venv.reset(seed=seed)
     for c in range(num_envs):
         _assert_rows(ref.first[c], obs[c], info["mask"][c], f"reset {c}")
@@ -105,6 +109,17 @@ def test_vector_env_equals_separate_parallel_envs(scenario: str, options: dict) 
 @pytest.mark.parametrize(("scenario", "options"), CASES)
 def test_vector_env_equals_separate_parallel_envs_1000_steps(scenario: str, options: dict) -> None:
     assert _run_against_parallel_envs(scenario, 6, 1000, **options) > 5
+
+
+@pytest.mark.parametrize("scenario", ["random:n_robots=6", "maze:n_robots=4"])
+def test_a_generator_parallel_env_draws_the_layouts_of_the_vector_env(scenario: str) -> None:
+    # parallel_env(spec).reset(seed=s + c), then reset() per episode, is the vector env's copy c
+    assert venv_layouts_are_generators(scenario)
+    assert _run_against_parallel_envs(scenario, 3, 90, direct=True, max_cycles=25) >= 6
+
+
+def venv_layouts_are_generators(scenario: str) -> bool:
+    return bool(vector_env(scenario, 2).layouts.generator.all())
 
 
 def test_no_termination_on_collision_matches_too() -> None:
