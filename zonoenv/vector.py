@@ -58,10 +58,16 @@ rewards, no termination or truncation and ``infos["autoreset"]`` True.
 ``reset(options={"reset_mask": mask})``; stepping one raises
 :class:`~zonoenv.errors.EnvStateError`.
 
-Options: every :func:`zonoenv.parallel_env` option except ``render_mode``,
-plus ``max_robots`` (default: the largest copy's robot count) and
-``autoreset_mode``. A generator layout with more than ``max_robots`` robots
-raises :class:`~zonoenv.errors.ScenarioError`.
+Options: every :func:`zonoenv.parallel_env` option, plus ``max_robots``
+(default: the largest copy's robot count), ``autoreset_mode``, ``per_copy``
+(False: rewards, terminations and truncations ``(num_envs,)`` per copy, as
+Gymnasium's vector wrappers such as ``RecordEpisodeStatistics`` want them; see
+:mod:`zonoenv.vector_api`) and ``render_copy`` (0: the copy that ``render()``
+draws with ``render_mode="rgb_array"`` or ``"human"``; the attribute may be
+changed at any time). A generator layout with more than ``max_robots`` robots
+raises :class:`~zonoenv.errors.ScenarioError`. ``reset(options=...)`` takes
+``reset_mask`` and nothing else (another key raises
+:class:`~zonoenv.errors.OptionError`).
 """
 
 from __future__ import annotations
@@ -76,6 +82,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
 from zonoenv.errors import EnvStateError, OptionError, ScenarioError
+from zonoenv.validation import check_bool
+from zonoenv.vector_api import RENDER_MODES, CopyRenderer, check_render, per_copy
 from zonoenv.vector_kernels import sense_copies, settle, update_live
 from zonoenv.vector_layouts import Layouts
 from zonoenv.vector_state import CopyArrays, check_actions, new_buffers
@@ -93,6 +101,9 @@ class VectorZonoEnv(VectorEnv):
         num_envs: number of copies.
         max_robots: ``N``, the padded robot count (default: the largest copy's).
         autoreset_mode: ``"next_step"`` or ``"disabled"``.
+        per_copy: outcomes per copy (Gymnasium's shapes; see :mod:`zonoenv.vector_api`).
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        render_copy: the copy that :meth:`render` draws.
         **options: :func:`zonoenv.parallel_env` options, shared by every copy.
     """
 
@@ -103,8 +114,12 @@ class VectorZonoEnv(VectorEnv):
         *,
         max_robots: int | None = None,
         autoreset_mode: str = "next_step",
+        per_copy: bool = False,
+        render_mode: str | None = None,
+        render_copy: int = 0,
         **options: Any,
     ) -> None:
+        self.per_copy = check_bool("per_copy", per_copy)
         if autoreset_mode not in _MODES:
             raise OptionError(
                 f"vector_env: autoreset_mode must be one of {sorted(_MODES)}, "
@@ -121,8 +136,14 @@ class VectorZonoEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.max_robots = n_max
         self.autoreset_mode = autoreset_mode
-        self.metadata = {"autoreset_mode": _MODES[autoreset_mode], "render_modes": []}
-        self.render_mode = None
+        check_render(render_mode, render_copy, self.num_envs)
+        self.metadata = {
+            "autoreset_mode": _MODES[autoreset_mode],
+            "render_modes": list(RENDER_MODES),
+            "render_fps": 1.0 / first.tau,
+        }
+        self.render_mode, self.render_copy = render_mode, int(render_copy)
+        self._renderer = None if render_mode is None else CopyRenderer(render_mode)
         self.terminate_on_collision = first.terminate_on_collision
         self.clip_actions = first.clip_actions
         self.max_cycles = first.max_cycles
@@ -194,6 +215,12 @@ class VectorZonoEnv(VectorEnv):
         if options is not None:
             if not isinstance(options, dict):
                 raise TypeError(f"VectorZonoEnv.reset: options must be a dict, got {options!r}")
+            unknown = sorted(str(k) for k in options if k != "reset_mask")
+            if unknown:
+                raise OptionError(
+                    f"VectorZonoEnv.reset: unknown options {unknown}; the one reset option "
+                    "is 'reset_mask'"
+                )
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
                 if mask.dtype != bool or mask.shape != (c_all,):
@@ -296,6 +323,11 @@ class VectorZonoEnv(VectorEnv):
         info["mask"][resets] = a.exists[resets]
         obs[~info["mask"]] = 0.0
         reward[~live_before] = 0.0
+        if self.render_mode == "human":
+            self.render()
+        if self.per_copy:
+            ended = stepping & (a.n_rows == 0)
+            return obs, *per_copy(reward, terminated, truncated, ended, info), info
         return obs, reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ internals
@@ -371,8 +403,34 @@ class VectorZonoEnv(VectorEnv):
             "autoreset": auto,
         }
 
+    def render(self) -> NDArray[np.uint8] | None:
+        """Draw copy ``render_copy``: an ``(H, W, 3)`` uint8 image (``None`` in human mode)."""
+        if self._renderer is None:
+            import gymnasium
+
+            gymnasium.logger.warn(
+                "VectorZonoEnv.render() called without a render_mode; make the vector env "
+                'with render_mode="rgb_array" or "human"'
+            )
+            return None
+        if not self._ready:
+            raise EnvStateError("VectorZonoEnv: render() needs reset() first")
+        check_render(self.render_mode, self.render_copy, self.num_envs)
+        c, a = self.render_copy, self.a
+        n = int(a.n[c])
+        return self._renderer.draw(
+            self.layouts.envs[c].scenario,
+            self.metadata["render_fps"],
+            a.poses[c, :n],
+            a.finished[c, :n],
+            a.collided[c, :n],
+            float(a.step_count[c] * a.tau[c]),
+        )
+
     def close(self, **kwargs: Any) -> None:
-        """Nothing to release (no rendering); kept for the VectorEnv API."""
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
         self.closed = True
 
 

@@ -59,8 +59,6 @@ class Layouts:
                     f"vector_env: got {len(specs)} scenarios for num_envs={num_envs}; "
                     "give one scenario or one per copy"
                 )
-        if "render_mode" in options:
-            raise TypeError("vector_env: render_mode is not supported (render one parallel_env)")
         self.options = dict(options)
         self.specs = specs
         self.generator = np.array([is_generator(s) for s in specs], dtype=bool)
