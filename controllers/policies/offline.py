@@ -8,6 +8,7 @@ which the online half (``AbstractionController``) fixes.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.abstraction.refine import Refinement
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.workers import Workers
 from controllers.errors import ControllerError
 from zonoenv.scenario import AbstractionParams, Scenario
 
@@ -30,6 +32,11 @@ class OfflineController:
             robot stands still and is reported in :attr:`unplanned`.
         refinement: the fine layer the planner uses where the coarse one fails
             (:mod:`controllers.abstraction.refine`; None: none).
+        workers: where the local controllers are synthesised
+            (:class:`~controllers.abstraction.workers.Workers`, a number of worker
+            processes, ``"ray"`` or ``"ray:ADDRESS"``; None: ``ZONOENV_WORKERS``, by
+            default one process per core). The controllers are the same wherever
+            they are solved.
 
     Attributes:
         planner: the offline stage of the current scenario (built at ``reset``;
@@ -46,12 +53,14 @@ class OfflineController:
         progress: bool | None = None,
         strict: bool = False,
         refinement: Refinement | None = Refinement(),  # noqa: B008 - frozen, shared
+        workers: Workers | int | str | None = None,
     ):
         if refinement is not None and not isinstance(refinement, Refinement):
             raise ControllerError(
                 f"OfflineController: refinement must be a Refinement or None, got {refinement!r}"
             )
         self.refinement = refinement
+        self.workers = None if workers is None else Workers.of(workers)
         self.params = params
         self.strict = strict
         self.cache = cache
@@ -65,19 +74,33 @@ class OfflineController:
         self._stage: list[int] = []
         self.off_plan: list[int] = []
 
-    def planner_for(self, scenario: Scenario) -> OfflinePlanner:
-        """The offline stage for ``scenario`` (cached across episodes of the same scenario)."""
+    def planner_for(self, scenario: Scenario, search: bool = False) -> OfflinePlanner:
+        """The offline stage for ``scenario`` (cached across episodes of the same scenario).
+
+        While a new one is built, a thread compiles (or loads from numba's disk cache)
+        the kernels the first actions need: the input choice, and with ``search`` the
+        local search's expansion. The offline stage mostly waits for its workers, so
+        this costs the first action nothing.
+        """
         key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
-            self.planner = OfflinePlanner(
-                scenario,
-                params=self.params,
-                cache=self.cache,
-                progress=self.progress,
-                refinement=self.refinement,
+            warm = threading.Thread(
+                target=compile_kernels, args=(search,), name="zonoenv-compile", daemon=True
             )
-            self.plans = self.planner.plan_all(strict=self.strict)
-            self._key = key
+            warm.start()
+            try:
+                self.planner = OfflinePlanner(
+                    scenario,
+                    params=self.params,
+                    cache=self.cache,
+                    progress=self.progress,
+                    refinement=self.refinement,
+                    workers=self.workers,
+                )
+                self.plans = self.planner.plan_all(strict=self.strict)
+                self._key = key
+            finally:
+                warm.join()
         return self.planner
 
     @property
@@ -115,3 +138,15 @@ class OfflineController:
                     self.off_plan[i] += 1
             actions[agent] = np.zeros(2) if u is None else np.asarray(u, dtype=np.float64)
         return actions
+
+
+def compile_kernels(search: bool = False) -> None:
+    """Compile (or load) the numba kernels of the refined controller's input choice and,
+    with ``search``, of the local search (each once per process)."""
+    from controllers.abstraction.choice import warm_up
+
+    warm_up()
+    if search:
+        from controllers.coordination.expand import warm_up as warm_search
+
+        warm_search()
