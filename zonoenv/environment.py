@@ -30,6 +30,7 @@ from zonoenv.sim.rewards import step_params
 from zonoenv.sim.starts import noisy_starts, start_times
 from zonoenv.sim.state import FleetLayout, FleetState, check_pair_memory
 from zonoenv.sim.step import SensorConfig, sense
+from zonoenv.tasks.runtime import TaskRuntime, TaskSpec, TaskWeights, observation_box
 from zonoenv.validation import check_bool, check_float, check_int, check_noise
 
 
@@ -87,6 +88,11 @@ class ZonoEnv(ParallelEnv):
                             centre is outside the workspace)
     ======================  ==========================================================
 
+    When some robot has an LTLf task (:mod:`zonoenv.tasks`), every observation ends with
+    ``S = task_obs_states`` more entries: the robot's automaton state one-hot (all zero
+    for a robot with a goal); entries ``3, 4`` then show a task robot's *next target*
+    (the point of the region visit its cheapest accepted path needs next).
+
     Pose bounds are the workspace (with ``terminate_on_collision=False`` robots
     may pass the boundary, so the bounds grow by each robot's ``v_max *
     max_time``). ``state()`` is the global state, ``(8 n,)`` float32: per robot
@@ -103,7 +109,11 @@ class ZonoEnv(ParallelEnv):
     ``"clipped"`` (whether the action was clipped). With ``array_infos=True``
     every value is instead a number or a fixed-shape array (neighbours as
     ``(n - 1,)`` indices padded with -1, contacts as ``(n + 2,)`` masks and
-    times), for tensor-based libraries: see :mod:`zonoenv.infos`.
+    times), for tensor-based libraries: see :mod:`zonoenv.infos`. In a scenario with
+    LTLf tasks every info also has ``"task_state"`` (the automaton state, -1 for a goal
+    robot), ``"task_done"`` (the trace so far satisfies the formula; for a goal robot:
+    reached), ``"task_failed"`` (no continuation can satisfy it) and ``"task_target"``
+    ``(2,)`` [m] (the next target point; a goal robot's goal point).
 
     ## Rewards
 
@@ -111,6 +121,11 @@ class ZonoEnv(ParallelEnv):
     d_after)`` where ``d`` is the centre's distance to the goal region [m];
     ``+ goal_reward`` when it reaches the goal; ``- collision_penalty`` in a
     step with a contact; ``- time_penalty``. A robot not yet started gets 0.
+    A robot with an LTLf task instead gets progress toward its next target, ``+
+    task_stage_reward`` per automaton transition that brings acceptance closer (a
+    potential over the automaton, in the spirit of reward machines), ``+ goal_reward``
+    when its task is satisfied and ``- task_fail_penalty`` when it fails, and the same
+    time and collision terms (:mod:`zonoenv.tasks.runtime`).
 
     ## Starting State
 
@@ -124,7 +139,11 @@ class ZonoEnv(ParallelEnv):
 
     ## Episode End
 
-    A robot *terminates* when its centre is in its goal region (closed) at the
+    A robot with an LTLf task terminates when its trace (one label per active step, the
+    start included) satisfies its formula (reported ``reached``, and it parks there) or
+    when its automaton reaches a state from which nothing can satisfy it
+    (``task_failed``); the rest of the fleet goes on. A robot *terminates* when its
+    centre is in its goal region (closed) at the
     end of a step (it then stays parked there as an obstacle), or at its first
     contact (it stays at the pose of first contact as an obstacle), unless
     ``terminate_on_collision=False``, which keeps it running and only reports
@@ -155,6 +174,9 @@ class ZonoEnv(ParallelEnv):
       ``collision_penalty`` (10.0), ``time_penalty`` (0.01).
     * ``start_noise`` (0.0: a number or ``[std_x, std_y, std_theta]``),
       ``start_time_jitter`` (0.0 s).
+    * ``task_stage_reward`` (1.0), ``task_fail_penalty`` (10.0), ``task_obs_states``
+      (16: the one-hot size; an automaton with more states raises ``OptionError``):
+      for scenarios with LTLf tasks only.
     * ``array_infos`` (False): ``infos`` holds only numbers and fixed-shape arrays
       (no names, no lists of dicts), for TorchRL, SuperSuit and other tensor-based
       libraries; the keys and shapes are in :mod:`zonoenv.infos`.
@@ -201,6 +223,9 @@ class ZonoEnv(ParallelEnv):
         start_time_jitter: float = 0.0,
         array_infos: bool = False,
         fixed_layout: bool = False,
+        task_stage_reward: float = 1.0,
+        task_fail_penalty: float = 10.0,
+        task_obs_states: int = 16,
     ) -> None:
         self.scenario: Scenario = load(scenario)
         self.fixed_layout = check_bool("fixed_layout", fixed_layout)
@@ -226,6 +251,9 @@ class ZonoEnv(ParallelEnv):
         self.start_noise = check_noise(start_noise)
         self.start_time_jitter = check_float("start_time_jitter", start_time_jitter, nonneg=True)
         self.array_infos = check_bool("array_infos", array_infos)
+        self.task_stage_reward = check_float("task_stage_reward", task_stage_reward)
+        self.task_fail_penalty = check_float("task_fail_penalty", task_fail_penalty)
+        self.task_obs_states = check_int("task_obs_states", task_obs_states, 1)
 
         s = self.scenario
         n = s.n_robots
@@ -238,6 +266,7 @@ class ZonoEnv(ParallelEnv):
         self.sensors = SensorConfig.build(
             self.n_lidar, self.lidar_range, self.k_neighbors, not self.terminate_on_collision
         )
+        self._tasks: TaskRuntime | None = None
         self._action_spaces, self._observation_spaces, self.state_space = self._spaces(s)
         self._use(s)
         self.np_random: np.random.Generator | None = None
@@ -245,17 +274,26 @@ class ZonoEnv(ParallelEnv):
         self._renderer = None
 
     def _spaces(self, s: Scenario) -> tuple[dict, dict, spaces.Box]:
-        return fleet_spaces.build(
+        act, obs, state = fleet_spaces.build(
             s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
             self.terminate_on_collision, self.max_cycles,
         )  # fmt: skip
+        if s.has_tasks:  # LTLf tasks (zonoenv.tasks): the automaton state one-hot at the end
+            obs = {a: observation_box(box, self.task_obs_states) for a, box in obs.items()}
+        return act, obs, state
 
     def _use(self, s: Scenario) -> None:
-        """Make ``s`` the layout of the coming episodes (its world, fleet layout, fleet)."""
+        """Make ``s`` the layout of the coming episodes (world, fleet layout, fleet, tasks)."""
+        spec = TaskSpec.build(s, self.task_obs_states) if s.has_tasks else None
         self.scenario = s
         self._world = CollisionWorld(s)
         self.layout = FleetLayout.build(s, self._world)
         self._fleet = Fleet(self.layout, self._world)
+        self._tasks = None
+        if spec is not None:  # automaton states in obs and infos
+            self._tasks = self._fleet.tasks = TaskRuntime(
+                spec, self.layout.target, self._task_weights()
+            )
 
     def _next_layout(self, seed: int | None, layout_seed: int | None) -> None:
         """A generator's next layout (:mod:`zonoenv.layout_stream`); seeds ``np_random``."""
@@ -302,6 +340,12 @@ class ZonoEnv(ParallelEnv):
         caller is a snapshot.
         """
         return self._require_reset("poses").poses
+
+    @property
+    def task_states(self) -> int:
+        """Size of the one-hot automaton state at the end of each observation (the
+        ``task_obs_states`` option when some robot has an LTLf task, else 0)."""
+        return 0 if self._tasks is None else self.task_obs_states
 
     @property
     def step_count(self) -> int:
@@ -367,10 +411,12 @@ class ZonoEnv(ParallelEnv):
         params = step_params(  # the reward weights as of reset
             self.tau, TOL, self.progress_reward, self.time_penalty, self.goal_reward
         )
+        if self._tasks is not None:
+            self._tasks.weights = self._task_weights()
         self._fleet.start(poses, times, params)
         self._active_list: list[bool] | None = None
         self._set_live(self._fleet.rows)
-        obs, neighbours = sense(layout, self._fleet.state, self._fleet.rows, self.sensors)
+        obs, neighbours = self._sense(self._fleet.rows)
         infos = self._infos(None, [], neighbours)
         observations = dict(zip(self._actions.agents, obs, strict=True))
         if self.render_mode == "human":
@@ -419,7 +465,7 @@ class ZonoEnv(ParallelEnv):
             self.max_cycles is not None and self.step_count >= self.max_cycles
         )
 
-        obs, neighbours = sense(self.layout, self._fleet.state, rows, self.sensors)
+        obs, neighbours = self._sense(rows)
         infos = self._infos(clipped, out.events, neighbours)
         names = self._actions.agents
         observations = dict(zip(names, obs, strict=True))
@@ -433,6 +479,25 @@ class ZonoEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
+
+    def _sense(self, rows: NDArray[np.intp]) -> tuple[NDArray[np.float32], Any]:
+        """Observations of ``rows`` (with the automaton states when robots have tasks)."""
+        tasks = self._tasks
+        target = None if tasks is None else tasks.target
+        obs, neighbours = sense(self.layout, self._fleet.state, rows, self.sensors, target)
+        if tasks is not None:
+            obs = np.concatenate([obs, tasks.one_hot(rows)], axis=1)
+        return obs, neighbours
+
+    def _task_weights(self) -> TaskWeights:
+        return TaskWeights(
+            progress=self.progress_reward,
+            time=self.time_penalty,
+            goal=self.goal_reward,
+            collision=self.collision_penalty,
+            stage=self.task_stage_reward,
+            fail=self.task_fail_penalty,
+        )
 
     def check_action(self, agent: str, action: Any) -> None:
         """Raise ActionError unless ``action`` is valid for the live ``agent``; changes nothing.
@@ -455,10 +520,13 @@ class ZonoEnv(ParallelEnv):
         if f.step_count <= f.last_start or self._active_list is None:
             self._active_list = (f.start_step <= f.step_count).tolist()
         build = array_infos if self.array_infos else dict_infos
-        return build(
+        infos = build(
             self.possible_agents, f.rows, f.state.poses, f.step_count * self.tau,
             self._active_list, f.reached, f.collided, f.finished, clipped, neighbours, contacts,
         )  # fmt: skip
+        if self._tasks is not None:
+            self._tasks.add_infos(infos, self.possible_agents, f.rows, f.reached)
+        return infos
 
     # ------------------------------------------------------------------ state, render, close
 
@@ -469,7 +537,7 @@ class ZonoEnv(ParallelEnv):
         n = len(p)
         out = np.empty((n, 8), dtype=np.float32)
         out[:, :3] = p
-        out[:, 3:5] = self.layout.target
+        out[:, 3:5] = self.layout.target if self._tasks is None else self._tasks.target
         f = self._fleet
         out[:, 5] = f.start_step <= f.step_count
         out[:, 6] = f.reached

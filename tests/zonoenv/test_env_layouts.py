@@ -109,3 +109,19 @@ def test_the_aec_env_draws_layouts_too():
     a = aec.unwrapped.scenario.fingerprint()
     aec.reset(seed=2)
     assert aec.unwrapped.scenario.fingerprint() != a
+
+
+def test_a_task_generator_rebuilds_its_automata_with_each_layout():
+    env = zonoenv.parallel_env("tasks:n_robots=2")
+    assert _layouts(env, [0, 1]) == _layouts(env, [0, 1]) and len(set(_layouts(env, [0, 1]))) == 2
+    targets = []
+    for seed in (0, 1):
+        obs, infos = env.reset(seed=seed)
+        a = env.possible_agents[0]
+        assert env.observation_space(a).contains(obs[a])
+        assert infos[a]["task_state"] >= 0
+        x, y = infos[a]["task_target"]
+        regions = {r.name: r.region for r in env.scenario.regions}  # this layout's regions
+        assert regions["wp_0"].contains(x, y) or regions["goal_0"].contains(x, y)
+        targets.append((x, y))
+    assert targets[0] != targets[1]
