@@ -17,12 +17,16 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from controllers.base import run_episode
 from controllers.figures import animate, figure1
 from controllers.policies import AbstractionController, OfflineController
 from zonoenv.files import output_path
 from zonoenv.scenario import load
+
+if TYPE_CHECKING:
+    from controllers.coordination.messages import EventLog
 
 
 def build_parser(prog: str = "zonoenv demo") -> argparse.ArgumentParser:
@@ -41,6 +45,34 @@ def _outcome(rec: dict) -> tuple[int, int, dict[str, float]]:
     reached = {a: round(float(i["time"]), 1) for a, i in final.items() if i.get("reached")}
     robots = {frozenset((c["agent"], c["other"])) for c in rec["collisions"]}
     return len(reached), len(robots), reached
+
+
+def timeline(log: EventLog) -> list[str]:
+    """The online run's detections and DET spells as printable lines: per robot, each
+    ``detect`` event's time [s] and neighbour, and the intervals [s] it spent in DET mode
+    (the paper's Fig. 1 reports the detection times: 8.4 s and 15 s)."""
+    detections: dict[str, list[str]] = {}
+    for e in log.events:
+        if e["kind"] == "detect":
+            with_ = f" ({e['neighbour']})" if e["neighbour"] else ""
+            detections.setdefault(e["robot"], []).append(f"{e['time']:.1f}{with_}")
+    spells: dict[str, list[tuple[float, float]]] = {}
+    robots = sorted({r for modes in log.modes for r in modes})
+    for robot in robots:
+        start = last = None
+        for time_s, modes in zip(log.times, log.modes, strict=True):
+            if modes.get(robot) == "DET":
+                start = time_s if start is None else start
+                last = time_s
+            elif start is not None:
+                spells.setdefault(robot, []).append((start, last))
+                start = None
+        if start is not None:
+            spells.setdefault(robot, []).append((start, last))
+    det = {r: ", ".join(f"{a:.1f}-{b:.1f}" for a, b in v) for r, v in spells.items()}
+    found = "; ".join(f"{r} at {', '.join(v)}" for r, v in sorted(detections.items()))
+    spent = "; ".join(f"{r} {v}" for r, v in sorted(det.items()))
+    return [f"  detections [s]: {found or 'none'}", f"  DET mode [s]: {spent or 'none'}"]
 
 
 def main(args: argparse.Namespace) -> int:
@@ -77,6 +109,8 @@ def main(args: argparse.Namespace) -> int:
         f"{log.count('stop')} stops, {log.count('deadlock')} deadlocks"
     )
     print(f"  arrival times [s]: {arrive}")
+    for line in timeline(log):
+        print(line)
     print(f"  ({time.perf_counter() - t0:.1f} s)")
     if args.gif:
         gif = animate(scenario, rec_on, output_path(out, f"{scenario.name}_online", ".gif"))

@@ -19,17 +19,18 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+PY = ".venv/bin/python"  # as a user runs them after the README's Quick start (its .venv)
 COMMANDS = [
-    "python examples/train_sb3.py --scenario crossing --steps 200 --out sb3_ppo",
-    "python examples/train_supersuit.py --scenario crossing --steps 200 --out supersuit_ppo",
-    "python examples/train_torchrl.py --scenario crossing --steps 200 --out torchrl_ppo",
-    "python examples/train_rllib.py --scenario crossing --steps 200 --out rllib_ppo",
+    f"{PY} examples/train_sb3.py --scenario crossing --steps 200 --out sb3_ppo",
+    f"{PY} examples/train_supersuit.py --scenario crossing --steps 200 --out supersuit_ppo",
+    f"{PY} examples/train_torchrl.py --scenario crossing --steps 200 --out torchrl_ppo",
+    f"{PY} examples/train_rllib.py --scenario crossing --steps 200 --out rllib_ppo",
 ]
 
 
 def _run(command: str, cwd: Path, timeout: float = 240) -> str:
     argv = shlex.split(command)
-    assert argv[0] == "python"
+    assert argv[0] == PY  # run here with this interpreter
     argv = [sys.executable, str(ROOT / argv[1]), *argv[2:]]
     env = {
         **os.environ,
@@ -50,7 +51,7 @@ def test_readme_lists_exactly_these_commands():
     block = re.search(r"<!-- train-commands -->(.*?)<!-- /train-commands -->", text, re.S)
     assert block, "README.md has no <!-- train-commands --> block"
     lines = [ln.strip() for ln in block.group(1).splitlines()]
-    assert [ln for ln in lines if ln.startswith("python ")] == COMMANDS
+    assert [ln for ln in lines if ln.startswith(PY + " ")] == COMMANDS
 
 
 @pytest.mark.parametrize("script", sorted((ROOT / "examples").glob("train_*.py")))
