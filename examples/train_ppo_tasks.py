@@ -13,6 +13,9 @@ on each of ``--eval-layouts`` held-out layouts (seeds in the evaluation range) o
 family and reports the task success. Writes ``<out>/ppo_tasks.npz`` (the actor) and
 ``<out>/ppo_tasks.json`` (command, date, steps, wall time, held-out results).
 
+Needs: pip install 'zonoenv[rl]' (tests/test_extras.py checks that it is enough for the
+imports) and 'zonoenv[tasks]' with MONA (apt-get install mona) for the task automata.
+
     nice -n 10 python examples/train_ppo_tasks.py --total-timesteps 200000 --out-dir ppo_tasks
     python examples/train_ppo_tasks.py --total-timesteps 2000 --eval-layouts 1 --out-dir /tmp/p
 """

@@ -33,7 +33,7 @@ from zonoenv.scenario import (
     loads,
     to_dict,
 )
-from zonoenv.scenarios import FAMILIES, circle_swap, random_scenario
+from zonoenv.scenarios import FAMILIES, GENERATORS, circle_swap, random_scenario
 
 SHIPPED = ["paper", "scots_vehicle", "corridor_swap", "crossing"]
 
@@ -1097,8 +1097,8 @@ def test_available_lists_files_and_generators():
     names = available()
     assert set(SHIPPED) | {"circle_swap", "random"} <= set(names)
     assert names == sorted(names)
-    generators = {"circle_swap", "random", *FAMILIES}
-    assert generators <= set(names)
+    generators = set(GENERATORS)  # circle_swap, random, the families, tasks
+    assert {"circle_swap", "random", *FAMILIES} <= generators <= set(names)
     for name in names:
         if name not in generators:  # a file: it loads under the name it is listed by
             assert load(name).name == name
