@@ -14,18 +14,9 @@ from __future__ import annotations
 
 from zonoenv.scenarios.crowds import packed, staggered
 from zonoenv.scenarios.families import corridor, doorways, junction, maze
+from zonoenv.scenarios.family_table import FAMILIES
 from zonoenv.scenarios.generators import circle_swap, random_scenario
 from zonoenv.scenarios.tasks import task_scenario
-
-FAMILIES = {
-    "maze": maze,
-    "doorways": doorways,
-    "corridor": corridor,
-    "junction": junction,
-    "packed": packed,
-    "staggered": staggered,
-}
-"""The scenario families of issue 9, by the name they load under."""
 
 GENERATORS = {
     "circle_swap": circle_swap,

@@ -41,7 +41,7 @@ def task_scenario(family: str = "doorways", seed: int = 0, **params) -> Scenario
     Raises:
         ValueError: an unknown family, or no draw fits after :data:`ATTEMPTS`.
     """
-    from zonoenv.scenarios import FAMILIES
+    from zonoenv.scenarios.family_table import FAMILIES
     from zonoenv.tasks.check import satisfiable_from
     from zonoenv.tasks.faces import Faces
 
