@@ -1,7 +1,8 @@
-"""The scenario families by name: one table, re-exported by :mod:`zonoenv.scenarios`.
+"""The scenario families by the name they load under (:data:`FAMILIES`).
 
-It lives here so that :mod:`zonoenv.scenarios.tasks` (which draws tasks on a family's
-map) reads it without importing the package that imports it (no import cycle).
+A module of its own so that a generator built on the families
+(:mod:`zonoenv.scenarios.tasks`) reads the table without importing the package that
+imports it.
 """
 
 from __future__ import annotations
@@ -18,5 +19,3 @@ FAMILIES = {
     "staggered": staggered,
 }
 """The scenario families of issue 9, by the name they load under."""
-
-__all__ = ["FAMILIES"]

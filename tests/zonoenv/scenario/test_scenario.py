@@ -1097,8 +1097,9 @@ def test_available_lists_files_and_generators():
     names = available()
     assert set(SHIPPED) | {"circle_swap", "random"} <= set(names)
     assert names == sorted(names)
-    generators = set(GENERATORS)  # circle_swap, random, the families, tasks
-    assert {"circle_swap", "random", *FAMILIES} <= generators <= set(names)
+    generators = set(GENERATORS)
+    assert {"circle_swap", "random", "tasks", *FAMILIES} <= generators
+    assert generators <= set(names)
     for name in names:
         if name not in generators:  # a file: it loads under the name it is listed by
             assert load(name).name == name
