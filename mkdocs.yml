@@ -46,6 +46,7 @@ nav:
   - Controller:
       - REG/DET and its guarantees: controller.md
       - Realisability: realisability.md
+      - Arrival: arrival.md
       - Reproducing the paper: reproduction.md
   - Training: training.md
   - Benchmarks:
