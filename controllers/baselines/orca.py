@@ -47,7 +47,7 @@ ORCA's guarantee holds for holonomic agents; a unicycle can only move along
 cannot keep to the lines, and contacts remain possible. ``margin`` (default
 0.15 m, 1.5 robot radii on the shipped scenarios) widens every robot in ORCA to
 absorb part of that tracking error. Measured (``tests/controllers/baselines/
-test_orca.py`` and the README section): no contact on ``crossing`` and
+test_orca.py``): no contact on ``crossing`` and
 ``circle_swap:n=8`` as shipped; with the benchmark's start noise and start-time
 jitter a few episodes have one (``"least"``), or robots stop for good where
 ORCA itself deadlocks (``"stop"``, no contact). A smaller margin (0.1) has
@@ -136,7 +136,7 @@ class ORCAPolicy:
         respect_lines: lower the tracked speed to keep to ORCA's lines (step 5).
         infeasible: where no speed along the heading keeps to the lines: ``"least"``
             takes the speed violating them least (ORCA's own rule for an infeasible
-            program), ``"stop"`` the lowest speed (``v_min``); see the README for
+            program), ``"stop"`` the lowest speed (``v_min``); see the module docstring for
             what each costs.
 
     Attributes:
