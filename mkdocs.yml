@@ -51,6 +51,8 @@ nav:
   - Training: training.md
   - Benchmarks:
       - Figures: benchmarks.md
+      - Offline stage performance: performance-offline.md
+      - Kernels performance: performance-kernels.md
       - zonoenv bench: bench.md
       - Measurement log: measurement-log.md
       - Bench summary (2026-12-15): bench_summary.md
