@@ -11,9 +11,9 @@ import pytest
 
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
-from zonoenv.scenario import dumps, load, loads
+from zonoenv.scenario import SCENARIO_DIR, load, loads
 
-PAPER = dumps(load("paper"))
+PAPER = (SCENARIO_DIR / "paper.toml").read_text()
 SMALL = 50 * 2**20  # [B] traced peak allowed while refusing
 
 
