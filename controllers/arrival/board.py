@@ -26,6 +26,10 @@ the next claims, the robots' holds and their waits:
   a time, the one whose goal lies deepest first (robots going through count as
   deepest), then the one nearest to the mouth, then by key: a robot never parks in
   front of one bound deeper.
+* **Ranks.** A robot in the zone of a door it holds decides first of all, then the
+  robots that hold a passage (:meth:`BoardStep.inside`, :meth:`BoardStep.holding`): in a
+  door of a few robot widths the robot granted behind would otherwise stand, by its
+  index, in the way of the one in the door.
 * **Holds.** A robot with a request stands outside the passage and its apron; a granted
   one waiting in file stands outside the zone; a robot with no claim stands outside
   every passage that someone holds near it.
@@ -130,6 +134,15 @@ class BoardStep:
         """Whether ``name`` holds a passage (it decides before the others)."""
         c = self.claims.get(name)
         return c is not None and c.holds
+
+    def inside(self, name: str, passages: list[Passage], pose: NDArray[np.float64]) -> bool:
+        """Whether ``name``, at ``pose`` ``(2,)``, is in the zone of a door that it holds
+        (it decides first of all: the robots granted the door behind it follow)."""
+        c = self.claims.get(name)
+        if c is None or c.state is not ClaimState.INSIDE:
+            return False
+        p = passages[c.passage]
+        return p.kind is PassageKind.DOOR and p.contains(float(pose[0]), float(pose[1]))
 
 
 def step_board(

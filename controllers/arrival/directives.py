@@ -37,8 +37,10 @@ class WaitReason(str, Enum):
         return self.value
 
 
-# ranks, the first part of the priority key (smaller decides first): robots holding a
-# passage clear it first; robots that may not park yet yield to everyone
+# ranks, the first part of the priority key (smaller decides first): robots in a door
+# they hold clear it first, then the robots that hold a passage; robots that wait for a
+# resource (a passage, their place in a file, a parking) yield to everyone
+RANK_INSIDE = -2
 RANK_PASSAGE = -1
 RANK_DEFAULT = 0
 RANK_YIELD = 1
@@ -105,6 +107,7 @@ class Directive:
 
 __all__ = [
     "RANK_DEFAULT",
+    "RANK_INSIDE",
     "RANK_PASSAGE",
     "RANK_YIELD",
     "ArrivalEvent",

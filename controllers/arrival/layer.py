@@ -41,6 +41,7 @@ from controllers.abstraction.planner import OfflinePlanner
 from controllers.arrival.board import REQUEST_AHEAD, BoardRobot, Claim, step_board
 from controllers.arrival.directives import (
     RANK_DEFAULT,
+    RANK_INSIDE,
     RANK_PASSAGE,
     RANK_YIELD,
     ArrivalEvent,
@@ -218,10 +219,13 @@ class ArrivalLayer:
         waiting = {w.robot for w in waits if w.reason in _ORDERED}
         for n in order:
             # the order of the resources is the local layer's order too: robots that wait
-            # for a resource yield to everyone, robots that hold one go first
+            # for a resource yield to everyone, robots in a door go first, then the robots
+            # that hold a passage
             rank = RANK_DEFAULT
             if n in waiting or n in yielding:
                 rank = RANK_YIELD
+            elif board.inside(n, self.passages, robots[n].pose[:2]):
+                rank = RANK_INSIDE
             elif board.holding(n):
                 rank = RANK_PASSAGE
             directives[n] = Directive(tuple(holds.get(n, ())), rank, targets.get(n))

@@ -59,10 +59,7 @@ from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.constraints import Capsules, Constraints
 from controllers.coordination.expand import expand_boxes, stage_cost, warm_up
-from controllers.coordination.geometry import (
-    quantise,
-    segment_distance,
-)
+from controllers.coordination.geometry import quantise, segment_distance
 from controllers.coordination.search_parts import (
     FALLBACK_EXPANSIONS,
     Budget,
@@ -71,6 +68,7 @@ from controllers.coordination.search_parts import (
     has_capsules,
     rest_in_order,
     scratch,
+    sequence,
     step_boxes,
 )
 from zonoenv.dynamics import flow, wrap_angle
@@ -366,7 +364,7 @@ class LocalSearch:
                 if beam is None and len(order) > k:  # the complete search tries them all
                     rest = rest_in_order(order, best, rank)
                 for pick in itertools.chain(best, rest):
-                    seq = self._sequence(history, int(par[pick]), int(inp[pick]))
+                    seq = sequence(self.inputs, history, int(par[pick]), int(inp[pick]))
                     checked = self.verify(x0, seq, stage, cons)
                     budget.used += len(seq)  # the re-check's flows count against the budget
                     if checked is not None:
@@ -393,16 +391,6 @@ class LocalSearch:
             states = kids_ok[first]
             cells = kc_ok[first]
         return None, cut  # pragma: no cover - horizon >= 1 returns above
-
-    def _sequence(self, history, parent: int, inp: int) -> NDArray[np.float64]:
-        """``(N, 2)`` inputs of the path ending with input ``inp`` from ``parent``."""
-        seq = [inp]
-        p = parent
-        for par_idx, inp_idx in reversed(history):
-            seq.append(int(inp_idx[p]))
-            p = int(par_idx[p])
-        seq.reverse()
-        return self.inputs[np.asarray(seq)]
 
     def verify(
         self, x0: NDArray[np.float64], inputs: NDArray[np.float64], stage: int, cons: Constraints

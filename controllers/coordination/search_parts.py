@@ -44,6 +44,18 @@ def rest_in_order(order, best, rank):
 SCRATCH: dict[int, NDArray[np.int32]] = {}
 
 
+def sequence(inputs: NDArray[np.float64], history, parent: int, inp: int) -> NDArray[np.float64]:
+    """``(N, 2)`` the inputs of the path that ends with input ``inp`` from ``parent``
+    (``history``: per depth, the parents' and the inputs' indices)."""
+    seq = [inp]
+    p = parent
+    for par_idx, inp_idx in reversed(history):
+        seq.append(int(inp_idx[p]))
+        p = int(par_idx[p])
+    seq.reverse()
+    return inputs[np.asarray(seq)]
+
+
 def scratch(size: int) -> NDArray[np.int32]:
     """One ``(size,)`` array of -1 per grid size, shared by every search (it is
     restored to -1 after each use, and searches run one at a time)."""
@@ -97,5 +109,6 @@ __all__ = [
     "has_capsules",
     "rest_in_order",
     "scratch",
+    "sequence",
     "step_boxes",
 ]

@@ -131,3 +131,17 @@ def test_junction_of_20_whose_exits_jammed_all_arrive_without_contact():
         sc, ControllerCache(root), 23827898, terminate_on_collision=False, **NOISE
     )
     assert all(s >= 0 for s in steps), steps
+
+
+@pytest.mark.slow
+def test_two_robots_through_the_least_door_both_arrive(cache):
+    """Two robots through a 0.32 m door (the fine layer's least, ``realise_maps.door``),
+    with start noise and jitter: the one inside the door once yielded to the one granted
+    behind it (both held a grant of the same rank), they deadlocked in front of the door
+    and took refuges in turn until the time limit. A robot in a door it holds now decides
+    before the robots that hold a passage: both arrive, without contact."""
+    from ..policies.realise_maps import door
+
+    sc = door(0.32, n_robots=2)
+    _, steps, _ = episode(sc, cache, 0, **NOISE)
+    assert all(s >= 0 for s in steps), steps
