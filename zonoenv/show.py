@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import textwrap
 from pathlib import Path
 
 from zonoenv.errors import DependencyNotInstalled, ZonoEnvError
@@ -94,7 +95,8 @@ def _list() -> int:
             print(f"{name:<16} (invalid: {err})")
             continue
         first = s.description.split(". ")[0].strip().rstrip(".")
-        print(f"{name:<16} {s.n_robots:>3} robot(s)  {first[:70]}")
+        short = textwrap.shorten(first, 68, placeholder=" ...")  # whole words only
+        print(f"{name:<16} {s.n_robots:>3} robot(s)  {short}")
     return 0
 
 

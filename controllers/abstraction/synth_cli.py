@@ -5,10 +5,11 @@
 ``--workers`` choosing where (``auto``: every core, ``N``, ``ray``, ``ray:ADDRESS``; see
 :mod:`controllers.abstraction.workers`), so that a later run of the scenario loads it.
 
-``zonoenv synth --example --out CONTROLLER`` solves the packaged 1 x 1 m SCOTS
+``zonoenv synth --example`` solves the packaged 1 x 1 m SCOTS
 problem and checks the result against SCOTS v0.2's, cell for cell
 (:mod:`controllers.abstraction.reference`); ``--check REFERENCE.npz`` does the
-check for any problem.
+check for any problem. Without ``--out`` the controller goes to
+``out/<problem file's stem>.zctl`` (the folder is made), and the path is printed.
 
 Reads a problem file (see :mod:`controllers.abstraction.problem`), builds the
 abstraction, solves the reach-avoid game and writes the controller file
@@ -40,7 +41,11 @@ def build_parser(prog: str = "zonoenv synth") -> argparse.ArgumentParser:
         help="solve the packaged 1 x 1 m SCOTS problem and check it against SCOTS's result",
     )
     p.add_argument("--check", metavar="REFERENCE.npz", help="compare with a SCOTS value file")
-    p.add_argument("--out", help="controller file to write (with PROBLEM.toml or --example)")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="controller file to write (default: out/<problem file's stem>.zctl)",
+    )
     p.add_argument(
         "--scenario",
         metavar="NAME",
@@ -87,14 +92,17 @@ def main(args: argparse.Namespace) -> int:
     if (args.problem is None) == (not args.example):
         print("zonoenv synth: give PROBLEM.toml or --example (not both)", file=sys.stderr)
         return 2
-    if args.out is None:
-        print("zonoenv synth: --out CONTROLLER is required", file=sys.stderr)
-        return 2
     if args.example:
         from controllers.abstraction.reference import EXAMPLE_PROBLEM, EXAMPLE_REFERENCE
 
         args.problem = str(EXAMPLE_PROBLEM)
         args.check = args.check or str(EXAMPLE_REFERENCE)
+    chosen = args.out is not None
+    if not chosen:
+        from zonoenv.files import output_path
+
+        args.out = str(output_path("out", Path(args.problem).stem, ".zctl"))
+        Path("out").mkdir(exist_ok=True)
     out = Path(args.out)
     clean_stale_temps(out.parent if str(out.parent) else Path("."), out.name)
     try:
@@ -123,6 +131,8 @@ def main(args: argparse.Namespace) -> int:
             f"{ctrl.n_winning} winning cells, max value {int(ctrl.value_tyx.max())}, "
             f"{ctrl.meta['levels']} levels, {time.perf_counter() - t0:.2f} s; wrote {args.out}"
         )
+    if not chosen:
+        print(out)  # a path the user did not give: say where it went
     if args.check:
         return _check(ctrl, args.check)
     return 0

@@ -35,7 +35,6 @@ def test_the_offline_stage_goes_into_the_cache_and_is_loaded_the_next_time(tmp_p
         (["--example", "--out", "x.zctl", "--workers", "2"], "go with --scenario"),
         (["--scenario", "paper", "--workers", "lots"], "--workers: must be"),
         (["--scenario", "no_such_map"], "unknown scenario"),
-        (["--example"], "--out CONTROLLER is required"),
     ],
 )
 def test_bad_options_are_refused_before_any_work(argv, message, tmp_path, capsys, monkeypatch):
