@@ -207,7 +207,7 @@ def _meta(config: SweepConfig, command: str | None, computed: int, run_s: float)
             "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "episodes": f"{config.episodes} per scenario and policy, seed {config.seed}",
             "episode variation": (
-                f"start noise std {list(config.start_noise)} [m, m, rad], start-time jitter "
+                f"start noise std {list(config.start_noise)} (m, m, rad), start-time jitter "
                 f"+-{config.start_time_jitter} s"
                 + (
                     ", a new layout per episode for " + ", ".join(f"`{s}`" for s in seeded)
