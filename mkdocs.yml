@@ -58,6 +58,7 @@ nav:
       - Bench summary (2026-12-15): bench_summary.md
       - Abstraction rows (2026-12-24): bench_abstraction_summary.md
       - Families (2026-12-15): bench_families_summary.md
+  - Files, memory and trust: files-memory-trust.md
   - Development: development.md
   - API: api.md
   - Changelog: changelog.md
