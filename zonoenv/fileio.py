@@ -51,7 +51,9 @@ from typing import BinaryIO
 from zonoenv.errors import FileTooLargeError, LinkRefusedError, NotRegularFileError
 
 STALE_SECONDS = 3600.0  # [s] a temporary file older than this is stale whatever its PID says
-_TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.(?:[0-9a-f]+\.)?tmp$")
+# (the name is matched lazily: the random token may be all decimal digits, and a greedy
+# name would take the PID into it and read the token as the PID)
+_TEMP = re.compile(r"^\.(?P<name>.+?)\.(?P<pid>\d+)\.(?:[0-9a-f]+\.)?tmp$")
 _NAME_IN_TEMP = 120  # characters of the target's name kept in its temp name (NAME_MAX 255)
 _TEMP_ATTEMPTS = 8  # fresh random temp names tried when one is taken
 _CHUNK = 1 << 20  # [B] read size once a file turns out longer than fstat said
@@ -357,7 +359,7 @@ def _pid_alive(pid: int) -> bool:
         return False
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):  # OverflowError: larger than any pid_t
         return False
     except PermissionError:  # another user's live process
         return True

@@ -205,3 +205,14 @@ def test_clean_stale_temps_removes_only_dead_writers_regular_temp_files(tmp_path
     removed = fileio.clean_stale_temps(tmp_path)
     assert removed == [dead]
     assert mine.exists() and other.exists() and link.is_symlink()
+
+
+def test_a_random_token_of_decimal_digits_is_not_read_as_the_pid(tmp_path):
+    """The token of a temp name is hex and may happen to be all decimal digits (about one
+    name in 2,000); the running writer's file stays, and a huge number is no process."""
+    live = tmp_path / f".abc.zctl.{os.getppid()}.6951924347257046.tmp"
+    live.write_bytes(b"in progress")
+    dead = tmp_path / ".abc.zctl.6951924347257046.tmp"  # an impossible PID, no token
+    dead.write_bytes(b"orphan")
+    assert fileio.clean_stale_temps(tmp_path) == [dead]
+    assert live.exists()
