@@ -120,22 +120,30 @@ def solve_reach_avoid(
     value = np.full((nt, ny, nx), UNREACHABLE, dtype=np.int32)
     value[target_tyx & ~avoid_tyx] = 0
     table = np.zeros((len(boxes.widths), nt, ny + 2 * boxes.pad_y, nw + 4), dtype=np.uint64)
-    all_t, all_r = np.divmod(np.arange(nt * ny, dtype=np.int64), ny)
-    kernels.erode_rows(win, table, boxes.widths, boxes.pad_y, all_t, all_r)
+    # the kernels' outputs and scratch, allocated here (see synthesis_kernels)
+    buf = np.zeros(nw + 4, dtype=np.uint64)
+    rows = np.zeros((ny, nw + 4), dtype=np.uint64)
+    dil = np.zeros((ny, nw + 4), dtype=np.uint64)
+    rows_t, rows_r = np.divmod(np.arange(nt * ny, dtype=np.int64), ny)
+    kernels.erode_rows(win, table, boxes.widths, boxes.pad_y, rows_t, rows_r, buf)
     fresh = win.copy()
     fresh_t = fresh.any(axis=(1, 2))
+    slices = np.zeros(nt, dtype=np.bool_)
     new = np.zeros_like(win)
     level = 0
     won = int(np.count_nonzero(value >= 0))
     total = nx * ny * nt
     while (max_levels is None or level < max_levels) and fresh_t.any():
         new[:] = 0
-        gained = kernels.level(win, allowed, fresh, fresh_t, table, boxes.pad_y, *boxes.arrays, new)
+        gained = kernels.level(
+            win, allowed, fresh, fresh_t, table, boxes.pad_y, *boxes.arrays, new, rows, dil
+        )
         if gained == 0:
             break
         level += 1
-        rows_t, rows_r, fresh_t = kernels.commit(win, new, value, level, nx)
-        kernels.erode_rows(win, table, boxes.widths, boxes.pad_y, rows_t, rows_r)
+        n = kernels.commit(win, new, value, level, nx, rows_t, rows_r, slices)
+        fresh_t = slices  # level() above was its last reader
+        kernels.erode_rows(win, table, boxes.widths, boxes.pad_y, rows_t[:n], rows_r[:n], buf)
         fresh, new = new, fresh
         won += gained
         if progress is not None:
@@ -163,7 +171,9 @@ class _Boxes:
             )
         volume = np.prod(hi - lo + 1, axis=2)  # (nt, nu)
         order = np.argsort(volume, axis=1, kind="stable")
-        keep, n_box = kernels.minimal_boxes(lo, hi, np.ascontiguousarray(posts.theta_ok), order)
+        keep = np.zeros(order.shape, dtype=np.int64)
+        n_box = np.zeros(nt, dtype=np.int64)
+        kernels.minimal_boxes(lo, hi, np.ascontiguousarray(posts.theta_ok), order, keep, n_box)
         nb = max(1, int(n_box.max()))
         keep = keep[:, :nb]
         valid = np.arange(nb)[None, :] < n_box[:, None]  # (nt, nb)

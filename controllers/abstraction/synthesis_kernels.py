@@ -6,7 +6,9 @@ fixed point needs to read outside the grid: rows ``[-pad_y, n_y + pad_y)`` and
 words ``[-2, n_words + 2)`` exist and are zero outside the grid, so that a post
 that leaves the grid reads zeros and fails its test with no bounds check.
 
-Three kernels, each a loop over words with no allocation:
+Four kernels, each a loop over words with no allocation (the callers pass the
+outputs and scratch arrays: an allocation in a kernel compiles numpy's allocator
+for its dtype and rank, ~0.1-0.3 s of every cold start each):
 
 * :func:`minimal_boxes`: per orientation cell, the inputs whose offset box
   contains no other input's box (a post that contains another one can never
@@ -15,7 +17,9 @@ Three kernels, each a loop over words with no allocation:
   the ``wx x wy`` window starting at row ``r``, one table per distinct window
   ``c``, updated only on the rows that changed in the last level;
 * :func:`level`: one level of the fixed point over the candidate cells (the
-  cells whose posts can read a cell won in the last level).
+  cells whose posts can read a cell won in the last level);
+* :func:`commit`: add a level's cells to the set and write the level into the
+  value function.
 """
 
 from __future__ import annotations
@@ -48,7 +52,7 @@ def popcount(x):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def minimal_boxes(lo, hi, ok, order):  # pragma: no cover - compiled
+def minimal_boxes(lo, hi, ok, order, keep, n_keep):  # pragma: no cover - compiled
     """Per orientation, the allowed inputs whose offset box contains no other one.
 
     Boxes are visited in ``order`` (by increasing volume), and one is kept
@@ -59,14 +63,11 @@ def minimal_boxes(lo, hi, ok, order):  # pragma: no cover - compiled
         lo, hi: ``(n_theta, n_u, 3)`` int64 offset boxes (inclusive).
         ok: ``(n_theta, n_u)`` bool, inputs allowed at the orientation.
         order: ``(n_theta, n_u)`` int64, each row the inputs by increasing volume.
-
-    Returns:
-        ``(keep, n_keep)``: ``(n_theta, n_u)`` int64 input indices, the first
-        ``n_keep[k]`` of row ``k`` valid.
+        keep: ``(n_theta, n_u)`` int64 zeros, out: the kept input indices, the first
+            ``n_keep[k]`` of row ``k`` valid.
+        n_keep: ``(n_theta,)`` int64, out.
     """
     nt, nu = ok.shape
-    keep = np.zeros((nt, nu), dtype=np.int64)
-    n_keep = np.zeros(nt, dtype=np.int64)
     for k in range(nt):
         n = 0
         for i in range(nu):
@@ -90,11 +91,10 @@ def minimal_boxes(lo, hi, ok, order):  # pragma: no cover - compiled
                 keep[k, n] = u
                 n += 1
         n_keep[k] = n
-    return keep, n_keep
 
 
 @njit(cache=True, error_model="numpy")
-def erode_rows(win, table, widths, pad_y, rows_t, rows_r):  # pragma: no cover - compiled
+def erode_rows(win, table, widths, pad_y, rows_t, rows_r, buf):  # pragma: no cover - compiled
     """Recompute the erosion tables on the rows whose window meets a changed row.
 
     ``table[c, t, pad_y + r, 2 + w]`` gets the word ``w`` of ``AND_{dy < wy_c,
@@ -106,9 +106,9 @@ def erode_rows(win, table, widths, pad_y, rows_t, rows_r):  # pragma: no cover -
         widths: ``(n_combo, 2)`` int64 window widths ``(wx, wy)``.
         pad_y: the tables' row padding.
         rows_t, rows_r: ``(m,)`` the changed rows (theta index, y index), sorted.
+        buf: ``(n_words + 4,)`` uint64 zeros, scratch (its 2 words each side stay zero).
     """
     _, ny, nw = win.shape
-    buf = np.zeros(nw + 4, dtype=np.uint64)
     for c in range(widths.shape[0]):
         wx = widths[c, 0]
         wy = widths[c, 1]
@@ -125,7 +125,8 @@ def erode_rows(win, table, widths, pad_y, rows_t, rows_r):  # pragma: no cover -
             for r in range(r0, r1 + 1):
                 out = table[c, t, pad_y + r]
                 if r + wy > ny:
-                    out[:] = 0
+                    for w in range(out.shape[0]):
+                        out[w] = _ZERO
                     continue
                 for w in range(nw):
                     acc = ALL
@@ -159,6 +160,8 @@ def level(
     uni_x,
     uni_y,
     out,
+    rows,
+    dil,
 ):  # pragma: no cover - compiled
     """One level: ``out`` gets the cells not in ``win`` with an input whose post is in ``win``.
 
@@ -182,13 +185,13 @@ def level(
         uni_t, n_uni: ``(n_theta, n_theta)``, ``(n_theta,)`` slices read by any box of ``k``.
         uni_x, uni_y: ``(n_theta, 2)`` offset ranges (inclusive) of the union of the boxes.
         out: ``(n_theta, n_y, n_words)`` zeroed output.
+        rows, dil: ``(n_y, n_words + 4)`` uint64 zeros, scratch (the fresh cells seen
+            by ``k`` by row, and those dilated along y; the 2 words each side stay zero).
 
     Returns:
         The number of cells won at this level.
     """
     nt, ny, nw = win.shape
-    rows = np.zeros((ny, nw + 4), dtype=np.uint64)  # fresh cells seen by k, by row
-    dil = np.zeros((ny, nw + 4), dtype=np.uint64)  # ... dilated along y
     won = 0
     for k in range(nt):
         seen = False
@@ -198,7 +201,9 @@ def level(
                 break
         if not seen or n_box[k] == 0:
             continue
-        rows[:] = 0
+        for j in range(ny):
+            for w in range(nw):
+                rows[j, 2 + w] = _ZERO
         for m in range(n_uni[k]):
             t = uni_t[k, m]
             if fresh_t[t]:
@@ -248,7 +253,7 @@ def level(
 
 
 @njit(cache=True, error_model="numpy")
-def commit(win, new, value, level_no, nx):  # pragma: no cover - compiled
+def commit(win, new, value, level_no, nx, rows_t, rows_r, slices):  # pragma: no cover - compiled
     """Add ``new`` to ``win`` and write ``level_no`` into ``value`` at its cells.
 
     Args:
@@ -257,24 +262,17 @@ def commit(win, new, value, level_no, nx):  # pragma: no cover - compiled
         value: ``(n_theta, n_y, n_x)`` int32 value function, updated.
         level_no: the level.
         nx: cells along x.
+        rows_t, rows_r: ``(n_theta * n_y,)`` int64, out: the changed rows (theta
+            index, y index), sorted, in the first ``n`` entries.
+        slices: ``(n_theta,)`` bool, out: the changed slices.
 
     Returns:
-        ``(rows_t, rows_r, slices)``: the changed rows and a ``(n_theta,)`` bool of
-        the changed slices.
+        ``n``, the number of changed rows.
     """
     nt, ny, nw = win.shape
-    count = 0
-    for t in range(nt):
-        for j in range(ny):
-            for w in range(nw):
-                if new[t, j, w] != 0:
-                    count += 1
-                    break
-    rows_t = np.empty(count, dtype=np.int64)
-    rows_r = np.empty(count, dtype=np.int64)
-    slices = np.zeros(nt, dtype=np.bool_)
     n = 0
     for t in range(nt):
+        slices[t] = False
         for j in range(ny):
             changed = False
             for w in range(nw):
@@ -292,4 +290,4 @@ def commit(win, new, value, level_no, nx):  # pragma: no cover - compiled
                 rows_r[n] = j
                 n += 1
                 slices[t] = True
-    return rows_t, rows_r, slices
+    return n

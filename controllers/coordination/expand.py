@@ -17,13 +17,24 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 
-@njit(cache=True)
 def expand_boxes(
-    kids, pcells, first_x, first_y, step_x, step_y, safe_pad, boxes, hx, hy
-):  # pragma: no cover - compiled; checked against the numpy path in the tests
-    """Admissible children of a batch, compacted.
+    kids: NDArray[np.float64],
+    pcells: NDArray[np.int64],
+    first_x: float,
+    first_y: float,
+    step_x: float,
+    step_y: float,
+    safe_pad: NDArray[np.bool_],
+    boxes: NDArray[np.float64],
+    hx: float,
+    hy: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Admissible children of a batch, compacted (the compiled :func:`_expand_boxes`
+    into arrays allocated here: an allocation inside the kernel would compile numpy's
+    allocator for each dtype and rank, part of every cold start).
 
     Args:
         kids: ``(n, U, 3)`` float64 child poses.
@@ -37,13 +48,26 @@ def expand_boxes(
         ``(par, inp, kc, kept)``: ``(m,)`` parent and input indices, ``(m, 2)`` cells,
         ``(m, 3)`` poses of the ``m`` admissible children.
     """
+    size = kids.shape[0] * kids.shape[1]
+    par = np.empty(size, dtype=np.int64)
+    inp = np.empty(size, dtype=np.int64)
+    kc = np.empty((size, 2), dtype=np.int64)
+    kept = np.empty((size, 3), dtype=np.float64)
+    m = _expand_boxes(
+        kids, pcells, first_x, first_y, step_x, step_y, safe_pad, boxes, hx, hy, par, inp, kc, kept
+    )
+    return par[:m], inp[:m], kc[:m], kept[:m]
+
+
+@njit(cache=True)
+def _expand_boxes(
+    kids, pcells, first_x, first_y, step_x, step_y, safe_pad, boxes, hx, hy, par, inp, kc, kept
+):  # pragma: no cover - compiled; checked against the numpy path in the tests
+    """:func:`expand_boxes` into ``par``, ``inp`` ``(n U,)``, ``kc`` ``(n U, 2)`` and
+    ``kept`` ``(n U, 3)``; returns the number ``m`` of admissible children written."""
     n, n_u = kids.shape[0], kids.shape[1]
     nxp, nyp = safe_pad.shape[0], safe_pad.shape[1]
     m_boxes = boxes.shape[0]
-    par = np.empty(n * n_u, dtype=np.int64)
-    inp = np.empty(n * n_u, dtype=np.int64)
-    kc = np.empty((n * n_u, 2), dtype=np.int64)
-    kept = np.empty((n * n_u, 3), dtype=np.float64)
     m = 0
     for p in range(n):
         pi, pj = pcells[p, 0], pcells[p, 1]
@@ -79,7 +103,7 @@ def expand_boxes(
             kept[m, 1] = y
             kept[m, 2] = kids[p, u, 2]
             m += 1
-    return par[:m], inp[:m], kc[:m], kept[:m]
+    return m
 
 
 @njit(cache=True)
