@@ -34,7 +34,10 @@ reference and an explicit-transition oracle in the tests check it).
 
 from __future__ import annotations
 
+import hashlib
+import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -48,6 +51,7 @@ from controllers.abstraction.posts import UnicyclePosts
 UNREACHABLE = -1
 
 ProgressFn = Callable[[int, int, int], None]  # (level, cells won so far, cells in grid)
+_BOXES_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -111,7 +115,7 @@ def solve_reach_avoid(
                 f"got {arr.shape}"
             )
     t0 = time.perf_counter()
-    boxes = _Boxes(posts)
+    boxes = _boxes_of(posts)
     target_tyx = np.ascontiguousarray(np.transpose(target, (2, 1, 0)))
     avoid_tyx = np.ascontiguousarray(np.transpose(avoid, (2, 1, 0)))
     win = bitset.pack(target_tyx & ~avoid_tyx)  # (nt, ny, nw)
@@ -149,6 +153,34 @@ def solve_reach_avoid(
         if progress is not None:
             progress(level, won, total)
     return ReachAvoidResult(value_tyx=value, levels=level, seconds=time.perf_counter() - t0)
+
+
+_BOXES: OrderedDict[bytes, _Boxes] = OrderedDict()
+_BOXES_KEPT = 8
+
+
+def _boxes_of(posts: UnicyclePosts) -> _Boxes:
+    """:class:`_Boxes` of ``posts``, computed once per process for equal offset boxes.
+
+    The boxes depend on the posts' offsets and orientations only, not on the window's
+    size or place: every local problem of a map (33 on ``paper``) has the same ones,
+    and building them (the inclusion-minimal boxes of 341 inputs at 126 orientations)
+    cost as much as a small synthesis each time. The kernels only read them.
+    """
+    h = hashlib.blake2b(digest_size=16)
+    for arr in (posts.lo, posts.hi, posts.theta_ok):
+        h.update(repr((arr.dtype.str, arr.shape)).encode())
+        h.update(np.ascontiguousarray(arr).tobytes())
+    h.update(repr(bool(posts.grid.periodic[2])).encode())
+    key = h.digest()
+    boxes = _BOXES.get(key)
+    if boxes is None:
+        boxes = _Boxes(posts)
+        with _BOXES_LOCK:
+            _BOXES[key] = boxes
+            while len(_BOXES) > _BOXES_KEPT:
+                _BOXES.popitem(last=False)
+    return boxes
 
 
 class _Boxes:
