@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from controllers.compiling import compiling
+
 
 @njit(cache=True)
 def choose_input(values, base, t, y, x, nyp, nxp, once, allowed, bound):  # pragma: no cover
@@ -75,5 +77,6 @@ def warm_up() -> None:
     if not _WARM[0]:
         idx = np.zeros((1, 1), np.int32)
         once = np.ones((1, 1), np.bool_)
-        choose_input(np.zeros(1, np.int32), 0, idx, idx, idx, 1, 1, once, once[0], 0)
+        with compiling():
+            choose_input(np.zeros(1, np.int32), 0, idx, idx, idx, 1, 1, once, once[0], 0)
         _WARM[0] = True

@@ -52,6 +52,7 @@ UNREACHABLE = -1
 
 ProgressFn = Callable[[int, int, int], None]  # (level, cells won so far, cells in grid)
 _BOXES_LOCK = threading.Lock()
+_COMPILED = [False]
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,9 @@ def solve_reach_avoid(
                 f"solve_reach_avoid: {name} must have the grid's shape {(nx, ny, nt)}, "
                 f"got {arr.shape}"
             )
+    if not _COMPILED[0]:  # once per process: compiled (or loaded) out of the collector's way
+        kernels.compile_kernels()
+        _COMPILED[0] = True
     t0 = time.perf_counter()
     boxes = _boxes_of(posts)
     target_tyx = np.ascontiguousarray(np.transpose(target, (2, 1, 0)))

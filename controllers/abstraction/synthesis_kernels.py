@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from controllers.compiling import compiling
+
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 _ZERO = np.uint64(0)
 _ONE = np.uint64(1)
@@ -291,3 +293,61 @@ def commit(win, new, value, level_no, nx, rows_t, rows_r, slices):  # pragma: no
                 n += 1
                 slices[t] = True
     return n
+
+
+# Compile cost of each kernel, relative (measured on a 2-core VM: level ~1.1 s CPU,
+# erode_rows ~0.6, minimal_boxes and commit ~0.35 each): how the local workers
+# share the first compilation (:func:`kernel_shares`).
+COMPILE_WEIGHT = {"level": 4, "erode_rows": 2, "minimal_boxes": 1, "commit": 1}
+
+
+def kernel_shares(n: int) -> list[tuple[str, ...]]:
+    """The kernels split into ``n`` shares of about equal compile cost (heaviest first,
+    each to the lightest share so far; ties to the first share): worker ``k`` of a pool
+    compiles share ``k``, and loads the others from numba's disk cache."""
+    shares: list[list[str]] = [[] for _ in range(max(1, n))]
+    load = [0] * len(shares)
+    for name in sorted(COMPILE_WEIGHT, key=lambda k: -COMPILE_WEIGHT[k]):
+        k = load.index(min(load))
+        shares[k].append(name)
+        load[k] += COMPILE_WEIGHT[name]
+    return [tuple(s) for s in shares]
+
+
+def compile_kernels(names: tuple[str, ...] = tuple(COMPILE_WEIGHT)) -> None:
+    """Compile (or load from numba's disk cache) the named kernels, each with the one
+    signature that :func:`~controllers.abstraction.synthesis.solve_reach_avoid` calls
+    it with, on empty arguments (no loop runs), in :func:`~controllers.compiling.compiling`.
+
+    Raises:
+        ValueError: a name that is not a kernel of this module.
+    """
+    unknown = [n for n in names if n not in COMPILE_WEIGHT]
+    if unknown:
+        raise ValueError(
+            f"compile_kernels: names must be among {sorted(COMPILE_WEIGHT)}, got {unknown}"
+        )
+    with compiling():
+        _compile(names)
+
+
+def _compile(names: tuple[str, ...]) -> None:
+    u64, i64 = np.uint64, np.int64
+    set3 = np.zeros((0, 1, 1), u64)
+    table = np.zeros((0, 0, 1, 5), u64)
+    row = np.zeros((1, 5), u64)
+    none1 = np.zeros(0, i64)
+    none2 = np.zeros((0, 2), i64)
+    if "minimal_boxes" in names:
+        box = np.zeros((0, 0, 3), i64)
+        minimal_boxes(box, box, np.zeros((0, 0), np.bool_), none2[:, :0], none2[:, :0], none1)
+    if "erode_rows" in names:
+        erode_rows(set3, table, none2, 0, none1, none1, np.zeros(5, u64))
+    if "level" in names:
+        flags = np.zeros(0, np.bool_)
+        box_t = np.zeros((0, 0, 1), i64)
+        b2 = none2[:, :0].copy()
+        level(set3, set3, set3, flags, table, 0, b2, b2, b2, box_t, b2, none1, b2, none1,
+              none2, none2, set3, row, row)  # fmt: skip
+    if "commit" in names:
+        commit(set3, set3, np.zeros((0, 1, 1), np.int32), 0, 0, none1, none1, np.zeros(0, np.bool_))

@@ -5,7 +5,10 @@ requests from its standard input and writes answers to its standard output, each
 frame of an 8-byte little-endian length and that many bytes of pickle:
 
 * request ``(job_id, posts, target, avoid)``: a local reach-avoid problem;
-* answer ``(job_id, True, ReachAvoidResult)`` or ``(job_id, False, (type name, message))``.
+* answer ``(job_id, True, ReachAvoidResult)`` or ``(job_id, False, (type name, message))``;
+* request ``("compile", names)``: compile the named synthesis kernels (its share of
+  the pool's first compilation, written to numba's disk cache), answered
+  ``("compile", True, None)`` (or ``False`` and the error, as above).
 
 The worker solves one problem at a time with one thread (the pool sets the thread
 limits in its environment) and exits at the end of its input, which is also what
@@ -49,14 +52,20 @@ def write_frame(stream: IO[bytes], obj: Any) -> None:
 def serve(requests: IO[bytes], answers: IO[bytes]) -> None:
     """Answer requests until the end of ``requests``."""
     from controllers.abstraction.synthesis import solve_reach_avoid
+    from controllers.abstraction.synthesis_kernels import compile_kernels
 
     while True:
         data = read_frame(requests)
         if data is None:
             return
-        job_id, posts, target, avoid = pickle.loads(data)
+        request = pickle.loads(data)
+        job_id = request[0]
         try:
-            answer = (job_id, True, solve_reach_avoid(posts, target, avoid))
+            if job_id == "compile":
+                compile_kernels(tuple(request[1]))
+                answer = (job_id, True, None)
+            else:
+                answer = (job_id, True, solve_reach_avoid(*request[1:]))
         except Exception as err:  # reported to the pool, which raises it in the planner
             answer = (job_id, False, (type(err).__name__, str(err)))
         write_frame(answers, answer)

@@ -31,6 +31,7 @@ start on the first synthesis that needs them and stay for the process's life
 from __future__ import annotations
 
 import atexit
+import contextlib
 import logging
 import os
 import pickle
@@ -49,6 +50,7 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.posts import UnicyclePosts
 from controllers.abstraction.synthesis import ReachAvoidResult, solve_reach_avoid
+from controllers.abstraction.synthesis_kernels import kernel_shares
 from controllers.abstraction.worker_main import read_frame, write_frame
 from controllers.errors import ControllerError
 from controllers.threads import THREAD_ENV
@@ -189,6 +191,7 @@ class LocalPool:
         self._procs: list[subprocess.Popen | None] = [None] * self.size
         self._lock = threading.Lock()
         self._closed = False
+        self._compiled = threading.Barrier(self.size)
         self.solved = 0  # problems solved by the workers so far
 
     def submit(
@@ -221,8 +224,31 @@ class LocalPool:
             )
         return proc
 
+    def _compile(self, slot: int) -> None:
+        """Have worker ``slot`` compile its share of the synthesis kernels
+        (:func:`~controllers.abstraction.synthesis_kernels.kernel_shares`) and wait until
+        every worker has: each then loads the others' from numba's disk cache rather
+        than compiling all of them again (on a cold start, every worker compiled every
+        kernel at once). A worker that fails here breaks the wait; the others go on and
+        compile what they lack on first use, as before."""
+        share = kernel_shares(self.size)[slot]
+        try:
+            proc = self._start(slot)
+            write_frame(proc.stdin, ("compile", share))
+            data = read_frame(proc.stdout)
+            ok = data is not None and pickle.loads(data)[1] is True
+        except Exception:  # a broken pipe (the worker died), or its answer unreadable
+            ok = False
+        if not ok:
+            self._compiled.abort()
+            return
+        with contextlib.suppress(threading.BrokenBarrierError):
+            self._compiled.wait()
+
     def _serve(self, slot: int) -> None:
-        """Feed worker ``slot`` one problem at a time until :meth:`close`."""
+        """Feed worker ``slot`` one problem at a time until :meth:`close` (after its
+        share of the first compilation, :meth:`_compile`)."""
+        self._compile(slot)
         while True:
             item = self._queue.get()
             if item is None:

@@ -19,6 +19,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from controllers.compiling import compiling
+
 
 def expand_boxes(
     kids: NDArray[np.float64],
@@ -130,22 +132,24 @@ _WARM = [False]
 
 def warm_up() -> None:
     """Compile (or load from numba's disk cache) the expansion once per process, at
-    the first reset rather than in the first timed decision."""
+    the first reset rather than in the first timed decision (out of the collector's
+    way, :func:`~controllers.compiling.compiling`)."""
     if not _WARM[0]:
-        expand_boxes(
-            np.zeros((1, 1, 3)),
-            np.zeros((1, 2), np.int64),
-            0.0,
-            0.0,
-            1.0,
-            1.0,
-            np.ones((3, 3), bool),
-            np.zeros((0, 4)),
-            1.0,
-            1.0,
-        )
         one = np.zeros(1, np.int64)
-        stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, 2**30)
+        with compiling():
+            expand_boxes(
+                np.zeros((1, 1, 3)),
+                np.zeros((1, 2), np.int64),
+                0.0,
+                0.0,
+                1.0,
+                1.0,
+                np.ones((3, 3), bool),
+                np.zeros((0, 4)),
+                1.0,
+                1.0,
+            )
+            stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, 2**30)
         _WARM[0] = True
 
 
