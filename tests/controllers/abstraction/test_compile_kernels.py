@@ -44,7 +44,7 @@ def test_kernel_shares_partition_the_kernels(n):
 
 
 def test_compile_kernels_rejects_unknown_names():
-    with pytest.raises(ValueError, match="compile_kernels: names must be among .*'nope'"):
+    with pytest.raises(ValueError, match=r"compile_kernels: names must be among .*'nope'"):
         K.compile_kernels(("level", "nope"))
 
 
