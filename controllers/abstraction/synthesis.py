@@ -53,6 +53,26 @@ UNREACHABLE = -1
 ProgressFn = Callable[[int, int, int], None]  # (level, cells won so far, cells in grid)
 _BOXES_LOCK = threading.Lock()
 _COMPILED = [False]
+_WAITING: list[threading.Event] = []
+
+
+def notify_compiled(event: threading.Event) -> None:
+    """Set ``event`` once this process has compiled (or loaded) the synthesis kernels:
+    now if it has, else after the first :func:`solve_reach_avoid` compiled them
+    (what a thread compiling other kernels waits for, so as not to hold numba's
+    compiler lock while a synthesis waits for it)."""
+    with _BOXES_LOCK:
+        if _COMPILED[0]:
+            event.set()
+        else:
+            _WAITING.append(event)
+
+
+def forget_notify(event: threading.Event) -> None:
+    """Drop ``event`` from those :func:`notify_compiled` would set (no synthesis came)."""
+    with _BOXES_LOCK:
+        if event in _WAITING:
+            _WAITING.remove(event)
 
 
 @dataclass(frozen=True)
@@ -117,7 +137,11 @@ def solve_reach_avoid(
             )
     if not _COMPILED[0]:  # once per process: compiled (or loaded) out of the collector's way
         kernels.compile_kernels()
-        _COMPILED[0] = True
+        with _BOXES_LOCK:
+            _COMPILED[0] = True
+            for event in _WAITING:
+                event.set()
+            _WAITING.clear()
     t0 = time.perf_counter()
     boxes = _boxes_of(posts)
     target_tyx = np.ascontiguousarray(np.transpose(target, (2, 1, 0)))

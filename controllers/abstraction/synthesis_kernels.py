@@ -8,7 +8,8 @@ that leaves the grid reads zeros and fails its test with no bounds check.
 
 Four kernels, each a loop over words with no allocation (the callers pass the
 outputs and scratch arrays: an allocation in a kernel compiles numpy's allocator
-for its dtype and rank, ~0.1-0.3 s of every cold start each):
+for its dtype and rank, ~0.1-0.3 s of every cold start each), and without the GIL
+(a thread compiling other kernels meanwhile, as at the first reset, is not held up):
 
 * :func:`minimal_boxes`: per orientation cell, the inputs whose offset box
   contains no other input's box (a post that contains another one can never
@@ -53,7 +54,7 @@ def popcount(x):  # pragma: no cover - compiled
     return (x * np.uint64(0x0101010101010101)) >> np.uint64(56)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def minimal_boxes(lo, hi, ok, order, keep, n_keep):  # pragma: no cover - compiled
     """Per orientation, the allowed inputs whose offset box contains no other one.
 
@@ -95,7 +96,7 @@ def minimal_boxes(lo, hi, ok, order, keep, n_keep):  # pragma: no cover - compil
         n_keep[k] = n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def erode_rows(win, table, widths, pad_y, rows_t, rows_r, buf):  # pragma: no cover - compiled
     """Recompute the erosion tables on the rows whose window meets a changed row.
 
@@ -143,7 +144,7 @@ def erode_rows(win, table, widths, pad_y, rows_t, rows_r, buf):  # pragma: no co
                     out[2 + w] = acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def level(
     win,
     allowed,
@@ -254,7 +255,7 @@ def level(
     return won
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def commit(win, new, value, level_no, nx, rows_t, rows_r, slices):  # pragma: no cover - compiled
     """Add ``new`` to ``win`` and write ``level_no`` into ``value`` at its cells.
 

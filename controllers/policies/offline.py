@@ -16,6 +16,7 @@ import numpy as np
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.abstraction.refine import Refinement
 from controllers.abstraction.store import ControllerCache
+from controllers.abstraction.synthesis import forget_notify, notify_compiled
 from controllers.abstraction.workers import Workers
 from controllers.errors import ControllerError
 from controllers.tasks.driver import TaskDriver, planning_scenario
@@ -84,21 +85,30 @@ class OfflineController:
 
         While a new one is built, a thread compiles (or loads from numba's disk cache)
         the kernels the first actions need: the input choice, and with ``search`` the
-        local search's expansion. The offline stage mostly waits for its workers, so
-        this costs the first action nothing.
+        local search's expansion. With workers, the offline stage mostly waits for
+        them, so this costs the first action nothing; solving here, the thread starts
+        once the synthesis kernels are compiled (numba compiles one kernel at a time,
+        and the syntheses need theirs first) or the planning is over, and runs
+        beside the syntheses, which release the GIL.
         """
         key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
+            go = threading.Event()
+            serial = scenario.n_robots <= 1 or Workers.of(self.workers).serial
+            if serial:
+                notify_compiled(go)
+            else:
+                go.set()
             warm = threading.Thread(
-                target=compile_kernels, args=(search,), name="zonoenv-compile", daemon=True
+                target=compile_kernels, args=(search, go), name="zonoenv-compile", daemon=True
             )
             warm.start()
-            planning = scenario
-            if scenario.has_tasks:  # the planner's map: a task robot's goal where it ends
-                if self.params is not None and scenario.abstraction != self.params:
-                    scenario = scenario.replace(abstraction=self.params)
-                planning = planning_scenario(scenario)
             try:
+                planning = scenario
+                if scenario.has_tasks:  # the planner's map: a task robot's goal where it ends
+                    if self.params is not None and scenario.abstraction != self.params:
+                        scenario = scenario.replace(abstraction=self.params)
+                    planning = planning_scenario(scenario)
                 self.planner = OfflinePlanner(
                     planning,
                     params=self.params,
@@ -112,6 +122,8 @@ class OfflineController:
                 self.plans = self.planner.plan_all(strict=self.strict, skip=skip)
                 self._key = key
             finally:
+                forget_notify(go)
+                go.set()
                 warm.join()
         return self.planner
 
@@ -164,9 +176,11 @@ class OfflineController:
         return actions
 
 
-def compile_kernels(search: bool = False) -> None:
+def compile_kernels(search: bool = False, go: threading.Event | None = None) -> None:
     """Compile (or load) the numba kernels of the refined controller's input choice and,
-    with ``search``, of the local search (each once per process)."""
+    with ``search``, of the local search (each once per process), once ``go`` is set."""
+    if go is not None:
+        go.wait()
     from controllers.abstraction.choice import warm_up
 
     warm_up()
