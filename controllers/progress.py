@@ -4,7 +4,8 @@
 tqdm's one-line bar with count, rate and ETA (``?`` until there is a rate);
 a Jupyter notebook gets its widget (when ``ipywidgets`` is installed); other
 streams (CI logs, pipes) get a refresh at most every ``interval`` seconds, so
-logs stay short. ``enabled=False`` (or ``ZONOENV_PROGRESS=0``) silences it.
+logs stay short. ``enabled=False`` (or ``ZONOENV_PROGRESS=0``) silences it, and
+then tqdm is not even imported (~0.1 s of a cold start with ``tqdm.auto``'s asyncio).
 
 The class keeps the small API every caller uses (``update``, ``set``,
 ``close``, a context manager, ``n``/``total``/``postfix``), so the bar's
@@ -15,9 +16,7 @@ from __future__ import annotations
 
 import os
 import sys
-from typing import IO
-
-from tqdm.auto import tqdm
+from typing import IO, Any
 
 _OFF = ("0", "false", "no", "off")
 
@@ -64,6 +63,11 @@ class Progress:
         self.enabled = progress_enabled(enabled)
         self.interval = interval
         self.postfix = ""
+        if not self.enabled:  # nothing to draw: tqdm (and asyncio) stay unimported
+            self._bar: Any = _Silent()
+            return
+        from tqdm.auto import tqdm
+
         tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._bar = tqdm(
             total=total,
@@ -102,3 +106,19 @@ class Progress:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class _Silent:
+    """What a disabled :class:`Progress` counts with (a disabled tqdm bar's part)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+
+    def set_postfix_str(self, text: str, refresh: bool = False) -> None:
+        pass
+
+    def close(self) -> None:
+        pass

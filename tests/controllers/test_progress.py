@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import io
+import os
 import re
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -79,3 +83,23 @@ def test_bad_arguments_raise():
         Progress(-1, enabled=False)
     with pytest.raises(ValueError, match="interval"):
         Progress(3, enabled=False, interval=0)
+
+
+def test_disabled_bar_counts_without_importing_tqdm():
+    code = (
+        "import sys\n"
+        "from controllers.progress import Progress\n"
+        "p = Progress(5, enabled=False)\n"
+        "p.update(2, postfix='x'); p.set(4); p.close()\n"
+        "assert p.n == 4 and p.postfix == 'x', (p.n, p.postfix)\n"
+        "assert 'tqdm' not in sys.modules\n"
+    )
+    root = str(Path(__file__).resolve().parents[2])
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": root},
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
