@@ -34,10 +34,8 @@ reference and an explicit-transition oracle in the tests check it).
 
 from __future__ import annotations
 
-import hashlib
 import threading
 import time
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -183,7 +181,7 @@ def solve_reach_avoid(
     return ReachAvoidResult(value_tyx=value, levels=level, seconds=time.perf_counter() - t0)
 
 
-_BOXES: OrderedDict[bytes, _Boxes] = OrderedDict()
+_BOXES: list[tuple[tuple[NDArray, ...], bool, _Boxes]] = []  # newest first
 _BOXES_KEPT = 8
 
 
@@ -193,21 +191,23 @@ def _boxes_of(posts: UnicyclePosts) -> _Boxes:
     The boxes depend on the posts' offsets and orientations only, not on the window's
     size or place: every local problem of a map (33 on ``paper``) has the same ones,
     and building them (the inclusion-minimal boxes of 341 inputs at 126 orientations)
-    cost as much as a small synthesis each time. The kernels only read them.
+    cost as much as a small synthesis each time. The kernels only read them. Equal
+    means equal arrays (compared, not hashed: a hash of the 2 MB of offsets cost
+    more than the comparison).
     """
-    h = hashlib.blake2b(digest_size=16)
-    for arr in (posts.lo, posts.hi, posts.theta_ok):
-        h.update(repr((arr.dtype.str, arr.shape)).encode())
-        h.update(np.ascontiguousarray(arr).tobytes())
-    h.update(repr(bool(posts.grid.periodic[2])).encode())
-    key = h.digest()
-    boxes = _BOXES.get(key)
-    if boxes is None:
-        boxes = _Boxes(posts)
-        with _BOXES_LOCK:
-            _BOXES[key] = boxes
-            while len(_BOXES) > _BOXES_KEPT:
-                _BOXES.popitem(last=False)
+    arrays = (posts.lo, posts.hi, posts.theta_ok)
+    periodic = bool(posts.grid.periodic[2])
+    with _BOXES_LOCK:
+        for kept, kept_periodic, boxes in _BOXES:
+            if kept_periodic == periodic and all(
+                a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b)
+                for a, b in zip(arrays, kept, strict=True)
+            ):
+                return boxes
+    boxes = _Boxes(posts)
+    with _BOXES_LOCK:
+        _BOXES.insert(0, (tuple(a.copy() for a in arrays), periodic, boxes))
+        del _BOXES[_BOXES_KEPT:]
     return boxes
 
 
