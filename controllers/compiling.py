@@ -21,6 +21,7 @@ from contextlib import contextmanager
 
 _LOCK = threading.Lock()
 _DEPTH = [0]
+_OWNED = [False]  # whether the outermost block froze (and so thaws)
 
 
 @contextmanager
@@ -28,19 +29,24 @@ def compiling() -> Iterator[None]:
     """Freeze the process's objects for the collector while the block compiles.
 
     Re-entrant and thread-safe: the objects are thawed when the last of the threads
-    inside a :func:`compiling` block leaves it.
+    inside a :func:`compiling` block leaves it. A process that froze objects itself
+    (``gc.freeze()`` before forking, say) is left as it is: nothing is frozen or
+    thawed then.
     """
     with _LOCK:
         if _DEPTH[0] == 0:
-            gc.freeze()
+            _OWNED[0] = gc.get_freeze_count() == 0
+            if _OWNED[0]:
+                gc.freeze()
         _DEPTH[0] += 1
     try:
         yield
     finally:
         with _LOCK:
             _DEPTH[0] -= 1
-            if _DEPTH[0] == 0:
+            if _DEPTH[0] == 0 and _OWNED[0]:
                 gc.unfreeze()
+                _OWNED[0] = False
 
 
 __all__ = ["compiling"]

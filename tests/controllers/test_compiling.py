@@ -1,26 +1,36 @@
-"""controllers.compiling: the collector's view is frozen inside, restored outside."""
+"""controllers.compiling: the collector's view is frozen inside, restored outside.
+
+Freeze counts only go down inside a block (frozen objects that die leave the
+permanent generation), so the tests check frozen (> 0) and thawed (== 0).
+"""
 
 from __future__ import annotations
 
 import gc
 import threading
 
+import pytest
+
 from controllers.compiling import compiling
 
 
+@pytest.fixture(autouse=True)
+def _thawed():
+    gc.unfreeze()
+    yield
+    gc.unfreeze()
+
+
 def test_compiling_freezes_and_thaws_reentrantly():
-    before = gc.get_freeze_count()
     with compiling():
-        inside = gc.get_freeze_count()
+        assert gc.get_freeze_count() > 0
         with compiling():
-            assert gc.get_freeze_count() >= inside
-        assert gc.get_freeze_count() >= inside  # the outer block still holds it
-    assert inside > 0
-    assert gc.get_freeze_count() == before
+            assert gc.get_freeze_count() > 0
+        assert gc.get_freeze_count() > 0  # the outer block still holds it
+    assert gc.get_freeze_count() == 0
 
 
 def test_compiling_thaws_after_the_last_thread_leaves():
-    before = gc.get_freeze_count()
     entered, release = threading.Event(), threading.Event()
 
     def hold():
@@ -36,14 +46,17 @@ def test_compiling_thaws_after_the_last_thread_leaves():
     assert gc.get_freeze_count() > 0  # the other thread is still inside
     release.set()
     t.join()
-    assert gc.get_freeze_count() == before
+    assert gc.get_freeze_count() == 0
 
 
 def test_compiling_thaws_when_the_block_raises():
-    before = gc.get_freeze_count()
-    try:
-        with compiling():
-            raise RuntimeError("boom")
-    except RuntimeError:
+    with pytest.raises(RuntimeError, match="boom"), compiling():
+        raise RuntimeError("boom")
+    assert gc.get_freeze_count() == 0
+
+
+def test_a_process_that_froze_itself_stays_frozen():
+    gc.freeze()
+    with compiling():
         pass
-    assert gc.get_freeze_count() == before
+    assert gc.get_freeze_count() > 0  # not thawed by the block
