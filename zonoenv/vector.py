@@ -379,8 +379,8 @@ class VectorZonoEnv(VectorEnv):
         a, sens = self.a, self._sensors
         sense_copies(
             copies, out["poses"], a.rows, a.n_rows, a.n, out["dist"], a.radii, a.target,
-            a.edges, sens.ray_cos, sens.ray_sin, a.sensing_radius, sens.lidar_range,
-            sens.k_neighbors, sens.inside_only, a.bounds4, obs,
+            a.edges, a.n_obs_edges, sens.ray_cos, sens.ray_sin, a.sensing_radius,
+            sens.lidar_range, sens.k_neighbors, sens.inside_only, a.bounds4, obs,
             out["nb_count"], out["nb_idx"],
         )  # fmt: skip
 

@@ -153,6 +153,7 @@ def sense_copies(
     radii,
     target,
     edges,
+    n_obs_edges,
     ray_c,
     ray_s,
     sensing_radius,
@@ -168,7 +169,8 @@ def sense_copies(
 
     Args:
         copies: ``(q,)``; poses ``(C, N, 3)``; rows, n_rows, n_robots as above.
-        dist: ``(C, N * N)``; radii ``(C, N)``; target ``(C, N, 2)``; edges ``(C, 5, E)``.
+        dist: ``(C, N * N)``; radii ``(C, N)``; target ``(C, N, 2)``; edges ``(C, 5, E)``;
+            n_obs_edges ``(C,)``.
         ray_c, ray_s: ``(L,)``; sensing_radius ``(C,)``; lidar_range, k_neighbors,
             inside_only: as for :func:`~zonoenv.sim.kernels.sense`; bounds ``(C, 4)``.
         obs: ``(C, N, D)`` float32 output; the rows' entries are overwritten
@@ -196,6 +198,7 @@ def sense_copies(
             radii[c, :n],
             target[c, :n],
             edges[c],
+            n_obs_edges[c],
             ray_c,
             ray_s,
             sensing_radius[c],

@@ -84,7 +84,7 @@ def loose_pairs(dist, u, tau, radii, check_mask, tol, out):  # pragma: no cover 
     return found
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def advance(
     poses0,
     u_rows,
@@ -181,13 +181,13 @@ def advance(
             continue
         c_obs2 = np.inf  # squared clearance: one square root per robot, not per edge
         c_wall = np.inf
-        for e in range(n_edges):
+        for e in range(n_obs_edges):  # padding edges (inert) sit between these and the walls
             dl = edges[2, e] - (edges[0, e] * x1 - edges[1, e] * y1)
-            if e >= n_obs_edges:
-                c_wall = min(c_wall, dl)
-            else:
-                du = max(abs(edges[0, e] * y1 + edges[1, e] * x1 - edges[3, e]) - edges[4, e], 0.0)
-                c_obs2 = min(c_obs2, dl * dl + du * du)
+            du = max(abs(edges[0, e] * y1 + edges[1, e] * x1 - edges[3, e]) - edges[4, e], 0.0)
+            c_obs2 = min(c_obs2, dl * dl + du * du)
+        for e in range(n_edges - 4, n_edges):
+            dl = edges[2, e] - (edges[0, e] * x1 - edges[1, e] * y1)
+            c_wall = min(c_wall, dl)
         free1_obs[i] = math.sqrt(c_obs2) - radii[i]
         free1_wall[i] = c_wall - radii[i]
     for i in range(n):
@@ -239,7 +239,7 @@ def advance(
     return flags
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def sense(
     poses,
     rows,
@@ -247,6 +247,7 @@ def sense(
     radii,
     target,
     edges,
+    n_obs_edges,
     ray_c,
     ray_s,
     sensing_radius,
@@ -267,6 +268,7 @@ def sense(
         radii: ``(n,)`` [m].
         target: ``(n, 2)`` goal target points [m].
         edges: ``(5, e)`` edges in normal form (as for :func:`advance`).
+        n_obs_edges: how many of the edges are obstacle edges (as for :func:`advance`).
         ray_c, ray_s: ``(L,)`` cosines and sines of the ray angles in the robot frame.
         sensing_radius: R [m]; a neighbour counts when its centre distance is ``<= R``.
         lidar_range: range cap [m].
@@ -284,6 +286,7 @@ def sense(
     m = rows.shape[0]
     n_edges = edges.shape[1]
     n_rays = ray_c.shape[0]
+    skip = n_edges - 4 - n_obs_edges  # inert padding edges between obstacles and walls
     base = 5 + 4 * k_neighbors
     total = 0
     ranges = np.empty(n_rays)
@@ -328,19 +331,21 @@ def sense(
             rc[r] = c * ray_c[r] - s * ray_s[r]
             rs[r] = s * ray_c[r] + c * ray_s[r]
         range2 = lidar_range * lidar_range
-        for e in range(n_edges):
-            dl = edges[2, e] - (edges[0, e] * x - edges[1, e] * y)
-            du = edges[0, e] * y + edges[1, e] * x - edges[3, e]
-            off = max(abs(du) - edges[4, e], 0.0)
+        for q in range(n_obs_edges + 4):  # the obstacle edges, then the four walls
+            e = q if q < n_obs_edges else q + skip
+            ex, ey, half = edges[0, e], edges[1, e], edges[4, e]
+            dl = edges[2, e] - (ex * x - ey * y)
+            du = ex * y + ey * x - edges[3, e]
+            off = max(abs(du) - half, 0.0)
             if dl * dl + off * off > range2:  # the edge is out of range: no ray reaches it
                 continue
-            for r in range(n_rays):
-                qr = edges[0, e] * rc[r] - edges[1, e] * rs[r]
-                qi = edges[0, e] * rs[r] + edges[1, e] * rc[r]
+            for r in range(n_rays):  # branch-free, so that it vectorises; the same minimum
+                qr = ex * rc[r] - ey * rs[r]
+                qi = ex * rs[r] + ey * rc[r]
                 tt = dl / qr
                 uu = du + tt * qi
-                if tt >= 0.0 and abs(uu) <= edges[4, e] and tt < ranges[r]:
-                    ranges[r] = tt
+                cur = ranges[r]
+                ranges[r] = tt if (tt >= 0.0) & (abs(uu) <= half) & (tt < cur) else cur
         for j in range(n):
             if dist[i, j] > lidar_range + radii[j]:
                 continue

@@ -197,7 +197,7 @@ def sense(
     index = np.empty((m, n), dtype=np.intp)
     total = _sense_kernel(
         state.poses, rows, state.dist, layout.radii,
-        layout.target if target is None else target, layout.edges,
+        layout.target if target is None else target, layout.edges, layout.n_obstacle_edges,
         sensors.ray_cos, sensors.ray_sin, layout.sensing_radius, sensors.lidar_range,
         sensors.k_neighbors, sensors.inside_only, layout.bounds, obs, count, index,
     )  # fmt: skip

@@ -157,7 +157,8 @@ def test_sense_matches_numpy(poses, n_rays, k_neighbors, inside_only):
     target = np.ascontiguousarray(np.stack([GOALS.target.real, GOALS.target.imag], 1))
     bounds = np.array(SCENARIO.bounds, dtype=float).reshape(4)
     total = kernels.sense(
-        p, rows, dist, RADII, target, EDGES, np.cos(angles), np.sin(angles), radius, cap,
+        p, rows, dist, RADII, target, EDGES, SCENE.n_obstacle_edges, np.cos(angles),
+        np.sin(angles), radius, cap,
         k_neighbors, inside_only, bounds, obs, count, index,
     )  # fmt: skip
     nb = Neighbours(dist, radius)
