@@ -156,6 +156,11 @@ def _vector_worker(scenario: str, num_envs: int, seconds: float) -> dict:
     warm.reset(seed=0)
     mid = 0.5 * (warm.action_space.low + warm.action_space.high)
     warm.step(mid)
+    wrng = np.random.default_rng(1)  # random steps until the narrow phase and a reset ran,
+    for _ in range(200):  # so that no kernel is loaded (or compiled) in the timed loop
+        info = warm.step(wrng.uniform(warm.action_space.low, warm.action_space.high))[4]
+        if info["autoreset"].any():
+            break
     del warm
     base = rss_mb()
     venv = vector_env(scenario, num_envs)

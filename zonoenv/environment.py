@@ -276,11 +276,32 @@ class ZonoEnv(ParallelEnv):
             self.n_lidar, self.lidar_range, self.k_neighbors, not self.terminate_on_collision
         )
         self._tasks: TaskRuntime | None = None
-        self._action_spaces, self._observation_spaces, self.state_space = self._spaces(s)
+        self._space_scenario = s
+        self._space_set: tuple[dict, dict, spaces.Box] | None = None  # built on first use
         self._use(s)
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self._renderer = None
+
+    @property
+    def _action_spaces(self) -> dict[str, spaces.Box]:
+        return self._first_spaces()[0]
+
+    @property
+    def _observation_spaces(self) -> dict[str, spaces.Box]:
+        return self._first_spaces()[1]
+
+    @property
+    def state_space(self) -> spaces.Box:
+        """The global state's ``Box(float32)`` ``(8 n,)`` (see :meth:`state`)."""
+        return self._first_spaces()[2]
+
+    def _first_spaces(self) -> tuple[dict, dict, spaces.Box]:
+        """The spaces of the first layout, built on first use (a vector env's layouts
+        never need theirs)."""
+        if self._space_set is None:
+            self._space_set = self._spaces(self._space_scenario)
+        return self._space_set
 
     def _spaces(self, s: Scenario) -> tuple[dict, dict, spaces.Box]:
         act, obs, state = fleet_spaces.build(

@@ -268,9 +268,8 @@ class VectorZonoEnv(VectorEnv):
                     )
                 self._rngs[c] = seeding.np_random(episode_seed)[0]
                 a.install(c, env)
-            env = self.layouts.envs[c]
-            rng = self._rngs[c]
-            a.start_episode(c, env, rng, self.start_noise, self.start_time_jitter)
+        envs = self.layouts.envs
+        a.start_episodes(copies, envs, self._rngs, self.start_noise, self.start_time_jitter)
         self._advance(copies, out, a.t_zero, np.zeros_like(a.lo), check=False, reset=True)
         self._sense(copies, out, obs)
 

@@ -109,29 +109,48 @@ class CopyArrays:
         self.n_seg[c] = len(seg)
         self.seg_bounds[c] = env.world.bounds4
 
-    def start_episode(
-        self, c: int, env: ZonoEnv, rng: np.random.Generator, noise: NDArray, jitter: float
+    def start_episodes(
+        self,
+        copies: NDArray[np.intp],
+        envs: Sequence[ZonoEnv],
+        rngs: Sequence[np.random.Generator | None],
+        noise: NDArray,
+        jitter: float,
     ) -> None:
-        """Draw copy ``c``'s start poses and times from ``rng`` (as ``ZonoEnv.reset``)."""
-        lay = env.layout
-        n = lay.n
-        poses = lay.nominal_starts.copy()
-        if noise.any():
-            poses = noisy_starts(lay, env.world, rng, noise)
-        step = start_steps(lay, start_times(lay, rng, jitter))
-        self.start_poses[c] = 0.0
-        self.start_poses[c, :n] = poses
-        self.start_step[c] = _NEVER
-        self.start_step[c, :n] = step
-        self.step_count[c] = 0
+        """Draw the start poses and times of ``copies`` (as ``ZonoEnv.reset``).
+
+        Copy ``c`` draws from ``rngs[c]`` (start noise, then time jitter) with the
+        layout of ``envs[c]``. Without noise and jitter nothing is drawn, and the
+        copies sharing a layout get its nominal starts in one write.
+        """
+        drawn = bool(noise.any()) or jitter > 0.0
+        groups: dict[int, list[int]] = {}
+        for c in copies.tolist():
+            groups.setdefault(c if drawn else id(envs[c]), []).append(c)
+        self.start_poses[copies] = 0.0
+        self.start_step[copies] = _NEVER
+        for group in groups.values():
+            c = group[0]
+            env = envs[c]
+            lay = env.layout
+            n = lay.n
+            poses = lay.nominal_starts
+            if noise.any():
+                poses = noisy_starts(lay, env.world, rngs[c], noise)
+            step = start_steps(lay, start_times(lay, rngs[c], jitter))
+            params = step_params(
+                env.tau, TOL, env.progress_reward, env.time_penalty, env.goal_reward
+            )
+            idx = group[0] if len(group) == 1 else np.array(group, dtype=np.intp)
+            self.start_poses[idx, :n] = poses
+            self.start_step[idx, :n] = step
+            self.params[idx] = params
+        self.step_count[copies] = 0
         for name in ("finished", "reached", "collided", "touch_obs", "touch_wall"):
-            getattr(self, name)[c] = False
-        self.live[c] = self.exists[c]
-        self.rows[c, :n] = np.arange(n)
-        self.n_rows[c] = n
-        self.params[c] = step_params(
-            env.tau, TOL, env.progress_reward, env.time_penalty, env.goal_reward
-        )
+            getattr(self, name)[copies] = False
+        self.live[copies] = self.exists[copies]
+        self.rows[copies] = np.arange(self.n_max)  # rows[c, :n]: every robot, in order
+        self.n_rows[copies] = self.n[copies]
 
     def polygon_goals(self, c: int, env: ZonoEnv, out: dict, goal0: NDArray) -> None:
         """Exact distances and motion rewards of copy ``c``'s polygon goals (as ``ZonoEnv``)."""
