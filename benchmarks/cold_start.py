@@ -101,6 +101,19 @@ def one_run(scenario: str, policy: str, numba_dir: str | None) -> dict[str, floa
     return parts
 
 
+def _shown_args() -> list[str]:
+    """The command line's arguments without ``--out`` and its value (a local path)."""
+    args, skip = [], False
+    for a in sys.argv[1:]:
+        if skip:
+            skip = False
+        elif a == "--out":
+            skip = True
+        elif not a.startswith("--out="):
+            args.append(a)
+    return args
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="paper")
@@ -151,8 +164,7 @@ def main() -> None:
             "load_average_before": load_before,
             "load_average_after": os.getloadavg(),
         },
-        "command": "python benchmarks/cold_start.py"
-        + "".join(f" {a}" for a in sys.argv[1:] if not a.startswith("--out")),
+        "command": "python benchmarks/cold_start.py" + "".join(f" {a}" for a in _shown_args()),
         "date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
