@@ -124,8 +124,7 @@ class Layouts:
             env = _without_tasks(ZonoEnv(spec, None, **self.options))
         except ScenarioError:
             raise
-        env.world.reset()
-        self.envs[c] = env
+        self.envs[c] = env  # its pymunk space is built only if start noise needs it
         return episode_seed
 
 

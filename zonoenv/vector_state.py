@@ -136,6 +136,8 @@ class CopyArrays:
             n = lay.n
             poses = lay.nominal_starts
             if noise.any():
+                if env.world.space is None:  # a generator's layout: built on first need
+                    env.world.reset()
                 poses = noisy_starts(lay, env.world, rngs[c], noise)
             step = start_steps(lay, start_times(lay, rngs[c], jitter))
             params = step_params(
