@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+import shapely
 
 from controllers.abstraction.controller import StaticController
 from controllers.abstraction.covering import Covering
@@ -38,6 +39,11 @@ from controllers.abstraction.synthesis import solve_reach_avoid
 from controllers.abstraction.turns import Turns
 from controllers.errors import ControllerError, RealisabilityError
 from zonoenv.scenario import AbstractionParams, Scenario
+
+CHAIN_CACHE_BYTES = 128 * 2**20
+"""[bytes] budget of the remembered chains of stages (their controllers' bytes; most are
+held by the stage cache as well): a robot re-planned from a new pose on the same route
+(turning in place, say) gets the same stages again without building a local problem."""
 
 
 @dataclass(eq=False)
@@ -64,6 +70,10 @@ class StageBuilder:
     stages: ByteLRU[Stage] = field(default_factory=lambda: ByteLRU(256 * 2**20), repr=False)
     turns: Turns | None = field(default=None, repr=False)
     """Where syntheses go while the planner plans every robot at once (else: here)."""
+    chains: ByteLRU[list[Stage] | RealisabilityError] = field(
+        default_factory=lambda: ByteLRU(CHAIN_CACHE_BYTES), repr=False
+    )
+    """:meth:`chain`'s answers (stages or the error), by what determines them."""
 
     def margin(self, robot: int, fine: bool = False) -> float:
         """Obstacle growth [m] for ``robot``: its radius plus eps (``eps_f`` if ``fine``)."""
@@ -214,7 +224,7 @@ class StageBuilder:
         fine: bool,
     ) -> Stage:
         """A new stage: its controller loaded from the cache or built, kept in memory."""
-        ctrl = self.cache.get_or_build(producer, build)
+        ctrl = self.cache.get_or_build(producer, build, local_posts)
         if ctrl.posts is not local_posts:  # loaded: on the builder's shared posts instead
             ctrl = StaticController(posts=local_posts, value_tyx=ctrl.value_tyx, meta=ctrl.meta)
         stage = Stage(cell=cell, offset=offset, controller=ctrl, layer=int(fine))
@@ -246,6 +256,39 @@ class StageBuilder:
         Raises:
             RealisabilityError: an empty local winning domain, naming its cell.
         """
+        if self.turns is not None:  # planning the fleet at once: syntheses in workers
+            return self._chain(robot, route, obstacles, refine, fine)
+        # the stages depend only on these (every stage is a pure function of its producer,
+        # the next stage and the layer): the route's cells and exact exits, the exact
+        # obstacles, the layers asked for; the start of the route plays no part
+        key = (
+            robot,
+            route.cells,
+            tuple(shapely.to_wkb(x) for x in route.exits),
+            None if obstacles is None else shapely.to_wkb(obstacles),
+            refine,
+            fine,
+        )
+        got = self.chains.get(key)
+        if got is None:
+            try:
+                got = self._chain(robot, route, obstacles, refine, fine)
+            except RealisabilityError as err:
+                got = err
+            nbytes = (
+                0
+                if isinstance(got, Exception)
+                else sum(controller_bytes(st.controller) for st in got)
+            )
+            self.chains.put(key, got, nbytes)
+        if isinstance(got, Exception):
+            raise got.with_traceback(None)
+        return list(got)  # the caller may replace a stage in its list
+
+    def _chain(
+        self, robot: int, route: Any, obstacles: Any, refine: bool, fine: frozenset[int]
+    ) -> list[Stage]:
+        """:meth:`chain` without its cache."""
         stages: list[Stage] = []
         nxt = None
         for k in range(len(route.cells) - 1, -1, -1):

@@ -51,7 +51,7 @@ import zonoenv
 from controllers.abstraction.controller import StaticController
 from controllers.abstraction.limits import format_bytes, memory_limit
 from controllers.abstraction.lru import ByteLRU
-from controllers.abstraction.posts import unicycle_posts
+from controllers.abstraction.posts import UnicyclePosts, unicycle_posts
 from controllers.abstraction.store_schema import (
     MAX_HEADER_BYTES,
     hash_producer,
@@ -217,7 +217,10 @@ def read_header(path: str | os.PathLike[str], limit: int | None = None) -> dict[
 
 
 def load(
-    path: str | os.PathLike[str], expected_hash: str | None = None, limit: int | None = None
+    path: str | os.PathLike[str],
+    expected_hash: str | None = None,
+    limit: int | None = None,
+    posts: UnicyclePosts | None = None,
 ) -> StaticController:
     """Read a controller file written by :func:`save`.
 
@@ -226,6 +229,8 @@ def load(
         expected_hash: if given, the producer hash the caller expects; a file
             produced by other inputs or another code version is stale.
         limit: memory limit in bytes (default ``ZONOENV_MEMORY_LIMIT`` or 3/4 of RAM).
+        posts: the caller's posts of the controller, used instead of computing them
+            again when the header names the same grid, inputs, tau, growth and rest mode.
 
     Raises:
         ControllerFileError: unreadable, not a regular file, or too large to read;
@@ -243,10 +248,11 @@ def load(
             f"expected {expected_hash})"
         )
     value = read_value(data[start + hlen :], header, str(path))
+    facts = (header.grid, header.inputs, header.tau, header.growth, header.exact_rest)
     try:
-        posts = unicycle_posts(
-            header.grid, header.inputs, header.tau, header.growth, header.exact_rest
-        )
+        if posts is None or (posts.grid, posts.inputs, posts.tau, posts.growth,
+                             posts.exact_rest) != facts:  # fmt: skip
+            posts = unicycle_posts(*facts)
         meta = dict(raw["meta"])
         meta.setdefault("producer", raw["producer"])
         meta["producer_hash"] = raw["producer_hash"]
@@ -373,7 +379,9 @@ class ControllerCache:
             return
         clean_stale_temps(self.directory)
 
-    def _lookup(self, key: str, producer: dict[str, Any]) -> StaticController | None:
+    def _lookup(
+        self, key: str, producer: dict[str, Any], posts: UnicyclePosts | None = None
+    ) -> StaticController | None:
         kept = self._memory.get(key)
         if kept is not None or self._no_disk:
             return kept
@@ -381,7 +389,7 @@ class ControllerCache:
         if not (path.exists() or path.is_symlink()):
             return None
         try:
-            ctrl = load(path, expected_hash=key)
+            ctrl = load(path, expected_hash=key, posts=posts)
         except ControllerFileError as err:
             warnings.warn(
                 f"ControllerCache: {err}; rebuilding it", ControllerCacheWarning, stacklevel=3
@@ -418,17 +426,20 @@ class ControllerCache:
         self._memory.put(key, ctrl, ctrl.value_tyx.nbytes * 2)
 
     def get_or_build(
-        self, producer: dict[str, Any], build: Callable[[], StaticController]
+        self,
+        producer: dict[str, Any],
+        build: Callable[[], StaticController],
+        posts: UnicyclePosts | None = None,
     ) -> StaticController:
         """Load the controller of ``producer`` if cached (and intact), else build and store it.
 
         A damaged, stale or foreign cache file is rebuilt and replaced (with a
-        warning), never used and never raised.
+        warning), never used and never raised. ``posts``: as for :func:`load`.
         """
         key = producer_hash(producer)
         if self.enabled:
             self._prepare()
-            ctrl = self._lookup(key, producer)
+            ctrl = self._lookup(key, producer, posts)
             if ctrl is not None:
                 self.hits += 1
                 return ctrl

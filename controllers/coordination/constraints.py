@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.coordination.expand import doomed_boxes
 from controllers.coordination.geometry import (
     boxes_meet,
     capsules_meet,
@@ -20,7 +21,6 @@ from controllers.coordination.geometry import (
     parts_meet_box,
     point_segment_distance,
     span_box_parts,
-    span_boxes,
 )
 
 
@@ -99,10 +99,14 @@ class Constraints:
         capsule of step ``h`` (a step's chord contains it). Pruning them is sound."""
         out = np.zeros(len(states), dtype=bool)
         b = self.boxes[h] if h < len(self.boxes) else None
-        if b is not None and len(b):
-            mine = span_boxes(cells, cells, half)
-            for box in b:
-                out |= boxes_meet(mine, box)
+        if b is not None and len(b) and len(states):
+            # span_boxes(cells, cells, half) against each box, compiled
+            out = doomed_boxes(
+                np.ascontiguousarray(cells, dtype=np.int64),
+                np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 4),
+                float(half[0]),
+                float(half[1]),
+            )
         cap = self.capsules
         if cap is not None and h < cap.segments.shape[0] and cap.segments.shape[1]:
             p = states[:, None, :2]

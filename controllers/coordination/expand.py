@@ -1,14 +1,15 @@
 """Compiled expansion step of the local search (numba, cached on disk).
 
-For a batch of parents and all their children (one per input) it does what
-:meth:`controllers.coordination.search.LocalSearch._search` does with numpy for
-the box constraints: the child's cell (:func:`geometry.quantise`'s formula, the
-same floating-point operations in the same order, so the same cells), whether
-the cell is safe, whether the step's swept eps-box meets a constraint box of
-the step (:func:`geometry.boxes_meet`, touching counts), and the compaction of
-the admissible children in row-major ``(parent, input)`` order (the order of
-``np.nonzero``). One pass, no temporaries: this is what lets the complete
-fallback search cover its state space within its time budget.
+For a batch of parents it does what :meth:`controllers.coordination.search.
+LocalSearch._search` would do with numpy for the box constraints, in one pass with
+no temporaries: every child's exact flow (``LocalSearch._children``'s formula), its
+cell (:func:`geometry.quantise`'s formula), whether the cell is safe, whether the
+step's swept eps-box meets a constraint box of the step (:func:`geometry.boxes_meet`,
+touching counts), its orientation cell, and the compaction of the admissible children
+in row-major ``(parent, input)`` order (the order of ``np.nonzero``). Every value is
+the same floating-point operations in the same order as the numpy path, so the same
+bits (checked in the tests). :func:`doomed_boxes` is the box part of
+``Constraints.doomed``; :func:`stage_cost` the cost to go of cells under one stage.
 """
 
 from __future__ import annotations
@@ -20,37 +21,51 @@ from numba import njit
 
 
 @njit(cache=True)
-def expand_boxes(
-    kids, pcells, first_x, first_y, step_x, step_y, safe_pad, boxes, hx, hy
+def expand_children(
+    states, sin_t, cos_t, a, b, dth, pcells, first, step, nt, safe_pad, boxes, hx, hy
 ):  # pragma: no cover - compiled; checked against the numpy path in the tests
-    """Admissible children of a batch, compacted.
+    """The admissible children of a batch of parents, compacted (see the module).
+
+    The child of parent ``p`` under input ``u`` is ``x + a_u sin + b_u cos``,
+    ``y + b_u sin - a_u cos``, ``theta + dth_u`` (``LocalSearch._children``'s
+    formula, the same operations in the same order, so the same bits); ``sin_t`` and
+    ``cos_t`` are numpy's sine and cosine of the parents' headings (computed there,
+    once per parent). Only the admissible children are written.
 
     Args:
-        kids: ``(n, U, 3)`` float64 child poses.
+        states: ``(n, 3)`` float64 parent poses.
+        sin_t, cos_t: ``(n,)`` float64 sine and cosine of the parents' headings.
+        a, b, dth: ``(U,)`` float64 per-input constants of the flow.
         pcells: ``(n, 2)`` int64 parent cells.
-        first_x, first_y, step_x, step_y: the common grid's first point and step [m].
+        first, step: ``(3,)`` float64 the common grid's first point and step.
+        nt: the number of orientation cells.
         safe_pad: ``(n_x + 2, n_y + 2)`` bool safe cells padded by one unsafe cell.
         boxes: ``(M, 4)`` float64 constraint boxes of this step (grid units).
         hx, hy: eps in grid units.
 
     Returns:
-        ``(par, inp, kc, kept)``: ``(m,)`` parent and input indices, ``(m, 2)`` cells,
-        ``(m, 3)`` poses of the ``m`` admissible children.
+        ``(par, inp, kc, kept, kt)``: ``(m,)`` parent and input indices, ``(m, 2)``
+        cells, ``(m, 3)`` poses and ``(m,)`` orientation cells (wrapped into
+        ``0 .. nt - 1``) of the ``m`` admissible children.
     """
-    n, n_u = kids.shape[0], kids.shape[1]
+    n, n_u = states.shape[0], a.shape[0]
     nxp, nyp = safe_pad.shape[0], safe_pad.shape[1]
     m_boxes = boxes.shape[0]
     par = np.empty(n * n_u, dtype=np.int64)
     inp = np.empty(n * n_u, dtype=np.int64)
     kc = np.empty((n * n_u, 2), dtype=np.int64)
     kept = np.empty((n * n_u, 3), dtype=np.float64)
+    kt = np.empty(n * n_u, dtype=np.int64)
     m = 0
     for p in range(n):
         pi, pj = pcells[p, 0], pcells[p, 1]
+        px, py, pt = states[p, 0], states[p, 1], states[p, 2]
+        s, c = sin_t[p], cos_t[p]
         for u in range(n_u):
-            x, y = kids[p, u, 0], kids[p, u, 1]
-            ci = np.int64(math.floor((x - first_x) / step_x + 0.5))
-            cj = np.int64(math.floor((y - first_y) / step_y + 0.5))
+            x = (px + a[u] * s) + b[u] * c
+            y = (py + b[u] * s) - a[u] * c
+            ci = np.int64(math.floor((x - first[0]) / step[0] + 0.5))
+            cj = np.int64(math.floor((y - first[1]) / step[1] + 0.5))
             si = min(max(ci + 1, 0), nxp - 1)
             sj = min(max(cj + 1, 0), nyp - 1)
             if not safe_pad[si, sj]:
@@ -60,26 +75,52 @@ def expand_boxes(
             y_lo = min(pj, cj) - hy
             y_hi = max(pj, cj) + hy
             hit = False
-            for b in range(m_boxes):
+            for k in range(m_boxes):
                 if (
-                    x_lo <= boxes[b, 1]
-                    and boxes[b, 0] <= x_hi
-                    and y_lo <= boxes[b, 3]
-                    and boxes[b, 2] <= y_hi
+                    x_lo <= boxes[k, 1]
+                    and boxes[k, 0] <= x_hi
+                    and y_lo <= boxes[k, 3]
+                    and boxes[k, 2] <= y_hi
                 ):
                     hit = True
                     break
             if hit:
                 continue
+            t = pt + dth[u]
             par[m] = p
             inp[m] = u
             kc[m, 0] = ci
             kc[m, 1] = cj
             kept[m, 0] = x
             kept[m, 1] = y
-            kept[m, 2] = kids[p, u, 2]
+            kept[m, 2] = t
+            kt[m] = np.int64(math.floor((t - first[2]) / step[2] + 0.5)) % nt
             m += 1
-    return par[:m], inp[:m], kc[:m], kept[:m]
+    return par[:m], inp[:m], kc[:m], kept[:m], kt[:m]
+
+
+@njit(cache=True)
+def doomed_boxes(cells, boxes, hx, hy):  # pragma: no cover - compiled; tested against numpy
+    """Mask ``(n,)`` of cells ``(n, 2)`` whose eps-box (half-width ``(hx, hy)``, grid
+    units) meets a box ``(M, 4)`` (touching counts): the box part of
+    ``Constraints.doomed``, the same comparisons."""
+    n, m_boxes = cells.shape[0], boxes.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    for p in range(n):
+        x_lo = cells[p, 0] - hx
+        x_hi = cells[p, 0] + hx
+        y_lo = cells[p, 1] - hy
+        y_hi = cells[p, 1] + hy
+        for k in range(m_boxes):
+            if (
+                x_lo <= boxes[k, 1]
+                and boxes[k, 0] <= x_hi
+                and y_lo <= boxes[k, 3]
+                and boxes[k, 2] <= y_hi
+            ):
+                out[p] = True
+                break
+    return out
 
 
 @njit(cache=True)
@@ -108,21 +149,26 @@ def warm_up() -> None:
     """Compile (or load from numba's disk cache) the expansion once per process, at
     the first reset rather than in the first timed decision."""
     if not _WARM[0]:
-        expand_boxes(
-            np.zeros((1, 1, 3)),
+        expand_children(
+            np.zeros((1, 3)),
+            np.zeros(1),
+            np.ones(1),
+            np.zeros(1),
+            np.zeros(1),
+            np.zeros(1),
             np.zeros((1, 2), np.int64),
-            0.0,
-            0.0,
-            1.0,
-            1.0,
+            np.zeros(3),
+            np.ones(3),
+            1,
             np.ones((3, 3), bool),
             np.zeros((0, 4)),
             1.0,
             1.0,
         )
+        doomed_boxes(np.zeros((1, 2), np.int64), np.zeros((0, 4)), 1.0, 1.0)
         one = np.zeros(1, np.int64)
         stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, 2**30)
         _WARM[0] = True
 
 
-__all__ = ["expand_boxes", "stage_cost", "warm_up"]
+__all__ = ["doomed_boxes", "expand_children", "stage_cost", "warm_up"]

@@ -18,7 +18,10 @@ on the steps to the goal). Brute force is ``O(N sum |U|^N)`` sequences (about
 * the exact flow of all children of a depth is one outer product: with the
   input held, ``dx = A_u sin(th) + B_u cos(th)``, ``dy = B_u sin(th) - A_u cos(th)``
   with per-input constants ``A_u, B_u`` (from :mod:`zonoenv.dynamics`' closed
-  form), so only one sine and cosine per parent state.
+  form), so only one sine and cosine per parent state; with box constraints only,
+  the flow, the cell and constraint tests and the compaction of the admissible
+  children are one compiled pass (:func:`~.expand.expand_children`, the same
+  floating-point operations as the numpy path, so the same children bit for bit).
 
 **Complete fallback.** When the beam finds no plan although it cut a depth,
 the same search runs again with no beam: every cell of every depth is kept
@@ -58,7 +61,7 @@ from numpy.typing import NDArray
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
 from controllers.coordination.constraints import Capsules, Constraints
-from controllers.coordination.expand import expand_boxes, stage_cost, warm_up
+from controllers.coordination.expand import expand_children, stage_cost, warm_up
 from controllers.coordination.geometry import quantise, segment_distance
 from controllers.coordination.search_parts import (
     FALLBACK_EXPANSIONS,
@@ -141,7 +144,9 @@ class LocalSearch:
     _a: NDArray[np.float64] = field(init=False, repr=False)
     _b: NDArray[np.float64] = field(init=False, repr=False)
     _dth: NDArray[np.float64] = field(init=False, repr=False)
-    _grid_xy: tuple[float, float, float, float] = field(init=False, repr=False)
+    _grid_first: NDArray[np.float64] = field(init=False, repr=False)
+    _grid_step: NDArray[np.float64] = field(init=False, repr=False)
+    _moves: NDArray[np.bool_] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         v, w = self.inputs[:, 0], self.inputs[:, 1]
@@ -156,7 +161,9 @@ class LocalSearch:
         self._safe_pad = np.pad(self.safe, 1, constant_values=False)
         self._seen = scratch(self.grid.size)
         g = self.grid
-        self._grid_xy = (float(g.first[0]), float(g.first[1]), float(g.step[0]), float(g.step[1]))
+        self._grid_first = np.ascontiguousarray(g.first, dtype=np.float64)
+        self._grid_step = np.ascontiguousarray(g.step, dtype=np.float64)
+        self._moves = self.inputs[:, 0] > 0
         warm_up()
 
     def use_safe(self, safe: NDArray[np.bool_]) -> None:
@@ -242,6 +249,40 @@ class LocalSearch:
         out[..., 2] = states[:, 2:3] + self._dth
         return out
 
+    def _expand(
+        self, states: NDArray[np.float64], cells: NDArray[np.int64], cons: Constraints, h: int
+    ) -> tuple[NDArray, ...]:
+        """The admissible children of parents ``(n, 3)`` in cells ``(n, 2)`` at step ``h``:
+        ``(parent index (m,), input index (m,), poses (m, 3), cells (m, 2), orientation
+        cells (m,))`` in row-major ``(parent, input)`` order. Boxes only: one compiled
+        pass (:func:`~.expand.expand_children`, the flow of :meth:`_children` fused in,
+        bit for bit); with capsules the numpy path."""
+        if not has_capsules(cons, h):
+            th = states[:, 2:3]  # numpy's sine and cosine, as _children takes them
+            par, inp, kc, kept, kt = expand_children(
+                states,
+                np.sin(th).reshape(-1),
+                np.cos(th).reshape(-1),
+                self._a,
+                self._b,
+                self._dth,
+                cells,
+                self._grid_first,
+                self._grid_step,
+                self.grid.shape[2],
+                self._safe_pad,
+                step_boxes(cons, h),
+                *self.half,
+            )
+            return par, inp, kept, kc, kt
+        kids = self._children(states)  # (n, U, 3)
+        kc = self._cells(kids)  # (n, U, 2)
+        ok = self._safe_cells(kc)
+        ok &= ~cons.violated(h, states[:, None, :], kids, cells[:, None, :], kc, self.half)
+        par, inp = np.nonzero(ok)
+        kept, kc = kids[par, inp], kc[par, inp]
+        return par, inp, kept, kc, self._theta_cells(kept[:, 2])
+
     def _safe_cells(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether cells ``(..., 2)`` are safe (outside the grid: not)."""
         nx, ny, _ = self.grid.shape
@@ -316,41 +357,24 @@ class LocalSearch:
                         return None, cut  # budget spent before the last depth: no plan
                     break  # the last depth: take the best of what was expanded
                 sl = live[lo : lo + step]
-                kids = self._children(states[sl])  # (n, U, 3)
-                budget.used += kids.shape[0] * kids.shape[1]
-                if not has_capsules(cons, h):  # boxes only: the compiled pass
-                    par, inp, kc, kept = expand_boxes(
-                        kids,
-                        cells[sl],
-                        *self._grid_xy,
-                        self._safe_pad,
-                        step_boxes(cons, h),
-                        *self.half,
-                    )
-                    part = (sl[par], inp, kept, kc)
-                else:
-                    kc = self._cells(kids)  # (n, U, 2)
-                    ok = self._safe_cells(kc)
-                    ok &= ~cons.violated(
-                        h, states[sl, None, :], kids, cells[sl, None, :], kc, self.half
-                    )
-                    par, inp = np.nonzero(ok)
-                    part = (sl[par], inp, kids[par, inp], kc[par, inp])
+                budget.used += len(sl) * len(self.inputs)
+                part = self._expand(states[sl], cells[sl], cons, h)
+                part = (sl[part[0]], *part[1:])
                 if last and beam is None:  # keep only the winning ends, chunk by chunk
-                    kc = part[3]
-                    win = self._end_cost(part[2], kc, self._theta_cells(part[2][:, 2]), stage)
+                    win = self._end_cost(part[2], part[3], part[4], stage)
                     part = tuple(a[win < BIG] for a in part)
                 parts.append(part)
             if not parts:
                 return None, cut
-            par = np.concatenate([p[0] for p in parts])
+            if len(parts) == 1:
+                par, inp, kids_ok, kc_ok, kt = parts[0]
+            else:
+                par, inp, kids_ok, kc_ok, kt = (
+                    np.concatenate([p[i] for p in parts]) for i in range(5)
+                )
             if not len(par):
                 return None, cut
-            inp = np.concatenate([p[1] for p in parts])
-            kids_ok = np.concatenate([p[2] for p in parts])
-            kc_ok = np.concatenate([p[3] for p in parts])
-            kid_moved = moved[par] | (self.inputs[inp, 0] > 0)
-            kt = self._theta_cells(kids_ok[:, 2])
+            kid_moved = moved[par] | (self._moves[inp])
             if last:
                 cost = self._end_cost(kids_ok, kc_ok, kt, stage)
                 rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)

@@ -19,6 +19,7 @@ or that no path of G-bar joins them.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
@@ -41,9 +42,16 @@ from controllers.abstraction.graph.lemma1 import (
 )
 from controllers.abstraction.graph.path import make_route, shortest_components
 from controllers.abstraction.graph.route import Route
+from controllers.errors import RealisabilityError
 
 if TYPE_CHECKING:
     from zonoenv.scenario import Scenario
+
+ROUTE_CACHE = 1024
+"""How many :meth:`RouteGraph.route` answers are kept (least recently used first out).
+A route depends only on the query (robot, excluded cells, exact start point, exact goal
+geometry) and on the layers, which never change once built; a robot that turns in place
+in a refuge asks for the same way back every step (:mod:`controllers.arrival`)."""
 
 
 class RouteGraph:
@@ -96,6 +104,7 @@ class RouteGraph:
         self._cells = np.array(covering.polygons, dtype=object)
         self._layers: dict[float, Layer] = {}
         self._extended: dict[int, nx.Graph] = {}
+        self._routes: OrderedDict[tuple, Route | RealisabilityError] = OrderedDict()
 
     # -- public --------------------------------------------------------------------------
 
@@ -178,6 +187,39 @@ class RouteGraph:
         """
         robot = self._check_robot(robot)
         excluded = {self._check_cell(c, "exclude") for c in exclude}
+        # the answer depends only on these (the layers are built once and never change):
+        # the exact start coordinates and the goal's exact geometry (WKB)
+        key = (
+            robot,
+            tuple(sorted(excluded)),
+            None if start is None else _check_point(start).tobytes(),
+            None if goal is None else shapely.to_wkb(goal),
+        )
+        got = self._routes.get(key)
+        if got is not None:
+            self._routes.move_to_end(key)
+            if isinstance(got, Route):
+                return got
+            raise got.with_traceback(None)  # the same error as before
+        try:
+            got = self._route(robot, excluded, start, goal)
+        except RealisabilityError as err:
+            got = err
+        self._routes[key] = got
+        if len(self._routes) > ROUTE_CACHE:
+            self._routes.popitem(last=False)
+        if isinstance(got, Route):
+            return got
+        raise got
+
+    def _route(
+        self,
+        robot: int,
+        excluded: set[int],
+        start: ArrayLike | None,
+        goal: BaseGeometry | None,
+    ) -> Route:
+        """:meth:`route` without its cache (arguments checked)."""
         layer = self._layer(self._clearance[robot])
         point, start_components = self._start(robot, layer, start)
         hidden_cells = np.zeros(self.covering.m, dtype=bool)

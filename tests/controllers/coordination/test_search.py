@@ -209,6 +209,11 @@ class _LyingSearch(LocalSearch):
     """A search whose candidate states disagree with the exact flow (every input seems
     to leave the robot where it is): what it proposes must be caught by the re-check."""
 
+    def __post_init__(self):
+        super().__post_init__()
+        for const in (self._a, self._b, self._dth):  # the flow of every input: x' = x
+            const[:] = 0.0
+
     def _children(self, states):
         return np.repeat(states[:, None, :], len(self.inputs), axis=1)
 
@@ -269,10 +274,9 @@ def test_close_range_standing_neighbour_is_a_point_the_chord_must_clear(setup, c
 
 
 def test_compiled_expansion_equals_the_numpy_constraint_test(setup):
-    """expand_boxes gives exactly the children that the numpy path admits (same cells,
-    same order), touching boxes included."""
-    from controllers.coordination.expand import expand_boxes
-
+    """The compiled expansion (flow fused in) gives exactly the children that the numpy
+    path admits: the same poses bit for bit, the same cells and orientation cells, in
+    the same order, touching boxes included."""
     scenario, planner, _plan, search, half = setup
     rng = np.random.default_rng(3)
     x0 = np.asarray(scenario.robots[0].start)
@@ -287,13 +291,29 @@ def test_compiled_expansion_equals_the_numpy_constraint_test(setup):
     cons = Constraints(boxes=[boxes])
     ok = search._safe_cells(kc) & ~cons.violated(0, parents[:, None], kids, pc[:, None], kc, half)
     par, inp = np.nonzero(ok)
-    g = planner.grid
-    got = expand_boxes(
-        kids, pc, g.first[0], g.first[1], g.step[0], g.step[1], search._safe_pad, boxes, *half
-    )
+    got = search._expand(parents, pc, cons, 0)
     assert 0 < len(par) < ok.size
     assert np.array_equal(got[0], par) and np.array_equal(got[1], inp)
-    assert np.array_equal(got[2], kc[par, inp]) and np.array_equal(got[3], kids[par, inp])
+    assert np.array_equal(got[2], kids[par, inp]) and np.array_equal(got[3], kc[par, inp])
+    assert np.array_equal(got[4], search._theta_cells(kids[par, inp, 2]))
+
+
+def test_compiled_doomed_boxes_equal_the_numpy_box_test(setup):
+    """``Constraints.doomed``'s compiled box test equals meeting each eps-box by hand."""
+    from controllers.coordination.geometry import boxes_meet, span_boxes
+
+    _scenario, _planner, _plan, _search, half = setup
+    rng = np.random.default_rng(4)
+    cells = rng.integers(0, 40, size=(300, 2))
+    lo = rng.integers(0, 40, size=(5, 2))
+    boxes = np.column_stack([lo[:, 0], lo[:, 0] + 2, lo[:, 1], lo[:, 1] + 2]).astype(float)
+    boxes[0, 0] = cells[0, 0] + half[0]  # exactly touching
+    mine = span_boxes(cells, cells, half)
+    want = np.zeros(len(cells), dtype=bool)
+    for box in boxes:
+        want |= boxes_meet(mine, box)
+    got = Constraints(boxes=[boxes]).doomed(0, np.zeros((len(cells), 3)), cells, half)
+    assert want.any() and not want.all() and np.array_equal(got, want)
 
 
 def test_cost_to_go_of_cells_matches_the_stage_values(setup):
