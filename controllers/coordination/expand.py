@@ -19,10 +19,36 @@ import math
 import numpy as np
 from numba import njit
 
+ALL, FIRST_PER_CELL, WINNING = 0, 1, 2
+"""Modes of :func:`expand_children`: every admissible child; only the first admissible
+child of each cell ``(i, j, k)`` not seen before (the domination cut, across the calls
+of one depth); only the children that end in a winning domain, with their cost to go."""
+
 
 @njit(cache=True)
 def expand_children(
-    states, sin_t, cos_t, a, b, dth, pcells, first, step, nt, safe_pad, boxes, hx, hy
+    states,
+    sin_t,
+    cos_t,
+    a,
+    b,
+    dth,
+    pcells,
+    first,
+    step,
+    shape,
+    safe_pad,
+    boxes,
+    hx,
+    hy,
+    mode,
+    seen,
+    v0,
+    v1,
+    v2,
+    meta,
+    n_stages,
+    big,
 ):  # pragma: no cover - compiled; checked against the numpy path in the tests
     """The admissible children of a batch of parents, compacted (see the module).
 
@@ -30,7 +56,7 @@ def expand_children(
     ``y + b_u sin - a_u cos``, ``theta + dth_u`` (``LocalSearch._children``'s
     formula, the same operations in the same order, so the same bits); ``sin_t`` and
     ``cos_t`` are numpy's sine and cosine of the parents' headings (computed there,
-    once per parent). Only the admissible children are written.
+    once per parent). Only the children that ``mode`` keeps are written.
 
     Args:
         states: ``(n, 3)`` float64 parent poses.
@@ -38,17 +64,28 @@ def expand_children(
         a, b, dth: ``(U,)`` float64 per-input constants of the flow.
         pcells: ``(n, 2)`` int64 parent cells.
         first, step: ``(3,)`` float64 the common grid's first point and step.
-        nt: the number of orientation cells.
+        shape: ``(3,)`` int64 the common grid's shape ``(n_x, n_y, n_theta)``.
         safe_pad: ``(n_x + 2, n_y + 2)`` bool safe cells padded by one unsafe cell.
         boxes: ``(M, 4)`` float64 constraint boxes of this step (grid units).
         hx, hy: eps in grid units.
+        mode: :data:`ALL`, :data:`FIRST_PER_CELL` or :data:`WINNING`.
+        seen: ``(n_x n_y n_theta,)`` int32, -1 for a cell not yet kept at this depth
+            (FIRST_PER_CELL marks the kept ones; the caller restores -1).
+        v0, v1, v2: ``(n_theta, n_y, n_x)`` int32 values of up to three stages on the
+            common grid (WINNING; unused ones any array).
+        meta: ``(3, 3)`` int64 per stage ``(i0, j0, worst_exit)``: its window's offset
+            and the steps after it.
+        n_stages: how many of ``v0, v1, v2`` are stages (WINNING).
+        big: the cost of a cell outside every winning domain.
 
     Returns:
-        ``(par, inp, kc, kept, kt)``: ``(m,)`` parent and input indices, ``(m, 2)``
-        cells, ``(m, 3)`` poses and ``(m,)`` orientation cells (wrapped into
-        ``0 .. nt - 1``) of the ``m`` admissible children.
+        ``(par, inp, kc, kept, kt, cost)``: ``(m,)`` parent and input indices,
+        ``(m, 2)`` cells, ``(m, 3)`` poses, ``(m,)`` orientation cells (wrapped into
+        ``0 .. n_theta - 1``) and, for WINNING, ``(m,)`` costs to go (``LocalSearch.
+        _cost``: the least over the stages of value + worst_exit) of the ``m`` children.
     """
     n, n_u = states.shape[0], a.shape[0]
+    ny, nt = shape[1], shape[2]
     nxp, nyp = safe_pad.shape[0], safe_pad.shape[1]
     m_boxes = boxes.shape[0]
     par = np.empty(n * n_u, dtype=np.int64)
@@ -56,6 +93,7 @@ def expand_children(
     kc = np.empty((n * n_u, 2), dtype=np.int64)
     kept = np.empty((n * n_u, 3), dtype=np.float64)
     kt = np.empty(n * n_u, dtype=np.int64)
+    cost = np.zeros(n * n_u if mode == 2 else 0, dtype=np.int64)
     m = 0
     for p in range(n):
         pi, pj = pcells[p, 0], pcells[p, 1]
@@ -87,6 +125,28 @@ def expand_children(
             if hit:
                 continue
             t = pt + dth[u]
+            ck = np.int64(math.floor((t - first[2]) / step[2] + 0.5)) % nt
+            if mode == 1:  # a safe cell lies in the grid: its key is in range
+                key = (ci * ny + cj) * nt + ck
+                if seen[key] != -1:
+                    continue
+                seen[key] = 1
+            elif mode == 2:
+                best = big
+                for q in range(n_stages):
+                    value = v0 if q == 0 else (v1 if q == 1 else v2)
+                    li = ci - meta[q, 0]
+                    lj = cj - meta[q, 1]
+                    cq = big
+                    if 0 <= li < value.shape[2] and 0 <= lj < value.shape[1]:
+                        v = value[ck, lj, li]
+                        if v >= 0:
+                            cq = v + meta[q, 2]
+                    if cq < best:
+                        best = cq
+                if best >= big:
+                    continue
+                cost[m] = best
             par[m] = p
             inp[m] = u
             kc[m, 0] = ci
@@ -94,9 +154,9 @@ def expand_children(
             kept[m, 0] = x
             kept[m, 1] = y
             kept[m, 2] = t
-            kt[m] = np.int64(math.floor((t - first[2]) / step[2] + 0.5)) % nt
+            kt[m] = ck
             m += 1
-    return par[:m], inp[:m], kc[:m], kept[:m], kt[:m]
+    return par[:m], inp[:m], kc[:m], kept[:m], kt[:m], cost[: m if mode == 2 else 0]
 
 
 @njit(cache=True)
@@ -149,26 +209,44 @@ def warm_up() -> None:
     """Compile (or load from numba's disk cache) the expansion once per process, at
     the first reset rather than in the first timed decision."""
     if not _WARM[0]:
-        expand_children(
-            np.zeros((1, 3)),
-            np.zeros(1),
-            np.ones(1),
-            np.zeros(1),
-            np.zeros(1),
-            np.zeros(1),
-            np.zeros((1, 2), np.int64),
-            np.zeros(3),
-            np.ones(3),
-            1,
-            np.ones((3, 3), bool),
-            np.zeros((0, 4)),
-            1.0,
-            1.0,
-        )
+        one3 = np.zeros((1, 1, 1), np.int32)
+        for mode in (ALL, FIRST_PER_CELL, WINNING):
+            expand_children(
+                np.zeros((1, 3)),
+                np.zeros(1),
+                np.ones(1),
+                np.zeros(1),
+                np.zeros(1),
+                np.zeros(1),
+                np.zeros((1, 2), np.int64),
+                np.zeros(3),
+                np.ones(3),
+                np.ones(3, np.int64),
+                np.ones((3, 3), bool),
+                np.zeros((0, 4)),
+                1.0,
+                1.0,
+                mode,
+                np.full(1, -1, np.int32),
+                one3,
+                one3,
+                one3,
+                np.zeros((3, 3), np.int64),
+                1,
+                2**30,
+            )
         doomed_boxes(np.zeros((1, 2), np.int64), np.zeros((0, 4)), 1.0, 1.0)
         one = np.zeros(1, np.int64)
         stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, 2**30)
         _WARM[0] = True
 
 
-__all__ = ["doomed_boxes", "expand_children", "stage_cost", "warm_up"]
+__all__ = [
+    "ALL",
+    "FIRST_PER_CELL",
+    "WINNING",
+    "doomed_boxes",
+    "expand_children",
+    "stage_cost",
+    "warm_up",
+]

@@ -60,23 +60,20 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
+from controllers.coordination.children import BIG, Flow, compiled_stages, expand
 from controllers.coordination.constraints import Capsules, Constraints
-from controllers.coordination.expand import expand_children, stage_cost, warm_up
+from controllers.coordination.expand import FIRST_PER_CELL, WINNING, stage_cost, warm_up
 from controllers.coordination.geometry import quantise, segment_distance
 from controllers.coordination.search_parts import (
     FALLBACK_EXPANSIONS,
     Budget,
     LocalPlan,
-    first_per_key,
-    has_capsules,
     rest_in_order,
     scratch,
     sequence,
-    step_boxes,
 )
 from zonoenv.dynamics import flow, wrap_angle
 
-BIG = 2**30
 CHUNK_CHILDREN = 10_000  # children per chunk of the complete search (budget checks)
 
 
@@ -141,29 +138,12 @@ class LocalSearch:
     rejected: int = 0
     _safe_pad: NDArray[np.bool_] = field(init=False, repr=False)
     _seen: NDArray[np.int32] = field(init=False, repr=False)
-    _a: NDArray[np.float64] = field(init=False, repr=False)
-    _b: NDArray[np.float64] = field(init=False, repr=False)
-    _dth: NDArray[np.float64] = field(init=False, repr=False)
-    _grid_first: NDArray[np.float64] = field(init=False, repr=False)
-    _grid_step: NDArray[np.float64] = field(init=False, repr=False)
-    _moves: NDArray[np.bool_] = field(init=False, repr=False)
+    _flow: Flow = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        v, w = self.inputs[:, 0], self.inputs[:, 1]
-        # zonoenv.dynamics' sinc form: the displacement is d (cos, sin)(th + h) with
-        # h = w tau / 2 and d = v tau sinc(h), i.e. dx = A sin(th) + B cos(th) and
-        # dy = B sin(th) - A cos(th) with A = -d sin(h), B = d cos(h).
-        half = w * (0.5 * self.tau)
-        d = v * self.tau * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0)
-        self._a = -d * np.sin(half)
-        self._b = d * np.cos(half)
-        self._dth = w * self.tau
+        self._flow = Flow(self.inputs, self.tau, self.grid)
         self._safe_pad = np.pad(self.safe, 1, constant_values=False)
         self._seen = scratch(self.grid.size)
-        g = self.grid
-        self._grid_first = np.ascontiguousarray(g.first, dtype=np.float64)
-        self._grid_step = np.ascontiguousarray(g.step, dtype=np.float64)
-        self._moves = self.inputs[:, 0] > 0
         warm_up()
 
     def use_safe(self, safe: NDArray[np.bool_]) -> None:
@@ -242,46 +222,27 @@ class LocalSearch:
         return quantise(states[..., :2], g.first[:2], g.step[:2])
 
     def _children(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
-        s, c = np.sin(states[:, 2:3]), np.cos(states[:, 2:3])
-        out = np.empty((len(states), len(self.inputs), 3))
-        out[..., 0] = states[:, 0:1] + self._a * s + self._b * c
-        out[..., 1] = states[:, 1:2] + self._b * s - self._a * c
-        out[..., 2] = states[:, 2:3] + self._dth
-        return out
+        return self._flow.children(states)
 
-    def _expand(
-        self, states: NDArray[np.float64], cells: NDArray[np.int64], cons: Constraints, h: int
-    ) -> tuple[NDArray, ...]:
-        """The admissible children of parents ``(n, 3)`` in cells ``(n, 2)`` at step ``h``:
-        ``(parent index (m,), input index (m,), poses (m, 3), cells (m, 2), orientation
-        cells (m,))`` in row-major ``(parent, input)`` order. Boxes only: one compiled
-        pass (:func:`~.expand.expand_children`, the flow of :meth:`_children` fused in,
-        bit for bit); with capsules the numpy path."""
-        if not has_capsules(cons, h):
-            th = states[:, 2:3]  # numpy's sine and cosine, as _children takes them
-            par, inp, kc, kept, kt = expand_children(
-                states,
-                np.sin(th).reshape(-1),
-                np.cos(th).reshape(-1),
-                self._a,
-                self._b,
-                self._dth,
-                cells,
-                self._grid_first,
-                self._grid_step,
-                self.grid.shape[2],
-                self._safe_pad,
-                step_boxes(cons, h),
-                *self.half,
-            )
-            return par, inp, kept, kc, kt
-        kids = self._children(states)  # (n, U, 3)
-        kc = self._cells(kids)  # (n, U, 2)
-        ok = self._safe_cells(kc)
-        ok &= ~cons.violated(h, states[:, None, :], kids, cells[:, None, :], kc, self.half)
-        par, inp = np.nonzero(ok)
-        kept, kc = kids[par, inp], kc[par, inp]
-        return par, inp, kept, kc, self._theta_cells(kept[:, 2])
+    def _expand(self, states, cells, cons, h, mode, stage) -> tuple[NDArray, ...]:
+        """:func:`~.children.expand` of parents ``(n, 3)`` in cells ``(n, 2)`` at step
+        ``h`` (the ends ranked by the plan's stages from ``stage`` on)."""
+        stages = None
+        if mode == WINNING and not self.exact_values:
+            stages = compiled_stages(self.plan, stage, self.lookahead)
+        return expand(
+            self._flow,
+            states,
+            cells,
+            cons,
+            h,
+            self.half,
+            self._safe_pad,
+            self._seen,
+            mode,
+            stages,
+            lambda kept, kc, kt: self._end_cost(kept, kc, kt, stage),
+        )
 
     def _safe_cells(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Whether cells ``(..., 2)`` are safe (outside the grid: not)."""
@@ -349,44 +310,46 @@ class LocalSearch:
                 return None, cut  # budget spent between depths
             # parents none of whose children can be admissible are not expanded
             live = np.flatnonzero(~cons.doomed(h, states, cells, self.half))
+            # the last depth keeps the winning ends; the others one state per cell
+            # (i, j, k), the first found (the domination cut), across the chunks
+            mode = WINNING if last else FIRST_PER_CELL
             parts = []
             step = chunk if beam is None else max(1, len(live))
-            for lo in range(0, len(live), step):
-                if (lo or h) and budget.spent():
-                    if not last:
-                        return None, cut  # budget spent before the last depth: no plan
-                    break  # the last depth: take the best of what was expanded
-                sl = live[lo : lo + step]
-                budget.used += len(sl) * len(self.inputs)
-                part = self._expand(states[sl], cells[sl], cons, h)
-                part = (sl[part[0]], *part[1:])
-                if last and beam is None:  # keep only the winning ends, chunk by chunk
-                    win = self._end_cost(part[2], part[3], part[4], stage)
-                    part = tuple(a[win < BIG] for a in part)
-                parts.append(part)
+            try:
+                for lo in range(0, len(live), step):
+                    if (lo or h) and budget.spent():
+                        if not last:
+                            return None, cut  # budget spent before the last depth: no plan
+                        break  # the last depth: take the best of what was expanded
+                    sl = live[lo : lo + step]
+                    budget.used += len(sl) * len(self.inputs)
+                    part = self._expand(states[sl], cells[sl], cons, h, mode, stage)
+                    parts.append((sl[part[0]], *part[1:]))
+            finally:
+                if not last:  # restore the scratch marks of the kept cells
+                    for p in parts:
+                        self._seen[(p[3][:, 0] * ny + p[3][:, 1]) * nt + p[4]] = -1
             if not parts:
                 return None, cut
             if len(parts) == 1:
-                par, inp, kids_ok, kc_ok, kt = parts[0]
+                par, inp, kids_ok, kc_ok, kt, cost = parts[0]
             else:
-                par, inp, kids_ok, kc_ok, kt = (
-                    np.concatenate([p[i] for p in parts]) for i in range(5)
+                par, inp, kids_ok, kc_ok, kt, cost = (
+                    np.concatenate([p[i] for p in parts]) for i in range(6)
                 )
             if not len(par):
                 return None, cut
-            kid_moved = moved[par] | (self._moves[inp])
-            if last:
-                cost = self._end_cost(kids_ok, kc_ok, kt, stage)
+            kid_moved = moved[par] | self._flow.moves[inp]
+            if last:  # every one wins (cost < BIG)
                 rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
-                order = np.flatnonzero(cost < BIG)
                 # the 8 best in stable order without sorting them all (rank, then index)
-                composite = rank[order] * len(order) + np.arange(len(order))
-                k = min(8, len(order))
-                top = np.argpartition(composite, k - 1)[:k] if k < len(order) else slice(None)
-                best = order[top][np.argsort(composite[top])]
+                composite = rank * len(rank) + np.arange(len(rank))
+                k = min(8, len(rank))
+                top = np.argpartition(composite, k - 1)[:k] if k < len(rank) else slice(None)
+                best = np.arange(len(rank))[top][np.argsort(composite[top])]
                 rest = ()
-                if beam is None and len(order) > k:  # the complete search tries them all
-                    rest = rest_in_order(order, best, rank)
+                if beam is None and len(rank) > k:  # the complete search tries them all
+                    rest = rest_in_order(np.arange(len(rank)), best, rank)
                 for pick in itertools.chain(best, rest):
                     seq = sequence(self.inputs, history, int(par[pick]), int(inp[pick]))
                     checked = self.verify(x0, seq, stage, cons)
@@ -397,19 +360,16 @@ class LocalSearch:
                     if budget.spent():
                         break
                 return None, cut
-            # one state per cell (i, j, k): the domination cut
-            key = (kc_ok[:, 0] * ny + kc_ok[:, 1]) * nt + kt
-            first = first_per_key(key, self._seen)
-            # the cost to go ranks the kept states only (one per cell)
-            rank = np.zeros(len(key), dtype=np.int64)
-            rank[first] = self._cost(kc_ok[first, 0], kc_ok[first, 1], kt[first], stage)
-            rank[first] += np.where(kid_moved[first] | ~prefer_motion, 0, BIG // 2)
+            # the cost to go ranks the kept states (one per cell)
+            rank = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
+            rank += np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
+            first = np.arange(len(rank))
             if beam is None:
-                first = first[np.argsort(rank[first], kind="stable")]  # best parents first
+                first = np.argsort(rank, kind="stable")  # best parents first
             elif len(first) > beam:
                 cut = True
-                keep = np.argpartition(rank[first], beam - 1)[:beam]
-                first = np.sort(first[keep])
+                keep = np.argpartition(rank, beam - 1)[:beam]
+                first = np.sort(keep)
             history.append((par[first], inp[first]))
             moved = kid_moved[first]
             states = kids_ok[first]

@@ -14,7 +14,9 @@ from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.regions import avoid_mask
 from controllers.abstraction.store import ControllerCache
 from controllers.coordination.cells import cells_half, point_boxes
+from controllers.coordination.children import _expand_numpy, compiled_stages, expand
 from controllers.coordination.decision import RobotState
+from controllers.coordination.expand import ALL, FIRST_PER_CELL, WINNING
 from controllers.coordination.messages import Neighbour
 from controllers.coordination.prediction import cells_of, predict
 from controllers.coordination.search import (
@@ -211,7 +213,7 @@ class _LyingSearch(LocalSearch):
 
     def __post_init__(self):
         super().__post_init__()
-        for const in (self._a, self._b, self._dth):  # the flow of every input: x' = x
+        for const in (self._flow.a, self._flow.b, self._flow.dth):  # every input: x' = x
             const[:] = 0.0
 
     def _children(self, states):
@@ -291,11 +293,30 @@ def test_compiled_expansion_equals_the_numpy_constraint_test(setup):
     cons = Constraints(boxes=[boxes])
     ok = search._safe_cells(kc) & ~cons.violated(0, parents[:, None], kids, pc[:, None], kc, half)
     par, inp = np.nonzero(ok)
-    got = search._expand(parents, pc, cons, 0)
+    got = search._expand(parents, pc, cons, 0, ALL, 0)
     assert 0 < len(par) < ok.size
     assert np.array_equal(got[0], par) and np.array_equal(got[1], inp)
     assert np.array_equal(got[2], kids[par, inp]) and np.array_equal(got[3], kc[par, inp])
     assert np.array_equal(got[4], search._theta_cells(kids[par, inp, 2]))
+    # the other modes, against the numpy path of the same expansion
+    for mode in (ALL, FIRST_PER_CELL, WINNING):
+        args = (parents, pc, cons, 0, half, search._safe_pad, search._seen, mode)
+        end = (lambda kept, cells, kt: search._end_cost(kept, cells, kt, 0),)
+        want = _expand_numpy(search._flow, *args, *end)
+        _restore(search, want, mode)
+        stages = compiled_stages(search.plan, 0, search.lookahead) if mode == WINNING else None
+        have = expand(search._flow, *args, stages, *end)
+        _restore(search, have, mode)
+        assert all(np.array_equal(a, b) for a, b in zip(want, have, strict=True)), mode
+        assert (search._seen == -1).all() and len(have[0]) > 0
+    assert len(want[0]) < len(par) and (want[5] < BIG).all()  # WINNING keeps fewer
+
+
+def _restore(search, part, mode):
+    """Restore the scratch marks that FIRST_PER_CELL left (as the search does)."""
+    if mode == FIRST_PER_CELL:
+        _, ny, nt = search.grid.shape
+        search._seen[(part[3][:, 0] * ny + part[3][:, 1]) * nt + part[4]] = -1
 
 
 def test_compiled_doomed_boxes_equal_the_numpy_box_test(setup):
