@@ -137,24 +137,24 @@ def qp_solvers(d: dict[str, Any]) -> list[str]:
     return [*out, f"In total: enumeration {_n(total[0])} ms, quadprog {_n(total[1])} ms.", ""]
 
 
+def online_latency(d: dict[str, Any]) -> list[str]:
+    """`benchmarks/online_latency.py`: the whole-fleet ``act`` CPU time [ms] of both
+    policies (interleaved episode by episode) and their per-robot-step ratio."""
+    cols = ["scenario", "policy", "steps", "cpu_median_ms", "cpu_p99_ms", "cpu_max_ms",
+            "wall_max_ms", "cpu_per_robot_step_median_ms", "ratio", "all arrived"]  # fmt: skip
+    rows = []
+    for r in d["rows"]:
+        for pol in ("abstraction", "cbf"):
+            f = r[pol]
+            ratio = r["per_robot_step_ratio"] if pol == "abstraction" else "-"
+            arrived = f"{r['all_arrived'][pol]}/{r['episodes']}"
+            rows.append([r["scenario"], pol, *(f[c] for c in cols[2:8]), ratio, arrived])
+    return _table(cols, rows)
+
+
 RENDERERS: dict[str, tuple[str, Callable[[dict[str, Any]], list[str]]]] = {
     "env_throughput": ("Environment throughput", env_throughput),
-    "online_latency": (
-        "Online decisions per robot and step",
-        rows_table(
-            [
-                "scenario",
-                "episodes",
-                "reg_median_ms",
-                "det_n",
-                "det_p99_ms",
-                "det_max_ms",
-                "fallback_n",
-                "fallback_found",
-                "fallback_timeouts",
-            ]
-        ),
-    ),
+    "online_latency": ("Online latency: the whole-fleet act against CBF", online_latency),
     "synthesis": ("Synthesis", rows_table(["case", "seconds", "peak_gb"])),
     "fallback_budget": (
         "The fallback search's flow budget",

@@ -32,7 +32,9 @@ The local controllers (either layer, cached by their producer's hash in memory
 and on disk) are built by :mod:`.stages`; plans are keyed by the request that
 determines them (:class:`PlanKey`). The precision conditions the guarantees rely
 on are in :mod:`.precision` (and :func:`.refine.layer_precision`); a plan's data
-(:class:`RobotPlan`, :class:`Stage`, :class:`PlanKey`) in :mod:`.plan`.
+(:class:`RobotPlan`, :class:`Stage`, :class:`PlanKey`) in :mod:`.plan`; the last
+resorts of :meth:`OfflinePlanner.plan` (a start cell put first, the fine layer) in
+:mod:`.last_resorts`.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 from controllers.abstraction.covering import Covering, cover_scenario
 from controllers.abstraction.graph import Route, RouteGraph
 from controllers.abstraction.grid import UniformGrid, state_grid
+from controllers.abstraction.last_resorts import plan_prefixed, plan_refined
 from controllers.abstraction.lru import ByteLRU
 from controllers.abstraction.plan import PlanKey, RobotPlan, Stage
 from controllers.abstraction.posts import UnicyclePosts
@@ -240,7 +243,7 @@ class OfflinePlanner:
         try:
             plan = self._plan_new(key, robot, start)
         except RealisabilityError as coarse:
-            plan, err = None if start is None else self._plan_prefixed(key, robot, start), coarse
+            plan, err = None if start is None else plan_prefixed(self, key, robot, start), coarse
             if plan is None and self.fine is not None and (start is None or robot in self.refined):
                 try:  # the fine layer, where the coarse one fails (see the module docstring)
                     plan = self._plan_new(key, robot, start, refine=True)
@@ -258,33 +261,6 @@ class OfflinePlanner:
         nbytes = sum(controller_bytes(st.controller) for st in plan.stages)
         self._plans.put(key, plan, nbytes, pinned=not key.exclude and start is None)
         return plan
-
-    def _plan_prefixed(self, key: PlanKey, robot: int, start: ArrayLike) -> RobotPlan | None:
-        """The last resort of :meth:`plan` from a pose that lies in several cells: the
-        graph's route with another cell that holds the pose put first, or None.
-
-        The graph starts a route in the cheapest cell holding the start; when that
-        cell's controller does not win from the pose (near its edge) and the retries
-        exclude it, no route may be left, while a neighbouring cell whose exit is that
-        overlap wins from it. Each candidate is an ordinary plan (Lemma 1 on the route,
-        the start checked against the first winning domain)."""
-        pose = np.asarray(start, dtype=np.float64)
-        try:
-            first = self.graph.route(robot, exclude=list(key.exclude), start=pose[:2])
-        except RealisabilityError:
-            return None
-        point = shapely.Point(float(pose[0]), float(pose[1]))
-        for cell in range(self.covering.m):
-            if cell in first.cells or cell in key.exclude:
-                continue
-            if not self.covering.polygons[cell].covers(point):
-                continue
-            try:
-                route = self.graph.route_through(robot, [cell, *first.cells], start=pose[:2])
-                return self.plan_route(robot, route, pose, obstacles=key.obstacles)
-            except (ControllerError, ValueError):
-                continue
-        return None
 
     def _plan_new(
         self, key: PlanKey, robot: int, start: ArrayLike | None, refine: bool = False
@@ -304,7 +280,7 @@ class OfflinePlanner:
             )
             try:
                 if refine:
-                    plan = self._plan_refined(robot, route, pose, obstacles)
+                    plan = plan_refined(self, robot, route, pose, obstacles)
                 else:
                     plan = self.plan_route(robot, route, pose, obstacles=obstacles)
                 break
@@ -327,29 +303,6 @@ class OfflinePlanner:
                     # cell before it failed and another way into the goal's cell won)
                     avoid.add(route.cells[k + 1])
         return plan
-
-    def _plan_refined(
-        self,
-        robot: int,
-        route: Route,
-        pose: NDArray[np.float64],
-        obstacles: tuple[tuple[float, float, float], ...],
-    ) -> RobotPlan:
-        """:meth:`plan_route` with refinement: a cell whose fine controller fails too
-        may fail because the next cell's coarse domain is too small where they meet,
-        so that next cell is refined as well and the route solved again (each cell at
-        most once; the stages solved before are reused from the cache)."""
-        forced: set[int] = set()
-        while True:
-            try:
-                return self.plan_route(
-                    robot, route, pose, obstacles=obstacles, refine=True, fine=frozenset(forced)
-                )
-            except RealisabilityError as err:
-                k = route.cells.index(err.cell) if err.cell in route.cells else len(route.cells)
-                if k + 1 >= len(route.cells) or route.cells[k + 1] in forced:
-                    raise
-                forced.add(route.cells[k + 1])
 
     def plan_route(
         self,
