@@ -155,9 +155,20 @@ class Arrival:
 
 
 def _stays(ag) -> bool:
-    """Whether the agent's decided step keeps it where it is (in position)."""
+    """Whether the agent's decided step keeps it where it is (in position).
+
+    A zero decided linear velocity keeps the position exactly under the flow; the
+    predicted next pose alone does not say it, since a prediction reused from the last
+    step agrees with the env's pose only to ~1e-15 m (a robot halted there read as
+    moving, and a standstill cycle through it was never a deadlock).
+    """
     pose, nxt = ag.pose, ag.next_pose
-    return pose is not None and pose[0] == nxt[0] and pose[1] == nxt[1]
+    if pose is None:
+        return False
+    pred = ag.prediction
+    if pred is not None and pred.inputs.shape[0] > 0 and pred.inputs[0][0] == 0.0:
+        return True
+    return pose[0] == nxt[0] and pose[1] == nxt[1]
 
 
 __all__ = ["PASSAGE_MAPS", "Arrival"]

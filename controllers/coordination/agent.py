@@ -381,9 +381,16 @@ class CoordinationAgent:
 
 def _stays(pred: Prediction) -> bool:
     """Whether a decided prediction keeps the robot where it is this step (in position;
-    it may turn in place)."""
+    it may turn in place).
+
+    Read from the decided input: under the exact flow a zero linear velocity keeps the
+    position exactly (the displacement is ``v t sinc(omega t / 2)``), whatever the turn.
+    The predicted states alone do not say it: a prediction reused from the last step
+    (``shift``) starts at the env's pose but goes on from its own, and the two agree only
+    to ~1e-15 m, so a robot standing on it would read as moving.
+    """
     a, b = pred.states[0], pred.states[1]
-    return a[0] == b[0] and a[1] == b[1]
+    return pred.inputs[0][0] == 0.0 or (a[0] == b[0] and a[1] == b[1])
 
 
 def _close(a: NDArray[np.float64], b: NDArray[np.float64], tol: float = 1e-9) -> bool:
