@@ -190,7 +190,8 @@ class Replanner:
     ) -> tuple[Region, RobotPlan]:
         """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
         ``exclude``: ``(its goal square, the plan there)``; the plan may start outside
-        the first winning domain. Cells whose centre lies on the far side of ``start``
+        the first winning domain (per cell, one that starts inside is tried first). Cells
+        whose centre lies on the far side of ``start``
         from every point of ``away_from`` ``(2,)`` (the robots it gives way to) come first:
         a refuge behind a robot is no way out of its way. A plan that ``accept`` refuses
         (its way uses a passage, say) is not taken.
@@ -221,13 +222,18 @@ class Replanner:
             p = core.representative_point()
             h = REFUGE_HALF
             region = Region.box(p.x - h, p.x + h, p.y - h, p.y + h)
-            try:
-                plan = self.to_region(robot, region, pose, exclude=exclude, check_start=False)
+            # a plan whose first winning domain holds the pose first: REG drives it there
+            # at once (Lemma 1); one that starts outside needs the local search to steer
+            # it in, which is what fails in a standstill, with the others close by
+            for check in (True, False):
+                try:
+                    plan = self.to_region(robot, region, pose, exclude=exclude, check_start=check)
+                except RealisabilityError as err:
+                    last = err
+                    continue
                 if accept is None or accept(plan):
                     return region, plan
                 last = RealisabilityError(robot, c, "the way there was refused")
-            except RealisabilityError as err:
-                last = err
             tried += 1
             if tried >= REFUGE_TRIES:
                 break
