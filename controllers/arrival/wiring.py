@@ -137,7 +137,7 @@ class Arrival:
                 plan=ag.plan,
                 stage=ag.stage,
                 states=ag.prediction.states,
-                standing=ag.mode is not Mode.IDLE and _stays(ag),
+                standing=ag.mode is not Mode.IDLE and _stays(ag.pose, ag.next_pose, ag.prediction),
                 stood=ag.stationary_steps >= 1,
                 halted=not np.any(ag.prediction.inputs[0]),
                 hold=ag.hold,
@@ -154,18 +154,17 @@ class Arrival:
             self._log.event(now, ev.robot, ev.kind, ev.neighbour, **dict(ev.detail))
 
 
-def _stays(ag) -> bool:
-    """Whether the agent's decided step keeps it where it is (in position).
+def _stays(pose, nxt, pred) -> bool:
+    """Whether an agent's decided step keeps it where it is (in position), from its pose
+    ``(3,)``, its next pose ``(3,)`` and its decided prediction (or None).
 
     A zero decided linear velocity keeps the position exactly under the flow; the
     predicted next pose alone does not say it, since a prediction reused from the last
     step agrees with the env's pose only to ~1e-15 m (a robot halted there read as
     moving, and a standstill cycle through it was never a deadlock).
     """
-    pose, nxt = ag.pose, ag.next_pose
     if pose is None:
         return False
-    pred = ag.prediction
     if pred is not None and pred.inputs.shape[0] > 0 and pred.inputs[0][0] == 0.0:
         return True
     return pose[0] == nxt[0] and pose[1] == nxt[1]
