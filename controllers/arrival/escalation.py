@@ -82,23 +82,24 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
         if n != m.name and n in layer.targets:
             avoid |= set(layer.targets[n].plan.route.cells[-1:])
     mine = _holding(layer, m.pose[:2], 1e-9)
-    # not where it stands: it is a member of a standstill cycle, so others wait for it
-    # there, and a refuge in a cell it holds leaves the cycle as it was (it gives way
-    # without moving, and the same deadlock comes back the next step)
-    here = _holding(layer, m.pose[:2], eps)
-    try:
-        near = [o.pose[:2] for o in others if np.hypot(*(o.pose[:2] - m.pose[:2])) <= AWAY]
-        region, plan = layer.replanner.refuge(
-            m.index,
-            m.pose,
-            avoid | holding | here,
-            exclude=holding - mine,
-            away_from=near,
-            accept=lambda plan: _clear_of_passages(layer, plan, m),
-        )
-    except (ControllerError, ValueError):
-        return None
-    return layer.targets[m.name].refuge(region, plan)
+    near = [o.pose[:2] for o in others if np.hypot(*(o.pose[:2] - m.pose[:2])) <= AWAY]
+    # a cell it does not hold first: it is a member of a standstill cycle, so others wait
+    # for it where it stands, and a refuge there moves nothing (the same deadlock comes
+    # back the next step unless the new target frees a resource it held: a passage)
+    for off in (_holding(layer, m.pose[:2], eps), set()):
+        try:
+            region, plan = layer.replanner.refuge(
+                m.index,
+                m.pose,
+                avoid | holding | off,
+                exclude=holding - mine,
+                away_from=near,
+                accept=lambda plan: _clear_of_passages(layer, plan, m),
+            )
+        except (ControllerError, ValueError):
+            continue
+        return layer.targets[m.name].refuge(region, plan)
+    return None
 
 
 def _clear_of_passages(layer, plan, m: RobotView) -> bool:
