@@ -174,7 +174,11 @@ def _update(
         if p.contains(x, y):
             return replace(cur, state=ClaimState.INSIDE)
         onward = trav is not None and trav.passage != cur.passage
-        if cur.state is ClaimState.INSIDE and not onward and _near_mouth(p, x, y):
+        if (
+            cur.state is ClaimState.INSIDE
+            and not onward
+            and _near_mouth(p, x, y, cur.traversal.exit)
+        ):
             return cur  # on its way out: keeps its right of way past the robots waiting
         same = trav is not None and trav.passage == cur.passage
         if cur.state is ClaimState.GRANTED and same:
@@ -204,11 +208,13 @@ def _update(
     return Claim(r.name, r.index, trav, step, ClaimState.REQUEST)
 
 
-def _near_mouth(p: Passage, x: float, y: float) -> bool:
-    """Whether ``(x, y)`` lies within ``OUT`` apron radii of one of ``p``'s mouths."""
+def _near_mouth(p: Passage, x: float, y: float, exit_: int = -1) -> bool:
+    """Whether ``(x, y)`` lies within ``OUT`` apron radii of mouth ``exit_`` of ``p``
+    (of any of its mouths if ``exit_`` is -1: a traversal that ends inside)."""
     if not len(p.mouths):
         return False
-    d = np.hypot(p.mouths[:, 0] - x, p.mouths[:, 1] - y)
+    m = p.mouths if exit_ < 0 else p.mouths[exit_ : exit_ + 1]
+    d = np.hypot(m[:, 0] - x, m[:, 1] - y)
     return bool(d.min() <= OUT * p.apron_radius)
 
 

@@ -158,3 +158,28 @@ def test_a_robot_coming_out_keeps_its_claim_near_the_mouth_unless_it_goes_on_to_
     assert step.claims["robot_0"].passage == 1
     assert step.claims["robot_0"].state is ClaimState.GRANTED  # nobody else holds it
     assert [e[1] for e in step.events] == ["release", "claim", "grant"]
+
+
+def test_a_robot_that_turns_back_releases_its_claim_at_the_mouth_it_came_in_by():
+    """An inside claim is kept out of the zone only near the mouth its traversal leaves
+    by: a robot sent back the way it came (a refuge behind it) releases it at the other
+    mouth. (Kept near any mouth, a robot that backed out of a corridor into a refuge
+    within ``OUT`` apron radii of its entry held the corridor for the rest of the
+    episode, and every robot waiting at the far mouth stood: ``corridor:n_robots=10``
+    at bench seed 8191, episode 9.)"""
+    from controllers.arrival.board import OUT
+
+    p = [corridor()]
+    east_bound = BoardRobot("robot_0", 0, np.array([-1.5, 0.0]), Traversal(0, 0, 1, 0))
+    claims = step_board(p, {}, [east_bound], 0).claims
+    assert claims["robot_0"].state is ClaimState.GRANTED
+    inside = BoardRobot("robot_0", 0, np.array([3.0, 0.0]), Traversal(0, 0, 1, 0))
+    claims = step_board(p, claims, [inside], 1).claims
+    assert claims["robot_0"].state is ClaimState.INSIDE
+    near = 0.5 * OUT * p[0].apron_radius
+    west = BoardRobot("robot_0", 0, np.array([-near, 0.0]), None)  # out by its entry
+    step = step_board(p, claims, [west], 2)
+    assert "robot_0" not in step.claims
+    assert [e[1] for e in step.events] == ["release"]
+    east = BoardRobot("robot_0", 0, np.array([6.0 + near, 0.0]), None)  # out by its exit
+    assert step_board(p, claims, [east], 2).claims["robot_0"].state is ClaimState.INSIDE

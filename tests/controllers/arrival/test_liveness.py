@@ -64,6 +64,10 @@ def _shared_cache() -> ControllerCache:
         # episode 12: robot_1 and robot_4 face to face in the middle; robot_1's refuge
         # was the cell it stood in, then a plan it could not start on: 71 deadlocks, 6 of 8
         ("circle_swap:n=8", 147074814),
+        # corridor:n_robots=10, episode 9: robot_0 backed out of the corridor into a
+        # refuge near the mouth it came in by and kept its claim for good; the robots
+        # waiting at the far mouth stood (0 of 10 before the standing rule, 8 of 10 after)
+        ("corridor:n_robots=10", 1090750082),
     ],
 )
 def test_bench_episodes_that_stood_until_the_time_limit_all_arrive(label, seed):
