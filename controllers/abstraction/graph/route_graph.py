@@ -47,7 +47,7 @@ from controllers.errors import RealisabilityError
 if TYPE_CHECKING:
     from zonoenv.scenario import Scenario
 
-ROUTE_CACHE = 1024
+ROUTE_CACHE = 64
 """How many :meth:`RouteGraph.route` answers are kept (least recently used first out).
 A route depends only on the query (robot, excluded cells, exact start point, exact goal
 geometry) and on the layers, which never change once built; a robot that turns in place

@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 
 import zonoenv
 from controllers.abstraction import planner as planner_module
+from controllers.abstraction import stages as stages_module
+from controllers.abstraction.graph import route_graph as route_graph_module
 from controllers.abstraction.lru import ByteLRU
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.store import ControllerCache
@@ -109,6 +111,9 @@ def test_abstraction_controller_memory_is_flat_over_30_episodes(tmp_path, monkey
     budget = 48 * 2**20  # small enough that the bound binds within the 30 episodes
     monkeypatch.setattr(planner_module, "STAGE_CACHE_BYTES", budget)
     monkeypatch.setattr(planner_module, "PLAN_CACHE_BYTES", budget)
+    # the stage builder's chains (issue 20's latency work) are a bounded cache of their own
+    monkeypatch.setattr(stages_module, "CHAIN_CACHE_BYTES", budget)
+    monkeypatch.setattr(route_graph_module, "ROUTE_CACHE", 16)  # and the graph's routes
     env = zonoenv.parallel_env(
         "circle_swap:n=8", start_noise=(0.02, 0.02, 0.02), start_time_jitter=0.5
     )
