@@ -4,7 +4,6 @@ local workers share the first compilation (issue 21, cold start)."""
 from __future__ import annotations
 
 import io
-import math
 import pickle
 
 import pytest
@@ -13,17 +12,7 @@ import controllers.abstraction as A
 from controllers.abstraction import synthesis_kernels as K
 from controllers.abstraction.worker_main import read_frame, serve, write_frame
 
-PROBLEM = {
-    "grid": {
-        "lower": [0.0, 0.0, -math.pi],
-        "upper": [0.6, 0.6, math.pi],
-        "eta": [0.05, 0.05, 0.1],
-        "periodic": [False, False, True],
-    },
-    "inputs": {"lower": [0.0, -1.0], "upper": [0.6, 1.0], "eta": [0.2, 0.5]},
-    "dynamics": {"model": "unicycle", "tau": 0.3},
-    "spec": {"obstacles": [[0.25, 0.3, 0.0, 0.3]], "target": [0.4, 0.6, 0.4, 0.6]},
-}
+from .conftest import PROBLEM
 
 
 def test_warm_up_signatures_are_the_solvers():
