@@ -18,9 +18,12 @@ where it goes changes. Synthesised local controllers are cached by the planner.
   in a route graph of the map with the squares as obstacles (the planner's graph does
   not know them: a square in the exit overlap of a route cell leaves that cell's
   controller no winning domain, and a route around it may need cells the planner's few
-  retries never try), else, for a robot that stands off every winning domain (in a
-  refuge, say), a plan that may start outside the first one (the local search steers
-  it in).
+  retries never try), else with the fine layer where the coarse one fails
+  (:meth:`Replanner.refined`: beside a parked robot the coarse controllers often have
+  no winning domain at the pose, the fine ones do), else, for a robot that stands off
+  every winning domain on both layers, a plan that may start outside the first one (the
+  local search steers it in). Every plan of the first four starts in a winning domain
+  that holds the pose, so Lemma 1 drives the robot from where it stands.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import shapely.ops
 from numpy.typing import NDArray
 
 from controllers.abstraction.graph import RouteGraph
+from controllers.abstraction.last_resorts import plan_refined
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.arrival.parking import Body
 from controllers.errors import ControllerError, RealisabilityError
@@ -261,10 +265,48 @@ class Replanner:
                 except ControllerError:
                     continue
             if check:
-                plan = self.around(robot, region, np.asarray(start, np.float64), tries[0])
+                pose = np.asarray(start, np.float64)
+                plan = self.around(robot, region, pose, tries[0])
                 if plan is not None:
                     return plan
+                for obstacles in tries:  # finer where the coarse layer fails
+                    plan = self.refined(robot, region, pose, obstacles)
+                    if plan is not None:
+                        return plan
         return None
+
+    def refined(
+        self, robot: int, region: Region, start: NDArray[np.float64], obstacles: tuple
+    ) -> RobotPlan | None:
+        """A plan into ``region`` from ``start`` ``(3,)`` whose first winning domain holds
+        ``start``, with cells solved on the fine layer where the coarse one fails
+        (:func:`~controllers.abstraction.last_resorts.plan_refined`; the first cell too,
+        when its coarse controller does not win from the pose), routed on the coarse
+        graph, then on the fine one; None without a fine layer or if both fail.
+
+        A robot beside a parked one often stands where the coarse controllers, which
+        keep radius + eps from the parked body, have no winning domain, while the fine
+        layer's (radius + eps_f) holds it: then Lemma 1 drives it from where it stands
+        and no local search has to steer it in.
+        """
+        planner = self.planner
+        if planner.fine is None:
+            return None
+        pose = np.asarray(start, dtype=np.float64)
+        key = ("refined", robot, region.kind, region.coords, tuple(np.round(pose, 9)), obstacles)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        plan = None
+        for graph in (planner.graph, planner.fine_graph):
+            try:
+                route = graph.route(robot, start=pose[:2], goal=region.polygon)
+                plan = plan_refined(planner, robot, route, pose, obstacles)
+                break
+            except (ControllerError, ValueError):
+                continue
+        self._put(key, plan)
+        return plan
 
     def free_point(self, robot: int, point: NDArray[np.float64], reach: float = 0.5) -> NDArray:
         """``point`` ``(2,)`` [m] if it lies in a cell's free part at ``robot``'s clearance,

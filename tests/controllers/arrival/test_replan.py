@@ -128,3 +128,29 @@ def test_a_route_graph_with_the_parked_square_finds_the_way_the_planner_misses(t
     grown = shapely.box(x - h, y - h, x + h, y + h).buffer(planner.margin(5) - 1e-3)
     assert all(region.intersection(grown).area < 1e-9 for region in plan.route.regions)
     assert rp.around(5, sc.robots[5].goal, pose, ()) is None  # nothing parked: no graph
+
+
+def test_a_robot_beside_a_parked_one_gets_a_way_home_that_starts_where_it_stands(tmp_path):
+    """``maze:n_robots=10`` layout of bench seed 5261, episode 15: robot_0 met robot_9
+    parked 0.44 m away. Around the parked body no coarse controller wins from its pose
+    (they keep radius + eps from it), and the loose plan it got started outside its
+    first winning domain: the local search found no way in beside robot_9, and robot_0
+    re-planned (``recover``) every step until the time limit. The fine layer's first
+    controller (radius + eps_f) holds the pose: the way home starts where it stands."""
+    from controllers.arrival.parking import Body
+    from controllers.evaluation.episodes import resolve_scenario
+
+    sc = resolve_scenario("maze:n_robots=10", 1518078153)
+    planner = OfflinePlanner(sc, cache=ControllerCache(tmp_path), progress=False)
+    rp = Replanner(planner)
+    body = Body(10.70402559, 5.286997, sc.robots[9].radius)  # robot_9 where it parked
+    pose = np.array([10.44804999, 5.64940279, -1.32196126])  # robot_0 where it stood
+    goal = sc.robots[0].goal
+    for obstacles in ((rp.square(0, body),), ((10.704, 5.287, body.radius),)):
+        with pytest.raises(RealisabilityError):  # the coarse layer: no way from the pose
+            rp.to_region(0, goal, pose, obstacles)
+    plan = rp.home(0, goal, pose, [body], loose=True)
+    assert plan is not None
+    assert plan.stage_of(pose, 0, lookahead=len(plan.stages)) is not None
+    assert plan.stages[0].layer == 1  # its first controller is the fine layer's
+    assert Point(plan.route.waypoints[-1]).within(goal.polygon.buffer(1e-9))
