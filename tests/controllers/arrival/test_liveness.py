@@ -9,6 +9,10 @@
   where one exists, on a plan whose first winning domain holds its pose (REG drives it
   there; a plan that starts outside needs the local search, which finds no way in with
   the others close by).
+* **A way home starts where the robot stands** (bench seed 5261). Beside a robot parked
+  for good no coarse controller may win from the pose; the fine layer's does, and a
+  plan that starts outside its first winning domain left the robot re-planning
+  (``recover``) every step until the time limit.
 
 The episodes are checked as in :mod:`.test_episodes`: contacts and the flow by the
 independent oracle, arrival from the recorded poses with shapely.
@@ -68,6 +72,12 @@ def _shared_cache() -> ControllerCache:
         # refuge near the mouth it came in by and kept its claim for good; the robots
         # waiting at the far mouth stood (0 of 10 before the standing rule, 8 of 10 after)
         ("corridor:n_robots=10", 1090750082),
+        # bench seed 5261, maze:n_robots=10 episode 15 and doorways:n_robots=10 episode 1:
+        # recover loops (497 and 329 re-plans, 9 and 6 of 10): a robot beside one parked
+        # for good, where no coarse controller wins, got a plan that started outside its
+        # first winning domain and no local plan into it, every step
+        ("maze:n_robots=10", 1518078153),
+        ("doorways:n_robots=10", 1557749457),
     ],
 )
 def test_bench_episodes_that_stood_until_the_time_limit_all_arrive(label, seed):

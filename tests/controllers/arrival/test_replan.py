@@ -92,11 +92,13 @@ def test_a_robot_squeezed_against_a_wall_routes_from_the_nearest_free_point(plan
 
 
 def test_the_way_home_that_may_start_off_the_domains_ends_in_the_goal(planner):
-    """From the squeezed pose no plan home wins from the start; ``home(loose=True)``
-    gives one that starts where the robot stands and ends in its goal."""
-    pose = np.array([0.15, 2.0, 0.0])
+    """0.12 m from the boundary (closer than radius + eps_f = 0.13 m) no plan home wins
+    from the start on either layer; ``home(loose=True)`` gives one that starts where the
+    robot stands and ends in its goal."""
+    pose = np.array([0.12, 2.0, 0.0])
     rp = Replanner(planner)
     goal = planner.scenario.robots[0].goal
+    assert planner.margin(0, fine=True) > 0.12
     assert rp.home(0, goal, pose) is None
     plan = rp.home(0, goal, pose, loose=True)
     assert plan is not None
@@ -128,6 +130,20 @@ def test_a_route_graph_with_the_parked_square_finds_the_way_the_planner_misses(t
     grown = shapely.box(x - h, y - h, x + h, y + h).buffer(planner.margin(5) - 1e-3)
     assert all(region.intersection(grown).area < 1e-9 for region in plan.route.regions)
     assert rp.around(5, sc.robots[5].goal, pose, ()) is None  # nothing parked: no graph
+
+
+def test_a_way_home_from_a_squeezed_pose_starts_in_a_fine_winning_domain(planner):
+    """0.15 m from the boundary no coarse controller wins (radius + eps = 0.3 m), the
+    fine layer's does (0.13 m): ``home`` gives a plan whose first winning domain holds
+    the pose, without ``loose``."""
+    pose = np.array([0.15, 2.0, 0.0])
+    rp = Replanner(planner)
+    goal = planner.scenario.robots[0].goal
+    with pytest.raises(RealisabilityError):
+        rp.to_region(0, goal, pose)
+    plan = rp.home(0, goal, pose)
+    assert plan is not None and plan.stages[0].layer == 1
+    assert plan.stage_of(pose, 0, lookahead=len(plan.stages)) is not None
 
 
 def test_a_robot_beside_a_parked_one_gets_a_way_home_that_starts_where_it_stands(tmp_path):
