@@ -23,6 +23,7 @@ from zonoenv.cli import main as cli_main
 from zonoenv.errors import ScenarioError
 from zonoenv.scenario import Scenario, available, dumps, load
 from zonoenv.scenarios import FAMILIES, corridor, doorways, junction, maze, packed, staggered
+from zonoenv.scenarios.families import MAZE_GROWTH
 
 TOL = 2e-4  # [m] coordinates are written with 4 decimals
 
@@ -244,6 +245,19 @@ def test_too_many_robots_say_so():
     with pytest.raises(ScenarioError) as info:
         load("doorways:n_robots=40,size=8")
     assert info.value.field == "<params>" and "could not place" in str(info.value)
+
+
+def test_a_default_sized_maze_grows_by_cells_where_no_layout_passes():
+    """40 robots in the default 20 m maze (100 cells, 80 of them starts or goals): at seed
+    1 none of the draws passes the placement checks, so the default size grows by a cell
+    at a time; a given size never changes, and where the default fits nothing moves."""
+    with pytest.raises(ValueError, match="could not place the robots"):
+        maze(40, size=20.0, seed=1)
+    grown = maze(40, seed=1)
+    side = grown.workspace.bounds[2]
+    assert 20.0 < side <= 2.0 * (10 + MAZE_GROWTH) and side % 2.0 == 0.0
+    assert grown == maze(40, size=side, seed=1)
+    assert maze(40, seed=0) == maze(40, size=20.0, seed=0)
 
 
 def test_the_layout_check_rejects_what_the_families_promise_to_avoid():

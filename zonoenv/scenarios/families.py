@@ -72,7 +72,10 @@ def maze(
     Args:
         n_robots: number of robots (at most half the cells).
         size: side of the square workspace [m] (``>= 4``); default
-            ``cell * max(6, ceil(sqrt(2.5 n_robots)))`` (12 m up to 14 robots).
+            ``cell * max(6, ceil(sqrt(2.5 n_robots)))`` (12 m up to 14 robots), grown
+            by one cell at a time (at most :data:`MAZE_GROWTH`) while no layout at that
+            size passes the placement checks (dense mazes: e.g. 40 robots in 100 cells);
+            a given ``size`` is never changed.
         seed: random seed (``>= 0``).
         cell: least side of a maze cell [m] (``>= 1.6``); the grid has
             ``floor(size / cell)`` cells a side, walls 0.2 m thick.
@@ -82,8 +85,34 @@ def maze(
     """
     fn = "maze"
     cell = _check_real(fn, "cell", cell, 1.6, strict=False)
-    if size is None and isinstance(n_robots, int) and n_robots >= 1:
-        size = cell * max(6, math.ceil(math.sqrt(2.5 * n_robots)))
+    if size is not None or not isinstance(n_robots, int) or n_robots < 1:
+        return _maze(n_robots, size, seed, cell, loops, goal_size, sensing_radius)
+    side = max(6, math.ceil(math.sqrt(2.5 * n_robots)))
+    for grow in range(MAZE_GROWTH + 1):
+        size = cell * (side + grow)
+        try:
+            return _maze(n_robots, size, seed, cell, loops, goal_size, sensing_radius)
+        except ValueError as err:
+            if grow == MAZE_GROWTH or "could not place the robots" not in str(err):
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+MAZE_GROWTH = 4
+"""Cells a default-sized maze may grow by, one at a time, where no layout passes."""
+
+
+def _maze(
+    n_robots: object,
+    size: object,
+    seed: object,
+    cell: float,
+    loops: float,
+    goal_size: float,
+    sensing_radius: float,
+) -> Scenario:
+    """:func:`maze` at one ``size`` (checked here; ``cell`` checked by the caller)."""
+    fn = "maze"
     n_robots, size, seed = common_args(fn, n_robots, size, seed, 4.0)
     loops = _check_real(fn, "loops", loops, 0.0, strict=False)
     if loops > 1.0:
