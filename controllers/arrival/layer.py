@@ -356,7 +356,15 @@ class ArrivalLayer:
         self, r: RobotView, parked: Mapping[str, Body], known: dict, events: list
     ) -> Target | None:
         """A new plan for a robot whose next pose lies outside every remaining winning
-        domain (pushed off its plan), unless it follows a local plan."""
+        domain (pushed off its plan), unless it follows a local plan.
+
+        None, too, when the re-plan is the plan the robot already follows (the same
+        route and the same local controllers; it stood off its domain and nothing
+        changed): giving it again changes nothing but made the robot count as at work on
+        a new target every step, so it was never in a deadlock and never given way to.
+        That step logs ``recover`` with ``unresolved`` (no new plan), so the loop stays
+        visible.
+        """
         if r.local or r.plan.stage_of(r.pose, r.stage) is not None:
             return None
         t = self.targets[r.name]
@@ -364,8 +372,24 @@ class ArrivalLayer:
         plan = self.replanner.home(r.index, t.region, r.pose, bodies, loose=True)
         if plan is None:
             return None
+        if same_plan(plan, r.plan):
+            events.append(ArrivalEvent(r.name, "recover", None, (("unresolved", True),)))
+            return None
         events.append(ArrivalEvent(r.name, "recover", None, (("cells", list(plan.route.cells)),)))
         return t.with_plan(plan)
+
+
+def same_plan(a, b) -> bool:
+    """Whether two offline plans are one: the same route cells and the same local
+    controllers, stage by stage (the stage builder keeps them, so equal ones are one
+    object)."""
+    if a is b:
+        return True
+    return (
+        tuple(a.route.cells) == tuple(b.route.cells)
+        and len(a.stages) == len(b.stages)
+        and all(x.controller is y.controller for x, y in zip(a.stages, b.stages, strict=True))
+    )
 
 
 def _same_hold(a: Hold | None, b: Hold) -> bool:
@@ -384,4 +408,4 @@ def slot_target(goal: Target, slot: Region, plan) -> Target:
     return replace(goal, kind=TargetKind.SLOT, region=slot, plan=plan)
 
 
-__all__ = ["ArrivalLayer", "goal_target", "slot_target"]
+__all__ = ["ArrivalLayer", "goal_target", "same_plan", "slot_target"]

@@ -170,3 +170,36 @@ def test_a_robot_beside_a_parked_one_gets_a_way_home_that_starts_where_it_stands
     assert plan.stage_of(pose, 0, lookahead=len(plan.stages)) is not None
     assert plan.stages[0].layer == 1  # its first controller is the fine layer's
     assert Point(plan.route.waypoints[-1]).within(goal.polygon.buffer(1e-9))
+
+
+def test_a_recover_that_gives_the_plan_the_robot_has_is_no_new_target(planner):
+    """A robot off every winning domain (0.12 m from the wall, closer than either layer's
+    margin) is given the plan that may start outside once; standing there with it, the
+    re-plan is that same plan, which is no new target (a new target every step kept the
+    robot out of every deadlock: at work on a new way, never still), logged as a
+    ``recover`` that is ``unresolved``."""
+    from controllers.arrival.fleet import RobotView
+    from controllers.arrival.layer import ArrivalLayer, goal_target, same_plan
+    from controllers.arrival.parking import ParkingMap
+
+    sc = planner.scenario
+    first = planner.plan(0)
+    layer = ArrivalLayer(planner, {"robot_0": goal_target(first, sc.robots[0].goal)}, [],
+                         ParkingMap(planner.grid, {}))  # fmt: skip
+    pose = np.array([0.12, 2.0, 0.0])
+
+    def view(plan) -> RobotView:
+        return RobotView("robot_0", 0, pose, plan, 0, np.stack([pose, pose]), True, True,
+                         True, None, (), (), False, 0.1, planner.margin(0), (0, 0, 0))  # fmt: skip
+
+    other = planner.plan(0, exclude=[first.route.cells[2]])  # a way it was sent on
+    assert not same_plan(other, first)
+    events: list = []
+    got = layer._recover(view(other), {}, {}, events)
+    assert got is not None and [e.kind for e in events] == ["recover"]
+    assert got.plan.stage_of(pose, 0, lookahead=len(got.plan.stages)) is None  # loose
+    assert same_plan(got.plan, first)  # the stage builder keeps the controllers: one plan
+    assert layer._recover(view(got.plan), {}, {}, events) is None
+    assert layer._recover(view(first), {}, {}, events) is None
+    assert [e.kind for e in events] == ["recover"] * 3  # the loop stays in the log
+    assert [dict(e.detail).get("unresolved") for e in events] == [None, True, True]
