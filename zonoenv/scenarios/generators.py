@@ -280,8 +280,13 @@ def _place_robots(
 
     Candidates are drawn in batches (256 starts, 512 goals per attempt) and the first
     one passing every test is kept. Distances to the placed robots are one
-    ``(batch, placed)`` array per test, with the same floating-point operations
+    ``(chunk, placed)`` array per test, with the same floating-point operations
     (hence the same choices) as the ``np.linalg.norm`` / max-norm expressions.
+    A batch is tested in chunks of :data:`_CHUNK` candidates, in order, up to the
+    first chunk holding a candidate that passes: the same first candidate as testing
+    the whole batch, without the point-in-polygon tests of the rest (shapely's
+    ``contains_xy`` costs about 0.4 us a point against the buffered free space,
+    most of a layout's placement when every candidate was tested).
     """
     h = goal_size / 2
     if goal_area.is_empty:
@@ -297,29 +302,16 @@ def _place_robots(
         placed = False
         for _attempt in range(20):
             cand = rng.uniform(0.0, size, size=(256, 2))
-            cx, cy = cand[:, 0], cand[:, 1]
-            ok = shapely.contains_xy(comp, cx, cy)
-            if starts:  # >= 1 m from every start (as np.linalg.norm), (256, k) at once
-                s = np.asarray(starts)
-                dx, dy = cx[:, None] - s[None, :, 0], cy[:, None] - s[None, :, 1]
-                ok &= (np.sqrt(dx * dx + dy * dy) >= 1.0).all(axis=1)
-            ok &= _far_cheb(cx, cy, goals, t_start)
-            first = np.flatnonzero(ok)
-            if len(first) == 0:
+            i = _first_start(cand, comp, starts, goals, t_start)
+            if i < 0:
                 continue
-            start = cand[first[0]]
+            start = cand[i]
             gc = rng.uniform(0.0, size, size=(512, 2))
-            gx, gy = gc[:, 0], gc[:, 1]
-            ok = shapely.contains_xy(goal_area, gx, gy)
-            dx, dy = gx - start[0], gy - start[1]
-            ok &= np.sqrt(dx * dx + dy * dy) >= min_travel
-            ok &= _far_cheb(gx, gy, [*starts, (start[0], start[1])], t_start)
-            ok &= _far_cheb(gx, gy, goals, t_goal)
-            first = np.flatnonzero(ok)
-            if len(first) == 0:
+            j = _first_goal(gc, goal_area, start, starts, goals, min_travel, t_start, t_goal)
+            if j < 0:
                 continue
             starts.append((float(start[0]), float(start[1])))
-            goals.append((float(gx[first[0]]), float(gy[first[0]])))
+            goals.append((float(gc[j, 0]), float(gc[j, 1])))
             placed = True
             break
         if not placed:
@@ -333,3 +325,57 @@ def _place_robots(
         )
         for (sx, sy), (gx, gy), th in zip(starts, goals, thetas, strict=True)
     ]
+
+
+_CHUNK = 16  # candidates per test of a batch (see _place_robots)
+
+
+def _first_start(
+    cand: np.ndarray,
+    comp: Polygon,
+    starts: list[tuple[float, float]],
+    goals: list[tuple[float, float]],
+    t_start: float,
+) -> int:
+    """The first of the ``(m, 2)`` start candidates inside ``comp``, >= 1 m from every
+    start and off every goal (max-norm ``> t_start``); -1 if none."""
+    s = np.asarray(starts) if starts else None
+    for lo in range(0, len(cand), _CHUNK):
+        cx, cy = cand[lo : lo + _CHUNK, 0], cand[lo : lo + _CHUNK, 1]
+        ok = _far_cheb(cx, cy, goals, t_start)
+        if s is not None:  # >= 1 m from every start (as np.linalg.norm), (chunk, k) at once
+            dx, dy = cx[:, None] - s[None, :, 0], cy[:, None] - s[None, :, 1]
+            ok &= (np.sqrt(dx * dx + dy * dy) >= 1.0).all(axis=1)
+        if ok.any():
+            ok &= shapely.contains_xy(comp, cx, cy)
+            first = np.flatnonzero(ok)
+            if len(first):
+                return lo + int(first[0])
+    return -1
+
+
+def _first_goal(
+    gc: np.ndarray,
+    goal_area: BaseGeometry,
+    start: np.ndarray,
+    starts: list[tuple[float, float]],
+    goals: list[tuple[float, float]],
+    min_travel: float,
+    t_start: float,
+    t_goal: float,
+) -> int:
+    """The first of the ``(m, 2)`` goal centres inside ``goal_area``, ``min_travel`` from
+    ``start``, off every start (with ``start``) and goal in the max-norm; -1 if none."""
+    others = [*starts, (start[0], start[1])]
+    for lo in range(0, len(gc), _CHUNK):
+        gx, gy = gc[lo : lo + _CHUNK, 0], gc[lo : lo + _CHUNK, 1]
+        dx, dy = gx - start[0], gy - start[1]
+        ok = np.sqrt(dx * dx + dy * dy) >= min_travel
+        ok &= _far_cheb(gx, gy, others, t_start)
+        ok &= _far_cheb(gx, gy, goals, t_goal)
+        if ok.any():
+            ok &= shapely.contains_xy(goal_area, gx, gy)
+            first = np.flatnonzero(ok)
+            if len(first):
+                return lo + int(first[0])
+    return -1
