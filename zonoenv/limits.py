@@ -96,12 +96,42 @@ DEFAULTS = Limits()
 _override: list[Limits] = []
 
 
-def _from_environment(base: Limits) -> Limits:
+_ENV_NAMES = tuple(f"ZONOENV_LIMIT_{f.name.upper()}" for f in fields(Limits))
+_environ_data = getattr(os.environ, "_data", None)  # CPython's os._Environ: what .get reads
+_encodekey = getattr(os.environ, "encodekey", None)
+_ENV_KEYS = (
+    tuple(_encodekey(k) for k in _ENV_NAMES)
+    if isinstance(_environ_data, dict) and _encodekey is not None
+    else None
+)
+_from_env_cache: tuple[tuple, Limits] | None = None
+
+
+def _environment_values() -> tuple:
+    """The raw values of every ``ZONOENV_LIMIT_*`` variable (None where unset).
+
+    Read from ``os.environ``'s own mapping where it has one (CPython's ``_data``,
+    which every assignment to and ``del`` of ``os.environ`` updates, as
+    ``monkeypatch.setenv`` does; a bare ``os.putenv`` changes neither it nor what
+    ``os.environ.get`` returns): a tenth of the cost of 18 ``os.environ.get``.
+    """
+    if _ENV_KEYS is not None:
+        get = _environ_data.get
+        return tuple(get(k) for k in _ENV_KEYS)
+    return tuple(os.environ.get(k) for k in _ENV_NAMES)
+
+
+def _from_environment(base: Limits, raw_values: tuple | None = None) -> Limits:
+    """``base`` with the ``ZONOENV_LIMIT_*`` values applied (``raw_values``: as
+    :func:`_environment_values` gives them; None reads the environment)."""
+    if raw_values is None:
+        raw_values = tuple(os.environ.get(k) for k in _ENV_NAMES)
     changes: dict[str, float | int] = {}
-    for f in fields(Limits):
-        raw = os.environ.get(f"ZONOENV_LIMIT_{f.name.upper()}")
+    for f, raw in zip(fields(Limits), raw_values, strict=True):
         if raw is None:
             continue
+        if isinstance(raw, bytes):  # os.environ's own mapping: decoded as os.environ.get does
+            raw = os.environ.decodevalue(raw)
         try:
             value = float(raw)
             changes[f.name] = int(value) if isinstance(getattr(base, f.name), int) else value
@@ -141,10 +171,23 @@ def check_generated(fn: str, name: str, value: int | float, limit_name: str) -> 
 
 
 def current() -> Limits:
-    """The limits in force: the innermost :func:`override`, else the environment, else defaults."""
+    """The limits in force: the innermost :func:`override`, else the environment, else defaults.
+
+    The environment's limits are parsed again whenever a ``ZONOENV_LIMIT_*``
+    variable's raw value differs from the last parse (so a change of the
+    environment takes effect at the next call, as when every call parsed it; a bad
+    value raises at every call, nothing is kept of it).
+    """
+    global _from_env_cache
     if _override:
         return _override[-1]
-    return _from_environment(DEFAULTS)
+    key = _environment_values()
+    cached = _from_env_cache
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    lim = _from_environment(DEFAULTS, key)  # parsed from the values the key holds
+    _from_env_cache = (key, lim)
+    return lim
 
 
 @contextlib.contextmanager

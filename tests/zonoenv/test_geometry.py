@@ -166,3 +166,19 @@ def test_polygon_edges_of_a_box_and_a_hole():
     lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
     assert sorted(lengths) == pytest.approx([2] * 4 + [4] * 4)
     assert polygon_edges(shapely.GeometryCollection()).shape == (0, 2, 2)
+
+
+def test_a_regions_convex_pieces_are_made_once_and_equal_the_functions():
+    from zonoenv.scenario import Region
+
+    ell = Region.from_polygon([(0, 0), (2, 0), (2, 0.5), (0.5, 0.5), (0.5, 2), (0, 2)])
+    box = Region.box(1.0, 2.0, 3.0, 5.0)
+    for region in (ell, box):
+        pieces = region.convex_pieces
+        assert region.convex_pieces is pieces  # cached on the region
+        fresh = convex_pieces(region.polygon)
+        assert len(pieces) == len(fresh)
+        for a, b in zip(pieces, fresh, strict=True):
+            assert np.array_equal(a, b)  # the same vertices in the same order, bit for bit
+            assert not a.flags.writeable  # the cache cannot be changed through a caller
+    assert len(ell.convex_pieces) >= 2 and len(box.convex_pieces) == 1

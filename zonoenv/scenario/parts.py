@@ -16,10 +16,11 @@ from functools import cached_property
 from typing import Any, Literal, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from zonoenv.geometry import box_polygon
+from zonoenv.geometry import box_polygon, convex_pieces
 
 # --------------------------------------------------------------------------- normalisation
 # The dataclasses convert what they are given into one canonical form (floats,
@@ -99,6 +100,16 @@ class Region:
         if self.kind == "box":
             return box_polygon(self.coords)
         return Polygon(self.coords)
+
+    @cached_property
+    def convex_pieces(self) -> tuple[NDArray[np.float64], ...]:
+        """:func:`zonoenv.geometry.convex_pieces` of :attr:`polygon`, made once per region
+        (the generator's goal area and the collision world both split each obstacle):
+        ``(k, 2)`` read-only vertex arrays, counter-clockwise."""
+        pieces = tuple(convex_pieces(self.polygon))
+        for piece in pieces:
+            piece.flags.writeable = False
+        return pieces
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

@@ -15,7 +15,6 @@ from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from zonoenv import limits
-from zonoenv.geometry import convex_pieces
 from zonoenv.scenario.model import Scenario
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
 
@@ -247,7 +246,7 @@ def _goal_centres(obstacles: list[Region], size: float, clearance: float, h: flo
     if not obstacles:
         return area
     corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    pieces = [piece for o in obstacles for piece in convex_pieces(o.polygon)]
+    pieces = [piece for o in obstacles for piece in o.convex_pieces]
     pts = np.concatenate([(p[:, None] + corners[None]).reshape(-1, 2) for p in pieces])
     which = np.repeat(np.arange(len(pieces)), [4 * len(p) for p in pieces])
     grown = shapely.convex_hull(shapely.multipoints(pts, indices=which))  # one per piece

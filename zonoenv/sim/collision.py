@@ -60,7 +60,7 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
-from zonoenv.geometry import convex_pieces, polygon_edges
+from zonoenv.geometry import polygon_edges
 from zonoenv.scenario import Scenario
 from zonoenv.sim.contacts import Contact, Sweep
 from zonoenv.sim.pairs import RobotPairs
@@ -94,7 +94,7 @@ class CollisionWorld:
         self.pieces: list[NDArray[np.float64]] = []
         self.piece_obstacle: list[int] = []
         for k, obs in enumerate(scenario.obstacles):
-            for piece in convex_pieces(obs.polygon):
+            for piece in obs.convex_pieces:
                 self.pieces.append(piece)
                 self.piece_obstacle.append(k)
         if scenario.obstacles:
