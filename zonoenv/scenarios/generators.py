@@ -11,12 +11,12 @@ import numbers
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from zonoenv import limits
 from zonoenv.scenario.model import Scenario
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenarios.placement import place_robots
 
 _RADIUS = 0.1  # [m] every generated robot's radius
 _DEFAULTS = RobotDefaults(radius=_RADIUS, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))
@@ -178,7 +178,7 @@ def random_scenario(
         if parts and parts[0].area >= 0.5 * size * size:
             comp = parts[0]
             goal_area = comp.intersection(_goal_centres(obstacles, size, clearance, goal_size / 2))
-            robots = _place_robots(rng, comp, goal_area, n_robots, size, goal_size)
+            robots = place_robots(rng, comp, goal_area, n_robots, size, goal_size, _robot_kw())
             if robots is not None:
                 break
     else:
@@ -252,129 +252,3 @@ def _goal_centres(obstacles: list[Region], size: float, clearance: float, h: flo
     grown = shapely.convex_hull(shapely.multipoints(pts, indices=which))  # one per piece
     blocked = shapely.union_all(grown).buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS)
     return area.difference(blocked)
-
-
-def _far_cheb(px: np.ndarray, py: np.ndarray, pts: list[tuple[float, float]], t: float):
-    """``(m,)`` whether each point is farther than ``t`` from every ``pts`` in the max-norm.
-
-    The same booleans as ``np.all(np.max(np.abs(p[:, None] - q[None]), axis=2) > t, axis=1)``
-    (a max of two values exceeds ``t`` exactly when one of them does).
-    """
-    if not len(pts):
-        return np.ones(len(px), dtype=bool)
-    q = np.asarray(pts, dtype=np.float64)  # (k, 2): one (m, k) comparison, the same booleans
-    far = (np.abs(px[:, None] - q[None, :, 0]) > t) | (np.abs(py[:, None] - q[None, :, 1]) > t)
-    return far.all(axis=1)
-
-
-def _place_robots(
-    rng: np.random.Generator,
-    comp: Polygon,
-    goal_area: BaseGeometry,
-    n: int,
-    size: float,
-    goal_size: float,
-) -> list[RobotSpec] | None:
-    """Draw starts and goals (see :func:`random_scenario`); None if some robot does not fit.
-
-    Candidates are drawn in batches (256 starts, 512 goals per attempt) and the first
-    one passing every test is kept. Distances to the placed robots are one
-    ``(chunk, placed)`` array per test, with the same floating-point operations
-    (hence the same choices) as the ``np.linalg.norm`` / max-norm expressions.
-    A batch is tested in chunks of :data:`_CHUNK` candidates, in order, up to the
-    first chunk holding a candidate that passes: the same first candidate as testing
-    the whole batch, without the point-in-polygon tests of the rest (shapely's
-    ``contains_xy`` costs about 0.4 us a point against the buffered free space,
-    most of a layout's placement when every candidate was tested).
-    """
-    h = goal_size / 2
-    if goal_area.is_empty:
-        return None
-    shapely.prepare(comp)  # many point-in-polygon queries on the same two geometries
-    shapely.prepare(goal_area)
-    starts: list[tuple[float, float]] = []
-    goals: list[tuple[float, float]] = []
-    min_travel = min(size / 3.0, 4.0)
-    t_start = h + 0.3  # max-norm distance of a start (or goal) from a goal centre
-    t_goal = goal_size + 0.1  # between goal centres
-    for _ in range(n):
-        placed = False
-        for _attempt in range(20):
-            cand = rng.uniform(0.0, size, size=(256, 2))
-            i = _first_start(cand, comp, starts, goals, t_start)
-            if i < 0:
-                continue
-            start = cand[i]
-            gc = rng.uniform(0.0, size, size=(512, 2))
-            j = _first_goal(gc, goal_area, start, starts, goals, min_travel, t_start, t_goal)
-            if j < 0:
-                continue
-            starts.append((float(start[0]), float(start[1])))
-            goals.append((float(gc[j, 0]), float(gc[j, 1])))
-            placed = True
-            break
-        if not placed:
-            return None
-    thetas = rng.uniform(-math.pi, math.pi, size=n)
-    return [
-        RobotSpec(
-            start=(_r(sx), _r(sy), _r(th)),
-            goal=Region.box(_r(gx - h), _r(gx + h), _r(gy - h), _r(gy + h)),
-            **_robot_kw(),
-        )
-        for (sx, sy), (gx, gy), th in zip(starts, goals, thetas, strict=True)
-    ]
-
-
-_CHUNK = 16  # candidates per test of a batch (see _place_robots)
-
-
-def _first_start(
-    cand: np.ndarray,
-    comp: Polygon,
-    starts: list[tuple[float, float]],
-    goals: list[tuple[float, float]],
-    t_start: float,
-) -> int:
-    """The first of the ``(m, 2)`` start candidates inside ``comp``, >= 1 m from every
-    start and off every goal (max-norm ``> t_start``); -1 if none."""
-    s = np.asarray(starts) if starts else None
-    for lo in range(0, len(cand), _CHUNK):
-        cx, cy = cand[lo : lo + _CHUNK, 0], cand[lo : lo + _CHUNK, 1]
-        ok = _far_cheb(cx, cy, goals, t_start)
-        if s is not None:  # >= 1 m from every start (as np.linalg.norm), (chunk, k) at once
-            dx, dy = cx[:, None] - s[None, :, 0], cy[:, None] - s[None, :, 1]
-            ok &= (np.sqrt(dx * dx + dy * dy) >= 1.0).all(axis=1)
-        if ok.any():
-            ok &= shapely.contains_xy(comp, cx, cy)
-            first = np.flatnonzero(ok)
-            if len(first):
-                return lo + int(first[0])
-    return -1
-
-
-def _first_goal(
-    gc: np.ndarray,
-    goal_area: BaseGeometry,
-    start: np.ndarray,
-    starts: list[tuple[float, float]],
-    goals: list[tuple[float, float]],
-    min_travel: float,
-    t_start: float,
-    t_goal: float,
-) -> int:
-    """The first of the ``(m, 2)`` goal centres inside ``goal_area``, ``min_travel`` from
-    ``start``, off every start (with ``start``) and goal in the max-norm; -1 if none."""
-    others = [*starts, (start[0], start[1])]
-    for lo in range(0, len(gc), _CHUNK):
-        gx, gy = gc[lo : lo + _CHUNK, 0], gc[lo : lo + _CHUNK, 1]
-        dx, dy = gx - start[0], gy - start[1]
-        ok = np.sqrt(dx * dx + dy * dy) >= min_travel
-        ok &= _far_cheb(gx, gy, others, t_start)
-        ok &= _far_cheb(gx, gy, goals, t_goal)
-        if ok.any():
-            ok &= shapely.contains_xy(goal_area, gx, gy)
-            first = np.flatnonzero(ok)
-            if len(first):
-                return lo + int(first[0])
-    return -1
