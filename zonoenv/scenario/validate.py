@@ -16,12 +16,12 @@ from typing import NoReturn
 
 import numpy as np
 import shapely
-from shapely.geometry import Point
 
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import polygon_problem
 from zonoenv.scenario.connectivity import WorkCounter, unreachable_goal
+from zonoenv.scenario.obstacle_hits import obstacle_hits, robot_hits
 from zonoenv.scenario.parts import (
     AbstractionParams,
     NamedRegion,
@@ -152,8 +152,9 @@ def validate(s: Scenario) -> None:
         if not isinstance(nr, NamedRegion):
             _fail(f"regions[{k}]", nr, "must be a NamedRegion (a name and a box or polygon)")
         _check_region(f"regions[{k}]", nr.region, s.bounds)
+    hits = obstacle_hits(s.robots, polys, tree)
     for i, r in enumerate(s.robots):
-        _validate_robot(i, r, s, polys, tree, lim)
+        _validate_robot(i, r, s, polys, tree, lim, hits)
     _validate_start_overlaps(s)
     _validate_connectivity(s, polys, lim)
     if s.regions or any(r.task is not None for r in s.robots):
@@ -256,6 +257,7 @@ def _validate_robot(
     polys: np.ndarray,
     tree: shapely.STRtree,
     lim: limits.Limits,
+    hits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> None:
     p = f"robots[{i}]"
     if not isinstance(r, RobotSpec):
@@ -286,16 +288,16 @@ def _validate_robot(
         _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) outside the workspace")
     # Exact distance (a buffered disk is a polygon inside the circle): touching is allowed,
     # as it is for the walls and between robots; overlapping is not.
-    centre = Point(x, y)
-    near = tree.query(centre, predicate="dwithin", distance=rad)
-    if len(near) and shapely.distance(polys[near], centre).min() < rad:
+    if hits is not None:
+        inside, overlap = bool(hits[0][i]), int(hits[1][i])
+    else:
+        inside, overlap = robot_hits(r, polys, tree)
+    if inside:
         _fail(f"{p}.start", r.start, f"puts the robot (radius {rad}) inside an obstacle")
     if r.goal is None:
         return  # a task: zonoenv.tasks.check validates it
-    goal = r.goal.polygon
-    for k in sorted(tree.query(goal, predicate="intersects").tolist()):
-        if goal.intersection(s.obstacles[k].polygon).area > 1e-12:
-            _fail(f"{p}.goal", r.goal.to_toml_value(), f"overlaps obstacles[{k}]")
+    if overlap >= 0:
+        _fail(f"{p}.goal", r.goal.to_toml_value(), f"overlaps obstacles[{overlap}]")
 
 
 GOAL_FRACTION = 0.01
