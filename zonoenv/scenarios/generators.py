@@ -186,7 +186,7 @@ def random_scenario(
             f"random_scenario: could not place {n_robots} robots among {n_obstacles} obstacles "
             f"in a {size} m workspace (seed {seed}); use a larger size or fewer robots"
         )
-    return Scenario(
+    s = Scenario(
         name=f"random_{n_robots}r_{n_obstacles}o_{size:g}m_s{seed}",
         description=f"random_scenario(n_robots={n_robots}, n_obstacles={n_obstacles}, "
         f"size={size:g}, seed={seed})",
@@ -199,6 +199,9 @@ def random_scenario(
         robot_defaults=_DEFAULTS,
         abstraction=AbstractionParams(zonotopes=max(9, round(size * size / 2.5))),
     )
+    if union is not None:  # Scenario.obstacle_union is this very call on the same polygons
+        s.__dict__["obstacle_union"] = union  # (its cached_property's slot: not made twice)
+    return s
 
 
 def _r(x: float) -> float:

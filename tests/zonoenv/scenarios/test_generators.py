@@ -284,3 +284,14 @@ def test_random_scenarios_are_those_of_the_implementation_before_the_speed_up():
     assert len(rows) == 202 and sum(r["sha256"].startswith("ValueError") for r in rows) == 18
     bad = [r["args"] for r in rows if _fingerprint(r["args"]) != r["sha256"]]
     assert not bad, f"{len(bad)} layouts changed, e.g. {bad[:3]}"
+
+
+def test_the_obstacle_union_handed_over_by_the_generator_is_the_scenarios_own():
+    """random_scenario fills Scenario.obstacle_union with the union it made: the same
+    geometry, vertex for vertex, as the property computes on the scenario."""
+    for seed in range(8):
+        s = random_scenario(10, 8, seed=seed)
+        assert "obstacle_union" in s.__dict__
+        fresh = shapely.union_all([o.polygon for o in s.obstacles])
+        assert shapely.to_wkb(s.obstacle_union) == shapely.to_wkb(fresh)
+    assert random_scenario(3, 0, seed=1).obstacle_union.is_empty
