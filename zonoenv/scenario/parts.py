@@ -32,6 +32,8 @@ from zonoenv.geometry import box_polygon, convex_pieces
 
 def _num(v: Any) -> Any:
     """A real number (not a bool) as a plain float; anything else unchanged."""
+    if type(v) is float:  # the common case, without the ABC check (float(v) is v)
+        return v
     if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
         return float(v)
     return v
@@ -39,6 +41,8 @@ def _num(v: Any) -> Any:
 
 def _vec(v: Any) -> Any:
     """A sequence of numbers as a tuple of floats; anything else unchanged."""
+    if type(v) is tuple and all(type(x) is float for x in v):
+        return v  # already canonical: the tuple of floats the general path would rebuild
     if isinstance(v, np.ndarray):
         v = v.tolist()
     if isinstance(v, (list, tuple)):
