@@ -85,6 +85,28 @@ def loose_pairs(dist, u, tau, radii, check_mask, tol, out):  # pragma: no cover 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def still(live, v, w, ti, x, y, th):  # pragma: no cover - compiled
+    """Whether a robot's step is the identity, so that :func:`advance` may skip its motion.
+
+    A robot that is not live has the input zero. With ``v = w = 0`` and a finite
+    ``ti``, the flow adds ``(0 ti) cos(th)`` to ``x``, the same with ``sin`` to ``y``
+    and ``0 ti`` to ``th``: signed zeros, which leave every nonzero number as it is
+    bit for bit (a zero could change its sign, so a zero coordinate takes the full
+    path). Then the new pose is the old one (heading wrapped as always), without the
+    two trigonometric calls per finished robot and step.
+    """
+    return (
+        not live
+        and v == 0.0
+        and w == 0.0
+        and math.isfinite(ti)
+        and x != 0.0
+        and y != 0.0
+        and th != 0.0
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def advance(
     poses0,
     u_rows,
@@ -163,6 +185,16 @@ def advance(
     for i in range(n):
         x, y, th = poses0[i, 0], poses0[i, 1], poses0[i, 2]
         v, w, ti = u[i, 0], u[i, 1], t[i]
+        if still(live[i], v, w, ti, x, y, th):  # a finished robot: no work, the same numbers
+            poses1[i, 0] = x
+            poses1[i, 1] = y
+            poses1[i, 2] = _wrap(th)
+            gx = min(max(x, goal_box[i, 0]), goal_box[i, 1])
+            gy = min(max(y, goal_box[i, 2]), goal_box[i, 3])
+            goal_dist1[i] = math.hypot(x - gx, y - gy)
+            free1_obs[i] = free0_obs[i]
+            free1_wall[i] = free0_wall[i]
+            continue
         half = w * (0.5 * ti)
         s = 1.0 if half == 0.0 else math.sin(half) / half
         d = (v * ti) * s

@@ -215,3 +215,57 @@ def test_loose_pairs_matches_numpy(poses, inputs, live):
     edge[0, 1] = edge[1, 0] = span[0] + span[1] + TOL
     kernels.loose_pairs(edge, u, 0.3, RADII, np.ones(N, dtype=bool), TOL, out)
     assert not out[0, 1]
+
+
+def _full_motion(x: float, y: float, th: float, ti: float) -> tuple[float, float, float]:
+    """The flow of advance's motion loop for the input zero, operation by operation."""
+    v = w = 0.0
+    half = w * (0.5 * ti)
+    s = 1.0 if half == 0.0 else math.sin(half) / half
+    d = (v * ti) * s
+    mid = th + half
+    th1 = th + w * ti
+    if abs(th1) >= math.pi:
+        th1 = (th1 + math.pi) % (2 * math.pi) - math.pi
+    return x + d * math.cos(mid), y + d * math.sin(mid), th1
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from([0.0, -0.0, 1e-300, -2.5]) | st.floats(-50, 50),
+            st.sampled_from([0.0, -0.0, 3.0]) | st.floats(-50, 50),
+            st.sampled_from([0.0, -0.0, -math.pi, math.pi / 2]) | st.floats(-math.pi, 3.1),
+        ),
+        min_size=2,
+        max_size=5,
+    )
+)
+def test_a_finished_robot_skips_its_motion_with_the_same_bits(poses):
+    """advance skips the motion of robots that are not live (kernels.still): their new
+    poses and goal distances are those of the full flow, bit for bit, signed zeros too."""
+    n = len(poses)
+    p0 = np.array(poses, dtype=np.float64)
+    live = np.zeros(n, dtype=bool)
+    live[0] = True  # one live robot keeps the kernel's other paths busy
+    rows = np.array([0], dtype=np.intp)
+    u_rows = np.array([[0.5, 0.7]])
+    t = np.full(n, 0.3)
+    edges = np.zeros((5, 4))
+    edges[2] = np.inf
+    goal_box = np.tile([1.0, 2.0, -1.0, 1.0], (n, 1))
+    out = [np.zeros((n, 2)), np.zeros((n, 3)), np.zeros((n, n))] + [np.zeros(n) for _ in range(3)]
+    near = [np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)]
+    kernels.advance(
+        p0, u_rows, rows, t, live, np.zeros(n, dtype=np.int64), 0, np.full(n, 0.1), edges, 0,
+        goal_box, np.zeros(n), np.full(n, np.inf), np.full(n, np.inf), np.full((n, n), np.inf),
+        np.array([0.3, 1e-9, 1.0, 0.01, 10.0]), True, True, *out, *near, np.zeros(1),
+        np.zeros(1, dtype=bool),
+    )  # fmt: skip
+    poses1, goal1 = out[1], out[5]
+    for i in range(1, n):
+        x1, y1, th1 = _full_motion(*poses[i], 0.3)
+        assert poses1[i].tobytes() == np.array([x1, y1, th1]).tobytes()
+        gx, gy = min(max(x1, 1.0), 2.0), min(max(y1, -1.0), 1.0)
+        assert goal1[i] == math.hypot(x1 - gx, y1 - gy)
