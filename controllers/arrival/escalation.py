@@ -6,8 +6,12 @@ around the covering cells that hold the other members but not itself), then each
 *refuge* (the nearest free cell off the other members' remaining routes and off other
 refuges, reached without the cells that hold them and through no passage but the one
 it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`).
-The deadlock's attempt count (per set of members) says where to start, so when the same
-robots deadlock again the next way is taken; the robot that gave way counts a ``yield``.
+Last, where a member holds a passage from outside it (an inside claim kept near the
+mouth it leaves by, :mod:`.board`) and another member's request waits for that claim,
+it *releases* the claim (:func:`releasable`): the robots waiting at the mouth, which
+stand in its way out, are granted and go in. The deadlock's attempt count (per set of
+members) says where to start, so when the same robots deadlock again the next way is
+taken; the robot that gave way counts a ``yield``.
 
 The cells holding a robot are the covering cells that meet its eps-box.
 
@@ -28,6 +32,7 @@ from collections.abc import Mapping
 import numpy as np
 import shapely
 
+from controllers.arrival.board import Claim, ClaimState
 from controllers.arrival.directives import ArrivalEvent, WaitReason
 from controllers.arrival.fleet import RobotView, Shelter
 from controllers.arrival.parking import Body
@@ -109,6 +114,29 @@ def _clear_of_passages(layer, plan, m: RobotView) -> bool:
     return trav is None or layer.passages[trav.passage].contains(float(m.pose[0]), float(m.pose[1]))
 
 
+def releasable(
+    passages: list, cycle: tuple[str, ...], poses: Mapping, claims: Mapping[str, Claim]
+) -> list[str]:
+    """The members of ``cycle`` that hold a passage from outside it: an inside claim
+    kept on the way out (near the mouth it leaves by) while the robot, at ``poses[name]``
+    ``(>=2,)`` [m], stands outside the zone, and that another member's request waits for
+    (it conflicts with the claim). Sorted as ``cycle``."""
+    out = []
+    for n in cycle:
+        c = claims.get(n)
+        if c is None or c.state is not ClaimState.INSIDE:
+            continue
+        if passages[c.passage].contains(float(poses[n][0]), float(poses[n][1])):
+            continue
+        if any(
+            (o := claims.get(m)) is not None and not o.holds and o.traversal.conflicts(c.traversal)
+            for m in cycle
+            if m != n
+        ):
+            out.append(n)
+    return out
+
+
 def escalate(
     layer,
     cycle: tuple[str, ...],
@@ -120,11 +148,16 @@ def escalate(
     attempts: dict,
     yields: dict,
     events: list,
+    claims: dict | None = None,
 ) -> None:
     """Give way in one deadlock (see the module docstring); fills ``targets``,
-    ``shelters``, ``attempts``, ``yields`` and ``events``."""
+    ``shelters``, ``attempts``, ``yields`` and ``events``, and drops from ``claims``
+    (the board's claims of the step) a claim given up."""
     members = sorted(cycle, key=lambda n: robots[n].priority, reverse=True)
     ways = [(n, "reroute") for n in members] + [(n, "refuge") for n in members]
+    if claims is not None:
+        free = releasable(layer.passages, cycle, {n: robots[n].pose for n in cycle}, claims)
+        ways += [(n, "release") for n in members if n in free]
     tried = attempts.get(cycle, 0)
     others_of = {n: [robots[o] for o in cycle if o != n] for n in cycle}
     events.append(
@@ -133,6 +166,15 @@ def escalate(
     for k in range(len(ways)):
         name, how = ways[(tried + k) % len(ways)]
         m = robots[name]
+        if how == "release":
+            # it gives up its right of way out of the passage: the members waiting for
+            # it at the mouth, which stand in its way out, are granted and go in
+            c = claims.pop(name)
+            attempts[cycle] = tried + k + 1
+            yields[name] = yields.get(name, 0) + 1
+            detail = (("passage", c.passage), ("detail", "deadlock"))
+            events.append(ArrivalEvent(name, "release", ",".join(sorted(cycle)), detail))
+            return
         if how == "reroute":
             new = _reroute(layer, m, others_of[name], parked, known)
         else:

@@ -214,7 +214,7 @@ class ArrivalLayer:
             if any(m in targets for m in cycle):
                 continue  # one of them changes its plan already: see what that does
             escalate(self, cycle, robots, parked, known, targets, shelters, attempts,
-                     yields, events)  # fmt: skip
+                     yields, events, board.claims)  # fmt: skip
         directives = {}
         waiting = {w.robot for w in waits if w.reason in _ORDERED}
         for n in order:
