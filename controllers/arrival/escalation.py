@@ -36,6 +36,7 @@ from controllers.arrival.board import Claim, ClaimState
 from controllers.arrival.directives import ArrivalEvent, WaitReason
 from controllers.arrival.fleet import RobotView, Shelter
 from controllers.arrival.parking import Body
+from controllers.arrival.replan import REFUGE_HALF
 from controllers.arrival.target import Target, TargetKind
 from controllers.arrival.waitfor import Wait
 from controllers.errors import ControllerError
@@ -91,15 +92,26 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
     # a cell it does not hold first: it is a member of a standstill cycle, so others wait
     # for it where it stands, and a refuge there moves nothing (the same deadlock comes
     # back the next step unless the new target frees a resource it held: a passage)
-    for off in (_holding(layer, m.pose[:2], eps), set()):
+    passes = [(avoid | holding | off, holding - mine, None)
+              for off in (_holding(layer, m.pose[:2], eps), set())]  # fmt: skip
+    # last, a refuge in a cell that holds another member but is on no member's way,
+    # clear of their bodies: where a room is a few cells, all holding someone, every
+    # refuge of the passes above lies behind another door (two robots face to face at
+    # a door's mouth, each standing for the other, `unresolved` for good)
+    reach = m.margin + REFUGE_HALF * np.sqrt(2)  # the square's centre to the robot's edge
+    discs = [shapely.Point(*o.pose[:2]).buffer(reach + o.margin) for o in others]
+    keep_off = shapely.union_all(discs)
+    passes.append((avoid | mine, set(), keep_off))
+    for cells, exclude, off_bodies in passes:
         try:
             region, plan = layer.replanner.refuge(
                 m.index,
                 m.pose,
-                avoid | holding | off,
-                exclude=holding - mine,
+                cells,
+                exclude=exclude,
                 away_from=near,
                 accept=lambda plan: _clear_of_passages(layer, plan, m),
+                keep_off=off_bodies,
             )
         except (ControllerError, ValueError):
             continue
@@ -112,6 +124,11 @@ def _clear_of_passages(layer, plan, m: RobotView) -> bool:
     through a passage would wait in it, or for it)."""
     trav = layer.traversals.next(plan, 0, len(plan.stages))
     return trav is None or layer.passages[trav.passage].contains(float(m.pose[0]), float(m.pose[1]))
+
+
+def _same_refuge(cur: Target, new: Target) -> bool:
+    """Whether ``new`` is the refuge ``cur`` already drives into (its region)."""
+    return cur.kind is TargetKind.REFUGE and cur.region.coords == new.region.coords
 
 
 def releasable(
@@ -179,6 +196,8 @@ def escalate(
             new = _reroute(layer, m, others_of[name], parked, known)
         else:
             new = _refuge(layer, m, others_of[name], shelters)
+            if new is not None and _same_refuge(layer.targets[name], new):
+                new = None  # the refuge it is bound for already: that changes nothing
         if new is None:
             continue
         targets[name] = new

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.arrival.board import REQUEST_AHEAD, BoardRobot, Claim, step_board
@@ -226,7 +227,9 @@ class ArrivalLayer:
                 rank = RANK_YIELD
             elif board.inside(n, self.passages, robots[n].pose[:2]):
                 rank = RANK_INSIDE
-            elif board.holding(n):
+            elif board.holding(n) or (
+                n in shelters and on_way_to_refuge(targets.get(n, self.targets[n]), robots[n].pose)
+            ):
                 rank = RANK_PASSAGE
             directives[n] = Directive(tuple(holds.get(n, ())), rank, targets.get(n))
         fresh.update({n: 0 for n in targets})
@@ -368,6 +371,18 @@ class ArrivalLayer:
         return t.with_plan(plan)
 
 
+def on_way_to_refuge(target: Target, pose: NDArray[np.float64]) -> bool:
+    """Whether a robot sheltering from a deadlock, at ``pose`` ``(>=2,)`` [m] and bound
+    for ``target``, is on its way to its refuge (not in it yet). Such a robot ranks as a
+    passage holder: with its yield count above theirs it decides before the robots it
+    gave way to, so it gets out of their way rather than plan around them (ranked
+    below a robot holding a door, it stood in that robot's way out, and was sent to
+    the same refuge again and again)."""
+    if target.kind is not TargetKind.REFUGE:
+        return False
+    return not bool(shapely.contains_xy(target.region.polygon, float(pose[0]), float(pose[1])))
+
+
 def _same_hold(a: Hold | None, b: Hold) -> bool:
     """Whether the hold that stopped a robot this step (``a``, from the last step's
     directives) is the board's hold ``b`` of this step: the same reason and passage."""
@@ -384,4 +399,4 @@ def slot_target(goal: Target, slot: Region, plan) -> Target:
     return replace(goal, kind=TargetKind.SLOT, region=slot, plan=plan)
 
 
-__all__ = ["ArrivalLayer", "goal_target", "slot_target"]
+__all__ = ["ArrivalLayer", "goal_target", "on_way_to_refuge", "slot_target"]

@@ -35,6 +35,7 @@ import numpy as np
 import shapely
 import shapely.ops
 from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
 
 from controllers.abstraction.graph import RouteGraph
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
@@ -187,6 +188,7 @@ class Replanner:
         exclude: Iterable[int] = (),
         away_from: Iterable[NDArray[np.float64]] = (),
         accept: Callable[[RobotPlan], bool] | None = None,
+        keep_off: BaseGeometry | None = None,
     ) -> tuple[Region, RobotPlan]:
         """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
         ``exclude``: ``(its goal square, the plan there)``; the plan may start outside
@@ -194,7 +196,8 @@ class Replanner:
         whose centre lies on the far side of ``start``
         from every point of ``away_from`` ``(2,)`` (the robots it gives way to) come first:
         a refuge behind a robot is no way out of its way. A plan that ``accept`` refuses
-        (its way uses a passage, say) is not taken.
+        (its way uses a passage, say) is not taken. The square lies off ``keep_off``
+        (discs around the robots it gives way to, where their cells are not avoided).
 
         Raises:
             RealisabilityError: no refuge among the ``REFUGE_TRIES`` nearest candidates.
@@ -217,6 +220,8 @@ class Replanner:
                 continue
             parts = planner.graph.free_parts(c, robot)
             core = max(parts, key=lambda g: g.area).buffer(-REFUGE_HALF) if parts else None
+            if core is not None and keep_off is not None:
+                core = core.difference(keep_off)
             if core is None or core.is_empty:
                 continue
             p = core.representative_point()

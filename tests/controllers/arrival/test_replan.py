@@ -63,6 +63,20 @@ def test_a_refuge_behind_the_robot_comes_before_a_nearer_one_in_front(planner):
     assert (centres[c, :2] - start[:2]) @ (ahead - start[:2]) <= 0.0
 
 
+def test_a_refuge_square_lies_off_the_bodies_it_keeps_off(planner):
+    """``keep_off`` (discs around the robots given way to, where their cells are not
+    avoided) removes centres from every cell's core: the nearest refuge moves off it."""
+    start = np.asarray(planner.scenario.robots[0].start, dtype=np.float64)
+    avoid = set(planner.plan(0).route.cells)
+    rp = Replanner(planner)
+    first, _ = rp.refuge(0, start, avoid_cells=avoid)
+    c = first.polygon.centroid
+    disc = Point(c.x, c.y).buffer(0.8)
+    region, plan = rp.refuge(0, start, avoid_cells=avoid, keep_off=disc)
+    assert region.polygon.centroid.distance(Point(c.x, c.y)) >= 0.8 - 1e-9
+    assert Point(plan.route.waypoints[-1]).within(region.polygon.buffer(1e-9))
+
+
 def test_no_refuge_when_every_cell_is_avoided(planner):
     start = np.asarray(planner.scenario.robots[0].start, dtype=np.float64)
     with pytest.raises(RealisabilityError, match="no refuge cell reachable"):
