@@ -5,7 +5,9 @@ its members in order of least priority first, each first by a *re-route* (a rout
 around the covering cells that hold the other members but not itself), then each by a
 *refuge* (the nearest free cell off the other members' remaining routes and off other
 refuges, reached without the cells that hold them and through no passage but the one
-it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`).
+it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`;
+where none exists, one in a cell that holds a member but is on no member's route, its
+square clear of their bodies). The refuge a robot is bound for already is no way.
 Last, where a member holds a passage from outside it (an inside claim kept near the
 mouth it leaves by, :mod:`.board`) and another member's request waits for that claim,
 it *releases* the claim (:func:`releasable`): the robots waiting at the mouth, which

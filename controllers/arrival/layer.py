@@ -23,6 +23,9 @@ order:
    ``yield``, which ranks it above those it yielded to from then on (its priority key
    is ``(rank, -yields, index)``), so no robot gives way for ever.
 
+A robot on its way to a refuge it took ranks as a passage holder (its yield count then
+orders it before the robots it gave way to, :func:`on_way_to_refuge`).
+
 Ranks set the local layer's priority order between steps, one total order per step,
 and every directive only adds a wait or changes a target, so REG/DET's safety argument
 holds unchanged. Nothing counts time: every rule is a condition on the state.
