@@ -96,14 +96,15 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
     # back the next step unless the new target frees a resource it held: a passage)
     passes = [(avoid | holding | off, holding - mine, None)
               for off in (_holding(layer, m.pose[:2], eps), set())]  # fmt: skip
-    # last, a refuge in a cell that holds another member but is on no member's way,
-    # clear of their bodies: where a room is a few cells, all holding someone, every
-    # refuge of the passes above lies behind another door (two robots face to face at
-    # a door's mouth, each standing for the other, `unresolved` for good)
+    # last, a refuge in a cell that holds a member (itself or another) but is on no
+    # member's way, its square clear of their bodies and off its own place: where a room
+    # is a few cells, all holding someone, every refuge of the passes above lies behind
+    # another door (two robots face to face at a door's mouth, `unresolved` for good)
     reach = m.margin + REFUGE_HALF * np.sqrt(2)  # the square's centre to the robot's edge
     discs = [shapely.Point(*o.pose[:2]).buffer(reach + o.margin) for o in others]
-    keep_off = shapely.union_all(discs)
-    passes.append((avoid | mine, set(), keep_off))
+    discs.append(shapely.Point(*m.pose[:2]).buffer(REFUGE_HALF * np.sqrt(2)))
+    local = (holding | _holding(layer, m.pose[:2], eps)) - avoid
+    passes.append((set(range(layer.planner.covering.m)) - local, set(), shapely.union_all(discs)))
     for cells, exclude, off_bodies in passes:
         try:
             region, plan = layer.replanner.refuge(

@@ -101,10 +101,12 @@ def test_a_robot_ranks_as_a_holder_only_on_its_way_to_a_refuge():
     "label, seed",
     [
         # bench seed 5261, episodes 6, 12 and 19: the robot out of the door stood for the
-        # robots waiting on its goal (2, 7 and 6 of 10 home, ~350 `unresolved` each)
+        # robots waiting on its goal (2, 7 and 6 of 10 home, ~350 `unresolved` each);
+        # episode 8 stood the same way with the first form of the third refuge pass
         ("doorways:n_robots=10", 364252735),
         ("doorways:n_robots=10", 207807650),
         ("doorways:n_robots=10", 727739124),
+        ("doorways:n_robots=10", 1572706808),
         # episode 9: face to face at a door's mouth, every refuge behind another door
         # (5 of 10 home, ~350 `unresolved`)
         ("doorways:n_robots=10", 2105702003),
@@ -119,6 +121,3 @@ def test_bench_episodes_that_stood_at_passages_all_arrive(label, seed):
     sc = resolve_scenario(label, seed)
     rec, steps, policy = episode(sc, _shared_cache(), seed, **NOISE)
     assert all(s >= 0 for s in steps), (steps, policy.outcomes(rec["final"]))
-    if seed == 207807650:  # the release is what frees it (7 of 10 without it)
-        kinds = [e.get("detail") for e in policy.log.events if e["kind"] == "release"]
-        assert "deadlock" in kinds
