@@ -7,7 +7,8 @@ around the covering cells that hold the other members but not itself), then each
 refuges, reached without the cells that hold them and through no passage but the one
 it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`;
 where none exists, one in a cell that holds a member but is on no member's route, its
-square clear of their bodies and of the robot's own place). The refuge a robot is bound for already is no way.
+square clear of their bodies and of the robot's own place). The refuge a robot is bound
+for already is no way.
 Last, where a member holds a passage from outside it (an inside claim kept near the
 mouth it leaves by, :mod:`.board`) and another member's request waits for that claim,
 it *releases* the claim (:func:`releasable`): the robots waiting at the mouth, which
