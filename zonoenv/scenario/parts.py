@@ -16,10 +16,11 @@ from functools import cached_property
 from typing import Any, Literal, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from zonoenv.geometry import box_polygon
+from zonoenv.geometry import box_polygon, convex_pieces
 
 # --------------------------------------------------------------------------- normalisation
 # The dataclasses convert what they are given into one canonical form (floats,
@@ -31,6 +32,8 @@ from zonoenv.geometry import box_polygon
 
 def _num(v: Any) -> Any:
     """A real number (not a bool) as a plain float; anything else unchanged."""
+    if type(v) is float:  # the common case, without the ABC check (float(v) is v)
+        return v
     if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
         return float(v)
     return v
@@ -38,6 +41,8 @@ def _num(v: Any) -> Any:
 
 def _vec(v: Any) -> Any:
     """A sequence of numbers as a tuple of floats; anything else unchanged."""
+    if type(v) is tuple and all(type(x) is float for x in v):
+        return v  # already canonical: the tuple of floats the general path would rebuild
     if isinstance(v, np.ndarray):
         v = v.tolist()
     if isinstance(v, (list, tuple)):
@@ -99,6 +104,16 @@ class Region:
         if self.kind == "box":
             return box_polygon(self.coords)
         return Polygon(self.coords)
+
+    @cached_property
+    def convex_pieces(self) -> tuple[NDArray[np.float64], ...]:
+        """:func:`zonoenv.geometry.convex_pieces` of :attr:`polygon`, made once per region
+        (the generator's goal area and the collision world both split each obstacle):
+        ``(k, 2)`` read-only vertex arrays, counter-clockwise."""
+        pieces = tuple(convex_pieces(self.polygon))
+        for piece in pieces:
+            piece.flags.writeable = False
+        return pieces
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

@@ -11,13 +11,12 @@ import numbers
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from zonoenv import limits
-from zonoenv.geometry import convex_pieces
 from zonoenv.scenario.model import Scenario
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenarios.placement import place_robots
 
 _RADIUS = 0.1  # [m] every generated robot's radius
 _DEFAULTS = RobotDefaults(radius=_RADIUS, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))
@@ -179,7 +178,7 @@ def random_scenario(
         if parts and parts[0].area >= 0.5 * size * size:
             comp = parts[0]
             goal_area = comp.intersection(_goal_centres(obstacles, size, clearance, goal_size / 2))
-            robots = _place_robots(rng, comp, goal_area, n_robots, size, goal_size)
+            robots = place_robots(rng, comp, goal_area, n_robots, size, goal_size, _robot_kw())
             if robots is not None:
                 break
     else:
@@ -187,7 +186,7 @@ def random_scenario(
             f"random_scenario: could not place {n_robots} robots among {n_obstacles} obstacles "
             f"in a {size} m workspace (seed {seed}); use a larger size or fewer robots"
         )
-    return Scenario(
+    s = Scenario(
         name=f"random_{n_robots}r_{n_obstacles}o_{size:g}m_s{seed}",
         description=f"random_scenario(n_robots={n_robots}, n_obstacles={n_obstacles}, "
         f"size={size:g}, seed={seed})",
@@ -200,6 +199,9 @@ def random_scenario(
         robot_defaults=_DEFAULTS,
         abstraction=AbstractionParams(zonotopes=max(9, round(size * size / 2.5))),
     )
+    if union is not None:  # Scenario.obstacle_union is this very call on the same polygons
+        s.__dict__["obstacle_union"] = union  # (its cached_property's slot: not made twice)
+    return s
 
 
 def _r(x: float) -> float:
@@ -247,89 +249,9 @@ def _goal_centres(obstacles: list[Region], size: float, clearance: float, h: flo
     if not obstacles:
         return area
     corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    pieces = [piece for o in obstacles for piece in convex_pieces(o.polygon)]
+    pieces = [piece for o in obstacles for piece in o.convex_pieces]
     pts = np.concatenate([(p[:, None] + corners[None]).reshape(-1, 2) for p in pieces])
     which = np.repeat(np.arange(len(pieces)), [4 * len(p) for p in pieces])
     grown = shapely.convex_hull(shapely.multipoints(pts, indices=which))  # one per piece
     blocked = shapely.union_all(grown).buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS)
     return area.difference(blocked)
-
-
-def _far_cheb(px: np.ndarray, py: np.ndarray, pts: list[tuple[float, float]], t: float):
-    """``(m,)`` whether each point is farther than ``t`` from every ``pts`` in the max-norm.
-
-    The same booleans as ``np.all(np.max(np.abs(p[:, None] - q[None]), axis=2) > t, axis=1)``
-    (a max of two values exceeds ``t`` exactly when one of them does).
-    """
-    if not len(pts):
-        return np.ones(len(px), dtype=bool)
-    q = np.asarray(pts, dtype=np.float64)  # (k, 2): one (m, k) comparison, the same booleans
-    far = (np.abs(px[:, None] - q[None, :, 0]) > t) | (np.abs(py[:, None] - q[None, :, 1]) > t)
-    return far.all(axis=1)
-
-
-def _place_robots(
-    rng: np.random.Generator,
-    comp: Polygon,
-    goal_area: BaseGeometry,
-    n: int,
-    size: float,
-    goal_size: float,
-) -> list[RobotSpec] | None:
-    """Draw starts and goals (see :func:`random_scenario`); None if some robot does not fit.
-
-    Candidates are drawn in batches (256 starts, 512 goals per attempt) and the first
-    one passing every test is kept. Distances to the placed robots are one
-    ``(batch, placed)`` array per test, with the same floating-point operations
-    (hence the same choices) as the ``np.linalg.norm`` / max-norm expressions.
-    """
-    h = goal_size / 2
-    if goal_area.is_empty:
-        return None
-    shapely.prepare(comp)  # many point-in-polygon queries on the same two geometries
-    shapely.prepare(goal_area)
-    starts: list[tuple[float, float]] = []
-    goals: list[tuple[float, float]] = []
-    min_travel = min(size / 3.0, 4.0)
-    t_start = h + 0.3  # max-norm distance of a start (or goal) from a goal centre
-    t_goal = goal_size + 0.1  # between goal centres
-    for _ in range(n):
-        placed = False
-        for _attempt in range(20):
-            cand = rng.uniform(0.0, size, size=(256, 2))
-            cx, cy = cand[:, 0], cand[:, 1]
-            ok = shapely.contains_xy(comp, cx, cy)
-            if starts:  # >= 1 m from every start (as np.linalg.norm), (256, k) at once
-                s = np.asarray(starts)
-                dx, dy = cx[:, None] - s[None, :, 0], cy[:, None] - s[None, :, 1]
-                ok &= (np.sqrt(dx * dx + dy * dy) >= 1.0).all(axis=1)
-            ok &= _far_cheb(cx, cy, goals, t_start)
-            first = np.flatnonzero(ok)
-            if len(first) == 0:
-                continue
-            start = cand[first[0]]
-            gc = rng.uniform(0.0, size, size=(512, 2))
-            gx, gy = gc[:, 0], gc[:, 1]
-            ok = shapely.contains_xy(goal_area, gx, gy)
-            dx, dy = gx - start[0], gy - start[1]
-            ok &= np.sqrt(dx * dx + dy * dy) >= min_travel
-            ok &= _far_cheb(gx, gy, [*starts, (start[0], start[1])], t_start)
-            ok &= _far_cheb(gx, gy, goals, t_goal)
-            first = np.flatnonzero(ok)
-            if len(first) == 0:
-                continue
-            starts.append((float(start[0]), float(start[1])))
-            goals.append((float(gx[first[0]]), float(gy[first[0]])))
-            placed = True
-            break
-        if not placed:
-            return None
-    thetas = rng.uniform(-math.pi, math.pi, size=n)
-    return [
-        RobotSpec(
-            start=(_r(sx), _r(sy), _r(th)),
-            goal=Region.box(_r(gx - h), _r(gx + h), _r(gy - h), _r(gy + h)),
-            **_robot_kw(),
-        )
-        for (sx, sy), (gx, gy), th in zip(starts, goals, thetas, strict=True)
-    ]
