@@ -5,9 +5,16 @@ its members in order of least priority first, each first by a *re-route* (a rout
 around the covering cells that hold the other members but not itself), then each by a
 *refuge* (the nearest free cell off the other members' remaining routes and off other
 refuges, reached without the cells that hold them and through no passage but the one
-it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`).
-The deadlock's attempt count (per set of members) says where to start, so when the same
-robots deadlock again the next way is taken; the robot that gave way counts a ``yield``.
+it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`;
+where none exists, one in a cell that holds a member but is on no member's route, its
+square clear of their bodies and of the robot's own place). The refuge a robot is bound
+for already is no way.
+Last, where a member holds a passage from outside it (an inside claim kept near the
+mouth it leaves by, :mod:`.board`) and another member's request waits for that claim,
+it *releases* the claim (:func:`releasable`): the robots waiting at the mouth, which
+stand in its way out, are granted and go in. The deadlock's attempt count (per set of
+members) says where to start, so when the same robots deadlock again the next way is
+taken; the robot that gave way counts a ``yield``.
 
 The cells holding a robot are the covering cells that meet its eps-box.
 
@@ -28,9 +35,11 @@ from collections.abc import Mapping
 import numpy as np
 import shapely
 
+from controllers.arrival.board import Claim, ClaimState
 from controllers.arrival.directives import ArrivalEvent, WaitReason
 from controllers.arrival.fleet import RobotView, Shelter
 from controllers.arrival.parking import Body
+from controllers.arrival.replan import REFUGE_HALF
 from controllers.arrival.target import Target, TargetKind
 from controllers.arrival.waitfor import Wait
 from controllers.errors import ControllerError
@@ -86,15 +95,27 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
     # a cell it does not hold first: it is a member of a standstill cycle, so others wait
     # for it where it stands, and a refuge there moves nothing (the same deadlock comes
     # back the next step unless the new target frees a resource it held: a passage)
-    for off in (_holding(layer, m.pose[:2], eps), set()):
+    passes = [(avoid | holding | off, holding - mine, None)
+              for off in (_holding(layer, m.pose[:2], eps), set())]  # fmt: skip
+    # last, a refuge in a cell that holds a member (itself or another) but is on no
+    # member's way, its square clear of their bodies and off its own place: where a room
+    # is a few cells, all holding someone, every refuge of the passes above lies behind
+    # another door (two robots face to face at a door's mouth, `unresolved` for good)
+    reach = m.margin + REFUGE_HALF * np.sqrt(2)  # the square's centre to the robot's edge
+    discs = [shapely.Point(*o.pose[:2]).buffer(reach + o.margin) for o in others]
+    discs.append(shapely.Point(*m.pose[:2]).buffer(REFUGE_HALF * np.sqrt(2)))
+    local = (holding | _holding(layer, m.pose[:2], eps)) - avoid
+    passes.append((set(range(layer.planner.covering.m)) - local, set(), shapely.union_all(discs)))
+    for cells, exclude, off_bodies in passes:
         try:
             region, plan = layer.replanner.refuge(
                 m.index,
                 m.pose,
-                avoid | holding | off,
-                exclude=holding - mine,
+                cells,
+                exclude=exclude,
                 away_from=near,
                 accept=lambda plan: _clear_of_passages(layer, plan, m),
+                keep_off=off_bodies,
             )
         except (ControllerError, ValueError):
             continue
@@ -109,6 +130,34 @@ def _clear_of_passages(layer, plan, m: RobotView) -> bool:
     return trav is None or layer.passages[trav.passage].contains(float(m.pose[0]), float(m.pose[1]))
 
 
+def _same_refuge(cur: Target, new: Target) -> bool:
+    """Whether ``new`` is the refuge ``cur`` already drives into (its region)."""
+    return cur.kind is TargetKind.REFUGE and cur.region.coords == new.region.coords
+
+
+def releasable(
+    passages: list, cycle: tuple[str, ...], poses: Mapping, claims: Mapping[str, Claim]
+) -> list[str]:
+    """The members of ``cycle`` that hold a passage from outside it: an inside claim
+    kept on the way out (near the mouth it leaves by) while the robot, at ``poses[name]``
+    ``(>=2,)`` [m], stands outside the zone, and that another member's request waits for
+    (it conflicts with the claim). Sorted as ``cycle``."""
+    out = []
+    for n in cycle:
+        c = claims.get(n)
+        if c is None or c.state is not ClaimState.INSIDE:
+            continue
+        if passages[c.passage].contains(float(poses[n][0]), float(poses[n][1])):
+            continue
+        if any(
+            (o := claims.get(m)) is not None and not o.holds and o.traversal.conflicts(c.traversal)
+            for m in cycle
+            if m != n
+        ):
+            out.append(n)
+    return out
+
+
 def escalate(
     layer,
     cycle: tuple[str, ...],
@@ -120,11 +169,16 @@ def escalate(
     attempts: dict,
     yields: dict,
     events: list,
+    claims: dict | None = None,
 ) -> None:
     """Give way in one deadlock (see the module docstring); fills ``targets``,
-    ``shelters``, ``attempts``, ``yields`` and ``events``."""
+    ``shelters``, ``attempts``, ``yields`` and ``events``, and drops from ``claims``
+    (the board's claims of the step) a claim given up."""
     members = sorted(cycle, key=lambda n: robots[n].priority, reverse=True)
     ways = [(n, "reroute") for n in members] + [(n, "refuge") for n in members]
+    if claims is not None:
+        free = releasable(layer.passages, cycle, {n: robots[n].pose for n in cycle}, claims)
+        ways += [(n, "release") for n in members if n in free]
     tried = attempts.get(cycle, 0)
     others_of = {n: [robots[o] for o in cycle if o != n] for n in cycle}
     events.append(
@@ -133,10 +187,21 @@ def escalate(
     for k in range(len(ways)):
         name, how = ways[(tried + k) % len(ways)]
         m = robots[name]
+        if how == "release":
+            # it gives up its right of way out of the passage: the members waiting for
+            # it at the mouth, which stand in its way out, are granted and go in
+            c = claims.pop(name)
+            attempts[cycle] = tried + k + 1
+            yields[name] = yields.get(name, 0) + 1
+            detail = (("passage", c.passage), ("detail", "deadlock"))
+            events.append(ArrivalEvent(name, "release", ",".join(sorted(cycle)), detail))
+            return
         if how == "reroute":
             new = _reroute(layer, m, others_of[name], parked, known)
         else:
             new = _refuge(layer, m, others_of[name], shelters)
+            if new is not None and _same_refuge(layer.targets[name], new):
+                new = None  # the refuge it is bound for already: that changes nothing
         if new is None:
             continue
         targets[name] = new
