@@ -226,11 +226,18 @@ RENDERERS: dict[str, tuple[str, Callable[[dict[str, Any]], list[str]]]] = {
 }
 
 
+def _writer(name: str, d: dict[str, Any]) -> str:
+    """The script that wrote ``NAME.json``: the one its ``command`` names, else ``NAME.py``."""
+    words = str(d.get("command", "")).split()
+    script = next((w for w in words if w.startswith("benchmarks/") and w.endswith(".py")), None)
+    return script or f"benchmarks/{name.removesuffix('_before')}.py"
+
+
 def section(name: str, d: dict[str, Any]) -> list[str]:
     """The page's section for ``benchmarks/results/NAME.json``."""
     title, render = RENDERERS.get(name, (name, None))
     out = [f"## {title}", "", f"From `benchmarks/results/{name}.json`, written by "
-           f"`benchmarks/{name.removesuffix('_before')}.py`.", ""]  # fmt: skip
+           f"`{_writer(name, d)}`.", ""]  # fmt: skip
     out += _meta(d)
     if render is None:
         return [*out, "Keys: " + ", ".join(f"`{k}`" for k in d) + ".", ""]
