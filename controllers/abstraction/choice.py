@@ -1,13 +1,25 @@
 """Compiled input choice of the refined controller (numba, cached on disk).
 
 ``C_a(q)`` picks, among the inputs allowed at cell ``q``, one whose post has
-the smallest worst value, ties broken by the smallest sum over the post, then
-by input index (see :mod:`controllers.abstraction.controller`). Computed with
-numpy this gathers every post in full (``U x M`` values, ~100 us at 341
-inputs); the loop here stops reading a post as soon as one of its values exceeds the
-cell's value minus one (no input does better: that is what the value of a
-minimal-time problem is), and it is what a robot's first visit of a cell costs
-on the REG path.
+the smallest worst value; ties are broken by the smallest *mean* value over the
+post (the post that lies deepest inside the lower levels), then by the largest
+forward speed ``|v|``, then by the smallest turn rate ``|omega|``, then by input
+index (see :mod:`controllers.abstraction.controller`). Every candidate has the
+same worst value ``V - 1``, so the tie-break changes how fast a robot goes, never
+what is guaranteed.
+
+Why the mean and not the sum: a post's cells all have values ``>= V - 1``, so
+its sum grows with its number of cells, and a sum tie-break prefers the small
+posts of slow inputs (a post is the cell grown by the flow's uncertainty, which
+grows with ``|v|``): robots on the shipped maps drove at ~0.83 m/s of 1 m/s,
+weaving (``docs/arrival.md``, "Input choice"). The mean is compared exactly in
+integers (``total_a * count_b`` against ``total_b * count_a``).
+
+Computed with numpy this gathers every post in full (``U x M`` values, ~100 us
+at 341 inputs); the loop here stops reading a post as soon as one of its values
+exceeds the cell's value minus one (no input does better: that is what the value
+of a minimal-time problem is), and it is what a robot's first visit of a cell
+costs on the REG path.
 """
 
 from __future__ import annotations
@@ -19,7 +31,19 @@ from controllers.compiling import compiling
 
 
 @njit(cache=True)
-def choose_input(values, base, t, y, x, nyp, nxp, once, allowed, bound):  # pragma: no cover
+def _better_motion(u, a, b):  # pragma: no cover - compiled
+    """Whether input ``a`` beats input ``b`` on the motion tie-break: larger ``|v|``,
+    then smaller ``|omega|`` (the index decides after that: the earlier stays)."""
+    va, vb = abs(u[a, 0]), abs(u[b, 0])
+    if va != vb:
+        return va > vb
+    return abs(u[a, 1]) < abs(u[b, 1])
+
+
+@njit(cache=True)
+def choose_input(
+    values, base, t, y, x, nyp, nxp, once, count, u, allowed, bound
+):  # pragma: no cover
     """Index of the chosen input at one cell, and its worst post value.
 
     Args:
@@ -29,7 +53,9 @@ def choose_input(values, base, t, y, x, nyp, nxp, once, allowed, bound):  # prag
         t, y, x: ``(U, M)`` int32 post cells of each input: absolute theta index,
             ``y`` and ``x`` relative to the cell (padded by repetition).
         nyp, nxp: the padded grid's y and x sizes.
-        once: ``(U, M)`` bool, which offsets count each post cell once (for the sum).
+        once: ``(U, M)`` bool, which offsets count each post cell once (for the mean).
+        count: ``(U,)`` int64, the number of cells of each post (``once`` per row).
+        u: ``(U, 2)`` float64 inputs ``(v, omega)`` [m/s, rad/s] (for the motion tie-break).
         allowed: ``(U,)`` bool, inputs allowed at this orientation.
         bound: only inputs whose worst value is ``<= bound`` are considered; with the
             cell's value ``V``, ``V - 1`` (the least worst value of a minimal-time value
@@ -39,14 +65,14 @@ def choose_input(values, base, t, y, x, nyp, nxp, once, allowed, bound):  # prag
         ``(index, worst)``; ``index`` is -1 when no input meets ``bound``.
     """
     n_u, m = t.shape
-    best, best_total, choice = bound, 0, -1
-    for u in range(n_u):
-        if not allowed[u]:
+    best, best_total, best_count, choice = bound, 0, 1, -1
+    for w in range(n_u):
+        if not allowed[w]:
             continue
         worst = 0
         pruned = False
         for c in range(m):
-            v = values[base + (t[u, c] * nyp + y[u, c]) * nxp + x[u, c]]
+            v = values[base + (t[w, c] * nyp + y[w, c]) * nxp + x[w, c]]
             if v > worst:
                 worst = v
                 if worst > best:
@@ -55,16 +81,19 @@ def choose_input(values, base, t, y, x, nyp, nxp, once, allowed, bound):  # prag
         if pruned:
             continue
         tie = choice >= 0 and worst == best
+        n = count[w]
         total = 0
         for c in range(m):
-            if once[u, c]:
-                total += values[base + (t[u, c] * nyp + y[u, c]) * nxp + x[u, c]]
-                if tie and total >= best_total:
-                    pruned = True  # no better than the earlier input (ties keep the index)
+            if once[w, c]:
+                total += values[base + (t[w, c] * nyp + y[w, c]) * nxp + x[w, c]]
+                if tie and total * best_count > best_total * n:
+                    pruned = True  # its mean is already above the best one's
                     break
         if pruned:
             continue
-        best, best_total, choice = worst, total, u
+        if tie and total * best_count == best_total * n and not _better_motion(u, w, choice):
+            continue  # the same mean and no faster: ties keep the earlier index
+        best, best_total, best_count, choice = worst, total, n, w
     return choice, best
 
 
@@ -77,6 +106,8 @@ def warm_up() -> None:
     if not _WARM[0]:
         idx = np.zeros((1, 1), np.int32)
         once = np.ones((1, 1), np.bool_)
+        count = np.ones(1, np.int64)
+        u = np.zeros((1, 2), np.float64)
         with compiling():
-            choose_input(np.zeros(1, np.int32), 0, idx, idx, idx, 1, 1, once, once[0], 0)
+            choose_input(np.zeros(1, np.int32), 0, idx, idx, idx, 1, 1, once, count, u, once[0], 0)
         _WARM[0] = True

@@ -4,10 +4,11 @@ Only the value function is stored. At run time the quantisation map ``F``
 takes a concrete state to the cell that contains it (its nearest grid point;
 the cell radius ``eta/2`` is within the precision of Lemma 2), and ``C_a``
 picks, among the inputs allowed there, one whose post has the smallest
-worst-case value. Ties are broken by the smallest sum of values over the post
-(the post that lies deepest inside the lower levels), then by input index,
-so the choice is deterministic. The chosen input of each visited cell is
-cached.
+worst-case value. Ties are broken by the smallest mean value over the post
+(the post that lies deepest inside the lower levels), then by the largest
+forward speed, then by the smallest turn rate, then by input index, so the
+choice is deterministic (:mod:`controllers.abstraction.choice` says why the
+mean and not the sum). The chosen input of each visited cell is cached.
 
 Soundness: the post of a cell contains the flow of every state of the cell
 (growth bound), and the chosen post's worst value is ``V(cell) - 1``, so from
@@ -185,16 +186,19 @@ class StaticController:
         cached = self._flat.get(k)
         if cached is not None:
             return cached
-        t, y, x, once = self._relative(k)
+        t, y, x, once, _ = self._relative(k)
         _, nyp, nxp = self._vpad.shape
         flat = ((t * nyp + y) * nxp + x).astype(np.int32)
         self._flat[k] = (flat, once)
         return flat, once
 
-    def _relative(self, k: int) -> tuple[NDArray, NDArray, NDArray, NDArray[np.bool_]]:
+    def _relative(
+        self, k: int
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray[np.bool_], NDArray[np.int64]]:
         """Per-input ``(t, y, x)`` cell offsets ``(U, M)`` of orientation ``k``'s posts
-        (t absolute), shared by every controller on the same posts (windows of the
-        common grid differ only in their strides)."""
+        (t absolute), the mask ``once`` ``(U, M)`` that counts each post cell once and
+        the cells per post ``(U,)``, shared by every controller on the same posts
+        (windows of the common grid differ only in their strides)."""
         key = (id(self.posts.lo), k, self._periodic)
         hit = _OFFSETS.get(key)
         if hit is not None and hit[0] is self.posts.lo:
@@ -219,10 +223,11 @@ class StaticController:
             & (ay[None, None, :, None] <= (hi[:, 1] - lo[:, 1])[:, None, None, None])
             & (ax[None, None, None, :] <= (hi[:, 0] - lo[:, 0])[:, None, None, None])
         ).reshape(u, -1)
+        count = once.sum(axis=1, dtype=np.int64)
         if len(_OFFSETS) > 4096:
             _OFFSETS.clear()
-        _OFFSETS[key] = (self.posts.lo, (t, y, x, once))  # holding lo keeps its id unique
-        return t, y, x, once
+        _OFFSETS[key] = (self.posts.lo, (t, y, x, once, count))  # lo keeps its id unique
+        return t, y, x, once, count
 
     def post_values(self, idx: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Worst and summed value over the post of cell ``idx`` for every input.
@@ -238,6 +243,25 @@ class StaticController:
         if not self._periodic:
             worst[~self.posts.theta_ok[k]] = int(_BIG)
         return worst, total
+
+    def input_order(self, idx: ArrayLike, pool: ArrayLike | None = None) -> NDArray[np.int64]:
+        """The inputs of ``pool`` (indices into ``posts.u``; default all) in the order of
+        the input choice at cell ``idx``: least worst post value, then least mean post
+        value, then largest ``|v|``, then least ``|omega|``, then index (numpy, full
+        posts; what :meth:`input_index` computes compiled, for the first allowed input
+        of value ``V - 1``).
+
+        The mean is ``total / cells`` in float64: two different means of posts of at most
+        a few thousand cells and values below ``2**30`` differ by far more than a rounding,
+        and equal ones round alike, so the order is the exact one.
+        """
+        worst, total = self.post_values(idx)
+        _, _, _, _, count = self._relative(int(idx[2]))
+        pool = np.arange(len(worst)) if pool is None else np.asarray(pool, dtype=np.int64)
+        u = self.posts.u[pool]
+        mean = total[pool] / count[pool]
+        keys = (pool, np.abs(u[:, 1]), -np.abs(u[:, 0]), mean, worst[pool])
+        return pool[np.lexsort(keys)]
 
     def _post_gather(self, idx: ArrayLike) -> tuple[NDArray[np.int32], int]:
         """Values ``(U, M)`` over every input's post of cell ``idx`` (padded by repetition)."""
@@ -263,11 +287,14 @@ class StaticController:
         else:
             from controllers.abstraction.choice import choose_input  # numba: load when used
 
-            t, y, x, once = self._relative(k)  # shared by the controllers on these posts
+            t, y, x, once, count = self._relative(k)  # shared by the controllers on these posts
             _, nyp, nxp = self._vpad.shape
             base = (j + self._pad) * nxp + (i + self._pad)
             allowed = self._all_allowed if self._periodic else self.posts.theta_ok[k]
-            choice, _ = choose_input(self._vflat, base, t, y, x, nyp, nxp, once, allowed, v - 1)
+            u = self.posts.u
+            choice, _ = choose_input(
+                self._vflat, base, t, y, x, nyp, nxp, once, count, u, allowed, v - 1
+            )
             if choice < 0:  # pragma: no cover - would mean an unsound value
                 raise RuntimeError(f"StaticController: no input realises V={v} at cell {idx}")
         self._cache[flat] = choice

@@ -183,9 +183,11 @@ class CappedPlan:
 
     def control(self, x: ArrayLike, current: int = 0) -> tuple[NDArray[np.float64] | None, int]:
         """The offline input at ``x`` if its speed is within the cap, else the best capped
-        input of the cell whose whole post has a lower value (least worst value, then
-        least summed value, then index); ``(None, stage)`` if there is none (the robot
-        is then off its offline plan and the capped local search drives it)."""
+        input of the cell whose whole post has a lower value (the offline controller's
+        order, :mod:`controllers.abstraction.choice`: least worst value, then least mean
+        value, then largest ``|v|``, then least ``|omega|``, then index); ``(None,
+        stage)`` if there is none (the robot is then off its offline plan and the capped
+        local search drives it)."""
         u, s = self.plan.control(x, current)
         if u is None or abs(u[0]) <= self.v_cap:
             return u, s
@@ -195,12 +197,12 @@ class CappedPlan:
             return None, s
         key = (s, *idx)
         if key not in self._choice:
-            worst, total = ctrl.post_values(idx)
+            worst, _ = ctrl.post_values(idx)
             # admissible: within the cap, the whole post winning, and the value drops
             ok = (np.abs(ctrl.posts.u[:, 0]) <= self.v_cap) & (worst < ctrl.value_at(x))
             if ok.any():
                 pool = np.flatnonzero(ok)
-                self._choice[key] = int(pool[np.lexsort((pool, total[pool], worst[pool]))[0]])
+                self._choice[key] = int(ctrl.input_order(idx, pool)[0])
             else:
                 self._choice[key] = None  # the local search takes over
         pick = self._choice[key]

@@ -162,15 +162,15 @@ def test_get_control_raises_and_peek_returns_none_outside():
 
 @pytest.mark.parametrize("exact_rest", [False, True])
 def test_compiled_choice_matches_the_numpy_rule(exact_rest):
-    """The pruned compiled choice equals argmin of (worst, sum, index) over full posts."""
+    """The pruned compiled choice equals the first of the numpy order over full posts
+    (worst, mean, -|v|, |omega|, index; ``test_choice`` checks the order itself)."""
     ctrl = build(1.0, exact_rest)
     rng = np.random.default_rng(1)
     winning = np.argwhere(ctrl.value_tyx > 0)  # (k, j, i)
     checked = 0
     for k, j, i in winning[rng.choice(len(winning), size=min(300, len(winning)), replace=False)]:
-        worst, total = ctrl.post_values((i, j, k))
-        order = np.lexsort((np.arange(len(worst)), total, worst))
-        want = int(order[0])
+        worst, _ = ctrl.post_values((i, j, k))
+        want = int(ctrl.input_order((i, j, k))[0])
         assert worst[want] <= ctrl.value_tyx[k, j, i] - 1  # the value drops
         assert ctrl.input_index((i, j, k)) == want
         checked += 1
