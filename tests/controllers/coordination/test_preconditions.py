@@ -197,7 +197,8 @@ def test_l_corner_map_is_refused_or_safe(cache):
 
 
 def test_oracle_sees_the_offline_controllers_collisions(cache):
-    """The oracle can fail: the offline controllers alone collide on ``paper``."""
-    scenario = zonoenv.load("paper")
+    """The oracle can fail: the offline controllers alone collide on ``crossing`` (four
+    robots on their roads' centre lines meet in the middle)."""
+    scenario = zonoenv.load("crossing")
     rec = run_episode(zonoenv.parallel_env(scenario), OfflineController(cache=cache), seed=0)
     assert least_clearance(rec, [r.radius for r in scenario.robots], scenario.tau) < 0.0
