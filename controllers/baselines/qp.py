@@ -29,6 +29,7 @@ import quadprog
 from numpy.typing import ArrayLike, NDArray
 
 FEAS_TOL = 1e-9  # slack on a constraint (rows scaled to unit normals, so in units of z)
+SHORT_ROW = 1e-3  # rows shorter than this reach quadprog scaled to unit normals
 
 
 def _checked(
@@ -80,6 +81,18 @@ def solve_qp2(
     ok = np.ones(b, dtype=bool)
     rows_mask = np.any(a != 0.0, axis=2)  # (b, m); the others are met iff c <= 0
     ok &= ~np.any(~rows_mask & (c > 0.0), axis=1)
+    # Short rows to unit normals (the same half-planes): quadprog's tolerances are
+    # absolute, so it read 1e-7 u_0 >= 0 as inconsistent with u_0 <= 1. Rows of unit
+    # size, as the CBF filter's are, are passed as they are.
+    norm = np.hypot(a[..., 0], a[..., 1])
+    short = rows_mask & (norm < SHORT_ROW)
+    if short.any():
+        scale = np.where(short, norm, 1.0)
+        with np.errstate(over="ignore"):
+            a, c = a / scale[..., None], c / scale
+        ok &= ~np.any(c == np.inf, axis=1)  # a bound beyond every float: never met
+        rows_mask &= c != -np.inf  # always met
+        c = np.where(np.isfinite(c), c, 0.0)
     ct = np.ascontiguousarray(a.transpose(0, 2, 1))  # (b, 2, m): quadprog's C
     lin = w * u0  # quadprog minimises x G x / 2 - lin x, with G = diag(w)
     g = np.zeros((b, 2, 2))
@@ -93,6 +106,8 @@ def solve_qp2(
                 out[k] = quadprog.solve_qp(g[k], lin[k], ct[k][:, keep], c[k][keep], 0)[0]
         except ValueError:  # "constraints are inconsistent, no solution"
             ok[k] = False
+        if not np.all(np.isfinite(out[k])):  # a bound near the float limit overflowed
+            ok[k], out[k] = False, u0[k]
     return out, ok
 
 

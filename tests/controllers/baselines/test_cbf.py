@@ -149,6 +149,25 @@ def _problem(data: st.DataObject, m: int) -> tuple[np.ndarray, ...]:
     return u0, a, c, w
 
 
+def test_short_rows_are_the_half_planes_they_state() -> None:
+    """Rows far shorter than the box rows, which quadprog's absolute tolerances misread
+    (found by the property test below): 1e-7 u_0 >= 0 is u_0 >= 0; 1e-300 u_1 >= 1e-300
+    is u_1 >= 1; 1e-308 u_1 >= 1 is beyond every float, so infeasible in the box."""
+    ab, cb = box_rows([[-1.0, -1.0]], [[1.0, 1.0]])
+    cases = [
+        ([1e-7, 0.0], 0.0, (-1.0, 0.0), True, (0.0, 0.0)),
+        ([0.0, 1e-300], 1e-300, (0.0, 0.0), True, (0.0, 1.0)),
+        ([0.0, 1.1125369292536007e-308], 1.0, (0.0, 0.0), False, (0.0, 0.0)),
+        ([2.2250738585e-313, 0.0], 1.0, (0.0, 0.0), False, (0.0, 0.0)),
+    ]
+    for row, rhs, target, feasible, expected in cases:
+        a = np.concatenate([ab[0], [row]])[None]
+        c = np.concatenate([cb[0], [rhs]])[None]
+        u, ok = solve_qp2(np.array([target]), a, c)
+        assert ok[0] == feasible, (row, rhs)
+        assert np.allclose(u[0], expected, atol=1e-9), (row, rhs, u)
+
+
 @given(data=st.data(), m=st.integers(1, 6))
 def test_qp_solution_is_feasible_and_optimal(data: st.DataObject, m: int) -> None:
     u0, a, c, w = _problem(data, m)
@@ -166,9 +185,14 @@ def test_qp_solution_is_feasible_and_optimal(data: st.DataObject, m: int) -> Non
     cost = np.sum(w * (u[0] - u0) ** 2)
     if inside.any():
         assert cost <= np.min(np.sum(w * (samples[inside] - u0) ** 2, axis=1)) + 1e-9
-    # KKT: the cost gradient W (u - u0) is a non-negative mix of the active rows.
-    active = np.abs(a_all @ u[0] - c_all) < 1e-7 * (1.0 + np.abs(c_all))
-    active &= np.linalg.norm(a_all, axis=1) > 1e-9
+    # KKT: the cost gradient W (u - u0) is a non-negative mix of the active rows (read
+    # as unit normals: a row 1e-300 u_1 >= 1e-300 is the half-plane u_1 >= 1).
+    norm = np.hypot(a_all[:, 0], a_all[:, 1])  # no underflow, unlike sqrt(x^2 + y^2)
+    real = norm > 0.0
+    with np.errstate(over="ignore"):  # a bound beyond the floats: no row is active there
+        a_all = np.where(real[:, None], a_all / np.where(real, norm, 1.0)[:, None], 0.0)
+        c_all = np.where(real, c_all / np.where(real, norm, 1.0), c_all)
+    active = real & (np.abs(a_all @ u[0] - c_all) < 1e-7 * (1.0 + np.abs(c_all)))
     grad = w * (u[0] - u0)
     if not active.any():
         assert np.allclose(grad, 0.0, atol=1e-9)
