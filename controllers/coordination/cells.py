@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.abstraction.grid import quantise
 from controllers.coordination.geometry import boxes_meet, span_boxes
 
 
@@ -53,38 +52,4 @@ def cells_half(eps: float, eta: NDArray[np.float64]) -> tuple[float, float]:
     return (float(eps / eta[0]), float(eps / eta[1]))
 
 
-AHEAD_SAMPLES = 6  # points along a heading tested by heads_into
-
-
-def heads_into(
-    states: NDArray[np.float64],
-    boxes: NDArray[np.float64],
-    reach: float,
-    first: NDArray[np.float64],
-    step: NDArray[np.float64],
-    half: tuple[float, float],
-) -> NDArray[np.bool_]:
-    """Whether each state ``(m, 3)`` heads into one of ``boxes`` ``(b, 4)`` (eps-boxes in
-    grid units): some point of the segment of length ``reach`` [m] along its heading
-    (``AHEAD_SAMPLES`` points, the farthest at ``reach``) has an eps-box that meets one.
-
-    A ranking aid only (which admissible plan to prefer), never a constraint: a robot that
-    ends its local plan facing a robot that stands in its way will stand facing it again,
-    as the offline controller, which does not know of that robot, drives it straight on.
-    """
-    d = reach * np.arange(1, AHEAD_SAMPLES + 1) / AHEAD_SAMPLES  # (s,)
-    x = states[:, 0:1] + d * np.cos(states[:, 2:3])  # (m, s)
-    y = states[:, 1:2] + d * np.sin(states[:, 2:3])
-    qx = quantise(x, first[0], step[0])[..., None].astype(np.float64)  # (m, s, 1)
-    qy = quantise(y, first[1], step[1])[..., None].astype(np.float64)
-    b = np.asarray(boxes, dtype=np.float64)
-    meet = (
-        (qx + half[0] >= b[:, 0])
-        & (qx - half[0] <= b[:, 1])
-        & (qy + half[1] >= b[:, 2])
-        & (qy - half[1] <= b[:, 3])
-    )
-    return meet.any(axis=(1, 2))
-
-
-__all__ = ["AHEAD_SAMPLES", "boxes_meet", "cells_half", "heads_into", "point_boxes", "swept_boxes"]
+__all__ = ["boxes_meet", "cells_half", "point_boxes", "swept_boxes"]

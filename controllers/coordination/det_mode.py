@@ -80,16 +80,7 @@ def resolve(
     )
     if cons is None:  # off plan with nobody near: only the map constrains the search
         cons = Constraints(boxes=[np.zeros((0, 4))] * agent.horizon)
-    # robots standing in the way: prefer plans whose ends do not head into them (the
-    # offline controller drives straight on and would face them again, for good)
-    ahead = [nb.message.box0 for nb in blockers if nb.message is not None and nb.message.standing]
-    found = agent.search.solve(
-        pred.states[0],
-        agent.stage,
-        cons,
-        prefer_motion=right_of_way,
-        ahead=np.asarray(ahead, dtype=np.float64) if ahead else None,
-    )
+    found = agent.search.solve(pred.states[0], agent.stage, cons, prefer_motion=right_of_way)
     if found is not None:
         moving = bool(np.any(found.inputs[:, 0] > 0))
         new = predict_from(agent, pred, prefix=found.inputs)

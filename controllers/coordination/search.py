@@ -6,11 +6,7 @@ an input sequence whose swept cells avoid the neighbours' predicted cells
 obstacles grown by radius + eps (11c), and whose last state lies in the offline
 controller's winning domain; among those, the one with the least cost to go
 (the offline value plus the worst case of the later route cells, an upper bound
-on the steps to the goal), those that move first when the robot has the right
-of way, and those whose end heads clear of robots standing in the way first
-when there are such (``ahead``: the offline value does not know of them, so the
-least cost alone drives a robot up to a standing one, nose to nose, where no
-plan of N steps gets round it). Brute force is ``O(N sum |U|^N)`` sequences (about
+on the steps to the goal). Brute force is ``O(N sum |U|^N)`` sequences (about
 4e7 at N = 3 and 341 inputs); we search *cells*, not sequences:
 
 * every depth keeps one state per cell ``(i, j, k)`` of the abstraction (states
@@ -64,7 +60,6 @@ from numpy.typing import NDArray
 
 from controllers.abstraction.grid import UniformGrid
 from controllers.abstraction.planner import RobotPlan
-from controllers.coordination.cells import heads_into
 from controllers.coordination.children import BIG, Flow, compiled_stages, expand
 from controllers.coordination.constraints import Capsules, Constraints
 from controllers.coordination.expand import FIRST_PER_CELL, WINNING, stage_cost, warm_up
@@ -257,12 +252,7 @@ class LocalSearch:
         ]
 
     def solve(
-        self,
-        x0: NDArray[np.float64],
-        stage: int,
-        cons: Constraints,
-        prefer_motion: bool = False,
-        ahead: NDArray[np.float64] | None = None,
+        self, x0: NDArray[np.float64], stage: int, cons: Constraints, prefer_motion: bool = False
     ) -> LocalPlan | None:
         """The best local plan from pose ``x0`` at plan stage ``stage``, or None if none exists.
 
@@ -275,20 +265,15 @@ class LocalSearch:
             cons: what to avoid.
             prefer_motion: rank plans that move the robot before those that only
                 wait or turn in place (used when the robot has the right of way).
-            ahead: ``(b, 4)`` eps-boxes of robots standing in the way (grid units), or
-                None: among the plans of the same class (moving or not), rank those whose
-                ends head clear of them before those that head into them
-                (:func:`heads_into`). Only the order of admissible plans changes.
         """
         if self.slow is not None and not self.in_safe_cell(x0):
-            return self.slow.solve(x0, stage, cons, prefer_motion, ahead)
-        args = (x0, stage, cons, prefer_motion, ahead)
-        found, cut = self._search(*args, self.beam, Budget(None))
+            return self.slow.solve(x0, stage, cons, prefer_motion)
+        found, cut = self._search(x0, stage, cons, prefer_motion, self.beam, Budget(None))
         if found is not None or not cut or self.fallback_expansions <= 0:
             return found
         t0, c0 = time.perf_counter(), time.process_time()  # measured, never decides
         budget = Budget(self.fallback_expansions)
-        found, _ = self._search(*args, None, budget)
+        found, _ = self._search(x0, stage, cons, prefer_motion, None, budget)
         self.fallback_cpu_seconds.append(time.process_time() - c0)
         self.fallback_seconds.append(time.perf_counter() - t0)
         self.fallback_flows.append(budget.used)
@@ -304,7 +289,6 @@ class LocalSearch:
         stage: int,
         cons: Constraints,
         prefer_motion: bool,
-        ahead: NDArray[np.float64] | None,
         beam: int | None,
         budget: Budget,
     ) -> tuple[LocalPlan | None, bool]:
@@ -358,7 +342,6 @@ class LocalSearch:
             kid_moved = moved[par] | self._flow.moves[inp]
             if last:  # every one wins (cost < BIG)
                 rank = cost + np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
-                rank += self._into(kids_ok, ahead)
                 # the 8 best in stable order without sorting them all (rank, then index)
                 composite = rank * len(rank) + np.arange(len(rank))
                 k = min(8, len(rank))
@@ -380,7 +363,6 @@ class LocalSearch:
             # the cost to go ranks the kept states (one per cell)
             rank = self._cost(kc_ok[:, 0], kc_ok[:, 1], kt, stage)
             rank += np.where(kid_moved | ~prefer_motion, 0, BIG // 2)
-            rank += self._into(kids_ok, ahead)
             first = np.arange(len(rank))
             if beam is None:
                 first = np.argsort(rank, kind="stable")  # best parents first
@@ -393,16 +375,6 @@ class LocalSearch:
             states = kids_ok[first]
             cells = kc_ok[first]
         return None, cut  # pragma: no cover - horizon >= 1 returns above
-
-    def _into(self, states: NDArray[np.float64], ahead: NDArray[np.float64] | None):
-        """``BIG // 4`` for states ``(m, 3)`` heading into a box of ``ahead``, else 0."""
-        if ahead is None or not len(ahead):
-            return 0
-        reach = self.horizon * float(np.abs(self.inputs[:, 0]).max()) * self.tau
-        g = self.grid
-        return np.where(
-            heads_into(states, ahead, reach, g.first[:2], g.step[:2], self.half), BIG // 4, 0
-        )
 
     def verify(
         self, x0: NDArray[np.float64], inputs: NDArray[np.float64], stage: int, cons: Constraints
