@@ -40,7 +40,7 @@ from controllers.arrival.directives import ArrivalEvent, WaitReason
 from controllers.arrival.fleet import RobotView, Shelter
 from controllers.arrival.parking import Body
 from controllers.arrival.replan import REFUGE_HALF
-from controllers.arrival.target import Target, TargetKind
+from controllers.arrival.target import Target, TargetKind, on_way_to_refuge
 from controllers.arrival.waitfor import Wait
 from controllers.errors import ControllerError
 
@@ -216,6 +216,30 @@ def escalate(
     events.append(ArrivalEvent(members[0], "unresolved", ",".join(members[1:])))
 
 
+def still_needs(
+    name: str,
+    reached: bool,
+    place: frozenset[int],
+    way: set[int] | frozenset[int],
+    b: RobotView,
+    b_place: set[int] | frozenset[int],
+) -> bool:
+    """Whether robot ``b``, which the refugee ``name`` gave way to, still needs it out of
+    the way: ``b`` holds, or has on its remaining route, a cell of the refugee's way back
+    ``way`` (covering cells; ``b_place``: the cells that hold ``b``); or, while the
+    refugee has not ``reached`` its refuge (held up on its way there), ``b``'s remaining
+    route meets ``place``, the cells that hold the refugee, or ``b`` stands for it
+    (``name`` is one of ``b``'s blockers). Sent back from there, the refugee stood where
+    it stood when it gave way, and the same deadlock came back the next step
+    (the refuge ping-pong, ``docs/arrival.md``)."""
+    route = route_cells(b)
+    if way & (route | frozenset(b_place)):
+        return True
+    if reached:
+        return False
+    return bool(place & route) or name in b.blockers
+
+
 def leave_refuges(
     layer,
     robots: Mapping[str, RobotView],
@@ -237,6 +261,7 @@ def leave_refuges(
         r = robots[name]
         if name in targets or not (r.standing or r.plan.at_goal(r.pose)):
             continue
+        reached = r.plan.at_goal(r.pose) or not on_way_to_refuge(t, r.pose)
         there = [b for b in sh.gave_way_to if b in robots]
         back = t.back
         bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
@@ -246,13 +271,17 @@ def leave_refuges(
             continue
         start = plan.stage_of(r.pose, 0, lookahead=len(plan.stages)) or 0
         way = {st.cell for st in plan.stages[start:]}
-        # the robots it gave way to and that still need its way back, unless they now
-        # wait for it by the order of a resource (then it goes first)
+        # the robots it gave way to and that still need its way back (or, held up on
+        # its way to the refuge, its place), unless they now wait for it by the order
+        # of a resource (then it goes first)
         eps = layer.planner.params.eps
+        place = frozenset(_holding(layer, r.pose[:2], eps))
         need = [
             b
             for b in there
-            if way & (route_cells(robots[b]) | _holding(layer, robots[b].pose[:2], eps))
+            if still_needs(
+                name, reached, place, way, robots[b], _holding(layer, robots[b].pose[:2], eps)
+            )
             and (b, name) not in ordered
             and not (b in shelters and robots[b].priority > r.priority)
         ]

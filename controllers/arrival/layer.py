@@ -39,7 +39,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.arrival.board import REQUEST_AHEAD, BoardRobot, Claim, step_board
@@ -58,7 +57,7 @@ from controllers.arrival.fleet import ArrivalPlan, RobotView, Shelter
 from controllers.arrival.parking import Body, ParkingMap
 from controllers.arrival.passages import Passage
 from controllers.arrival.replan import Replanner
-from controllers.arrival.target import Target, TargetKind
+from controllers.arrival.target import Target, TargetKind, on_way_to_refuge
 from controllers.arrival.traversal import Traversals
 from controllers.arrival.waitfor import Wait, deadlocks
 from zonoenv.scenario import Region
@@ -396,18 +395,6 @@ def same_plan(a, b) -> bool:
         and len(a.stages) == len(b.stages)
         and all(x.controller is y.controller for x, y in zip(a.stages, b.stages, strict=True))
     )
-
-
-def on_way_to_refuge(target: Target, pose: NDArray[np.float64]) -> bool:
-    """Whether a robot sheltering from a deadlock, at ``pose`` ``(>=2,)`` [m] and bound
-    for ``target``, is on its way to its refuge (not in it yet). Such a robot ranks as a
-    passage holder: with its yield count above theirs it decides before the robots it
-    gave way to, so it gets out of their way rather than plan around them (ranked
-    below a robot holding a door, it stood in that robot's way out, and was sent to
-    the same refuge again and again)."""
-    if target.kind is not TargetKind.REFUGE:
-        return False
-    return not bool(shapely.contains_xy(target.region.polygon, float(pose[0]), float(pose[1])))
 
 
 def _same_hold(a: Hold | None, b: Hold) -> bool:

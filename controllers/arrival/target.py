@@ -21,6 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
 from controllers.abstraction.plan import RobotPlan
 from zonoenv.scenario import Region
 
@@ -71,4 +75,16 @@ class Target:
         return Target(TargetKind.REFUGE, region, plan, self.goal, self.final, back)
 
 
-__all__ = ["Target", "TargetKind"]
+def on_way_to_refuge(target: Target, pose: NDArray[np.float64]) -> bool:
+    """Whether a robot sheltering from a deadlock, at ``pose`` ``(>=2,)`` [m] and bound
+    for ``target``, is on its way to its refuge (not in it yet). Such a robot ranks as a
+    passage holder: with its yield count above theirs it decides before the robots it
+    gave way to, so it gets out of their way rather than plan around them (ranked
+    below a robot holding a door, it stood in that robot's way out, and was sent to
+    the same refuge again and again)."""
+    if target.kind is not TargetKind.REFUGE:
+        return False
+    return not bool(shapely.contains_xy(target.region.polygon, float(pose[0]), float(pose[1])))
+
+
+__all__ = ["Target", "TargetKind", "on_way_to_refuge"]
