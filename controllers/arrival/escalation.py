@@ -80,9 +80,16 @@ def _reroute(layer, m: RobotView, others: list[RobotView], parked, known) -> Tar
     return t.with_plan(plan)
 
 
-def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | None:
+def _refuge(
+    layer, m: RobotView, others: list[RobotView], shelters, elsewhere: bool = False
+) -> Target | None:
+    """A refuge for member ``m`` (module docstring); ``elsewhere``: not in the cell of the
+    refuge it is bound for (another refuge, for a robot held up on its way to it)."""
     eps = layer.planner.params.eps
     avoid: set[int] = set()
+    cur = layer.targets[m.name]
+    if elsewhere and cur.kind is TargetKind.REFUGE:
+        avoid |= set(cur.plan.route.cells[-1:])
     holding: set[int] = set()
     for o in others:
         avoid |= route_cells(o)
@@ -212,6 +219,21 @@ def escalate(
         detail = (("cells", list(new.plan.route.cells)),)
         events.append(ArrivalEvent(name, how, ",".join(sorted(cycle)), detail))
         return
+    # no way left: a member bound for a refuge it stands short of (held up on its way,
+    # its refuge found again above) is sent to another one, least priority first
+    for name in members:
+        if not on_way_to_refuge(layer.targets[name], robots[name].pose):
+            continue
+        new = _refuge(layer, robots[name], others_of[name], shelters, elsewhere=True)
+        if new is None or _same_refuge(layer.targets[name], new):
+            continue
+        targets[name] = new
+        attempts[cycle] = tried + 1
+        yields[name] = yields.get(name, 0) + 1
+        shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
+        detail = (("cells", list(new.plan.route.cells)), ("detail", "elsewhere"))
+        events.append(ArrivalEvent(name, "refuge", ",".join(sorted(cycle)), detail))
+        return
     attempts[cycle] = tried + 1
     events.append(ArrivalEvent(members[0], "unresolved", ",".join(members[1:])))
 
@@ -240,6 +262,28 @@ def still_needs(
     return bool(place & route) or name in b.blockers
 
 
+def in_refuge(r: RobotView, t: Target) -> bool:
+    """Whether refugee ``r``, bound for refuge ``t``, has reached it (its pose lies in the
+    refuge's square, or in its plan's last target cells)."""
+    return bool(r.plan.at_goal(r.pose)) or not on_way_to_refuge(t, r.pose)
+
+
+def yields_to(
+    r: RobotView, reached: bool, b: RobotView, shelters: Mapping, targets: Mapping[str, Target]
+) -> bool:
+    """Whether refugee ``r`` goes back before ``b``, which it gave way to, although ``b``
+    needs its way: ``b`` shelters itself and has a lower priority (of two robots
+    sheltering from each other, the higher goes first), and, where ``r`` has not
+    ``reached`` its refuge, ``b`` is in its own (out of the way). Two robots each held
+    up on its way to a refuge both wait (a cycle of the wait-for graph): with the
+    higher one sent back, it stood where it had given way and the lower one stood in
+    its way, the same deadlock every step (``junction:n_robots=10`` at bench seed 5261,
+    episode 18: robot_2 and robot_9, 50 refuges and 50 ``resume``)."""
+    if b.name not in shelters or b.priority <= r.priority:
+        return False
+    return reached or in_refuge(b, targets[b.name])
+
+
 def leave_refuges(
     layer,
     robots: Mapping[str, RobotView],
@@ -261,7 +305,7 @@ def leave_refuges(
         r = robots[name]
         if name in targets or not (r.standing or r.plan.at_goal(r.pose)):
             continue
-        reached = r.plan.at_goal(r.pose) or not on_way_to_refuge(t, r.pose)
+        reached = in_refuge(r, t)
         there = [b for b in sh.gave_way_to if b in robots]
         back = t.back
         bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
@@ -283,7 +327,7 @@ def leave_refuges(
                 name, reached, place, way, robots[b], _holding(layer, robots[b].pose[:2], eps)
             )
             and (b, name) not in ordered
-            and not (b in shelters and robots[b].priority > r.priority)
+            and not yields_to(r, reached, robots[b], shelters, layer.targets)
         ]
         if need:
             waits.extend(Wait(name, b, WaitReason.REFUGE) for b in need)

@@ -15,6 +15,13 @@ and the rank of a robot on its way to a refuge (controllers/arrival/layer.py).
   the robot that held the door, it planned around it and stood: ``doorways:n_robots=10``
   episode 7 and ``junction:n_robots=10`` episode 11 at bench seed 8191 (6 and 3 of 10
   home, one refuge per deadlock, the same robot to the same refuge 68 and 70 times).
+* **A refugee goes back once it is in its refuge, or once the robots it gave way to no
+  longer need its place** (:func:`~controllers.arrival.escalation.leave_refuges`). Sent
+  back as soon as it stood, held up on its way there, it stood where it gave way and
+  the same deadlock came back the next step (the refuge ping-pong):
+  ``maze:n_robots=10`` at bench seed 5261, episode 15, robot_6 and robot_8 (262
+  refuge / resume each with the DET ranking of plans, 27 refuges and 9 of 10 home on
+  main ``ed27fc2`` without it).
 """
 
 from __future__ import annotations
@@ -23,12 +30,19 @@ import numpy as np
 import pytest
 import shapely
 
+import zonoenv
+from controllers.abstraction.planner import OfflinePlanner
+from controllers.abstraction.store import ControllerCache
 from controllers.arrival.board import BoardRobot, ClaimState, step_board
-from controllers.arrival.escalation import _same_refuge, releasable
-from controllers.arrival.layer import on_way_to_refuge
+from controllers.arrival.directives import WaitReason
+from controllers.arrival.escalation import _same_refuge, leave_refuges, releasable, still_needs
+from controllers.arrival.fleet import RobotView, Shelter
+from controllers.arrival.layer import ArrivalLayer, goal_target, on_way_to_refuge
+from controllers.arrival.parking import ParkingMap
 from controllers.arrival.passages import Passage, PassageKind, _passage
 from controllers.arrival.target import Target, TargetKind
 from controllers.arrival.traversal import Traversal
+from controllers.arrival.waitfor import Wait, deadlocks
 from zonoenv.scenario import Region
 
 from .test_episodes import NOISE, episode
@@ -94,6 +108,107 @@ def test_a_robot_ranks_as_a_holder_only_on_its_way_to_a_refuge():
     assert on_way_to_refuge(refuge, np.array([0.0, 0.0, 0.3]))
     assert not on_way_to_refuge(refuge, np.array([1.3, 1.3, 0.3]))  # in it: it waits there
     assert not on_way_to_refuge(_target(TargetKind.GOAL, 1.0, 1.0), np.array([0.0, 0.0]))
+
+
+@pytest.fixture(scope="module")
+def planner(tmp_path_factory):
+    cache = ControllerCache(tmp_path_factory.mktemp("controllers"))
+    return OfflinePlanner(zonoenv.load("paper"), cache=cache, progress=False)
+
+
+def _view(planner, name: str, index: int, pose, plan, stage: int = 0, blockers=()) -> RobotView:
+    """A live robot standing at ``pose`` ``(3,)`` on ``plan`` (its decided step keeps it
+    there), with the robots in the way of its wanted path ``blockers``."""
+    pose = np.asarray(pose, dtype=np.float64)
+    return RobotView(name, index, pose, plan, stage, np.stack([pose, pose]), True, True,
+                     True, None, tuple(blockers), (), False, 0.1, planner.margin(index),
+                     (0, 0, index))  # fmt: skip
+
+
+def _refugee(planner):
+    """On ``paper``: robot_0 gave way to robot_1 and was sent to a refuge; it stands at
+    (3.0, 3.1), on its way there. robot_1 stands at its goal, its remaining route its
+    goal cell only, so robot_0's way home meets neither robot_1's route nor the cells
+    that hold it: only robot_1's blockers say it needs robot_0 out of its way."""
+    sc = planner.scenario
+    layer = ArrivalLayer(planner, {n: goal_target(planner.plan(i), sc.robots[i].goal)
+                                   for i, n in enumerate(("robot_0", "robot_1"))},
+                         [], ParkingMap(planner.grid, {}))  # fmt: skip
+    pose = np.array([3.0, 3.1, 0.0])
+    region, plan = layer.replanner.refuge(0, pose, avoid_cells=[17])  # not where it stands
+    layer.targets["robot_0"] = layer.targets["robot_0"].refuge(region, plan)
+    assert on_way_to_refuge(layer.targets["robot_0"], pose)
+    p1 = planner.plan(1)
+    goal1 = np.array([*sc.robots[1].goal.polygon.centroid.coords[0], 0.0])
+    return layer, pose, plan, p1, goal1
+
+
+def _leave(layer, robots):
+    shelters = {"robot_0": Shelter(("robot_1",))}
+    targets, waits, events = {}, [], []
+    leave_refuges(layer, robots, {}, {}, shelters, targets, waits, events)
+    return shelters, targets, waits, [e.kind for e in events]
+
+
+def test_a_refugee_held_up_on_its_way_waits_while_the_robot_it_gave_way_to_stands_for_it(
+    planner,
+):
+    """The ping-pong: sent back as soon as it stood, it stood where it had given way,
+    robot_1 stood for it again, and the same deadlock came back the next step."""
+    layer, pose, plan, p1, goal1 = _refugee(planner)
+    last = len(p1.stages) - 1
+    robots = {"robot_0": _view(planner, "robot_0", 0, pose, plan),
+              "robot_1": _view(planner, "robot_1", 1, goal1, p1, last, ("robot_0",))}  # fmt: skip
+    shelters, targets, waits, kinds = _leave(layer, robots)
+    assert kinds == [] and targets == {} and "robot_0" in shelters
+    assert waits == [Wait("robot_0", "robot_1", WaitReason.REFUGE)]
+    # the wait-for graph sees it: with robot_1 standing for it, a deadlock the escalation
+    # breaks again (by another way: the refuge it is bound for is no way)
+    blocked = Wait("robot_1", "robot_0", WaitReason.BLOCKED)
+    assert deadlocks([*waits, blocked], {"robot_0", "robot_1"}) == [("robot_0", "robot_1")]
+
+
+def test_a_refugee_goes_back_from_its_refuge_or_once_the_robots_it_gave_way_to_are_gone(
+    planner,
+):
+    layer, pose, plan, p1, goal1 = _refugee(planner)
+    last = len(p1.stages) - 1
+    blocked = _view(planner, "robot_1", 1, goal1, p1, last, ("robot_0",))
+    # in its refuge, only its way back counts (the refuge lies off robot_1's route)
+    inside = np.array([*layer.targets["robot_0"].region.polygon.centroid.coords[0], 0.0])
+    shelters, targets, waits, kinds = _leave(
+        layer, {"robot_0": _view(planner, "robot_0", 0, inside, plan), "robot_1": blocked}
+    )
+    assert kinds == ["resume"] and "robot_0" not in shelters and waits == []
+    assert targets["robot_0"].kind is TargetKind.GOAL
+    # held up on its way, once robot_1 is gone (parked for good): nobody needs its place
+    shelters, targets, waits, kinds = _leave(
+        layer, {"robot_0": _view(planner, "robot_0", 0, pose, plan)}
+    )
+    assert kinds == ["resume"] and waits == []
+    # and once robot_1 neither stands for it nor has its place on its remaining route
+    free = _view(planner, "robot_1", 1, goal1, p1, last)
+    shelters, targets, waits, kinds = _leave(
+        layer, {"robot_0": _view(planner, "robot_0", 0, pose, plan), "robot_1": free}
+    )
+    assert kinds == ["resume"] and waits == []
+
+
+def test_a_robot_given_way_to_needs_a_refugee_held_up_on_its_way_where_it_stands(planner):
+    """``still_needs``: the way back counts always; the refugee's place (the cells that
+    hold it) and being in the other's way count until it is in its refuge."""
+    p1 = planner.plan(1)
+    b = _view(planner, "robot_1", 1, planner.scenario.robots[1].start, p1)
+    route = {st.cell for st in p1.stages}
+    off = set(range(planner.covering.m)) - route
+    c = next(iter(route))
+    assert still_needs("robot_0", True, frozenset(), {c}, b, set())  # its way back
+    assert still_needs("robot_0", False, frozenset(), set(), b, {c}) is False
+    assert still_needs("robot_0", False, frozenset({c}), set(off), b, set())  # its place
+    assert not still_needs("robot_0", True, frozenset({c}), set(off), b, set())
+    blocked = _view(planner, "robot_1", 1, planner.scenario.robots[1].start, p1, 0, ["robot_0"])
+    assert still_needs("robot_0", False, frozenset(off), set(off), blocked, set())
+    assert not still_needs("robot_0", True, frozenset(off), set(off), blocked, set())
 
 
 @pytest.mark.slow
