@@ -18,14 +18,22 @@ taken; the robot that gave way counts a ``yield``.
 
 The cells holding a robot are the covering cells that meet its eps-box.
 
+Where no way is left, a member that stands short of the refuge it is bound for gets a
+refuge in another cell (``_refuge(elsewhere=True)``), least priority first.
+
 :func:`leave_refuges` sends a robot in a refuge back (to the target it left, re-planned
-from where it stands) when none of the robots it gave way to still holds, or has on its
-remaining route, a cell of its way back; until then it waits for them (an edge).
-A robot it gave way to that now waits for it by the order of a resource (a passage
-claim, a file, a parking) does not keep it: the resource's order comes first; nor does
-one that shelters itself and has a lower priority (of two robots sheltering from each
-other, the higher goes first). It decides
-this when it stands (at its refuge, or held up on its way there).
+from where it stands) when none of the robots it gave way to still needs it
+(:func:`still_needs`): holds, or has on its remaining route, a cell of its way back, or,
+while it has not reached its refuge (held up on its way there), has on its remaining
+route a cell that holds it, or stands for it (it is one of that robot's blockers).
+Until then it waits for them (an edge of the wait-for graph, so a robot held up short of
+its refuge by the robots it gave way to is in a deadlock, and escalated, not sent back
+into the same one). A robot it gave way to that now waits for it by the order of a
+resource (a passage claim, a file, a parking) does not keep it: the resource's order
+comes first; nor does one that shelters itself, has a lower priority and is out of the
+way (of two robots sheltering from each other, the higher goes first; short of its own
+refuge only once the other is in its refuge, :func:`yields_to`). It decides this when
+it stands (at its refuge, or held up on its way there).
 """
 
 from __future__ import annotations

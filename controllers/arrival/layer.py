@@ -14,7 +14,9 @@ order:
    one (an exact event) re-plans around every parked robot it knows of
    (:meth:`~.replan.Replanner.home`). Shared goal regions got slots at reset (:mod:`.slots`).
 2. **Refuges.** A robot in a refuge goes home when none of the robots it gave way to
-   still has, on its remaining route, a cell of its way home.
+   still has, on its remaining route, a cell of its way home; held up short of its
+   refuge, also only once none of them has its place on its route or stands for it
+   (:func:`~.escalation.leave_refuges`).
 3. **Wait-for graph** (:mod:`.waitfor`): the step's waits; a deadlock is a cycle of
    robots standing still for two steps. **One escalation**: its member of least
    priority that can gives way, first by a route around the cells that hold the others,

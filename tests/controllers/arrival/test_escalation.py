@@ -35,7 +35,14 @@ from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.store import ControllerCache
 from controllers.arrival.board import BoardRobot, ClaimState, step_board
 from controllers.arrival.directives import WaitReason
-from controllers.arrival.escalation import _same_refuge, leave_refuges, releasable, still_needs
+from controllers.arrival.escalation import (
+    _refuge,
+    _same_refuge,
+    leave_refuges,
+    releasable,
+    still_needs,
+    yields_to,
+)
 from controllers.arrival.fleet import RobotView, Shelter
 from controllers.arrival.layer import ArrivalLayer, goal_target, on_way_to_refuge
 from controllers.arrival.parking import ParkingMap
@@ -116,13 +123,13 @@ def planner(tmp_path_factory):
     return OfflinePlanner(zonoenv.load("paper"), cache=cache, progress=False)
 
 
-def _view(planner, name: str, index: int, pose, plan, stage: int = 0, blockers=()) -> RobotView:
+def _view(planner, name: str, index: int, pose, plan, stage=0, blockers=(), yields=0):
     """A live robot standing at ``pose`` ``(3,)`` on ``plan`` (its decided step keeps it
     there), with the robots in the way of its wanted path ``blockers``."""
     pose = np.asarray(pose, dtype=np.float64)
     return RobotView(name, index, pose, plan, stage, np.stack([pose, pose]), True, True,
                      True, None, tuple(blockers), (), False, 0.1, planner.margin(index),
-                     (0, 0, index))  # fmt: skip
+                     (-1, -yields, index))  # fmt: skip
 
 
 def _refugee(planner):
@@ -143,8 +150,8 @@ def _refugee(planner):
     return layer, pose, plan, p1, goal1
 
 
-def _leave(layer, robots):
-    shelters = {"robot_0": Shelter(("robot_1",))}
+def _leave(layer, robots, shelters=None):
+    shelters = dict(shelters or {"robot_0": Shelter(("robot_1",))})
     targets, waits, events = {}, [], []
     leave_refuges(layer, robots, {}, {}, shelters, targets, waits, events)
     return shelters, targets, waits, [e.kind for e in events]
@@ -192,6 +199,54 @@ def test_a_refugee_goes_back_from_its_refuge_or_once_the_robots_it_gave_way_to_a
         layer, {"robot_0": _view(planner, "robot_0", 0, pose, plan), "robot_1": free}
     )
     assert kinds == ["resume"] and waits == []
+
+
+def test_of_two_refugees_held_up_on_their_ways_neither_goes_back_before_the_other_is_out(
+    planner,
+):
+    """Each gave way to the other and stands short of its refuge. Sent back first (it
+    has the higher priority), robot_0 stood where it had given way with robot_1 still in
+    its way: ``junction:n_robots=10`` episode 18 at bench seed 5261 (50 refuges and 50
+    ``resume``). It goes first only once robot_1 is in its refuge, or from its own."""
+    layer, pose, plan, _, _ = _refugee(planner)
+    sc = planner.scenario
+    start1 = np.asarray(sc.robots[1].start, dtype=np.float64)
+    region1, plan1 = layer.replanner.refuge(1, start1, avoid_cells=[15])
+    layer.targets["robot_1"] = layer.targets["robot_1"].refuge(region1, plan1)
+    both = {"robot_0": Shelter(("robot_1",)), "robot_1": Shelter(("robot_0",))}
+    # each stands in the other's way; robot_0 has the higher priority
+    r0 = _view(planner, "robot_0", 0, pose, plan, 0, ("robot_1",), yields=2)
+    short = _view(planner, "robot_1", 1, start1, plan1, 0, ("robot_0",), yields=1)
+    assert not yields_to(r0, False, short, both, layer.targets)
+    _, targets, waits, kinds = _leave(layer, {"robot_0": r0, "robot_1": short}, both)
+    assert kinds == [] and targets == {}
+    assert Wait("robot_0", "robot_1", WaitReason.REFUGE) in waits
+    assert Wait("robot_1", "robot_0", WaitReason.REFUGE) in waits  # a cycle: a deadlock
+    # robot_1 in its refuge: robot_0, the higher, goes back first (as before)
+    there = np.array([*region1.polygon.centroid.coords[0], 0.0])
+    sheltered = _view(planner, "robot_1", 1, there, plan1, 0, ("robot_0",), yields=1)
+    assert yields_to(r0, False, sheltered, both, layer.targets)
+    assert yields_to(r0, True, short, both, layer.targets)  # from its own refuge, too
+    # the lower one never goes first
+    assert not yields_to(_view(planner, "robot_0", 0, pose, plan), True, short, both,
+                         layer.targets)  # fmt: skip
+
+
+def test_a_refugee_held_up_on_its_way_can_be_sent_to_another_refuge(planner):
+    """Where no way of a deadlock is left, a member that stands short of its refuge
+    (found again: no way) gets a refuge in another cell."""
+    layer, pose, plan, p1, goal1 = _refugee(planner)
+    other = _view(planner, "robot_1", 1, goal1, p1, len(p1.stages) - 1)
+    first = _refuge(layer, _view(planner, "robot_0", 0, pose, plan), [other], {})
+    assert first is not None
+    layer.targets["robot_0"] = first
+    m = _view(planner, "robot_0", 0, pose, first.plan)
+    again = _refuge(layer, m, [other], {})
+    assert again is not None and _same_refuge(first, again)
+    elsewhere = _refuge(layer, m, [other], {}, elsewhere=True)
+    assert elsewhere is not None and not _same_refuge(first, elsewhere)
+    assert elsewhere.plan.route.cells[-1] != first.plan.route.cells[-1]
+    assert elsewhere.back is first.back  # it still comes back to its goal
 
 
 def test_a_robot_given_way_to_needs_a_refugee_held_up_on_its_way_where_it_stands(planner):

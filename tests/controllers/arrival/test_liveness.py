@@ -76,16 +76,10 @@ def _shared_cache() -> ControllerCache:
         # recover loops (497 and 329 re-plans, 9 and 6 of 10): a robot beside one parked
         # for good, where no coarse controller wins, got a plan that started outside its
         # first winning domain and no local plan into it, every step
-        pytest.param(
-            "maze:n_robots=10",
-            1518078153,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="since the makespan change (input choice, DET ranking) robot_6 and "
-                "robot_8 loop refuge / resume (262 each, 0 recover): the refuge ping-pong "
-                "listed in docs/arrival.md's known failures",
-            ),
-        ),
+        # (the maze episode then looped refuge / resume, robot_6 and robot_8, 262 each
+        # with the DET ranking of plans and 27 refuges, 9 of 10 home, without it: the
+        # refuge ping-pong, fixed by the leaving rules of test_escalation.py)
+        ("maze:n_robots=10", 1518078153),
         ("doorways:n_robots=10", 1557749457),
     ],
 )
@@ -102,7 +96,7 @@ def test_bench_episodes_that_stood_until_the_time_limit_all_arrive(label, seed):
 def test_the_maze_episode_of_the_recover_loop_has_no_recover_loop():
     """Bench seed 5261, maze:n_robots=10 episode 15: 497 `recover`s before the recover
     rules (a robot beside one parked for good, re-planned from outside its winning
-    domain every step). Its arrival is an expected failure above; no recover is left."""
+    domain every step). Its arrival is checked above; no recover is left."""
     from controllers.evaluation.episodes import resolve_scenario
 
     sc = resolve_scenario("maze:n_robots=10", 1518078153)
