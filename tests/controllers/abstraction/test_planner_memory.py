@@ -107,7 +107,14 @@ def test_planner_caches_stay_within_budget_and_keep_the_base_plans(tmp_path, mon
 @pytest.mark.slow
 def test_abstraction_controller_memory_is_flat_over_30_episodes(tmp_path, monkeypatch):
     """circle_swap:n=8 with new start noise and start times each episode: after a warm-up
-    the traced heap stays within 10 % (it grew without bound before: re-routes were kept)."""
+    the traced heap has no upward trend and stays below a ceiling (it grew without bound
+    before, 254 -> 706 MB over these episodes: re-routes were kept).
+
+    What an episode leaves alive when it ends (controllers loaded from disk for its
+    re-routes, its padded value arrays) differs from episode to episode, so single
+    episodes swing by +-25 % about a flat level (181-288 MB measured, 2026-12-25, with no
+    trend): the test compares medians of the first and second half after the warm-up,
+    not one episode against the warm-up's high-water mark."""
     budget = 48 * 2**20  # small enough that the bound binds within the 30 episodes
     monkeypatch.setattr(planner_module, "STAGE_CACHE_BYTES", budget)
     monkeypatch.setattr(planner_module, "PLAN_CACHE_BYTES", budget)
@@ -127,9 +134,14 @@ def test_abstraction_controller_memory_is_flat_over_30_episodes(tmp_path, monkey
             heap.append(tracemalloc.get_traced_memory()[0])
     finally:
         tracemalloc.stop()
+    trace = [round(h / 2**20, 1) for h in heap]
     warm = max(heap[:WARM_UP])  # the heap's high-water mark over the warm-up episodes
     after = np.asarray(heap[WARM_UP:], dtype=float)
-    assert after.max() <= 1.10 * warm, [round(h / 2**20, 1) for h in heap]
+    half = len(after) // 2
+    # no trend: a leak of one re-route per episode moves the second half's median up
+    assert np.median(after[half:]) <= 1.10 * np.median(after[:half]), trace
+    # bounded: no episode leaves more than half the warm-up's high-water mark on top of it
+    assert after.max() <= 1.5 * warm, trace
     planner = policy.planner
     assert planner._stages.nbytes <= budget and planner._plans.nbytes <= budget
     assert planner._stages.evictions > 0  # re-routes happened, and the bound did bind
