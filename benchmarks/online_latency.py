@@ -87,6 +87,7 @@ def main() -> int:
     import zonoenv
     from controllers import AbstractionController, run_episode
     from controllers.baselines import CBFController
+    from controllers.coordination.expand import warm_up as search_warm_up
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=3, help="episodes per scenario (seeds 0..)")
@@ -100,6 +101,7 @@ def main() -> int:
         env = zonoenv.parallel_env(name, **ENV_OPTIONS)
         tau = float(env.scenario.tau)
         run_episode(env, policy.policy, seed=0, max_steps=1)  # build / load the offline stage
+        search_warm_up(wait=True)  # the search's kernels, compiled beside the first steps
         reg: list[float] = []
         det: list[float] = []
         arrived = [0, 0]

@@ -51,26 +51,17 @@ UNREACHABLE = -1
 ProgressFn = Callable[[int, int, int], None]  # (level, cells won so far, cells in grid)
 _BOXES_LOCK = threading.Lock()
 _COMPILED = [False]
-_WAITING: list[threading.Event] = []
 
 
-def notify_compiled(event: threading.Event) -> None:
-    """Set ``event`` once this process has compiled (or loaded) the synthesis kernels:
-    now if it has, else after the first :func:`solve_reach_avoid` compiled them
-    (what a thread compiling other kernels waits for, so as not to hold numba's
-    compiler lock while a synthesis waits for it)."""
-    with _BOXES_LOCK:
-        if _COMPILED[0]:
-            event.set()
-        else:
-            _WAITING.append(event)
-
-
-def forget_notify(event: threading.Event) -> None:
-    """Drop ``event`` from those :func:`notify_compiled` would set (no synthesis came)."""
-    with _BOXES_LOCK:
-        if event in _WAITING:
-            _WAITING.remove(event)
+def compile_synthesis() -> None:
+    """Compile (or load from numba's disk cache) the synthesis kernels, once per
+    process, out of the collector's way: what the first :func:`solve_reach_avoid`
+    does, and what a thread may do before it (the first reset's, while the offline
+    stage is planned); a solve that comes while the thread compiles waits for the
+    kernels it needs (numba compiles each signature once, under its lock)."""
+    if not _COMPILED[0]:
+        kernels.compile_kernels()
+        _COMPILED[0] = True
 
 
 @dataclass(frozen=True)
@@ -133,13 +124,7 @@ def solve_reach_avoid(
                 f"solve_reach_avoid: {name} must have the grid's shape {(nx, ny, nt)}, "
                 f"got {arr.shape}"
             )
-    if not _COMPILED[0]:  # once per process: compiled (or loaded) out of the collector's way
-        kernels.compile_kernels()
-        with _BOXES_LOCK:
-            _COMPILED[0] = True
-            for event in _WAITING:
-                event.set()
-            _WAITING.clear()
+    compile_synthesis()
     t0 = time.perf_counter()
     boxes = _boxes_of(posts)
     target_tyx = np.ascontiguousarray(np.transpose(target, (2, 1, 0)))

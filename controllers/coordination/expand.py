@@ -15,6 +15,7 @@ bits (checked in the tests). :func:`doomed_boxes` is the box part of
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from numba import njit
@@ -204,13 +205,28 @@ def stage_cost(best, ci, cj, ck, value, oi, oj, worst_exit, big):  # pragma: no 
             best[m] = c
 
 
-_WARM = [False]
+_WARM = [False]  # compiled, or being compiled by a thread's warm_up
+_WARM_LOCK = threading.Lock()
+_WARMED = threading.Event()  # the warm-up has ended (compiled, or failed)
 
 
-def warm_up() -> None:
+def warm_up(wait: bool = False) -> None:
     """Compile (or load from numba's disk cache) the expansion once per process, at
-    the first reset rather than in the first timed decision."""
-    if not _WARM[0]:
+    the first reset rather than in the first timed decision.
+
+    A call while another thread compiles them returns at once (``wait``: once that
+    thread is done): the first reset's compile thread goes on beside the first steps,
+    and a kernel called before it is done waits for it (numba compiles each signature
+    once, under its lock), so the search computes the same either way.
+    """
+    with _WARM_LOCK:
+        start = not _WARM[0]
+        _WARM[0] = True
+    if not start:
+        if wait:
+            _WARMED.wait()
+        return
+    try:
         with compiling():  # out of the collector's way
             one3 = np.zeros((1, 1, 1), np.int32)
             for mode in (ALL, FIRST_PER_CELL, WINNING):
@@ -241,7 +257,12 @@ def warm_up() -> None:
             doomed_boxes(np.zeros((1, 2), np.int64), np.zeros((0, 4)), 1.0, 1.0)
             one = np.zeros(1, np.int64)
             stage_cost(one, one, one, one, np.zeros((1, 1, 1), np.int32), 0, 0, 0, 2**30)
-        _WARM[0] = True
+    except BaseException:
+        with _WARM_LOCK:
+            _WARM[0] = False  # the kernels compile on their first call instead
+        raise
+    finally:
+        _WARMED.set()
 
 
 __all__ = [

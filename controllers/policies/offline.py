@@ -16,7 +16,6 @@ import numpy as np
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.abstraction.refine import Refinement
 from controllers.abstraction.store import ControllerCache
-from controllers.abstraction.synthesis import forget_notify, notify_compiled
 from controllers.abstraction.workers import Workers
 from controllers.errors import ControllerError
 from controllers.tasks.driver import TaskDriver, planning_scenario
@@ -84,23 +83,26 @@ class OfflineController:
         """The offline stage for ``scenario`` (cached across episodes of the same scenario).
 
         While a new one is built, a thread compiles (or loads from numba's disk cache)
-        the kernels the first actions need: the input choice, and with ``search`` the
-        local search's expansion. With workers, the offline stage mostly waits for
-        them, so this costs the first action nothing; solving here, the thread starts
-        once the synthesis kernels are compiled (numba compiles one kernel at a time,
-        and the syntheses need theirs first) or the planning is over, and runs
-        beside the syntheses, which release the GIL.
+        the kernels of the first steps, most needed first: solving here, the
+        synthesis kernels (while the covering and the graph are built; a synthesis
+        that comes sooner waits for what it needs); then the refined controller's
+        input choice, which the first action needs (with workers, the workers compile
+        the synthesis kernels and this thread starts here); then, with ``search``, the
+        local search's expansion, which only a robot's first local search needs. This
+        returns once the input choice is compiled: the search's kernels go on
+        compiling beside the first steps (a call of one of them before that waits for
+        it, under numba's lock), so the first action does not wait for them (cold
+        start, issue 21). What is computed is the same either way.
         """
         key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
-            go = threading.Event()
             serial = scenario.n_robots <= 1 or Workers.of(self.workers).serial
-            if serial:
-                notify_compiled(go)
-            else:
-                go.set()
+            choice = threading.Event()
             warm = threading.Thread(
-                target=compile_kernels, args=(search, go), name="zonoenv-compile", daemon=True
+                target=compile_kernels,
+                args=(search, serial, choice),
+                name="zonoenv-compile",
+                daemon=True,
             )
             warm.start()
             try:
@@ -122,9 +124,7 @@ class OfflineController:
                 self.plans = self.planner.plan_all(strict=self.strict, skip=skip)
                 self._key = key
             finally:
-                forget_notify(go)
-                go.set()
-                warm.join()
+                choice.wait()
         return self.planner
 
     def plan_tasks(self, env: Any) -> None:
@@ -176,14 +176,26 @@ class OfflineController:
         return actions
 
 
-def compile_kernels(search: bool = False, go: threading.Event | None = None) -> None:
-    """Compile (or load) the numba kernels of the refined controller's input choice and,
-    with ``search``, of the local search (each once per process), once ``go`` is set."""
-    if go is not None:
-        go.wait()
-    from controllers.abstraction.choice import warm_up
+def compile_kernels(
+    search: bool = False,
+    synthesis: bool = False,
+    choice: threading.Event | None = None,
+) -> None:
+    """Compile (or load) numba kernels, each once per process: with ``synthesis`` the
+    synthesis kernels first, then the refined controller's input choice, then (with
+    ``search``) the local search's; ``choice`` is set once the input choice's are
+    compiled (or failed to: its first call then compiles it)."""
+    try:
+        if synthesis:
+            from controllers.abstraction.synthesis import compile_synthesis
 
-    warm_up()
+            compile_synthesis()
+        from controllers.abstraction.choice import warm_up
+
+        warm_up()
+    finally:
+        if choice is not None:
+            choice.set()
     if search:
         from controllers.coordination.expand import warm_up as warm_search
 
