@@ -242,6 +242,26 @@ def escalate(
         detail = (("cells", list(new.plan.route.cells)), ("detail", "elsewhere"))
         events.append(ArrivalEvent(name, "refuge", ",".join(sorted(cycle)), detail))
         return
+    # and where it has no other refuge either, it gives its refuge up: back to the target
+    # it left, from where it stands (a room of a few cells, all on someone's way: with
+    # the refugees waiting there, `unresolved` for good, doorways:n_robots=10 at bench
+    # seed 2027, episodes 8 and 17)
+    for name in members:
+        t = layer.targets[name]
+        if not on_way_to_refuge(t, robots[name].pose) or t.back is None:
+            continue
+        m = robots[name]
+        bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
+        plan = layer.replanner.home(m.index, t.back.region, m.pose, bodies, loose=True)
+        if plan is None:
+            continue
+        targets[name] = t.back.with_plan(plan)
+        shelters.pop(name, None)
+        attempts[cycle] = tried + 1
+        yields[name] = yields.get(name, 0) + 1
+        detail = (("detail", "no way left"),)
+        events.append(ArrivalEvent(name, "resume", ",".join(sorted(cycle)), detail))
+        return
     attempts[cycle] = tried + 1
     events.append(ArrivalEvent(members[0], "unresolved", ",".join(members[1:])))
 
