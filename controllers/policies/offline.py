@@ -89,18 +89,18 @@ class OfflineController:
         input choice, which the first action needs (with workers, the workers compile
         the synthesis kernels and this thread starts here); then, with ``search``, the
         local search's expansion, which only a robot's first local search needs. This
-        returns once the input choice is compiled: the search's kernels go on
-        compiling beside the first steps (a call of one of them before that waits for
+        returns once the input choice is compiled: the search's kernels compile from
+        then on, beside the first steps (a call of one of them before that waits for
         it, under numba's lock), so the first action does not wait for them (cold
         start, issue 21). What is computed is the same either way.
         """
         key = (scenario.fingerprint(), self.params, self.refinement)
         if self.planner is None or key != self._key:
             serial = scenario.n_robots <= 1 or Workers.of(self.workers).serial
-            choice = threading.Event()
+            choice, planned = threading.Event(), threading.Event()
             warm = threading.Thread(
                 target=compile_kernels,
-                args=(search, serial, choice),
+                args=(search, serial, choice, planned),
                 name="zonoenv-compile",
                 daemon=True,
             )
@@ -124,6 +124,7 @@ class OfflineController:
                 self.plans = self.planner.plan_all(strict=self.strict, skip=skip)
                 self._key = key
             finally:
+                planned.set()
                 choice.wait()
         return self.planner
 
@@ -180,11 +181,14 @@ def compile_kernels(
     search: bool = False,
     synthesis: bool = False,
     choice: threading.Event | None = None,
+    planned: threading.Event | None = None,
 ) -> None:
     """Compile (or load) numba kernels, each once per process: with ``synthesis`` the
     synthesis kernels first, then the refined controller's input choice, then (with
-    ``search``) the local search's; ``choice`` is set once the input choice's are
-    compiled (or failed to: its first call then compiles it)."""
+    ``search``, once ``planned`` is set) the local search's; ``choice`` is set once the
+    input choice's are compiled (or failed to: its first call then compiles it). The
+    search's wait for the offline stage, so as not to take a core from its syntheses
+    (on a loaded machine, or with workers on every core) for what no action needs yet."""
     try:
         if synthesis:
             from controllers.abstraction.synthesis import compile_synthesis
@@ -197,6 +201,8 @@ def compile_kernels(
         if choice is not None:
             choice.set()
     if search:
+        if planned is not None:
+            planned.wait()
         from controllers.coordination.expand import warm_up as warm_search
 
         warm_search()

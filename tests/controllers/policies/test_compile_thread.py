@@ -122,3 +122,20 @@ def test_search_warm_up_compiles_once_and_can_be_retried_after_a_failure(monkeyp
     with pytest.raises(RuntimeError, match="boom"):
         expand_mod.warm_up()  # not marked warm: tried again
     assert len(calls) == 2
+
+
+def test_search_warm_up_waits_for_the_offline_stage(monkeypatch):
+    entered, release = _blocking_search(monkeypatch)
+    monkeypatch.setattr(choice_mod, "warm_up", lambda: None)
+    ready, planned = threading.Event(), threading.Event()
+    t = threading.Thread(target=compile_kernels, args=(True, False, ready, planned))
+    t.start()
+    try:
+        assert ready.wait(10)
+        assert not entered.wait(0.2)  # not while the offline stage is planned
+        planned.set()
+        assert entered.wait(10)
+    finally:
+        planned.set()
+        release.set()
+        t.join(10)
