@@ -18,14 +18,22 @@ taken; the robot that gave way counts a ``yield``.
 
 The cells holding a robot are the covering cells that meet its eps-box.
 
+Where no way is left, a member that stands short of the refuge it is bound for gets a
+refuge in another cell (``_refuge(elsewhere=True)``), least priority first.
+
 :func:`leave_refuges` sends a robot in a refuge back (to the target it left, re-planned
-from where it stands) when none of the robots it gave way to still holds, or has on its
-remaining route, a cell of its way back; until then it waits for them (an edge).
-A robot it gave way to that now waits for it by the order of a resource (a passage
-claim, a file, a parking) does not keep it: the resource's order comes first; nor does
-one that shelters itself and has a lower priority (of two robots sheltering from each
-other, the higher goes first). It decides
-this when it stands (at its refuge, or held up on its way there).
+from where it stands) when none of the robots it gave way to still needs it
+(:func:`still_needs`): holds, or has on its remaining route, a cell of its way back, or,
+while it has not reached its refuge (held up on its way there), has on its remaining
+route a cell that holds it, or stands for it (it is one of that robot's blockers).
+Until then it waits for them (an edge of the wait-for graph, so a robot held up short of
+its refuge by the robots it gave way to is in a deadlock, and escalated, not sent back
+into the same one). A robot it gave way to that now waits for it by the order of a
+resource (a passage claim, a file, a parking) does not keep it: the resource's order
+comes first; nor does one that shelters itself, has a lower priority and is out of the
+way (of two robots sheltering from each other, the higher goes first; short of its own
+refuge only once the other is in its refuge, :func:`yields_to`). It decides this when
+it stands (at its refuge, or held up on its way there).
 """
 
 from __future__ import annotations
@@ -40,7 +48,7 @@ from controllers.arrival.directives import ArrivalEvent, WaitReason
 from controllers.arrival.fleet import RobotView, Shelter
 from controllers.arrival.parking import Body
 from controllers.arrival.replan import REFUGE_HALF
-from controllers.arrival.target import Target, TargetKind
+from controllers.arrival.target import Target, TargetKind, on_way_to_refuge
 from controllers.arrival.waitfor import Wait
 from controllers.errors import ControllerError
 
@@ -80,9 +88,16 @@ def _reroute(layer, m: RobotView, others: list[RobotView], parked, known) -> Tar
     return t.with_plan(plan)
 
 
-def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | None:
+def _refuge(
+    layer, m: RobotView, others: list[RobotView], shelters, elsewhere: bool = False
+) -> Target | None:
+    """A refuge for member ``m`` (module docstring); ``elsewhere``: not in the cell of the
+    refuge it is bound for (another refuge, for a robot held up on its way to it)."""
     eps = layer.planner.params.eps
     avoid: set[int] = set()
+    cur = layer.targets[m.name]
+    if elsewhere and cur.kind is TargetKind.REFUGE:
+        avoid |= set(cur.plan.route.cells[-1:])
     holding: set[int] = set()
     for o in others:
         avoid |= route_cells(o)
@@ -212,8 +227,69 @@ def escalate(
         detail = (("cells", list(new.plan.route.cells)),)
         events.append(ArrivalEvent(name, how, ",".join(sorted(cycle)), detail))
         return
+    # no way left: a member bound for a refuge it stands short of (held up on its way,
+    # its refuge found again above) is sent to another one, least priority first
+    for name in members:
+        if not on_way_to_refuge(layer.targets[name], robots[name].pose):
+            continue
+        new = _refuge(layer, robots[name], others_of[name], shelters, elsewhere=True)
+        if new is None or _same_refuge(layer.targets[name], new):
+            continue
+        targets[name] = new
+        attempts[cycle] = tried + 1
+        yields[name] = yields.get(name, 0) + 1
+        shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
+        detail = (("cells", list(new.plan.route.cells)), ("detail", "elsewhere"))
+        events.append(ArrivalEvent(name, "refuge", ",".join(sorted(cycle)), detail))
+        return
     attempts[cycle] = tried + 1
     events.append(ArrivalEvent(members[0], "unresolved", ",".join(members[1:])))
+
+
+def still_needs(
+    name: str,
+    reached: bool,
+    place: frozenset[int],
+    way: set[int] | frozenset[int],
+    b: RobotView,
+    b_place: set[int] | frozenset[int],
+) -> bool:
+    """Whether robot ``b``, which the refugee ``name`` gave way to, still needs it out of
+    the way: ``b`` holds, or has on its remaining route, a cell of the refugee's way back
+    ``way`` (covering cells; ``b_place``: the cells that hold ``b``); or, while the
+    refugee has not ``reached`` its refuge (held up on its way there), ``b``'s remaining
+    route meets ``place``, the cells that hold the refugee, or ``b`` stands for it
+    (``name`` is one of ``b``'s blockers). Sent back from there, the refugee stood where
+    it stood when it gave way, and the same deadlock came back the next step
+    (the refuge ping-pong, ``docs/arrival.md``)."""
+    route = route_cells(b)
+    if way & (route | frozenset(b_place)):
+        return True
+    if reached:
+        return False
+    return bool(place & route) or name in b.blockers
+
+
+def in_refuge(r: RobotView, t: Target) -> bool:
+    """Whether refugee ``r``, bound for refuge ``t``, has reached it (its pose lies in the
+    refuge's square, or in its plan's last target cells)."""
+    return bool(r.plan.at_goal(r.pose)) or not on_way_to_refuge(t, r.pose)
+
+
+def yields_to(
+    r: RobotView, reached: bool, b: RobotView, shelters: Mapping, targets: Mapping[str, Target]
+) -> bool:
+    """Whether refugee ``r`` goes back before ``b``, which it gave way to, although ``b``
+    needs its way: ``b`` shelters itself and has a lower priority (of two robots
+    sheltering from each other, the higher goes first), and, where ``r`` has not
+    ``reached`` its refuge, ``b`` is in its own (out of the way). Two robots each held
+    up on its way to a refuge both wait (a cycle of the wait-for graph): with the
+    higher one sent back, it stood where it had given way and the lower one stood in
+    its way, the same deadlock every step (``junction:n_robots=10`` at bench seed 5261,
+    episode 18: robot_2 and robot_9, 50 refuges and 50 ``resume``)."""
+    if b.name not in shelters or b.priority <= r.priority:
+        return False
+    return reached or in_refuge(b, targets[b.name])
 
 
 def leave_refuges(
@@ -237,6 +313,7 @@ def leave_refuges(
         r = robots[name]
         if name in targets or not (r.standing or r.plan.at_goal(r.pose)):
             continue
+        reached = in_refuge(r, t)
         there = [b for b in sh.gave_way_to if b in robots]
         back = t.back
         bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
@@ -246,15 +323,19 @@ def leave_refuges(
             continue
         start = plan.stage_of(r.pose, 0, lookahead=len(plan.stages)) or 0
         way = {st.cell for st in plan.stages[start:]}
-        # the robots it gave way to and that still need its way back, unless they now
-        # wait for it by the order of a resource (then it goes first)
+        # the robots it gave way to and that still need its way back (or, held up on
+        # its way to the refuge, its place), unless they now wait for it by the order
+        # of a resource (then it goes first)
         eps = layer.planner.params.eps
+        place = frozenset(_holding(layer, r.pose[:2], eps))
         need = [
             b
             for b in there
-            if way & (route_cells(robots[b]) | _holding(layer, robots[b].pose[:2], eps))
+            if still_needs(
+                name, reached, place, way, robots[b], _holding(layer, robots[b].pose[:2], eps)
+            )
             and (b, name) not in ordered
-            and not (b in shelters and robots[b].priority > r.priority)
+            and not yields_to(r, reached, robots[b], shelters, layer.targets)
         ]
         if need:
             waits.extend(Wait(name, b, WaitReason.REFUGE) for b in need)
