@@ -38,7 +38,7 @@ def polygon_problem(vertices: ArrayLike) -> str | None:
     if not np.all(np.isfinite(pts)):
         return "vertices must be finite numbers"
     centred = pts - pts.mean(axis=0)
-    if np.linalg.matrix_rank(centred, tol=1e-9) < 2:
+    if not _clearly_full_rank(centred) and np.linalg.matrix_rank(centred, tol=1e-9) < 2:
         return "is degenerate (all vertices on one line)"
     ring = shapely.LinearRing(pts)
     if not ring.is_simple:
@@ -47,6 +47,28 @@ def polygon_problem(vertices: ArrayLike) -> str | None:
     if not poly.is_valid or poly.area <= 1e-12:
         return "is degenerate (zero area or repeated vertices)"
     return None
+
+
+def _clearly_full_rank(m: NDArray[np.float64]) -> bool:
+    """Whether the ``(n, 2)`` matrix ``m`` has its smaller singular value so far above the
+    ``1e-9`` of :func:`polygon_problem`'s rank test that the SVD's answer is rank 2.
+
+    ``s1^2 s2^2 = det(m^T m) = sxx syy - sxy^2`` and ``s1^2 <= sxx + syy``, so
+    ``s2^2 >= det / (sxx + syy)``. The determinant is computed with an absolute error
+    below ``(2 n + 4) eps (sxx syy + sxy^2)``; what is left after that bound must give
+    ``s2 >= 1e-6`` (a thousand times the tolerance) and ``s2 >= 1000 n eps s1`` (far
+    beyond the SVD's own rounding). Otherwise the caller asks the SVD.
+    """
+    n = m.shape[0]
+    x, y = m[:, 0], m[:, 1]
+    sxx, syy, sxy = float(x @ x), float(y @ y), float(x @ y)
+    frob = sxx + syy
+    if not (np.isfinite(frob) and frob > 0.0):
+        return False
+    eps = 2.0**-52
+    det = sxx * syy - sxy * sxy - (2 * n + 4) * eps * (sxx * syy + sxy * sxy)
+    s2_sq = det / frob  # a lower bound of s2^2
+    return s2_sq > 1e-12 and s2_sq > (1000.0 * n * eps) ** 2 * frob
 
 
 def convex_pieces(geom: BaseGeometry) -> list[NDArray[np.float64]]:

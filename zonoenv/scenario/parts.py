@@ -64,6 +64,15 @@ def _int(v: Any) -> Any:
     return int(v) if isinstance(v, np.integer) else v
 
 
+def _ordered_box(coords: Any) -> bool:
+    """Whether box ``coords`` are four finite floats with ``xmin < xmax`` and ``ymin < ymax``
+    (a box whose convex piece is itself, counter-clockwise from ``(xmin, ymin)``)."""
+    if not (type(coords) is tuple and len(coords) == 4 and all(type(v) is float for v in coords)):
+        return False
+    x0, x1, y0, y1 = coords
+    return bool(np.isfinite(coords).all()) and x0 < x1 and y0 < y1
+
+
 def _set(obj: object, **values: Any) -> None:
     for k, v in values.items():
         object.__setattr__(obj, k, v)
@@ -110,7 +119,11 @@ class Region:
         """:func:`zonoenv.geometry.convex_pieces` of :attr:`polygon`, made once per region
         (the generator's goal area and the collision world both split each obstacle):
         ``(k, 2)`` read-only vertex arrays, counter-clockwise."""
-        pieces = tuple(convex_pieces(self.polygon))
+        if self.kind == "box" and _ordered_box(self.coords):  # what the general path gives
+            x0, x1, y0, y1 = self.coords
+            pieces = (np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64),)
+        else:
+            pieces = tuple(convex_pieces(self.polygon))
         for piece in pieces:
             piece.flags.writeable = False
         return pieces

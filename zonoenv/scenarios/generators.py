@@ -208,11 +208,14 @@ def _r(x: float) -> float:
     return float(round(x, 4))
 
 
+_KINDS = ("box", "box", "box", "triangle", "ell")
+
+
 def _random_obstacles(rng: np.random.Generator, n: int, size: float) -> list[Region]:
     out: list[Region] = []
     smax = max(0.6, 0.15 * size)
     while len(out) < n:
-        kind = rng.choice(["box", "box", "box", "triangle", "ell"])
+        kind = _KINDS[int(rng.integers(0, len(_KINDS)))]  # rng.choice(_KINDS)'s very draw
         w, h = rng.uniform(0.4, smax, size=2)
         x0 = rng.uniform(0.0, size - w)
         y0 = rng.uniform(0.0, size - h)

@@ -8,8 +8,10 @@ as the numpy expressions they replace (``np.sqrt(dx * dx + dy * dy) >= d`` and t
 max-norm ``(|dx| > t) | (|dy| > t)``: IEEE subtraction, products, sum and a
 correctly rounded square root, no fused multiply-add), so the same booleans.
 The point-in-polygon test (shapely's ``contains_xy`` against the buffered free
-space, about 0.4 us a point) is then asked only of the candidates that passed,
-in order, :data:`_CHUNK` at a time, up to the first inside: the same first
+space and the goal area) is then answered for the candidates that passed, in
+order, up to the first inside, by one compiled pass over the area's rings
+(:mod:`zonoenv.scenarios.point_in_area`, which gives ``contains_xy``'s answers and
+asks shapely itself about a point within rounding of a ring): the same first
 candidate as testing the whole batch. The layouts are pinned by
 ``tests/zonoenv/scenarios/random_scenario_fingerprints.json``.
 """
@@ -22,13 +24,12 @@ from typing import Any
 import numpy as np
 import shapely
 from numba import njit
-from numpy.typing import NDArray
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from zonoenv.scenario.parts import Region, RobotSpec
+from zonoenv.scenarios.point_in_area import area_rings, first_contained
 
-_CHUNK = 16  # candidates per point-in-polygon call
 _N_START, _N_GOAL = 256, 512  # candidates per attempt
 
 
@@ -86,18 +87,6 @@ def _goal_mask(gc, sx, sy, starts, goals, min_travel, t_start, t_goal):  # pragm
     return out
 
 
-def _first_inside(geom: BaseGeometry, pts: NDArray[np.float64], ok: NDArray[np.bool_]) -> int:
-    """The first index of ``pts`` ``(m, 2)`` where ``ok`` holds and ``geom`` contains the
-    point; -1 if none."""
-    idx = np.flatnonzero(ok)
-    for lo in range(0, len(idx), _CHUNK):
-        sel = idx[lo : lo + _CHUNK]
-        inside = shapely.contains_xy(geom, pts[sel, 0], pts[sel, 1])
-        if inside.any():
-            return int(sel[int(np.argmax(inside))])
-    return -1
-
-
 def place_robots(
     rng: np.random.Generator,
     comp: Polygon,
@@ -123,8 +112,10 @@ def place_robots(
     h = goal_size / 2
     if goal_area.is_empty:
         return None
-    shapely.prepare(comp)  # many point-in-polygon queries on the same two geometries
-    shapely.prepare(goal_area)
+    comp_rings, goal_rings = area_rings(comp), area_rings(goal_area)
+    for geom, rings in ((comp, comp_rings), (goal_area, goal_rings)):
+        if rings is None:  # shapely answers every query: index the geometry once
+            shapely.prepare(geom)
     starts = np.zeros((0, 2))
     goals = np.zeros((0, 2))
     min_travel = min(size / 3.0, 4.0)
@@ -134,13 +125,13 @@ def place_robots(
         placed = False
         for _attempt in range(20):
             cand = rng.uniform(0.0, size, size=(_N_START, 2))
-            i = _first_inside(comp, cand, _start_mask(cand, starts, goals, t_start))
+            i = first_contained(comp, comp_rings, cand, _start_mask(cand, starts, goals, t_start))
             if i < 0:
                 continue
             sx, sy = float(cand[i, 0]), float(cand[i, 1])
             gc = rng.uniform(0.0, size, size=(_N_GOAL, 2))
             ok = _goal_mask(gc, sx, sy, starts, goals, min_travel, t_start, t_goal)
-            j = _first_inside(goal_area, gc, ok)
+            j = first_contained(goal_area, goal_rings, gc, ok)
             if j < 0:
                 continue
             starts = np.concatenate([starts, [[sx, sy]]])
