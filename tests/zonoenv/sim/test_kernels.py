@@ -268,4 +268,6 @@ def test_a_finished_robot_skips_its_motion_with_the_same_bits(poses):
         x1, y1, th1 = _full_motion(*poses[i], 0.3)
         assert poses1[i].tobytes() == np.array([x1, y1, th1]).tobytes()
         gx, gy = min(max(x1, 1.0), 2.0), min(max(y1, -1.0), 1.0)
-        assert goal1[i] == math.hypot(x1 - gx, y1 - gy)
+        # libm's hypot, as the compiled kernel calls it (np.hypot); CPython's math.hypot
+        # has its own algorithm and differs in the last bit for about 0.6 % of inputs
+        assert goal1[i] == np.hypot(x1 - gx, y1 - gy)
