@@ -19,7 +19,9 @@ taken; the robot that gave way counts a ``yield``.
 The cells holding a robot are the covering cells that meet its eps-box.
 
 Where no way is left, a member that stands short of the refuge it is bound for gets a
-refuge in another cell (``_refuge(elsewhere=True)``), least priority first.
+refuge in another cell (``_refuge(elsewhere=True)``), least priority first; where none
+has another, the first that can gives its refuge up (back to the target it left,
+re-planned from where it stands) rather than the deadlock staying ``unresolved``.
 
 :func:`leave_refuges` sends a robot in a refuge back (to the target it left, re-planned
 from where it stands) when none of the robots it gave way to still needs it
