@@ -114,7 +114,7 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
                 cells,
                 exclude=exclude,
                 away_from=near,
-                accept=lambda plan: _clear_of_passages(layer, plan, m),
+                accept=lambda route: _clear_of_passages(layer, route, m),
                 keep_off=off_bodies,
             )
         except (ControllerError, ValueError):
@@ -123,10 +123,10 @@ def _refuge(layer, m: RobotView, others: list[RobotView], shelters) -> Target | 
     return None
 
 
-def _clear_of_passages(layer, plan, m: RobotView) -> bool:
-    """Whether a refuge's way uses no passage but the one the robot is in (a refuge
-    through a passage would wait in it, or for it)."""
-    trav = layer.traversals.next(plan, 0, len(plan.stages))
+def _clear_of_passages(layer, route, m: RobotView) -> bool:
+    """Whether a refuge's way (its route) uses no passage but the one the robot is in (a
+    refuge through a passage would wait in it, or for it)."""
+    trav = layer.traversals.first(route)
     return trav is None or layer.passages[trav.passage].contains(float(m.pose[0]), float(m.pose[1]))
 
 

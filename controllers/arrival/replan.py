@@ -40,7 +40,7 @@ import shapely.ops
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from controllers.abstraction.graph import RouteGraph
+from controllers.abstraction.graph import Route, RouteGraph
 from controllers.abstraction.last_resorts import plan_refined
 from controllers.abstraction.planner import OfflinePlanner, RobotPlan
 from controllers.arrival.parking import Body
@@ -191,7 +191,7 @@ class Replanner:
         avoid_cells: Iterable[int],
         exclude: Iterable[int] = (),
         away_from: Iterable[NDArray[np.float64]] = (),
-        accept: Callable[[RobotPlan], bool] | None = None,
+        accept: Callable[[Route], bool] | None = None,
         keep_off: BaseGeometry | None = None,
     ) -> tuple[Region, RobotPlan]:
         """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
@@ -199,16 +199,21 @@ class Replanner:
         the first winning domain (per cell, one that starts inside is tried first). Cells
         whose centre lies on the far side of ``start``
         from every point of ``away_from`` ``(2,)`` (the robots it gives way to) come first:
-        a refuge behind a robot is no way out of its way. A plan that ``accept`` refuses
-        (its way uses a passage, say) is not taken. The square lies off ``keep_off``
-        (discs around the robots it gives way to, where their cells are not avoided).
+        a refuge behind a robot is no way out of its way. A way whose route ``accept``
+        refuses (it uses a passage, say) is not taken: the route is judged before any
+        local controller is synthesised, and a candidate refused so is no try (behind a
+        robot in a room whose other cells are all behind doors, the tries went to those
+        rooms and the cells of its own room beside it were never reached); the route of
+        the plan taken is judged too. The square lies off ``keep_off`` (discs around the
+        robots it gives way to, where their cells are not avoided).
 
         Raises:
             RealisabilityError: no refuge among the ``REFUGE_TRIES`` nearest candidates.
         """
         planner = self.planner
         pose = np.asarray(start, dtype=np.float64)
-        avoid = set(int(c) for c in avoid_cells) | set(int(c) for c in exclude)
+        avoid_way = sorted(set(int(c) for c in exclude))
+        avoid = set(int(c) for c in avoid_cells) | set(avoid_way)
         nodes = set(planner.graph.graph.nodes)
         centres = planner.covering.centers
         rel = centres - pose[:2]
@@ -231,6 +236,11 @@ class Replanner:
             p = core.representative_point()
             h = REFUGE_HALF
             region = Region.box(p.x - h, p.x + h, p.y - h, p.y + h)
+            if accept is not None and not self._route_accepted(
+                robot, region, pose, avoid_way, accept
+            ):
+                last = RealisabilityError(robot, c, "the way there was refused")
+                continue  # refused by its route, before any synthesis: not a try
             # a plan whose first winning domain holds the pose first: REG drives it there
             # at once (Lemma 1); one that starts outside needs the local search to steer
             # it in, which is what fails in a standstill, with the others close by
@@ -240,13 +250,25 @@ class Replanner:
                 except RealisabilityError as err:
                     last = err
                     continue
-                if accept is None or accept(plan):
+                if accept is None or accept(plan.route):
                     return region, plan
                 last = RealisabilityError(robot, c, "the way there was refused")
             tried += 1
             if tried >= REFUGE_TRIES:
                 break
         raise RealisabilityError(robot, None, f"no refuge cell reachable ({last})")
+
+    def _route_accepted(self, robot, region, pose, exclude, accept) -> bool:
+        """Whether ``accept`` takes the route that :meth:`to_region` tries first from
+        ``pose`` into ``region`` without the cells ``exclude`` (True where there is
+        none: then the plan's own failure decides)."""
+        try:
+            route = self.planner.graph.route(
+                robot, exclude=exclude, start=pose[:2], goal=region.polygon
+            )
+        except (ControllerError, ValueError):
+            return True
+        return bool(accept(route))
 
     def home(
         self,

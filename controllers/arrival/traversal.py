@@ -27,6 +27,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from controllers.abstraction.graph import Route
 from controllers.abstraction.plan import RobotPlan
 from controllers.arrival.passages import Passage
 
@@ -65,22 +66,34 @@ class Traversals:
         got = self._hits.get(id(plan))
         if got is not None and got[0] is plan:  # the plan is kept, so its id is not reused
             return got[1]
-        wp = plan.route.waypoints
-        segs = shapely.linestrings(np.stack([wp[:-1], wp[1:]], axis=1))
-        if self.passages:
-            zones = np.array([p.zone for p in self.passages], dtype=object)
-            hit = shapely.intersects(segs[:, None], zones[None, :])
-        else:
-            hit = np.zeros((len(segs), 0), dtype=bool)
+        hit = self._segment_hits(plan.route.waypoints)
         if len(self._hits) >= CACHE:
             self._hits.pop(next(iter(self._hits)))
         self._hits[id(plan)] = (plan, hit)
         return hit
 
+    def _segment_hits(self, wp: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """``(S, P)`` whether the segment from waypoint ``s`` to ``s + 1`` meets passage ``p``."""
+        segs = shapely.linestrings(np.stack([wp[:-1], wp[1:]], axis=1))
+        if not self.passages:
+            return np.zeros((len(segs), 0), dtype=bool)
+        zones = np.array([p.zone for p in self.passages], dtype=object)
+        return shapely.intersects(segs[:, None], zones[None, :])
+
+    def first(self, route: Route) -> Traversal | None:
+        """The first traversal of a route (not kept: a route judged before any plan is
+        made of it, a refuge's way), or None."""
+        wp = route.waypoints
+        return self._traversal(self._segment_hits(wp), wp, 0, len(wp))
+
     def next(self, plan: RobotPlan, stage: int, ahead: int) -> Traversal | None:
         """The traversal from ``stage`` on that starts at most ``ahead`` stages later, or
         None (see the module docstring)."""
-        hit = self.hits(plan)
+        return self._traversal(self.hits(plan), plan.route.waypoints, stage, ahead)
+
+    def _traversal(
+        self, hit: NDArray[np.bool_], wp: NDArray[np.float64], stage: int, ahead: int
+    ) -> Traversal | None:
         n = hit.shape[0]
         if not hit.shape[1] or stage >= n:
             return None
@@ -94,7 +107,6 @@ class Traversals:
         while last + 1 < n and hit[last + 1, k]:
             last += 1
         passage = self.passages[k]
-        wp = plan.route.waypoints
         start = wp[first]
         entry = -1 if passage.contains(start[0], start[1]) else passage.nearest_mouth(start)
         end = wp[last + 1]
