@@ -201,6 +201,18 @@ def escalate(
     events.append(
         ArrivalEvent(members[0], "deadlock", ",".join(members[1:]), (("attempt", tried + 1),))
     )
+
+    def give_way(name: str, how: str, attempt: int, detail: tuple, target=None, shelter=False):
+        """Record that member ``name`` gives way (``how``, the event's kind): its new
+        target, the cycle's attempts, its yield count, its shelter and the event."""
+        if target is not None:
+            targets[name] = target
+        attempts[cycle] = attempt
+        yields[name] = yields.get(name, 0) + 1
+        if shelter:
+            shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
+        events.append(ArrivalEvent(name, how, ",".join(sorted(cycle)), detail))
+
     for k in range(len(ways)):
         name, how = ways[(tried + k) % len(ways)]
         m = robots[name]
@@ -208,10 +220,9 @@ def escalate(
             # it gives up its right of way out of the passage: the members waiting for
             # it at the mouth, which stand in its way out, are granted and go in
             c = claims.pop(name)
-            attempts[cycle] = tried + k + 1
-            yields[name] = yields.get(name, 0) + 1
-            detail = (("passage", c.passage), ("detail", "deadlock"))
-            events.append(ArrivalEvent(name, "release", ",".join(sorted(cycle)), detail))
+            give_way(
+                name, "release", tried + k + 1, (("passage", c.passage), ("detail", "deadlock"))
+            )
             return
         if how == "reroute":
             new = _reroute(layer, m, others_of[name], parked, known)
@@ -221,13 +232,8 @@ def escalate(
                 new = None  # the refuge it is bound for already: that changes nothing
         if new is None:
             continue
-        targets[name] = new
-        attempts[cycle] = tried + k + 1
-        yields[name] = yields.get(name, 0) + 1
-        if how == "refuge":
-            shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
         detail = (("cells", list(new.plan.route.cells)),)
-        events.append(ArrivalEvent(name, how, ",".join(sorted(cycle)), detail))
+        give_way(name, how, tried + k + 1, detail, new, shelter=how == "refuge")
         return
     # no way left: a member bound for a refuge it stands short of (held up on its way,
     # its refuge found again above) is sent to another one, least priority first
@@ -237,12 +243,8 @@ def escalate(
         new = _refuge(layer, robots[name], others_of[name], shelters, elsewhere=True)
         if new is None or _same_refuge(layer.targets[name], new):
             continue
-        targets[name] = new
-        attempts[cycle] = tried + 1
-        yields[name] = yields.get(name, 0) + 1
-        shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
         detail = (("cells", list(new.plan.route.cells)), ("detail", "elsewhere"))
-        events.append(ArrivalEvent(name, "refuge", ",".join(sorted(cycle)), detail))
+        give_way(name, "refuge", tried + 1, detail, new, shelter=True)
         return
     # and where it has no other refuge either, it gives its refuge up: back to the target
     # it left, from where it stands (a room of a few cells, all on someone's way: with
@@ -257,12 +259,8 @@ def escalate(
         plan = layer.replanner.home(m.index, t.back.region, m.pose, bodies, loose=True)
         if plan is None:
             continue
-        targets[name] = t.back.with_plan(plan)
         shelters.pop(name, None)
-        attempts[cycle] = tried + 1
-        yields[name] = yields.get(name, 0) + 1
-        detail = (("detail", "no way left"),)
-        events.append(ArrivalEvent(name, "resume", ",".join(sorted(cycle)), detail))
+        give_way(name, "resume", tried + 1, (("detail", "no way left"),), t.back.with_plan(plan))
         return
     attempts[cycle] = tried + 1
     events.append(ArrivalEvent(members[0], "unresolved", ",".join(members[1:])))
