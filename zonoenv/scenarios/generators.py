@@ -10,21 +10,14 @@ import math
 import numbers
 
 import numpy as np
-import shapely
-from shapely.geometry.base import BaseGeometry
 
 from zonoenv import limits
 from zonoenv.scenario.model import Scenario
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
-from zonoenv.scenarios.placement import place_robots
+from zonoenv.scenarios.random_layout import place
 
 _RADIUS = 0.1  # [m] every generated robot's radius
 _DEFAULTS = RobotDefaults(radius=_RADIUS, v_range=(0.0, 1.0), omega_range=(-1.5, 1.5))
-_QUAD_SEGS = 16
-# A buffer is a polygon whose vertices lie on the circle, so it falls short of the
-# true distance between its vertices; growing the radius by this factor makes the
-# polygon enclose the circle, and "outside the buffer" then means "at least that far".
-_CIRCUMSCRIBE = 1.0 / math.cos(math.pi / (4 * _QUAD_SEGS))
 
 
 def _check_int(fn: str, name: str, value: object, least: int) -> int:
@@ -139,7 +132,13 @@ def random_scenario(
     Starts and goals are drawn in one connected component of the free space
     at ``clearance`` from obstacles and walls (enough for the abstraction
     controller's grown obstacles), starts at least 1 m apart, goals disjoint
-    from each other and from every start.
+    from each other and from every start, every goal joined to its start by a
+    path at ``clearance`` (which the scenario's reachability check at the robot's
+    radius then confirms). The component is found on a grid of cells of at most
+    0.125 m that keep the clearance with all their points, and covers at least
+    half the workspace (otherwise the obstacles are drawn again); see
+    :mod:`zonoenv.scenarios.random_layout`. Layouts changed after 0.1.0 (issue 21): the
+    generator before drew the same obstacles but other starts and goals.
 
     Args:
         n_robots: number of robots (``>= 1``).
@@ -167,25 +166,26 @@ def random_scenario(
     clearance = _check_real(fn, "clearance", clearance, _RADIUS, strict=False)
     goal_size = _check_real(fn, "goal_size", goal_size, 0.0)
     rng = np.random.default_rng(seed)
-    workspace = shapely.box(0.0, 0.0, size, size)
     for _ in range(50):
-        obstacles = _random_obstacles(rng, n_obstacles, size)
-        union = shapely.union_all([o.polygon for o in obstacles]) if obstacles else None
-        free = workspace.buffer(-clearance, join_style="mitre")
-        if union is not None:
-            free = free.difference(union.buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS))
-        parts = sorted(shapely.get_parts(free), key=lambda g: -g.area)
-        if parts and parts[0].area >= 0.5 * size * size:
-            comp = parts[0]
-            goal_area = comp.intersection(_goal_centres(obstacles, size, clearance, goal_size / 2))
-            robots = place_robots(rng, comp, goal_area, n_robots, size, goal_size, _robot_kw())
-            if robots is not None:
-                break
+        obstacles, rings = _random_obstacles(rng, n_obstacles, size)
+        placed = place(rng, rings, n_robots, size, clearance, goal_size)
+        if placed is not None:
+            break
     else:
         raise ValueError(
             f"random_scenario: could not place {n_robots} robots among {n_obstacles} obstacles "
             f"in a {size} m workspace (seed {seed}); use a larger size or fewer robots"
         )
+    h = goal_size / 2
+    thetas = rng.uniform(-math.pi, math.pi, size=n_robots)
+    robots = [
+        RobotSpec(
+            start=(_r(sx), _r(sy), _r(th)),
+            goal=Region.box(_r(gx - h), _r(gx + h), _r(gy - h), _r(gy + h)),
+            **_robot_kw(),
+        )
+        for (sx, sy), (gx, gy), th in zip(*(a.tolist() for a in placed), thetas, strict=True)
+    ]
     s = Scenario(
         name=f"random_{n_robots}r_{n_obstacles}o_{size:g}m_s{seed}",
         description=f"random_scenario(n_robots={n_robots}, n_obstacles={n_obstacles}, "
@@ -199,8 +199,6 @@ def random_scenario(
         robot_defaults=_DEFAULTS,
         abstraction=AbstractionParams(zonotopes=max(9, round(size * size / 2.5))),
     )
-    if union is not None:  # Scenario.obstacle_union is this very call on the same polygons
-        s.__dict__["obstacle_union"] = union  # (its cached_property's slot: not made twice)
     return s
 
 
@@ -211,50 +209,40 @@ def _r(x: float) -> float:
 _KINDS = ("box", "box", "box", "triangle", "ell")
 
 
-def _random_obstacles(rng: np.random.Generator, n: int, size: float) -> list[Region]:
-    out: list[Region] = []
-    smax = max(0.6, 0.15 * size)
-    while len(out) < n:
-        kind = _KINDS[int(rng.integers(0, len(_KINDS)))]  # rng.choice(_KINDS)'s very draw
-        w, h = rng.uniform(0.4, smax, size=2)
-        x0 = rng.uniform(0.0, size - w)
-        y0 = rng.uniform(0.0, size - h)
-        if kind == "box":
-            out.append(Region.box(_r(x0), _r(x0 + w), _r(y0), _r(y0 + h)))
-        elif kind == "triangle":
-            pts = [(x0, y0), (x0 + w, y0), (x0 + rng.uniform(0, w), y0 + h)]
-            out.append(Region.from_polygon([(_r(a), _r(b)) for a, b in pts]))
-        else:
-            t = min(w, h) * rng.uniform(0.3, 0.5)
-            pts = [
-                (x0, y0),
-                (x0 + w, y0),
-                (x0 + w, y0 + t),
-                (x0 + t, y0 + t),
-                (x0 + t, y0 + h),
-                (x0, y0 + h),
-            ]
-            out.append(Region.from_polygon([(_r(a), _r(b)) for a, b in pts]))
-    return out
+def _random_obstacles(
+    rng: np.random.Generator, n: int, size: float
+) -> tuple[list[Region], list[np.ndarray]]:
+    """``n`` obstacles, and each one's vertices ``(k, 2)`` [m] as written (rounded).
 
-
-def _goal_centres(obstacles: list[Region], size: float, clearance: float, h: float) -> BaseGeometry:
-    """Centres of the squares of half-side ``h`` at ``clearance`` from every obstacle and wall.
-
-    That is the workspace shrunk by ``clearance + h`` minus each obstacle grown by
-    the square (the convex hull of each convex piece moved to the square's
-    corners: an exact Minkowski sum) and then by the clearance disk.
+    Each is a box (3 chances in 5), a triangle or an L of a ``w x h`` bounding box with
+    sides uniform in ``[0.4, max(0.6, 0.15 size)]`` m placed uniformly in the workspace:
+    a triangle's apex uniform along its top side, an L's arms ``min(w, h)`` times
+    ``[0.3, 0.5]`` thick. All draws are made at once, in arrays.
     """
-    lo, hi = clearance + h, size - clearance - h
-    if not lo < hi:
-        return shapely.GeometryCollection()
-    area = shapely.box(lo, lo, hi, hi)
-    if not obstacles:
-        return area
-    corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    pieces = [piece for o in obstacles for piece in o.convex_pieces]
-    pts = np.concatenate([(p[:, None] + corners[None]).reshape(-1, 2) for p in pieces])
-    which = np.repeat(np.arange(len(pieces)), [4 * len(p) for p in pieces])
-    grown = shapely.convex_hull(shapely.multipoints(pts, indices=which))  # one per piece
-    blocked = shapely.union_all(grown).buffer(clearance * _CIRCUMSCRIBE, quad_segs=_QUAD_SEGS)
-    return area.difference(blocked)
+    smax = max(0.6, 0.15 * size)
+    kinds = rng.integers(0, len(_KINDS), size=n).tolist()
+    u = rng.random((n, 5))
+    w = 0.4 + (smax - 0.4) * u[:, 0]
+    h = 0.4 + (smax - 0.4) * u[:, 1]
+    x0 = (size - w) * u[:, 2]
+    y0 = (size - h) * u[:, 3]
+    x1, y1 = x0 + w, y0 + h
+    apex = x0 + w * u[:, 4]
+    t = np.minimum(w, h) * (0.3 + 0.2 * u[:, 4])
+    out: list[Region] = []
+    rings: list[np.ndarray] = []
+    cols = (x0, x1, y0, y1, apex, t)
+    for kind, a, b, c, d, e, f in zip(kinds, *(col.tolist() for col in cols), strict=True):
+        a, b, c, d = round(a, 4), round(b, 4), round(c, 4), round(d, 4)
+        if _KINDS[kind] == "box":
+            out.append(Region("box", (a, b, c, d)))
+            rings.append(np.array([[a, c], [b, c], [b, d], [a, d]]))
+            continue
+        if _KINDS[kind] == "triangle":
+            pts = ((a, c), (b, c), (round(e, 4), d))
+        else:
+            xt, yt = round(a + f, 4), round(c + f, 4)
+            pts = ((a, c), (b, c), (b, yt), (xt, yt), (xt, d), (a, d))
+        out.append(Region("polygon", pts))
+        rings.append(np.array(pts))
+    return out, rings

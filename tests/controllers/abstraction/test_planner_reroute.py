@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import shapely
@@ -9,6 +11,9 @@ import shapely
 from controllers.abstraction.planner import OfflinePlanner
 from controllers.abstraction.store import ControllerCache
 from controllers.evaluation.episodes import resolve_scenario
+from zonoenv.scenario import load
+
+LAYOUT = Path(__file__).parents[2] / "data" / "scenarios" / "random_10r_reroute_regression.toml"
 
 
 @pytest.mark.slow
@@ -17,8 +22,9 @@ def test_a_robot_parked_beside_the_goal_leaves_a_way_into_the_goal_cell(tmp_path
     robot 5's goal. The route through cell 37 failed there (empty winning domain), and
     the retry excluded the next cell too, which was the goal's own: no route was left, and
     robot 5 waited in a refuge until the time limit. Excluding only the failing cell finds
-    the way in through cell 38."""
-    scenario = resolve_scenario("random:n_robots=10", 1464979108)
+    the way in through cell 38. (The layout is the one random_scenario drew before its
+    grid generator, written to a file: ``random:`` layouts changed with issue 21.)"""
+    scenario = load(LAYOUT)
     planner = OfflinePlanner(scenario, cache=ControllerCache(tmp_path), progress=False)
     parked = ((9.4771, 7.955, 0.23786796564403573),)
     start = np.array([8.93116012, 5.47882359, -1.98825591])

@@ -261,6 +261,7 @@ def test_start_headings_point_somewhere_sensible():
 
 
 FINGERPRINTS = Path(__file__).with_name("random_scenario_fingerprints.json")
+N_PINNED_FAILURES = 23  # argument sets of the pins that cannot be placed (a ValueError)
 
 
 def _fingerprint(kwargs: dict) -> str:
@@ -272,26 +273,28 @@ def _fingerprint(kwargs: dict) -> str:
     return s.fingerprint()
 
 
-def test_random_scenarios_are_those_of_the_implementation_before_the_speed_up():
+def test_random_scenarios_are_the_pinned_ones():
     """202 argument sets (the vector env's seeds, many sizes, failures) against stored hashes.
 
-    The layouts were pinned with the generator as it was before its speed-up (commit
-    9e00fbf); the layouts trained on and benchmarked must not change with it. (The
-    stored hashes are ``Scenario.fingerprint()`` since the TOML writer became tomli-w's;
-    every layout was checked equal to the old hashes of the old writer's text first.)
+    The layouts were pinned with the grid generator of issue 21 (the generator before it
+    drew other starts and goals; its pins were replaced then). A change that moves them
+    moves every layout trained on and benchmarked: regenerate only on purpose, saying why.
     """
     rows = json.loads(FINGERPRINTS.read_text(encoding="utf-8"))
-    assert len(rows) == 202 and sum(r["sha256"].startswith("ValueError") for r in rows) == 18
+    n_fail = sum(r["sha256"].startswith("ValueError") for r in rows)
+    assert len(rows) == 202 and n_fail == N_PINNED_FAILURES
     bad = [r["args"] for r in rows if _fingerprint(r["args"]) != r["sha256"]]
     assert not bad, f"{len(bad)} layouts changed, e.g. {bad[:3]}"
 
 
-def test_the_obstacle_union_handed_over_by_the_generator_is_the_scenarios_own():
-    """random_scenario fills Scenario.obstacle_union with the union it made: the same
-    geometry, vertex for vertex, as the property computes on the scenario."""
-    for seed in range(8):
-        s = random_scenario(10, 8, seed=seed)
-        assert "obstacle_union" in s.__dict__
-        fresh = shapely.union_all([o.polygon for o in s.obstacles])
-        assert shapely.to_wkb(s.obstacle_union) == shapely.to_wkb(fresh)
-    assert random_scenario(3, 0, seed=1).obstacle_union.is_empty
+def regenerate_fingerprints() -> None:  # pragma: no cover - run by hand, on purpose
+    """Rewrite the pins with the current generator (the same 202 argument sets)."""
+    rows = json.loads(FINGERPRINTS.read_text(encoding="utf-8"))
+    for r in rows:
+        r["sha256"] = _fingerprint(r["args"])
+    FINGERPRINTS.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
+    print(sum(r["sha256"].startswith("ValueError") for r in rows), "failures")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    regenerate_fingerprints()
