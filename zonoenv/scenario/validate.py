@@ -12,6 +12,9 @@ attributes; this module needs only the classes of its parts.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import NoReturn
 
 import numpy as np
@@ -156,7 +159,8 @@ def validate(s: Scenario) -> None:
     for i, r in enumerate(s.robots):
         _validate_robot(i, r, s, polys, tree, lim, hits)
     _validate_start_overlaps(s)
-    _validate_connectivity(s, polys, lim)
+    if not _REACHABLE_BY_CONSTRUCTION.get():
+        _validate_connectivity(s, polys, lim)
     if s.regions or any(r.task is not None for r in s.robots):
         from zonoenv.tasks.check import validate_tasks  # (imports shapely-heavy task code)
 
@@ -388,6 +392,26 @@ def _validate_connectivity(s: Scenario, polys: np.ndarray, lim: limits.Limits) -
 
 _LAST_WORK: int | None = None
 
+_REACHABLE_BY_CONSTRUCTION: ContextVar[bool] = ContextVar("reachable", default=False)
+
+
+@contextmanager
+def reachable_by_construction() -> Iterator[None]:
+    """Scenarios validated inside this block skip the goal-reachability check (only it).
+
+    For a generator whose every goal is joined to its start by a path that keeps at
+    least the robot's radius from obstacles and walls *by construction*, and whose tests
+    prove it (random_scenario: its grid component, checked by
+    ``tests/zonoenv/scenarios/test_random_layout.py`` with shapely and with this very
+    check). Every other check runs; a copy made later (``Scenario.replace``) or read back
+    from a file is validated in full.
+    """
+    token = _REACHABLE_BY_CONSTRUCTION.set(True)
+    try:
+        yield
+    finally:
+        _REACHABLE_BY_CONSTRUCTION.reset(token)
+
 
 def last_work() -> int | None:
     """Vertices of work the last goal-reachability check of this process counted
@@ -395,4 +419,4 @@ def last_work() -> int | None:
     return _LAST_WORK
 
 
-__all__ = ["check_counts", "last_work", "validate"]
+__all__ = ["check_counts", "last_work", "reachable_by_construction", "validate"]

@@ -14,6 +14,7 @@ import numpy as np
 from zonoenv import limits
 from zonoenv.scenario.model import Scenario
 from zonoenv.scenario.parts import AbstractionParams, Region, RobotDefaults, RobotSpec
+from zonoenv.scenario.validate import reachable_by_construction
 from zonoenv.scenarios.random_layout import place
 
 _RADIUS = 0.1  # [m] every generated robot's radius
@@ -186,19 +187,20 @@ def random_scenario(
         )
         for (sx, sy), (gx, gy), th in zip(*(a.tolist() for a in placed), thetas, strict=True)
     ]
-    s = Scenario(
-        name=f"random_{n_robots}r_{n_obstacles}o_{size:g}m_s{seed}",
-        description=f"random_scenario(n_robots={n_robots}, n_obstacles={n_obstacles}, "
-        f"size={size:g}, seed={seed})",
-        tau=0.3,
-        max_time=float(round(max(60.0, 6.0 * size), 1)),
-        sensing_radius=1.5,
-        bounds=((0.0, size), (0.0, size)),
-        obstacles=tuple(obstacles),
-        robots=tuple(robots),
-        robot_defaults=_DEFAULTS,
-        abstraction=AbstractionParams(zonotopes=max(9, round(size * size / 2.5))),
-    )
+    with reachable_by_construction():  # the grid component joins each start and goal
+        s = Scenario(
+            name=f"random_{n_robots}r_{n_obstacles}o_{size:g}m_s{seed}",
+            description=f"random_scenario(n_robots={n_robots}, n_obstacles={n_obstacles}, "
+            f"size={size:g}, seed={seed})",
+            tau=0.3,
+            max_time=float(round(max(60.0, 6.0 * size), 1)),
+            sensing_radius=1.5,
+            bounds=((0.0, size), (0.0, size)),
+            obstacles=tuple(obstacles),
+            robots=tuple(robots),
+            robot_defaults=_DEFAULTS,
+            abstraction=AbstractionParams(zonotopes=max(9, round(size * size / 2.5))),
+        )
     return s
 
 

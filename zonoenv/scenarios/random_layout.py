@@ -9,7 +9,10 @@ rectangle all of whose points keep the clearance, so any two points of cells of
 one component are joined by a path at the clearance: **a start and a goal centre
 drawn in cells of the component are joined by free space at the clearance by
 construction** (tests/zonoenv/scenarios/test_random_layout.py checks it with an
-independent shapely oracle).
+independent shapely oracle, and checks that the scenario validator's own
+reachability check, which random_scenario skips for this reason, passes). The
+component must cover half the workspace, as before; its area is estimated by the
+cells whose centre keeps the clearance, connected to it.
 
 Candidates are drawn one by one, uniformly in the component's cells (a cell, then a
 point in it), by one compiled pass that takes the generator's own random stream: per

@@ -10,7 +10,10 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from zonoenv.scenario import Scenario
+from zonoenv.errors import ScenarioError
+from zonoenv.scenario import Region, RobotSpec, Scenario
+from zonoenv.scenario import validate as validate_module
+from zonoenv.scenario.validate import reachable_by_construction
 from zonoenv.scenarios import random_scenario
 from zonoenv.scenarios.generators import _random_obstacles
 from zonoenv.scenarios.random_layout import (
@@ -141,3 +144,60 @@ def test_the_square_test_is_shapelys_distance(seed, gx, gy, h, d):
 
 def test_the_cells_are_small_and_the_rounding_margin_kept():
     assert CELL <= 0.125 and ROUND >= TOL
+
+
+def _revalidated(s: Scenario) -> Scenario:
+    """A copy of ``s`` validated in full, the reachability check at the radius included."""
+    validate_module._LAST_WORK = None  # the check sets it: it ran
+    copy = s.replace(name=s.name + "_copy")
+    assert validate_module.last_work() is not None
+    return copy
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    n_robots=st.integers(1, 14),
+    n_obstacles=st.integers(0, 14),
+    seed=st.integers(0, 2**31 - 2),
+    clearance=st.floats(0.1, 0.7),
+)
+def test_the_reachability_check_the_generator_skips_passes(n_robots, n_obstacles, seed, clearance):
+    """random_scenario validates its scenario without the reachability check (its grid
+    guarantees it): the same scenario validated in full passes it."""
+    try:
+        s = random_scenario(n_robots, n_obstacles, None, seed, clearance)
+    except ValueError as err:
+        assert "could not place" in str(err)
+        return
+    _revalidated(s)
+
+
+def test_only_the_reachability_check_is_skipped_and_only_inside_the_block():
+    walled = dict(
+        name="walled",
+        tau=0.3,
+        max_time=30.0,
+        sensing_radius=1.5,
+        bounds=((0.0, 6.0), (0.0, 4.0)),
+        obstacles=(Region.box(2.9, 3.1, 0.0, 4.0),),  # a wall from side to side
+        robots=(RobotSpec(start=(1.0, 2.0, 0.0), goal=Region.box(4.5, 5.0, 1.5, 2.0)),),
+    )
+    with pytest.raises(ScenarioError, match="not connected"):
+        Scenario(**walled)
+    with reachable_by_construction():
+        s = Scenario(**walled)  # the one check skipped
+        bad = {
+            **walled,
+            "robots": (RobotSpec(start=(3.0, 2.0, 0.0), goal=walled["robots"][0].goal),),
+        }
+        with pytest.raises(ScenarioError, match="inside an obstacle"):
+            Scenario(**bad)  # every other check runs
+    with pytest.raises(ScenarioError, match="not connected"):
+        s.replace(name="again")  # outside the block: in full
+
+
+def test_the_generator_skips_the_check_and_a_copy_runs_it():
+    validate_module._LAST_WORK = None
+    s = random_scenario(10, 8, seed=4)
+    assert validate_module.last_work() is None  # skipped: the grid guarantees it
+    _revalidated(s)
