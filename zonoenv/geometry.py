@@ -122,10 +122,8 @@ def polygon_edges(geom: BaseGeometry) -> NDArray[np.float64]:
         ``(e, 2, 2)`` array of segments ``[[x0, y0], [x1, y1]]``.
     """
     rings = shapely.get_rings(shapely.get_parts(geom))
-    segs = []
-    for ring in rings:
-        c = np.asarray(ring.coords, dtype=np.float64)
-        segs.append(np.stack([c[:-1], c[1:]], axis=1))
-    if not segs:
+    coords, ring = shapely.get_coordinates(rings, return_index=True)
+    if not len(coords):
         return np.zeros((0, 2, 2))
-    return np.concatenate(segs, axis=0)
+    same = ring[1:] == ring[:-1]  # consecutive vertices of one (closed) ring: an edge
+    return np.stack([coords[:-1][same], coords[1:][same]], axis=1)

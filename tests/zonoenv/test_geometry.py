@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import MultiPolygon, Point, Polygon
 
@@ -166,6 +166,24 @@ def test_polygon_edges_of_a_box_and_a_hole():
     lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
     assert sorted(lengths) == pytest.approx([2] * 4 + [4] * 4)
     assert polygon_edges(shapely.GeometryCollection()).shape == (0, 2, 2)
+
+
+def _edges_ring_by_ring(geom) -> np.ndarray:
+    """polygon_edges as it was written before it was vectorised: one ring at a time."""
+    segs = []
+    for ring in shapely.get_rings(shapely.get_parts(geom)):
+        c = np.asarray(ring.coords, dtype=np.float64)
+        segs.append(np.stack([c[:-1], c[1:]], axis=1))
+    return np.concatenate(segs, axis=0) if segs else np.zeros((0, 2, 2))
+
+
+@settings(max_examples=40)
+@given(st.lists(star_polygons(), min_size=1, max_size=6))
+def test_polygon_edges_are_those_of_the_ring_by_ring_loop_bit_for_bit(polys):
+    union = shapely.union_all(polys)  # holes and several parts arise
+    new, old = polygon_edges(union), _edges_ring_by_ring(union)
+    assert new.dtype == old.dtype and new.shape == old.shape
+    assert new.tobytes() == old.tobytes()
 
 
 def test_a_regions_convex_pieces_are_made_once_and_equal_the_functions():
