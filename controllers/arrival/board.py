@@ -48,6 +48,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from controllers.arrival.arms import OUTSIDE
 from controllers.arrival.directives import Hold, WaitReason
 from controllers.arrival.passages import Passage, PassageKind
 from controllers.arrival.traversal import Traversal
@@ -172,7 +173,9 @@ def _update(
     if cur is not None and cur.holds:
         p = passages[cur.passage]
         if p.contains(x, y):
-            return replace(cur, state=ClaimState.INSIDE)
+            return replace(
+                cur, state=ClaimState.INSIDE, traversal=_past_entry(p, cur, x, y, r, events)
+            )
         onward = trav is not None and trav.passage != cur.passage
         if (
             cur.state is ClaimState.INSIDE
@@ -206,6 +209,23 @@ def _update(
         return replace(cur, traversal=trav)
     events.append((r.name, "claim", trav.passage, {"entry": trav.entry, "exit": trav.exit}))
     return Claim(r.name, r.index, trav, step, ClaimState.REQUEST)
+
+
+def _past_entry(
+    p: Passage, cur: Claim, x: float, y: float, r: BoardRobot, events: list
+) -> Traversal:
+    """The claim's traversal once the robot, at ``(x, y)`` in the zone, is: the same, or,
+    at a junction it goes through, without its entry (``-1``, as for a robot that starts
+    inside) once it is out of its entry's arm (:mod:`.arms`): it no longer uses that arm,
+    so robots may be granted to come out there (the release of an arm behind it)."""
+    t = cur.traversal
+    if t.entry < 0 or t.exit < 0 or p.arms is None:
+        return t
+    arm = p.arm(x, y)
+    if arm == t.entry or arm == OUTSIDE:
+        return t
+    events.append((r.name, "arm_free", p.index, {"arm": t.entry}))
+    return replace(t, entry=-1)
 
 
 def _near_mouth(p: Passage, x: float, y: float, exit_: int = -1) -> bool:

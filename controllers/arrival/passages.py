@@ -29,6 +29,8 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from controllers.arrival.arms import OUTSIDE, Arms, find_arms
+
 PASSAGE_WIDTH = 1.6  # [m] free width below which two robots are taken not to pass
 WALL_MAX = 0.5  # [m] thickest wall whose gap is taken for a door
 DOOR_DEPTH = 0.5  # [m] a door's zone reaches this far from the wall's centre line
@@ -59,6 +61,7 @@ class Passage:
         apron: the zone with the discs around its mouths (prepared).
         mouths: ``(K, 2)`` mouth centres [m].
         apron_radius: the radius of the apron's discs [m].
+        arms: a junction's arms (:mod:`.arms`), None for the other kinds.
     """
 
     index: int
@@ -67,6 +70,7 @@ class Passage:
     apron: BaseGeometry
     mouths: NDArray[np.float64]
     apron_radius: float = APRON
+    arms: Arms | None = None
 
     @property
     def in_file(self) -> bool:
@@ -77,6 +81,11 @@ class Passage:
     def contains(self, x: float, y: float) -> bool:
         """Whether the point lies in the zone."""
         return bool(shapely.contains_xy(self.zone, x, y))
+
+    def arm(self, x: float, y: float) -> int:
+        """The mouth whose arm ``(x, y)`` [m] lies in, ``HUB`` where the arms meet, or
+        ``OUTSIDE`` (also for every passage but a junction, which has no arms)."""
+        return self.arms.of(x, y) if self.arms is not None else OUTSIDE
 
     def nearest_mouth(self, point: NDArray[np.float64]) -> int:
         """The index of the mouth nearest to ``point`` ``(2,)`` [m] (-1 without mouths)."""
@@ -132,7 +141,8 @@ def find_passages(
             if k == 2
             else PassageKind.JUNCTION
         )
-        out.append(_passage(len(out), kind, zone, mouths, APRON))
+        arms = find_arms(zone, mouths, width) if kind is PassageKind.JUNCTION else None
+        out.append(_passage(len(out), kind, zone, mouths, APRON, arms))
     if obstacles is None or obstacles.is_empty:
         return out
     for part in parts:
@@ -148,13 +158,18 @@ def find_passages(
 
 
 def _passage(
-    index: int, kind: PassageKind, zone: BaseGeometry, mouths: NDArray, apron_radius: float
+    index: int,
+    kind: PassageKind,
+    zone: BaseGeometry,
+    mouths: NDArray,
+    apron_radius: float,
+    arms: Arms | None = None,
 ) -> Passage:
     discs = [shapely.Point(p).buffer(apron_radius) for p in mouths]
     apron = zone.union(shapely.union_all(discs)) if discs else zone
     shapely.prepare(zone)
     shapely.prepare(apron)
-    return Passage(index, kind, zone, apron, mouths, apron_radius)
+    return Passage(index, kind, zone, apron, mouths, apron_radius, arms)
 
 
 def _door(
