@@ -94,12 +94,15 @@ def _refuge(
     layer, m: RobotView, others: list[RobotView], shelters, elsewhere: bool = False
 ) -> Target | None:
     """A refuge for member ``m`` (module docstring); ``elsewhere``: not in the cell of the
-    refuge it is bound for (another refuge, for a robot held up on its way to it)."""
+    refuge it is bound for, nor in one it was sent to since it last moved (another
+    refuge, for a robot held up on its way to it)."""
     eps = layer.planner.params.eps
     avoid: set[int] = set()
     cur = layer.targets[m.name]
     if elsewhere and cur.kind is TargetKind.REFUGE:
         avoid |= set(cur.plan.route.cells[-1:])
+        if m.name in shelters:
+            avoid |= shelters[m.name].since(m.pose)
     holding: set[int] = set()
     for o in others:
         avoid |= route_cells(o)
@@ -147,9 +150,18 @@ def _clear_of_passages(layer, route, m: RobotView) -> bool:
     return trav is None or layer.passages[trav.passage].contains(float(m.pose[0]), float(m.pose[1]))
 
 
-def _same_refuge(cur: Target, new: Target) -> bool:
-    """Whether ``new`` is the refuge ``cur`` already drives into (its region)."""
-    return cur.kind is TargetKind.REFUGE and cur.region.coords == new.region.coords
+def _same_refuge(cur: Target, new: Target, handed: frozenset[int] = frozenset()) -> bool:
+    """Whether ``new`` is the refuge ``cur`` already drives into (its region), or one in
+    a cell of ``handed``, the refuge cells the robot was sent to since it last moved
+    (:meth:`~.fleet.Shelter.since`). Either changes nothing: sent every step to one of
+    two refuges in turn (the ordinary pass gives the one it is not bound for, the pass
+    ``elsewhere`` the other), a robot held where it stands never moved
+    (``doorways:n_robots=10`` at bench seed 6043, episode 14: 320 refuges)."""
+    if cur.kind is not TargetKind.REFUGE:
+        return False
+    return cur.region.coords == new.region.coords or (
+        bool(handed) and new.plan.route.cells[-1] in handed
+    )
 
 
 def releasable(
@@ -202,6 +214,11 @@ def escalate(
         ArrivalEvent(members[0], "deadlock", ",".join(members[1:]), (("attempt", tried + 1),))
     )
 
+    def _handed(name: str) -> frozenset[int]:
+        """The refuge cells ``name`` was sent to since it last moved."""
+        sh = shelters.get(name)
+        return sh.since(robots[name].pose) if sh is not None else frozenset()
+
     def give_way(name: str, how: str, attempt: int, detail: tuple, target=None, shelter=False):
         """Record that member ``name`` gives way (``how``, the event's kind): its new
         target, the cycle's attempts, its yield count, its shelter and the event."""
@@ -210,7 +227,15 @@ def escalate(
         attempts[cycle] = attempt
         yields[name] = yields.get(name, 0) + 1
         if shelter:
-            shelters[name] = Shelter(tuple(o.name for o in others_of[name]))
+            pose = robots[name].pose
+            prev = shelters.get(name)
+            handed = prev.since(pose) if prev is not None else frozenset()
+            cell = target.plan.route.cells[-1]
+            shelters[name] = Shelter(
+                tuple(o.name for o in others_of[name]),
+                handed | {cell},
+                (float(pose[0]), float(pose[1])),
+            )
         events.append(ArrivalEvent(name, how, ",".join(sorted(cycle)), detail))
 
     for k in range(len(ways)):
@@ -228,7 +253,7 @@ def escalate(
             new = _reroute(layer, m, others_of[name], parked, known)
         else:
             new = _refuge(layer, m, others_of[name], shelters)
-            if new is not None and _same_refuge(layer.targets[name], new):
+            if new is not None and _same_refuge(layer.targets[name], new, _handed(name)):
                 new = None  # the refuge it is bound for already: that changes nothing
         if new is None:
             continue
@@ -241,7 +266,7 @@ def escalate(
         if not on_way_to_refuge(layer.targets[name], robots[name].pose):
             continue
         new = _refuge(layer, robots[name], others_of[name], shelters, elsewhere=True)
-        if new is None or _same_refuge(layer.targets[name], new):
+        if new is None or _same_refuge(layer.targets[name], new, _handed(name)):
             continue
         detail = (("cells", list(new.plan.route.cells)), ("detail", "elsewhere"))
         give_way(name, "refuge", tried + 1, detail, new, shelter=True)

@@ -62,9 +62,27 @@ class RobotView:
 
 @dataclass(frozen=True)
 class Shelter:
-    """A robot in a refuge: whom it gave way to (it comes back when they have gone by)."""
+    """A robot in a refuge: whom it gave way to (it comes back when they have gone by).
+
+    Attributes:
+        gave_way_to: the robots it gave way to.
+        handed: the refuge cells (each refuge's last route cell) it was sent to since it
+            last moved in position, ``at``: a refuge among them is no way (it did not
+            move for it: sent there again, it stands again, the refuge hopping,
+            ``docs/arrival.md``).
+        at: ``(x, y)`` [m] where it stood when it was sent to them.
+    """
 
     gave_way_to: tuple[str, ...]
+    handed: frozenset[int] = frozenset()
+    at: tuple[float, float] | None = None
+
+    def since(self, pose) -> frozenset[int]:
+        """The refuge cells it was sent to without moving, for a robot at ``pose``
+        ``(>=2,)`` [m] (none once it has moved in position)."""
+        if self.at is None or (float(pose[0]), float(pose[1])) != self.at:
+            return frozenset()
+        return self.handed
 
 
 @dataclass

@@ -291,3 +291,39 @@ def test_bench_episodes_that_stood_at_passages_all_arrive(label, seed):
     sc = resolve_scenario(label, seed)
     rec, steps, policy = episode(sc, _shared_cache(), seed, **NOISE)
     assert all(s >= 0 for s in steps), (steps, policy.outcomes(rec["final"]))
+
+
+def test_a_refuge_the_robot_was_sent_to_since_it_last_moved_is_no_way(planner):
+    """The refuge hopping: a member held where it stands (it never moves) was sent every
+    step to one of two refuges in turn, the ordinary pass giving the one it was not
+    bound for and the pass ``elsewhere`` the other (``doorways:n_robots=10`` at bench
+    seed 6043, episode 14: robot_8, cells 1 and 0, 320 refuges, 4 of 10 home). Each
+    refuge a robot is handed without moving is remembered (``Shelter.since``), and none
+    of them is handed again: the rotation moves on (to the other member, to giving the
+    refuge up, or to ``unresolved``)."""
+    from controllers.arrival.escalation import escalate
+
+    layer, pose, _, _, goal1 = _refugee(planner)
+    layer.targets["robot_0"] = layer.targets["robot_0"].back  # at its goal's plan again
+    at = {"robot_0": pose, "robot_1": goal1}
+    shelters, attempts, yields, sent = {}, {}, {}, []
+    for _ in range(8):  # both stand where they are, whatever they are sent to
+        robots = {
+            n: _view(planner, n, i, at[n], layer.targets[n].plan, 0, (o,), yields.get(n, 0))
+            for i, (n, o) in enumerate((("robot_0", "robot_1"), ("robot_1", "robot_0")))
+        }
+        targets, events = {}, []
+        escalate(layer, ("robot_0", "robot_1"), robots, {}, {}, targets, shelters,
+                 attempts, yields, events)  # fmt: skip
+        for n, t in targets.items():
+            layer.targets[n] = t
+            if t.kind is TargetKind.REFUGE:
+                sent.append((n, t.plan.route.cells[-1]))
+    assert len(sent) >= 3, sent  # the map has more than one refuge for them
+    assert len(set(sent)) == len(sent), sent  # never one a robot was sent to before
+    for n in at:
+        if n in shelters:
+            assert shelters[n].since(at[n]) == {c for m, c in sent if m == n}
+    # once it has moved in position, the memory is gone
+    n = sent[0][0]
+    assert shelters[n].since(at[n] + np.array([0.01, 0.0, 0.0])) == frozenset()
