@@ -91,10 +91,20 @@ def _reroute(layer, m: RobotView, others: list[RobotView], parked, known) -> Tar
 
 
 def _refuge(
-    layer, m: RobotView, others: list[RobotView], shelters, elsewhere: bool = False
+    layer,
+    m: RobotView,
+    others: list[RobotView],
+    shelters,
+    elsewhere: bool = False,
+    parked: Mapping[str, Body] | None = None,
+    known: Mapping | None = None,
 ) -> Target | None:
     """A refuge for member ``m`` (module docstring); ``elsewhere``: not in the cell of the
-    refuge it is bound for (another refuge, for a robot held up on its way to it)."""
+    refuge it is bound for (another refuge, for a robot held up on its way to it). Its
+    plan goes around the robots parked for good that ``m`` knows of (``known``), as a
+    re-route and the way home do: a refuge plan blind to them drove robot_15 of
+    ``doorways:n_robots=20`` (bench seed 7393, episode 2) to 2.8 cm of parked robot_8,
+    a pose from which no controller of either layer wins, for good."""
     eps = layer.planner.params.eps
     avoid: set[int] = set()
     cur = layer.targets[m.name]
@@ -109,6 +119,8 @@ def _refuge(
             avoid |= set(layer.targets[n].plan.route.cells[-1:])
     mine = _holding(layer, m.pose[:2], 1e-9)
     near = [o.pose[:2] for o in others if np.hypot(*(o.pose[:2] - m.pose[:2])) <= AWAY]
+    bodies = [parked[n] for n in sorted((known or {}).get(m.name, ())) if n in (parked or {})]
+    squares = tuple(sorted(layer.replanner.square(m.index, b) for b in bodies))
     # a cell it does not hold first: it is a member of a standstill cycle, so others wait
     # for it where it stands, and a refuge there moves nothing (the same deadlock comes
     # back the next step unless the new target frees a resource it held: a passage)
@@ -133,6 +145,7 @@ def _refuge(
                 away_from=near,
                 accept=lambda route: _clear_of_passages(layer, route, m),
                 keep_off=off_bodies,
+                obstacles=squares,
             )
         except (ControllerError, ValueError):
             continue
@@ -227,7 +240,7 @@ def escalate(
         if how == "reroute":
             new = _reroute(layer, m, others_of[name], parked, known)
         else:
-            new = _refuge(layer, m, others_of[name], shelters)
+            new = _refuge(layer, m, others_of[name], shelters, parked=parked, known=known)
             if new is not None and _same_refuge(layer.targets[name], new):
                 new = None  # the refuge it is bound for already: that changes nothing
         if new is None:
@@ -240,7 +253,9 @@ def escalate(
     for name in members:
         if not on_way_to_refuge(layer.targets[name], robots[name].pose):
             continue
-        new = _refuge(layer, robots[name], others_of[name], shelters, elsewhere=True)
+        new = _refuge(
+            layer, robots[name], others_of[name], shelters, True, parked=parked, known=known
+        )
         if new is None or _same_refuge(layer.targets[name], new):
             continue
         detail = (("cells", list(new.plan.route.cells)), ("detail", "elsewhere"))

@@ -193,6 +193,7 @@ class Replanner:
         away_from: Iterable[NDArray[np.float64]] = (),
         accept: Callable[[Route], bool] | None = None,
         keep_off: BaseGeometry | None = None,
+        obstacles: Iterable[tuple[float, float, float]] = (),
     ) -> tuple[Region, RobotPlan]:
         """The nearest refuge of ``robot`` off ``avoid_cells`` whose way does not use
         ``exclude``: ``(its goal square, the plan there)``; the plan may start outside
@@ -205,7 +206,9 @@ class Replanner:
         robot in a room whose other cells are all behind doors, the tries went to those
         rooms and the cells of its own room beside it were never reached); the route of
         the plan taken is judged too. The square lies off ``keep_off`` (discs around the
-        robots it gives way to, where their cells are not avoided).
+        robots it gives way to, where their cells are not avoided). ``obstacles``: squares
+        ``(x, y, half)`` [m] its local controllers plan around (the robots parked for good
+        that it knows of, :meth:`square`), as every other re-plan of the layer does.
 
         Raises:
             RealisabilityError: no refuge among the ``REFUGE_TRIES`` nearest candidates.
@@ -246,7 +249,9 @@ class Replanner:
             # it in, which is what fails in a standstill, with the others close by
             for check in (True, False):
                 try:
-                    plan = self.to_region(robot, region, pose, exclude=exclude, check_start=check)
+                    plan = self.to_region(
+                        robot, region, pose, obstacles, exclude=exclude, check_start=check
+                    )
                 except RealisabilityError as err:
                     last = err
                     continue
