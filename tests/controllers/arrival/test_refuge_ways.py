@@ -10,6 +10,17 @@ the robot first, and behind each of them lay only cells of other rooms, whose wa
 through a door and are refused, so the ``REFUGE_TRIES`` tries were spent on them and
 the free cells of their own room, beside them, were never tried. A way refused by its
 route is now refused before any plan is made and is no try.
+
+Then, once the refuge ping-pong's rules met this rule, the same episode brought 18 of 20
+home: robot_15, sent to a refuge at 72.9 s, drove towards it past robot_8 (parked for
+good at 55.8 s, known to robot_15 since 67.2 s) and stopped 2.8 cm from its body. The
+refuge's local controllers had been synthesised without the parked robot (a re-route and
+the way home plan around the parked robots the robot knows of, the refuge did not), so
+their values, which REG follows and the local search ranks its plans by, led straight at
+robot_8; the constraints stopped it at a pose from which no controller of either layer
+wins (the fine layer keeps 0.23 m from the body's centre).
+Every re-plan from there gave the plan it had (326 ``recover``, each ``unresolved``) and
+robot_14 stood behind it. A refuge plan now goes around them too.
 """
 
 from __future__ import annotations
@@ -22,7 +33,7 @@ from controllers.abstraction.store import ControllerCache
 from controllers.arrival.escalation import _refuge
 from controllers.arrival.fleet import RobotView
 from controllers.arrival.layer import ArrivalLayer, goal_target
-from controllers.arrival.parking import ParkingMap
+from controllers.arrival.parking import Body, ParkingMap
 from controllers.arrival.passages import PassageKind, find_passages
 from controllers.arrival.replan import REFUGE_TRIES
 from zonoenv.scenarios.layout import Layout, box, to_scenario
@@ -89,18 +100,40 @@ def test_a_refuge_is_found_in_the_room_past_the_cells_behind_the_door(layer):
     assert got.plan.route.cells[-1] not in set(o.plan.route.cells)
 
 
+def test_a_refuge_plan_goes_around_a_parked_robot_the_refugee_knows_of(layer):
+    """A robot parked for good on the way to the refuge found above: the refuge's local
+    controllers plan around it (no stage wins at any pose beside its body), as a
+    re-route and the way home do. Without it, in the doorways episode below, the refuge
+    plan drove robot_15 to 2.8 cm of parked robot_8, where no controller of either layer
+    wins, and it stood there for the rest of the episode."""
+    planner = layer.planner
+    m = _view(planner, "robot_0", 0, (0, 0, 0))
+    o = _view(planner, "robot_1", 1, (0, 0, 1))
+    blind = _refuge(layer, m, [o], {})
+    centre = np.asarray(blind.region.polygon.centroid.coords[0])
+    body = Body(float(centre[0]), float(centre[1]), 0.1)  # parked in that refuge
+    got = _refuge(layer, m, [o], {}, parked={"robot_9": body}, known={"robot_0": {"robot_9"}})
+    assert got is not None
+    near = m.radius + body.radius  # poses touching the parked body, every heading
+    th = np.linspace(-np.pi, np.pi, 16, endpoint=False)
+    ring = [(body.x + r * np.cos(a), body.y + r * np.sin(a), h)
+            for r in (0.0, near / 2, near) for a in th for h in th]  # fmt: skip
+    # the blind plan wins beside the body (its refuge square is there); the plan that
+    # knows of the body wins nowhere it touches
+    assert any((st.controller.values_at(ring) >= 0).any() for st in blind.plan.stages)
+    assert not any((st.controller.values_at(ring) >= 0).any() for st in got.plan.stages)
+    # and a robot that knows of no parked robot gets the refuge it got before
+    same = _refuge(layer, m, [o], {}, parked={"robot_9": body}, known={})
+    assert same.region.coords == blind.region.coords
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="20 of 20 home with this rule and the refuge ping-pong's rules 1-3 (7f2c041); "
-    "18 of 20 since the ping-pong's rule 4 (give a refuge up where no way is left, "
-    "b83be97) merged with it: robot_15 stands off plan behind robot_8, parked for good, "
-    "from 78 s on (326 recover, each unresolved), robot_14 stops for it; a chain ending "
-    "at a parked robot is no wait-for cycle, so no escalation (docs/arrival.md)",
-)
 def test_the_doorways_episode_of_the_room_without_a_refuge_all_arrive():
     """``doorways:n_robots=20``, bench seed 7393, episode 2 (module docstring): 16 of 20
-    home before, with 353 ``unresolved``."""
+    home before, with 353 ``unresolved``; then 18 of 20 once the refuge ping-pong's rule 4
+    met it (robot_15's refuge plan, blind to parked robot_8, drove it to 2.8 cm of it,
+    where no controller wins: 326 ``recover``, each ``unresolved``), 20 of 20 with refuge
+    plans around the parked robots the refugee knows of."""
     from controllers.evaluation.episodes import resolve_scenario
 
     sc = resolve_scenario("doorways:n_robots=20", 1549463213)
