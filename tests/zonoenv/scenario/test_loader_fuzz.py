@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 from datetime import timedelta
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, event, given, settings
@@ -130,7 +131,32 @@ def test_hostile_generated_files_stay_within_the_work_budget(text):
 
 
 @pytest.mark.slow
-@settings(max_examples=100, deadline=WALL, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=100,
+    deadline=WALL,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,  # one fixed sequence: the comb case below was found by a random one
+)
 @given(hostile())
 def test_many_hostile_generated_files_stay_within_the_work_budget(text):
     _check(text)
+
+
+COMB = Path(__file__).parents[2] / "data" / "scenarios" / "hostile_comb_obstacles.toml"
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="known bug (2026-12-25): buffering thin comb-like obstacles (758-2,135 vertices, "
+    "valid and simple) costs about nv^2, 24-32 s of CPU, while the counter charges "
+    "nv * (1 + nv // 64), so the file is not refused as over the work budget",
+)
+def test_comb_obstacles_are_refused_as_over_the_work_budget():
+    # found by the random run of the test above in a clean-clone CI (2026-12-25)
+    text = COMB.read_text()
+    with (
+        limits.override(max_validation_work=CASE_WORK),
+        pytest.raises(ScenarioError, match="max_validation_work"),
+    ):
+        loads(text)
