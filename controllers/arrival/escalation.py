@@ -71,6 +71,12 @@ def _holding(layer, pose, eps: float) -> set[int]:
     return {int(c) for c in tree.query(box, predicate="intersects")}
 
 
+def _known_bodies(name: str, parked: Mapping | None, known: Mapping | None) -> list:
+    """The bodies of the robots parked for good that ``name`` knows of, by name."""
+    parked, known = parked or {}, known or {}
+    return [parked[n] for n in sorted(known.get(name, ())) if n in parked]
+
+
 def _reroute(layer, m: RobotView, others: list[RobotView], parked, known) -> Target | None:
     eps = layer.planner.params.eps
     mine = _holding(layer, m.pose[:2], 1e-9)
@@ -81,7 +87,7 @@ def _reroute(layer, m: RobotView, others: list[RobotView], parked, known) -> Tar
     if not exclude:
         return None
     t = layer.targets[m.name]
-    bodies = [parked[n] for n in sorted(known.get(m.name, ())) if n in parked]
+    bodies = _known_bodies(m.name, parked, known)
     squares = [layer.replanner.square(m.index, b) for b in bodies]
     try:
         plan = layer.replanner.to_region(m.index, t.region, m.pose, squares, exclude)
@@ -122,7 +128,7 @@ def _refuge(
             avoid |= set(layer.targets[n].plan.route.cells[-1:])
     mine = _holding(layer, m.pose[:2], 1e-9)
     near = [o.pose[:2] for o in others if np.hypot(*(o.pose[:2] - m.pose[:2])) <= AWAY]
-    bodies = [parked[n] for n in sorted((known or {}).get(m.name, ())) if n in (parked or {})]
+    bodies = _known_bodies(m.name, parked, known)
     squares = tuple(sorted(layer.replanner.square(m.index, b) for b in bodies))
     # a cell it does not hold first: it is a member of a standstill cycle, so others wait
     # for it where it stands, and a refuge there moves nothing (the same deadlock comes
@@ -295,7 +301,7 @@ def escalate(
         if not on_way_to_refuge(t, robots[name].pose) or t.back is None:
             continue
         m = robots[name]
-        bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
+        bodies = _known_bodies(name, parked, known)
         plan = layer.replanner.home(m.index, t.back.region, m.pose, bodies, loose=True)
         if plan is None:
             continue
@@ -376,7 +382,7 @@ def leave_refuges(
         reached = in_refuge(r, t)
         there = [b for b in sh.gave_way_to if b in robots]
         back = t.back
-        bodies = [parked[n] for n in sorted(known.get(name, ())) if n in parked]
+        bodies = _known_bodies(name, parked, known)
         plan = layer.replanner.home(r.index, back.region, r.pose, bodies, loose=True)
         if plan is None:
             waits.extend(Wait(name, b, WaitReason.REFUGE) for b in there)
