@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from controllers.abstraction.grid import UniformGrid
 from zonoenv.scenario import Region
@@ -87,7 +86,7 @@ class ParkingMap:
         for x0, x1, y0, y1, r in boxes:
             i0, j0, mask = self._near(x0, x1, y0, y1, r + margin)
             free[i0 : i0 + mask.shape[0], j0 : j0 + mask.shape[1]] &= ~mask
-        lab, _ = ndimage.label(free)
+        lab = _label(free)
         if len(self._labels) >= LABEL_CACHE:
             self._labels.pop(next(iter(self._labels)))
         self._labels[key] = lab
@@ -153,4 +152,23 @@ class ParkingMap:
         return out
 
 
-__all__ = ["LABEL_CACHE", "NEAR_CELLS", "Body", "ParkingMap"]
+def _label(free: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """``(n_x, n_y)`` 4-neighbour component labels of ``free`` (0 where not free).
+
+    ``scipy.ndimage`` is imported here, at the first labelling, not with the module: its
+    import (~0.3 s, numpy's array-API and f2py modules with it) is most of what importing
+    the arrival layer cost a cold process before its first action (issue 21's cold
+    start); :func:`warm_up` imports it beside the first steps."""
+    from scipy import ndimage
+
+    lab, _ = ndimage.label(free)
+    return lab
+
+
+def warm_up() -> None:
+    """Import what the first labelling needs, off the path to the first action (the
+    compile thread of the first reset calls this once the offline stage is planned)."""
+    from scipy import ndimage  # noqa: F401
+
+
+__all__ = ["LABEL_CACHE", "NEAR_CELLS", "Body", "ParkingMap", "warm_up"]

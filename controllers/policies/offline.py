@@ -206,3 +206,8 @@ def compile_kernels(
         from controllers.coordination.expand import warm_up as warm_search
 
         warm_search()
+    if planned is not None:
+        planned.wait()
+    from controllers.arrival.parking import warm_up as warm_parking
+
+    warm_parking()  # the parking check's import, beside the first steps

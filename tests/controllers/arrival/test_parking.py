@@ -70,3 +70,33 @@ def test_the_cut_agrees_with_the_free_space_of_shapely():
         assert got is want, x
         seen.add(want)
     assert seen == {True, False}  # both in the room (no cut) and in the corridor
+
+
+def test_the_policy_imports_without_scipy_ndimage_until_a_labelling():
+    """``scipy.ndimage`` (~0.3 s of import) is not on a cold process's path to its first
+    action: the arrival layer imports it at the first labelling (or the compile thread
+    beside the first steps)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "import sys\n"
+        "import controllers.policies.abstraction\n"
+        "assert 'scipy.ndimage' not in sys.modules, 'imported with the policy'\n"
+        "from controllers.arrival.parking import _label\n"
+        "import numpy as np\n"
+        "lab = _label(np.array([[1, 0, 1], [1, 0, 1]], bool))\n"
+        "assert 'scipy.ndimage' in sys.modules\n"
+        "assert lab[0, 0] == lab[1, 0] != lab[0, 2] == lab[1, 2] and lab[0, 1] == 0\n"
+    )
+    root = str(Path(__file__).resolve().parents[3])
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": root},
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
