@@ -47,7 +47,12 @@ robot takes one exact step apart (:mod:`separate`), then decides again.
 
 **Make way.** A robot that ends its decision standing asks the lower-priority
 robots in its wanted path to leave it; an asked robot first searches for a plan
-that ends out of that path (:mod:`inheritance`, priority inheritance).
+that ends out of that path (:mod:`inheritance`, priority inheritance). An asked robot
+whose plan waits first, standing, counts its askers among its blockers (it waits for
+them): where they stand for it in turn, the same plan comes every step and nobody
+moves (``doorways:n_robots=10``, bench seed 3119, episode 5: robot_7 in a door, 351
+times the plan of cost 18 that waits first), and only the wait-for graph's cycle
+(:mod:`controllers.arrival.waitfor`) escalates it.
 
 **Holds.** The arrival layer may tell a robot zones not to enter (``holds``: a passage
 in use the other way, a goal it may not park in yet); a robot whose intention enters one
@@ -118,7 +123,8 @@ class CoordinationAgent:
         conflicts: the last decision's detections (Alg. 3).
         hold: the hold the last decision stood for, or None.
         blockers: when the last decision keeps it in place (not for a hold), the
-            neighbours in the way of the path it wanted.
+            neighbours in the way of the path it wanted, and, on a make-way plan, the
+            robots that asked for it.
         push: lower robots asked to make way by the last decision.
         stationary_steps: steps in a row without moving in position.
     """
@@ -303,11 +309,14 @@ class CoordinationAgent:
         searched = False
         hold = None
         move = None
+        askers: set[str] = set()
         if idle:
             move = Move(Mode.IDLE, np.zeros(2), prediction, self.local)
         elif asks := (pushers(self.name, neighbours) if neighbours and self.make_way else []):
             searched = True
             move = make_way(self, prediction, cons, asks, events)
+            if move is not None:
+                askers = {m.sender for m in asks}
         if move is None:
             hold = next((h for h in self.holds if h.blocks(prediction.states)), None)
             if hold is not None:
@@ -335,6 +344,11 @@ class CoordinationAgent:
                 want = predict(self.plan, x, self.stage, self.horizon, self.tau)
             swept = self.boxes(want).swept
             blockers = tuple(blocking(swept, neighbours, self.plan.grid, self.half))
+            if askers:
+                # standing on a make-way plan that waits first, it waits for its askers:
+                # an edge of the wait-for graph, so that where they stand for it in turn
+                # (the wait never ends, every step the same plan) the cycle is found
+                blockers = tuple(sorted(set(blockers) | askers))
         return Decision(
             action=np.asarray(move.action, dtype=np.float64),
             mode=move.mode,

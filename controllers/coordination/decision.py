@@ -62,7 +62,8 @@ class Decision:
         conflicts: this step's detections (Alg. 3), names of neighbours.
         hold: the arrival layer's hold it stood for (``controllers.arrival``), or None.
         blockers: when it stands and not for a hold, the neighbours in the way of the
-            path it wanted (the arrival layer's wait-for graph).
+            path it wanted, and on a make-way plan its askers (the arrival layer's
+            wait-for graph).
         push: lower-priority robots asked to make way (``inheritance``).
         wanted: ``(N, 4)`` the swept eps-boxes of the path it wanted, when it asks.
         events: what to log, in order.

@@ -173,3 +173,52 @@ def test_modes_are_the_logged_strings():
     assert Mode("DET") is Mode.DET and Mode.DET == "DET" and str(Mode.DET) == "DET"
     assert {m for m in Mode if m.standing} == {Mode.STOP, Mode.WAIT, Mode.IDLE}
     assert not Mode.REG.searching and Mode.SEPARATE.searching
+
+
+def asker(agent, name="robot_1") -> Neighbour:
+    """A higher-priority neighbour far away (no conflict, in no wanted path) that asks
+    ``agent`` to make way for a path through the whole map."""
+    n = agent.horizon
+    far = np.array([1e5, 1e5 + 1, 1e5, 1e5 + 1])
+    msg = Message(
+        sender=name,
+        priority=(0, -1),
+        cells=np.zeros((n + 1, 2), np.int64),
+        states=np.zeros((n + 1, 3)),
+        route_cells=frozenset(),
+        final=True,
+        radius=0.2,
+        sagitta=0.0,
+        swept=np.tile(far, (n, 1)),
+        box0=far,
+        wanted=np.tile(EVERYWHERE, (n, 1)),
+        push=frozenset({agent.name}),
+    )
+    return Neighbour(name, msg, np.array([1e5, 1e5, 0.0]), 0.2, higher=True)
+
+
+@pytest.mark.parametrize("first", [0.0, 0.3])
+def test_a_robot_standing_on_a_make_way_plan_waits_for_its_askers(policy, agent, monkeypatch,
+                                                                 first):  # fmt: skip
+    """A make-way plan that waits first keeps the robot in place: it waits for the robots
+    that asked (its blockers, the wait-for graph's edges), or nobody sees the standstill
+    (``doorways:n_robots=10``, bench seed 3119, episode 5: the same such plan 351 times).
+    A make-way plan that moves now is no wait."""
+    import controllers.coordination.agent as agent_module
+    from controllers.coordination.decision import Move
+    from controllers.coordination.det_mode import predict_from
+
+    def plan_that_waits_first(ag, pred, cons, asks, events):
+        prefix = np.array([[first, 0.0]])
+        new = predict_from(ag, pred, prefix=prefix)
+        return Move(Mode.DET, new.inputs[0], new, None)
+
+    monkeypatch.setattr(agent_module, "make_way", plan_that_waits_first)
+    env, _ = policy
+    state = RobotState(start(env), 0, 0.0, active=True)
+    decision = agent.decide(state, agent.intend(state), [asker(agent)])
+    assert decision.mode is Mode.DET and decision.conflicts == []
+    if first == 0.0:
+        assert decision.blockers == ("robot_1",)
+    else:
+        assert decision.blockers == ()
