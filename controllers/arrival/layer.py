@@ -93,6 +93,7 @@ class ArrivalLayer:
     known: dict[str, frozenset[str]] = field(default_factory=dict)
     shelters: dict[str, Shelter] = field(default_factory=dict)
     yields: dict[str, int] = field(default_factory=dict)
+    rerouted: dict[str, tuple[float, float]] = field(default_factory=dict)
     attempts: dict[tuple[str, ...], int] = field(default_factory=dict)
     deadlocked: frozenset[str] = frozenset()
     waits: list[Wait] = field(default_factory=list)
@@ -215,11 +216,16 @@ class ArrivalLayer:
         cycles = deadlocks(waits, still)
         attempts = dict(self.attempts)
         yields = dict(self.yields)
+        rerouted = {
+            n: at
+            for n, at in self.rerouted.items()
+            if n in robots and (float(robots[n].pose[0]), float(robots[n].pose[1])) == at
+        }
         for cycle in cycles:
             if any(m in targets for m in cycle):
                 continue  # one of them changes its plan already: see what that does
             escalate(self, cycle, robots, parked, known, targets, shelters, attempts,
-                     yields, events, board.claims)  # fmt: skip
+                     yields, events, board.claims, rerouted)  # fmt: skip
         directives = {}
         waiting = {w.robot for w in waits if w.reason in _ORDERED}
         for n in order:
@@ -245,6 +251,7 @@ class ArrivalLayer:
             known=known,
             shelters=shelters,
             yields=yields,
+            rerouted=rerouted,
             attempts=attempts,
             waits=waits,
             deadlocked=frozenset(m for c in cycles for m in c),
@@ -272,6 +279,7 @@ class ArrivalLayer:
         self.known = plan.known
         self.shelters = plan.shelters
         self.yields = plan.yields
+        self.rerouted = plan.rerouted
         self.attempts = plan.attempts
         self.waits = plan.waits
         self.deadlocked = plan.deadlocked
