@@ -1,10 +1,12 @@
 """The zonoenv PettingZoo environment: a fleet of unicycles with reach-avoid tasks.
 
-:class:`ZonoEnv` is a :class:`pettingzoo.ParallelEnv`; :func:`parallel_env`
-makes one (:mod:`zonoenv.aec` wraps it as an AEC env with PettingZoo's own
-conversion). The class docstring is the manual. The simulation itself (motion,
-swept contacts, rewards, sensing) is :mod:`zonoenv.sim`; this module is the
-PettingZoo contract around it: options, spaces, agents, dicts.
+:class:`ZonoEnv` is a :class:`pettingzoo.ParallelEnv`; :func:`parallel_env` makes one
+(:mod:`zonoenv.aec` wraps it as an AEC env with PettingZoo's own conversion). Its
+manual is the docstring of the package, :mod:`zonoenv`. The simulation (motion, swept
+contacts, rewards, sensing) is :mod:`zonoenv.sim`; this module is the PettingZoo
+contract around it: options, agents, dicts, with the spaces of :mod:`zonoenv.spaces`,
+the infos of :mod:`zonoenv.infos` and a generator's layouts from
+:mod:`zonoenv.layout_stream`.
 """
 
 from __future__ import annotations
@@ -17,185 +19,38 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
-from zonoenv import limits
 from zonoenv import spaces as fleet_spaces
 from zonoenv.actions import LiveActions
-from zonoenv.errors import EnvStateError, OptionError, ScenarioError, UnknownAgentError
-from zonoenv.infos import array_infos, dict_infos
+from zonoenv.errors import EnvStateError
+from zonoenv.infos import Contacts, Neighbours, fleet_infos
 from zonoenv.layout_stream import LayoutStream, is_generator, reset_options
 from zonoenv.scenario import Scenario, load
 from zonoenv.sim.collision import CollisionWorld
 from zonoenv.sim.contacts import TOL
 from zonoenv.sim.fleet import Fleet
 from zonoenv.sim.rewards import step_params
-from zonoenv.sim.starts import noisy_starts, start_times
+from zonoenv.sim.starts import episode_starts
 from zonoenv.sim.state import FleetLayout, FleetState, check_pair_memory
 from zonoenv.sim.step import SensorConfig, sense
-from zonoenv.tasks.runtime import TaskRuntime, TaskSpec, TaskWeights, observation_box
-from zonoenv.validation import check_bool, check_float, check_int, check_noise, check_seed
+from zonoenv.tasks.runtime import TaskRuntime, TaskSpec, TaskWeights
+from zonoenv.validation import (
+    check_bool,
+    check_count,
+    check_float,
+    check_int,
+    check_jitter,
+    check_noise,
+    check_render_mode,
+    check_seed,
+)
 
 
 class ZonoEnv(ParallelEnv):
     """A fleet of unicycle robots, each with a reach-avoid task, in a shared 2-D workspace.
 
-    ## Description
-
-    Robots are disks of radius ``r`` whose centres move by the unicycle
-    ``dx/dt = v cos(theta), dy/dt = v sin(theta), dtheta/dt = omega`` in a
-    rectangular workspace with polygon obstacles (concave allowed). Each robot
-    has a start pose, a start time and a goal region, all from the
-    :class:`~zonoenv.scenario.Scenario`. One ``step`` is one control period
-    ``tau``: step ``k`` covers ``[k tau, (k+1) tau]`` and every robot's input
-    is held over it; the motion is the exact flow of :mod:`zonoenv.dynamics`
-    (:mod:`zonoenv.dynamics`, the one model shared with the controllers).
-    Collisions are found *along* the motion (swept, see
-    :mod:`zonoenv.sim.collision`: no tunnelling at any speed; a contact is
-    reported once the clearance falls below 1e-9 m, never after the true first
-    contact): robot-robot (``|c_i - c_j| < r_i + r_j``), robot-obstacle
-    (the disk's interior meets the obstacle) and robot-boundary.
-
-    Agents are ``robot_0 ... robot_{n-1}`` in scenario order.
-
-    ## Action Space
-
-    ``Box(low=[v_min, omega_min], high=[v_max, omega_max], dtype=float32)`` per
-    robot, its ``v_range`` [m/s] and ``omega_range`` [rad/s]. float32 or
-    float64 arrays, lists and tuples of two finite numbers are accepted (values
-    within float32 rounding of a bound count as the bound). Every live agent
-    needs an action; bad input raises :class:`~zonoenv.errors.ActionError`
-    (naming agent, field and value) and leaves the env unchanged: NaN or inf,
-    wrong shape or type, out of bounds (unless ``clip_actions=True``, which
-    clips and sets ``infos[agent]["clipped"]``), unknown agent, finished
-    agent, missing live agent. A robot whose start time has not come stays
-    still; its action is checked, then ignored.
-
-    ## Observation Space
-
-    ``Box(float32)`` of size ``5 + 4 K + L`` with finite bounds, per robot:
-
-    ======================  ==========================================================
-    index                   content
-    ======================  ==========================================================
-    ``0, 1, 2``             own pose ``x, y`` [m], ``theta`` [rad] in ``[-pi, pi)``
-    ``3, 4``                goal target point in the robot frame [m] (x forward, y left);
-                            the target is the goal box's centre (a polygon's centroid,
-                            or a point inside a concave goal)
-    ``5 + 4k .. 8 + 4k``    neighbour ``k`` (``k < K``, nearest first) within the sensing
-                            radius R: ``dx, dy`` [m] in the robot frame, ``dtheta`` [rad]
-                            in ``[-pi, pi)``, mask 1; all zero past the last neighbour
-    ``5 + 4K + l``          lidar ray ``l`` (``l < L``) at ``theta + 2 pi l / L``: range
-                            [m] from the centre to the first obstacle, wall or other
-                            robot, capped at ``lidar_range`` (0 on every ray while the
-                            centre is outside the workspace)
-    ======================  ==========================================================
-
-    When some robot has an LTLf task (:mod:`zonoenv.tasks`), every observation ends with
-    ``S = task_obs_states`` more entries: the robot's automaton state one-hot (all zero
-    for a robot with a goal); entries ``3, 4`` then show a task robot's *next target*
-    (the point of the region visit its cheapest accepted path needs next).
-
-    Pose bounds are the workspace (with ``terminate_on_collision=False`` robots
-    may pass the boundary, so the bounds grow by each robot's ``v_max *
-    max_time``). ``state()`` is the global state, ``(8 n,)`` float32: per robot
-    ``x, y, theta, goal_x, goal_y, active, reached, collided``.
-
-    ``infos[agent]`` (live agents) carries what model-based policies use:
-    ``"pose"`` ``(3,)`` float64 exact pose; ``"time"`` [s]; ``"active"`` (its
-    next action will be applied); ``"reached"``; ``"collided"`` (in any step so
-    far); ``"neighbors"`` (tuple of agent names within R, centre distance
-    ``<= R``, any robot present, parked ones included, nearest first);
-    ``"neighbor_poses"`` ``(k, 3)`` float64 and ``"neighbor_finished"``
-    ``(k,)`` bool aligned with it; ``"collisions"`` (list of this step's
-    contacts, ``{"other": agent name | "obstacle" | "boundary", "time": [s]}``);
-    ``"clipped"`` (whether the action was clipped). With ``array_infos=True``
-    every value is instead a number or a fixed-shape array (neighbours as
-    ``(n - 1,)`` indices padded with -1, contacts as ``(n + 2,)`` masks and
-    times), for tensor-based libraries: see :mod:`zonoenv.infos`. In a scenario with
-    LTLf tasks every info also has ``"task_state"`` (the automaton state, -1 for a goal
-    robot), ``"task_done"`` (the trace so far satisfies the formula; for a goal robot:
-    reached), ``"task_failed"`` (no continuation can satisfy it) and ``"task_target"``
-    ``(2,)`` [m] (the next target point; a goal robot's goal point).
-
-    ## Rewards
-
-    Per step, for a robot that has started: ``progress_reward * (d_before -
-    d_after)`` where ``d`` is the centre's distance to the goal region [m];
-    ``+ goal_reward`` when it reaches the goal; ``- collision_penalty`` in a
-    step with a contact; ``- time_penalty``. A robot not yet started gets 0.
-    A robot with an LTLf task instead gets progress toward its next target, ``+
-    task_stage_reward`` per automaton transition that brings acceptance closer (a
-    potential over the automaton, in the spirit of reward machines), ``+ goal_reward``
-    when its task is satisfied and ``- task_fail_penalty`` when it fails, and the same
-    time and collision terms (:mod:`zonoenv.tasks.runtime`).
-
-    ## Starting State
-
-    The scenario's start poses and start times, optionally perturbed at reset
-    from the seed: ``start_noise`` (std of Gaussian noise on ``x, y, theta``;
-    a noisy start that overlaps an obstacle, the boundary or another robot is
-    redrawn, and after 100 rounds the nominal starts are used) and
-    ``start_time_jitter`` (each start time moves by a uniform draw in
-    ``[-J, J]``, clipped at 0). A robot is active at step ``k`` iff
-    ``k tau >= start_time - 1e-9``.
-
-    ## Episode End
-
-    A robot with an LTLf task terminates when its trace (one label per active step, the
-    start included) satisfies its formula (reported ``reached``, and it parks there) or
-    when its automaton reaches a state from which nothing can satisfy it
-    (``task_failed``); the rest of the fleet goes on. A robot *terminates* when its
-    centre is in its goal region (closed) at the
-    end of a step (it then stays parked there as an obstacle), or at its first
-    contact (it stays at the pose of first contact as an obstacle), unless
-    ``terminate_on_collision=False``, which keeps it running and only reports
-    contacts (every step it is in contact). Both robots of a robot-robot
-    contact collide, a robot that has not started yet included; a finished
-    robot is an obstacle and gets no event. All live robots are *truncated*
-    when the time reaches the scenario's ``max_time`` or after ``max_cycles``
-    steps. Finished robots leave ``env.agents`` and are never revived.
-
-    ## Arguments
-
-    ``zonoenv.parallel_env(scenario="paper", render_mode=None, **options)``:
-
-    * ``scenario``: a name (``zonoenv.scenario.available()``, generators with
-      inline parameters such as ``"circle_swap:n=6"``), a path, or a Scenario. A
-      generator that takes a ``seed`` and is given none (``"random:n_robots=10"``,
-      ``"maze:n_robots=5"``) draws a new layout at every ``reset``, from the reset
-      seed (:mod:`zonoenv.layout_stream`: the vector env's rule); its layouts must
-      keep the robot count and spaces of the first (the generator's seed-0 layout).
-    * ``fixed_layout`` (False): keep such a generator's seed-0 layout for every
-      episode (``seed=`` in the spec picks another one).
-    * ``render_mode``: ``None``, ``"human"`` (pygame window) or ``"rgb_array"``.
-    * ``max_cycles`` (int or None): truncate after this many steps.
-    * ``clip_actions`` (False): clip out-of-bound actions instead of raising.
-    * ``terminate_on_collision`` (True): a contact terminates the robot.
-    * ``n_lidar`` (16) L, ``lidar_range`` (3.0 m), ``k_neighbors`` (4) K.
-    * ``progress_reward`` (1.0), ``goal_reward`` (10.0),
-      ``collision_penalty`` (10.0), ``time_penalty`` (0.01).
-    * ``start_noise`` (0.0: a number or ``[std_x, std_y, std_theta]``),
-      ``start_time_jitter`` (0.0 s).
-    * ``task_stage_reward`` (1.0), ``task_fail_penalty`` (10.0), ``task_obs_states``
-      (16: the one-hot size; an automaton with more states raises ``OptionError``):
-      for scenarios with LTLf tasks only.
-    * ``array_infos`` (False): ``infos`` holds only numbers and fixed-shape arrays
-      (no names, no lists of dicts), for TorchRL, SuperSuit and other tensor-based
-      libraries; the keys and shapes are in :mod:`zonoenv.infos`.
-
-    Unknown options raise ``TypeError``; bad values :class:`~zonoenv.errors.OptionError`
-    (a ``ValueError``) naming the option. A scenario whose ``(n, n)`` arrays would
-    exceed ``max_env_bytes`` of :mod:`zonoenv.limits` (about 40 n^2 bytes, 4 GiB by
-    default: some 10,000 robots) raises :class:`~zonoenv.errors.ScenarioError`
-    before anything is allocated.
-    ``reset(options=...)``: ``{"layout_seed": k}`` makes a generator env's next episode
-    the layout ``seed=k`` of its spec (an env with one layout refuses it with
-    :class:`~zonoenv.errors.OptionError`); other keys are not options of this env and
-    get a warning naming them (never silently ignored; PettingZoo's own API test
-    passes ``{"options": 1}``, so they are not an error).
-
-    ## Version History
-
-    * v0: initial version.
+    Agents ``robot_0 ... robot_{n-1}``; one ``step`` is one control period ``tau``. The
+    manual (description, spaces, infos, rewards, starting state, episode end, every
+    argument) is the docstring of the package, :mod:`zonoenv` (``help(zonoenv)``).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 (PettingZoo's convention)
@@ -233,36 +88,23 @@ class ZonoEnv(ParallelEnv):
         self._layouts = (
             LayoutStream(scenario) if not fixed_layout and is_generator(scenario) else None
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise OptionError(
-                f"ZonoEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.max_cycles = check_int("max_cycles", max_cycles, 1, allow_none=True)
         self.clip_actions = check_bool("clip_actions", clip_actions)
         self.terminate_on_collision = check_bool("terminate_on_collision", terminate_on_collision)
-        self.n_lidar = check_int("n_lidar", n_lidar, 0)
-        limits.check_option("ZonoEnv", "n_lidar", self.n_lidar, "max_lidar")
+        self.n_lidar = check_count("n_lidar", n_lidar, 0, "max_lidar")
         self.lidar_range = check_float("lidar_range", lidar_range, positive=True)
-        self.k_neighbors = check_int("k_neighbors", k_neighbors, 0)
-        limits.check_option("ZonoEnv", "k_neighbors", self.k_neighbors, "max_neighbors")
+        self.k_neighbors = check_count("k_neighbors", k_neighbors, 0, "max_neighbors")
         self.progress_reward = check_float("progress_reward", progress_reward)
         self.goal_reward = check_float("goal_reward", goal_reward)
         self.collision_penalty = check_float("collision_penalty", collision_penalty)
         self.time_penalty = check_float("time_penalty", time_penalty)
         self.start_noise = check_noise(start_noise)
-        self.start_time_jitter = check_float("start_time_jitter", start_time_jitter, nonneg=True)
-        if self.start_time_jitter > self.scenario.max_time:  # (uniform draws overflow at 1e308)
-            raise OptionError(
-                f"ZonoEnv: start_time_jitter must be <= the scenario's max_time "
-                f"{self.scenario.max_time:g} s, got {start_time_jitter!r}"
-            )
+        self.start_time_jitter = check_jitter(start_time_jitter, self.scenario.max_time)
         self.array_infos = check_bool("array_infos", array_infos)
         self.task_stage_reward = check_float("task_stage_reward", task_stage_reward)
         self.task_fail_penalty = check_float("task_fail_penalty", task_fail_penalty)
-        self.task_obs_states = check_int("task_obs_states", task_obs_states, 1)
-        limits.check_option("ZonoEnv", "task_obs_states", self.task_obs_states, "max_task_states")
+        self.task_obs_states = check_count("task_obs_states", task_obs_states, 1, "max_task_states")
 
         s = self.scenario
         n = s.n_robots
@@ -277,78 +119,11 @@ class ZonoEnv(ParallelEnv):
         )
         self._tasks: TaskRuntime | None = None
         self._space_scenario = s
-        self._space_set: tuple[dict, dict, spaces.Box] | None = None  # built on first use
+        self._space_set: fleet_spaces.Spaces | None = None  # built on first use
         self._use(s)
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self._renderer = None
-
-    @property
-    def _action_spaces(self) -> dict[str, spaces.Box]:
-        return self._first_spaces()[0]
-
-    @property
-    def _observation_spaces(self) -> dict[str, spaces.Box]:
-        return self._first_spaces()[1]
-
-    @property
-    def state_space(self) -> spaces.Box:
-        """The global state's ``Box(float32)`` ``(8 n,)`` (see :meth:`state`)."""
-        return self._first_spaces()[2]
-
-    def _first_spaces(self) -> tuple[dict, dict, spaces.Box]:
-        """The spaces of the first layout, built on first use (a vector env's layouts
-        never need theirs)."""
-        if self._space_set is None:
-            self._space_set = self._spaces(self._space_scenario)
-        return self._space_set
-
-    def _spaces(self, s: Scenario) -> tuple[dict, dict, spaces.Box]:
-        act, obs, state = fleet_spaces.build(
-            s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
-            self.terminate_on_collision, self.max_cycles,
-        )  # fmt: skip
-        if s.has_tasks:  # LTLf tasks (zonoenv.tasks): the automaton state one-hot at the end
-            obs = {a: observation_box(box, self.task_obs_states) for a, box in obs.items()}
-        return act, obs, state
-
-    def _use(self, s: Scenario) -> None:
-        """Make ``s`` the layout of the coming episodes (world, fleet layout, fleet, tasks)."""
-        spec = TaskSpec.build(s, self.task_obs_states) if s.has_tasks else None
-        self.scenario = s
-        self._world = CollisionWorld(s)
-        self.layout = FleetLayout.build(s, self._world)
-        self._fleet = Fleet(self.layout, self._world)
-        self._tasks = None
-        if spec is not None:  # automaton states in obs and infos
-            self._tasks = self._fleet.tasks = TaskRuntime(
-                spec, self.layout.target, self._task_weights()
-            )
-
-    def _next_layout(self, seed: int | None, layout_seed: int | None) -> None:
-        """A generator's next layout (:mod:`zonoenv.layout_stream`); seeds ``np_random``."""
-        if seed is not None or self._layouts.rng is None:
-            self._layouts.seed(seed)
-        s, episode_seed = self._layouts.next(layout_seed)
-        if s.n_robots != len(self.possible_agents) or s.tau != self.tau:
-            raise ScenarioError(
-                "<layout>", s.name, f"has {s.n_robots} robots and tau {s.tau} s, the env "
-                f"{len(self.possible_agents)} and {self.tau} s: use fixed_layout=True or a "
-                "vector env",
-            )  # fmt: skip
-        act, obs, state = self._spaces(s)
-        inside = all(_within(obs[a], self._observation_spaces[a]) for a in obs)
-        if act != self._action_spaces or not (inside and _within(state, self.state_space)):
-            raise ScenarioError(
-                "<layout>", s.name, "leaves the spaces of the first layout (other robot "
-                "bounds, a larger workspace, or with terminate_on_collision=False a longer "
-                "max_time): give max_cycles, or use fixed_layout=True or a vector env",
-            )  # fmt: skip
-        self._use(s)
-        if self._renderer is not None:  # drawn for the old map
-            self._renderer.close()
-            self._renderer = None
-        self.np_random, self.np_random_seed = seeding.np_random(episode_seed)
 
     # ------------------------------------------------------------------ spaces
 
@@ -358,10 +133,7 @@ class ZonoEnv(ParallelEnv):
         Raises:
             UnknownAgentError: not one of ``possible_agents`` (a ``KeyError`` too).
         """
-        try:
-            return self._observation_spaces[agent]
-        except (KeyError, TypeError):
-            raise self._unknown(agent) from None
+        return fleet_spaces.of_agent(self._first_spaces()[1], agent)
 
     def action_space(self, agent: str) -> spaces.Box:
         """The agent's action space (the same object on every call).
@@ -369,16 +141,27 @@ class ZonoEnv(ParallelEnv):
         Raises:
             UnknownAgentError: not one of ``possible_agents`` (a ``KeyError`` too).
         """
-        try:
-            return self._action_spaces[agent]
-        except (KeyError, TypeError):
-            raise self._unknown(agent) from None
+        return fleet_spaces.of_agent(self._first_spaces()[0], agent)
 
-    def _unknown(self, agent: object) -> UnknownAgentError:
-        n = len(self.possible_agents)
-        return UnknownAgentError(
-            f"ZonoEnv: unknown agent {agent!r} (the agents are robot_0 ... robot_{n - 1})"
-        )
+    @property
+    def state_space(self) -> spaces.Box:
+        """The global state's ``Box(float32)`` ``(8 n,)`` (see :meth:`state`)."""
+        return self._first_spaces()[2]
+
+    def _first_spaces(self) -> fleet_spaces.Spaces:
+        """The spaces of the first layout, built on first use (a vector env's layouts
+        never need theirs)."""
+        if self._space_set is None:
+            self._space_set = self._spaces(self._space_scenario)
+        return self._space_set
+
+    def _spaces(self, s: Scenario) -> fleet_spaces.Spaces:
+        """Layout ``s``'s spaces under the options as they are now (PettingZoo's API test
+        sets ``max_cycles`` after construction)."""
+        return fleet_spaces.build(
+            s, self.possible_agents, self.k_neighbors, self.n_lidar, self.lidar_range,
+            self.terminate_on_collision, self.max_cycles, self.task_obs_states,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ read-only views
 
@@ -438,7 +221,7 @@ class ZonoEnv(ParallelEnv):
                 draws a layout and the episode's seed from it.
             options: ``{"layout_seed": k}`` (generator envs): this episode's layout is the
                 spec's ``seed=k``; the episode seed is drawn as usual. Other keys are
-                warned about (see the class docstring).
+                warned about (see the manual, :mod:`zonoenv`).
 
         Returns:
             ``(observations, infos)`` for every agent.
@@ -453,12 +236,10 @@ class ZonoEnv(ParallelEnv):
             self._next_layout(seed, layout_seed)
         elif seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
-        layout = self.layout
         self._world.reset()
-        poses = layout.nominal_starts.copy()
-        if self.start_noise.any():
-            poses = noisy_starts(layout, self._world, self.np_random, self.start_noise)
-        times = start_times(layout, self.np_random, self.start_time_jitter)
+        poses, times = episode_starts(
+            self.layout, self._world, self.np_random, self.start_noise, self.start_time_jitter
+        )
         params = step_params(  # the reward weights as of reset
             self.tau, TOL, self.progress_reward, self.time_penalty, self.goal_reward
         )
@@ -481,6 +262,31 @@ class ZonoEnv(ParallelEnv):
             self.layout, self.possible_agents, self.agent_name_mapping, rows, self.clip_actions
         )
         self.agents = list(self._actions.agents)
+
+    def _use(self, s: Scenario) -> None:
+        """Make ``s`` the layout of the coming episodes (world, fleet layout, fleet, tasks)."""
+        spec = TaskSpec.build(s, self.task_obs_states) if s.has_tasks else None
+        self.scenario = s
+        self._world = CollisionWorld(s)
+        self.layout = FleetLayout.build(s, self._world)
+        self._fleet = Fleet(self.layout, self._world)
+        self._tasks = None
+        if spec is not None:  # automaton states in obs and infos
+            self._tasks = self._fleet.tasks = TaskRuntime(
+                spec, self.layout.target, self._task_weights()
+            )
+
+    def _next_layout(self, seed: int | None, layout_seed: int | None) -> None:
+        """A generator's next layout (:mod:`zonoenv.layout_stream`); seeds ``np_random``."""
+        s, episode_seed = self._layouts.next_checked(
+            seed, layout_seed, len(self.possible_agents), self.tau,
+            lambda s: fleet_spaces.keeps(self._first_spaces(), self._spaces(s)),
+        )  # fmt: skip
+        self._use(s)
+        if self._renderer is not None:  # drawn for the old map
+            self._renderer.close()
+            self._renderer = None
+        self.np_random, self.np_random_seed = seeding.np_random(episode_seed)
 
     # ------------------------------------------------------------------ step
 
@@ -506,11 +312,9 @@ class ZonoEnv(ParallelEnv):
         # ---- nothing above this line changes the env
         rows = self._fleet.rows
         out = self._fleet.step(
-            u,
-            terminate=self.terminate_on_collision,
-            collision_penalty=self.collision_penalty,
-            goal_reward=self.goal_reward,
-        )
+            u, terminate=self.terminate_on_collision,
+            collision_penalty=self.collision_penalty, goal_reward=self.goal_reward,
+        )  # fmt: skip
         terminated = out.terminated
         truncate = self.step_count >= self.layout.max_steps or (
             self.max_cycles is not None and self.step_count >= self.max_cycles
@@ -541,14 +345,12 @@ class ZonoEnv(ParallelEnv):
         return obs, neighbours
 
     def _task_weights(self) -> TaskWeights:
+        """The task rewards' weights: the reward options as they are now."""
         return TaskWeights(
-            progress=self.progress_reward,
-            time=self.time_penalty,
-            goal=self.goal_reward,
-            collision=self.collision_penalty,
-            stage=self.task_stage_reward,
+            progress=self.progress_reward, time=self.time_penalty, goal=self.goal_reward,
+            collision=self.collision_penalty, stage=self.task_stage_reward,
             fail=self.task_fail_penalty,
-        )
+        )  # fmt: skip
 
     def check_action(self, agent: str, action: Any) -> None:
         """Raise ActionError unless ``action`` is valid for the live ``agent``; changes nothing.
@@ -561,62 +363,40 @@ class ZonoEnv(ParallelEnv):
         self._actions.check_one(agent, action)
 
     def _infos(
-        self,
-        clipped: NDArray[np.bool_] | None,
-        contacts: list[tuple[int, int, float]],
-        neighbours: tuple[list[int], NDArray[np.intp]] | None,
+        self, clipped: NDArray[np.bool_] | None, contacts: Contacts, neighbours: Neighbours
     ) -> dict[str, dict]:
         """Infos of the live robots (see :mod:`zonoenv.infos`); ``contacts`` are this step's."""
         f = self._fleet
         if f.step_count <= f.last_start or self._active_list is None:
             self._active_list = (f.start_step <= f.step_count).tolist()
-        build = array_infos if self.array_infos else dict_infos
-        infos = build(
-            self.possible_agents, f.rows, f.state.poses, f.step_count * self.tau,
-            self._active_list, f.reached, f.collided, f.finished, clipped, neighbours, contacts,
+        return fleet_infos(
+            f, self.possible_agents, f.step_count * self.tau, self._active_list,
+            self.array_infos, self._tasks, clipped, contacts, neighbours,
         )  # fmt: skip
-        if self._tasks is not None:
-            self._tasks.add_infos(infos, self.possible_agents, f.rows, f.reached)
-        return infos
 
     # ------------------------------------------------------------------ state, render, close
 
     def state(self) -> NDArray[np.float32]:
         """The global state ``(8 n,)`` float32: per robot ``x, y, theta, goal_x, goal_y,
         active, reached, collided``."""
-        p = self._require_reset("state()").poses
-        n = len(p)
-        out = np.empty((n, 8), dtype=np.float32)
-        out[:, :3] = p
-        out[:, 3:5] = self.layout.target if self._tasks is None else self._tasks.target
-        f = self._fleet
-        out[:, 5] = f.start_step <= f.step_count
-        out[:, 6] = f.reached
-        out[:, 7] = f.collided
-        return out.reshape(-1)
+        poses, f = self._require_reset("state()").poses, self._fleet
+        target = self.layout.target if self._tasks is None else self._tasks.target
+        active = f.start_step <= f.step_count
+        return fleet_spaces.global_state(poses, target, active, f.reached, f.collided)
 
     def render(self) -> NDArray[np.uint8] | None:
         """Draw the current state: an ``(H, W, 3)`` uint8 image, or ``None`` in human mode."""
+        from zonoenv.render import Renderer, warn_no_mode
+
         if self.render_mode is None:
-            import gymnasium
-
-            gymnasium.logger.warn(
-                "ZonoEnv.render() called without a render_mode; "
-                'make the env with render_mode="rgb_array" or "human"'
-            )
+            warn_no_mode("ZonoEnv")
             return None
-        state = self._require_reset("render()")
+        state, f = self._require_reset("render()"), self._fleet
         if self._renderer is None:
-            from zonoenv.render import Renderer
-
-            self._renderer = Renderer(
-                self.scenario, self.render_mode, fps=self.metadata["render_fps"]
-            )
+            fps = self.metadata["render_fps"]
+            self._renderer = Renderer(self.scenario, self.render_mode, fps=fps)
         return self._renderer.draw(
-            state.poses,
-            finished=self._fleet.finished,
-            collided=self._fleet.collided,
-            time=self.time,
+            state.poses, finished=f.finished, collided=f.collided, time=self.time
         )
 
     def close(self) -> None:
@@ -632,18 +412,6 @@ class ZonoEnv(ParallelEnv):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-
-
-# ---------------------------------------------------------------------- constructors
-
-
-def _within(inner: spaces.Box, outer: spaces.Box) -> bool:
-    """Whether every point of ``inner`` lies in ``outer`` (same shape and dtype)."""
-    return (
-        inner.shape == outer.shape
-        and inner.dtype == outer.dtype
-        and bool(np.all(inner.low >= outer.low) and np.all(inner.high <= outer.high))
-    )
 
 
 def parallel_env(

@@ -24,14 +24,23 @@ key                      shape, dtype          content
 ``collision_times``      ``(n + 2,)`` f64      [s] time of that first contact, NaN where
                                                none
 =======================  ====================  ============================================
+
+:func:`fleet_infos` builds either form for the live robots of an episode, with the task
+keys of robots with LTLf tasks (:meth:`zonoenv.tasks.runtime.TaskRuntime.add_infos`).
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from zonoenv.sim.contacts import BOUNDARY, OBSTACLE
+
+if TYPE_CHECKING:
+    from zonoenv.sim.fleet import Fleet
+    from zonoenv.tasks.runtime import TaskRuntime
 
 _OTHER = {OBSTACLE: "obstacle", BOUNDARY: "boundary"}
 _EMPTY_POSES = np.zeros((0, 3))
@@ -56,7 +65,7 @@ def dict_infos(
     neighbours: Neighbours,
     contacts: Contacts,
 ) -> dict[str, dict]:
-    """The default infos of the robots ``rows`` (see the ZonoEnv docstring).
+    """The default infos of the robots ``rows`` (see the env's manual, :mod:`zonoenv`).
 
     ``poses`` ``(n, 3)``, ``reached``/``collided``/``finished`` ``(n,)`` over every
     robot; ``clipped`` ``(m,)`` per row; ``neighbours`` from the sensing kernel.
@@ -155,4 +164,37 @@ def array_infos(
     return infos
 
 
-__all__ = ["Contacts", "Neighbours", "array_infos", "dict_infos"]
+def fleet_infos(
+    fleet: Fleet,
+    names: list[str],
+    now: float,
+    active: list[bool],
+    as_arrays: bool,
+    tasks: TaskRuntime | None,
+    clipped: NDArray[np.bool_] | None,
+    contacts: Contacts,
+    neighbours: Neighbours,
+) -> dict[str, dict]:
+    """The infos of ``fleet``'s live robots: :func:`array_infos` if ``as_arrays``, else
+    :func:`dict_infos`, then the task keys when robots have LTLf tasks (``tasks``).
+
+    Args:
+        fleet: the episode (live rows, ``(n, 3)`` poses, ``(n,)`` flags).
+        names: every robot's agent name.
+        now: the time [s].
+        active: ``(n,)`` whether each robot's next action is applied.
+        as_arrays: the array-only form (``array_infos=True``).
+        tasks: the episode's task runtime, or None.
+        clipped, contacts, neighbours: as for :func:`dict_infos` (``contacts``: this step's).
+    """
+    build = array_infos if as_arrays else dict_infos
+    infos = build(
+        names, fleet.rows, fleet.state.poses, now, active, fleet.reached, fleet.collided,
+        fleet.finished, clipped, neighbours, contacts,
+    )  # fmt: skip
+    if tasks is not None:
+        tasks.add_infos(infos, names, fleet.rows, fleet.reached)
+    return infos
+
+
+__all__ = ["Contacts", "Neighbours", "array_infos", "dict_infos", "fleet_infos"]

@@ -11,16 +11,19 @@ is then exactly ``parallel_env(f"{spec},seed={layout_seed}").reset(seed=episode_
 
 A spec with its ``seed=`` given, a fixed scenario, or ``fixed_layout=True`` keeps
 one layout (for a generator spec without a seed: the generator's default, seed 0).
+The ParallelEnv's spaces are those of the first layout, so each later one must keep
+them (:func:`check_layout`); the vector env pads copies to the largest instead.
 """
 
 from __future__ import annotations
 
 import inspect
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 
-from zonoenv.errors import OptionError
+from zonoenv.errors import OptionError, ScenarioError
 from zonoenv.scenario import Scenario, find_generator, load, parse_params
 
 SEED_HIGH = 2**31 - 1
@@ -70,6 +73,52 @@ class LayoutStream:
         drawn, episode_seed = self.draw()
         return load(seeded(self.spec, drawn if layout_seed is None else layout_seed)), episode_seed
 
+    def next_checked(
+        self,
+        seed: int | None,
+        layout_seed: int | None,
+        n_robots: int,
+        tau: float,
+        keeps_spaces: Callable[[Scenario], bool],
+    ) -> tuple[Scenario, int]:
+        """A ParallelEnv's next layout and episode seed (:meth:`next`), checked against the
+        env's first layout (:func:`check_layout`).
+
+        ``seed`` restarts the stream; None continues it (from entropy the first time).
+        """
+        if seed is not None or self.rng is None:
+            self.seed(seed)
+        s, episode_seed = self.next(layout_seed)
+        check_layout(s, n_robots, tau, keeps_spaces)
+        return s, episode_seed
+
+
+def check_layout(
+    s: Scenario, n_robots: int, tau: float, keeps_spaces: Callable[[Scenario], bool]
+) -> None:
+    """Raise unless a generator's next layout ``s`` fits a ParallelEnv made with its first.
+
+    Args:
+        s: the next layout.
+        n_robots, tau: the env's robot count and control period [s].
+        keeps_spaces: whether a layout (of ``n_robots`` robots) keeps the env's spaces;
+            called only once the robot count and ``tau`` match.
+
+    Raises:
+        ScenarioError: another robot count or ``tau``, or spaces that leave the first's.
+    """
+    if s.n_robots != n_robots or s.tau != tau:
+        raise ScenarioError(
+            "<layout>", s.name, f"has {s.n_robots} robots and tau {s.tau} s, the env "
+            f"{n_robots} and {tau} s: use fixed_layout=True or a vector env",
+        )  # fmt: skip
+    if not keeps_spaces(s):
+        raise ScenarioError(
+            "<layout>", s.name, "leaves the spaces of the first layout (other robot "
+            "bounds, a larger workspace, or with terminate_on_collision=False a longer "
+            "max_time): give max_cycles, or use fixed_layout=True or a vector env",
+        )  # fmt: skip
+
 
 def reset_options(options: object, generator: bool) -> int | None:
     """The ``layout_seed`` of a ParallelEnv's ``reset(options=...)``, checked (None if absent).
@@ -109,4 +158,4 @@ def reset_options(options: object, generator: bool) -> int | None:
     return int(k)
 
 
-__all__ = ["SEED_HIGH", "LayoutStream", "is_generator", "reset_options", "seeded"]
+__all__ = ["SEED_HIGH", "LayoutStream", "check_layout", "is_generator", "reset_options", "seeded"]

@@ -34,6 +34,18 @@ def robot_rgb(n: int) -> list[tuple[int, int, int]]:
     return [tuple(round(255 * c) for c in rgb) for rgb in robot_color_values(n)]
 
 
+def warn_no_mode(owner: str) -> None:
+    """Gymnasium's warning for ``render()`` on an env made without a render_mode (issued
+    from the caller's line, as the env's own call would be)."""
+    import gymnasium
+
+    gymnasium.logger.warn(
+        f"{owner}.render() called without a render_mode; "
+        'make the env with render_mode="rgb_array" or "human"',
+        stacklevel=2,
+    )
+
+
 def _import_pygame() -> Any:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     try:
@@ -164,4 +176,4 @@ class Renderer:
         self._background = None
 
 
-__all__ = ["Renderer", "robot_rgb"]
+__all__ = ["Renderer", "robot_rgb", "warn_no_mode"]

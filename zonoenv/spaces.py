@@ -1,10 +1,11 @@
-"""The env's observation, action and state spaces, built once per env.
+"""The env's observation, action and state spaces, built once per env, and its state.
 
-The layouts are those of the Observation Space section of
-:class:`zonoenv.environment.ZonoEnv`; every bound is finite. With contacts
-that do not terminate, robots may pass the boundary, so the pose bounds grow by
-each robot's ``v_max`` times the longest episode, ``max_time`` (or ``max_cycles
-tau`` if shorter).
+The layouts are those of the Observation Space section of the manual (:mod:`zonoenv`);
+every bound is finite. With contacts that do not terminate, robots may pass the
+boundary, so the pose bounds grow by each robot's ``v_max`` times the longest episode,
+``max_time`` (or ``max_cycles tau`` if shorter). :func:`global_state` writes the
+vector that :func:`state_space` bounds; :func:`keeps` tells whether a generator's next
+layout fits the spaces of its first one.
 """
 
 from __future__ import annotations
@@ -13,8 +14,14 @@ import math
 
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import NDArray
 
+from zonoenv.errors import UnknownAgentError
 from zonoenv.scenario import Scenario
+from zonoenv.tasks.runtime import observation_box
+
+Spaces = tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]
+"""Every agent's action space and observation space (by name), and the state space."""
 
 
 def _pose_box(
@@ -69,9 +76,13 @@ def state_space(
 
 def build(
     s: Scenario, agents: list[str], k_neighbors: int, n_lidar: int, lidar_range: float,
-    terminate_on_collision: bool, max_cycles: int | None = None,
-) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]:  # fmt: skip
-    """Every agent's action and observation space (by name) and the state space."""
+    terminate_on_collision: bool, max_cycles: int | None = None, task_obs_states: int = 0,
+) -> Spaces:  # fmt: skip
+    """Every agent's action and observation space (by name) and the state space.
+
+    In a scenario with LTLf tasks (and ``task_obs_states`` > 0) every observation space
+    ends with ``task_obs_states`` entries in ``[0, 1]``: the automaton state one-hot.
+    """
     actions = {a: action_space(s, i) for i, a in enumerate(agents)}
     observations = {
         a: observation_space(
@@ -85,7 +96,75 @@ def build(
         )
         for i, a in enumerate(agents)
     }
+    if s.has_tasks and task_obs_states:  # LTLf tasks (zonoenv.tasks): the one-hot at the end
+        observations = {a: observation_box(box, task_obs_states) for a, box in observations.items()}
     return actions, observations, state_space(s, terminate_on_collision, max_cycles)
 
 
-__all__ = ["action_space", "build", "observation_space", "state_space"]
+def of_agent(by_agent: dict[str, spaces.Box], agent: object) -> spaces.Box:
+    """``agent``'s space in ``by_agent`` (the spaces of agents ``robot_0 ... robot_{n-1}``).
+
+    Raises:
+        UnknownAgentError: ``agent`` is not one of them (a ``KeyError`` too).
+    """
+    try:
+        return by_agent[agent]
+    except (KeyError, TypeError):
+        n = len(by_agent)
+        raise UnknownAgentError(
+            f"ZonoEnv: unknown agent {agent!r} (the agents are robot_0 ... robot_{n - 1})"
+        ) from None
+
+
+def within(inner: spaces.Box, outer: spaces.Box) -> bool:
+    """Whether every point of ``inner`` lies in ``outer`` (same shape and dtype)."""
+    return (
+        inner.shape == outer.shape
+        and inner.dtype == outer.dtype
+        and bool(np.all(inner.low >= outer.low) and np.all(inner.high <= outer.high))
+    )
+
+
+def keeps(first: Spaces, new: Spaces) -> bool:
+    """Whether the spaces ``new`` of a later layout fit an env made with ``first``: the
+    same action spaces, and observation and state spaces within the first's."""
+    act, obs, state = new
+    inside = all(within(obs[a], first[1][a]) for a in obs)
+    return act == first[0] and inside and within(state, first[2])
+
+
+def global_state(
+    poses: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    active: NDArray[np.bool_],
+    reached: NDArray[np.bool_],
+    collided: NDArray[np.bool_],
+) -> NDArray[np.float32]:
+    """The global state ``(8 n,)`` float32 that :func:`state_space` bounds: per robot
+    ``x, y, theta, goal_x, goal_y, active, reached, collided``.
+
+    Args:
+        poses: ``(n, 3)`` poses ``x, y`` [m], ``theta`` [rad].
+        targets: ``(n, 2)`` goal (or next task) target points [m].
+        active, reached, collided: ``(n,)`` flags of every robot.
+    """
+    out = np.empty((len(poses), 8), dtype=np.float32)
+    out[:, :3] = poses
+    out[:, 3:5] = targets
+    out[:, 5] = active
+    out[:, 6] = reached
+    out[:, 7] = collided
+    return out.reshape(-1)
+
+
+__all__ = [
+    "Spaces",
+    "action_space",
+    "build",
+    "global_state",
+    "keeps",
+    "observation_space",
+    "of_agent",
+    "state_space",
+    "within",
+]

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from zonoenv import limits
 from zonoenv.errors import ActionError, OptionError, SeedError
 
 FIELD = ("v", "omega")  # action components
@@ -105,6 +106,32 @@ def check_float(name: str, value: Any, positive: bool = False, nonneg: bool = Fa
     return out
 
 
+def check_count(name: str, value: Any, least: int, limit_name: str) -> int:
+    """An integer option ``>= least`` and within the :mod:`zonoenv.limits` ``limit_name``."""
+    out = check_int(name, value, least)
+    limits.check_option("ZonoEnv", name, out, limit_name)
+    return out
+
+
+def check_render_mode(value: Any, modes: list[str]) -> str | None:
+    """``value`` if it is None or one of ``modes``; else raise OptionError."""
+    if value is not None and value not in modes:
+        raise OptionError(f"ZonoEnv: render_mode must be None or one of {modes}, got {value!r}")
+    return value
+
+
+def check_jitter(value: Any, max_time: float) -> float:
+    """``start_time_jitter`` [s] as a float in ``[0, max_time]`` (uniform draws of a
+    larger one could overflow at 1e308)."""
+    out = check_float("start_time_jitter", value, nonneg=True)
+    if out > max_time:
+        raise OptionError(
+            f"ZonoEnv: start_time_jitter must be <= the scenario's max_time "
+            f"{max_time:g} s, got {value!r}"
+        )
+    return out
+
+
 def check_seed(owner: str, seed: Any) -> int | None:
     """``seed`` as a plain int (None stays None); raise SeedError for anything else.
 
@@ -138,8 +165,11 @@ __all__ = [
     "check_action_value",
     "check_bool",
     "check_bounds",
+    "check_count",
     "check_float",
     "check_int",
+    "check_jitter",
     "check_noise",
+    "check_render_mode",
     "check_seed",
 ]

@@ -291,7 +291,7 @@ def sense(
     nb_count,
     nb_idx,
 ):  # pragma: no cover - compiled
-    """Observation rows and neighbour lists (the layout of the ``ZonoEnv`` docstring).
+    """Observation rows and neighbour lists (the layout of the env's manual, :mod:`zonoenv`).
 
     Args:
         poses: ``(n, 3)`` current poses.

@@ -1,7 +1,7 @@
 """The reward of one robot-step: the one formula of the env, the vector env and the kernels.
 
-Per step, for a robot that has started (see the Rewards section of
-:class:`zonoenv.environment.ZonoEnv`)::
+Per step, for a robot that has started (see the Rewards section of the env's manual,
+:mod:`zonoenv`)::
 
     progress_reward * (d_before - d_after) - time_penalty
         + goal_reward        if it is in its goal after the step

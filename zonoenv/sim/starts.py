@@ -1,6 +1,6 @@
 """Start poses and start steps of an episode, drawn from the env's one random stream.
 
-See the Starting State section of :class:`zonoenv.environment.ZonoEnv`.
+See the Starting State section of the env's manual, :mod:`zonoenv`.
 """
 
 from __future__ import annotations
@@ -65,4 +65,27 @@ def start_steps(layout: FleetLayout, times: NDArray[np.float64]) -> NDArray[np.i
     return np.minimum(np.maximum(steps, 0.0), layout.max_steps + 1.0).astype(np.int64)
 
 
-__all__ = ["MAX_START_TRIES", "START_EPS", "noisy_starts", "start_steps", "start_times"]
+def episode_starts(
+    layout: FleetLayout,
+    world: CollisionWorld,
+    rng: np.random.Generator,
+    noise: NDArray[np.float64],
+    jitter: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """An episode's ``(n, 3)`` start poses and ``(n,)`` start times [s], as
+    ``ZonoEnv.reset`` draws them: :func:`noisy_starts` (only if some of the ``(3,)``
+    ``noise`` is nonzero; else the nominal starts), then :func:`start_times`."""
+    poses = layout.nominal_starts.copy()
+    if noise.any():
+        poses = noisy_starts(layout, world, rng, noise)
+    return poses, start_times(layout, rng, jitter)
+
+
+__all__ = [
+    "MAX_START_TRIES",
+    "START_EPS",
+    "episode_starts",
+    "noisy_starts",
+    "start_steps",
+    "start_times",
+]

@@ -145,7 +145,7 @@ def _polygon_goals(
 
 @dataclass(frozen=True, eq=False)
 class SensorConfig:
-    """The observation's make-up (see the Observation Space of :class:`~zonoenv.ZonoEnv`).
+    """The observation's make-up (see the Observation Space of the manual, :mod:`zonoenv`).
 
     Attributes:
         ray_cos, ray_sin: ``(L,)`` ray directions in the robot frame.

@@ -5,7 +5,7 @@ table, the faces and products of each robot); :class:`TaskRuntime` is one episod
 each robot with a task reads its start's letter at :meth:`~TaskRuntime.start`, then one
 letter per step in which it is active (its centre's regions after the step), and
 :meth:`~TaskRuntime.settle` turns what the automaton did into the step's termination
-and reward for those robots (the Rewards section of :class:`zonoenv.ZonoEnv`):
+and reward for those robots (the Rewards section of the env's manual, :mod:`zonoenv`):
 
 * satisfied (an accepting state): terminated, reported ``reached`` and ``task_done``,
   ``+ goal_reward``; a contact in the same step cancels it, as at a goal;
