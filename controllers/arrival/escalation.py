@@ -8,10 +8,10 @@ refuges, reached without the cells that hold them and through no passage but the
 it is in, behind it from the members within ``AWAY`` first, :meth:`~.replan.Replanner.refuge`;
 where none exists, one in a cell that holds a member but is on no member's route, its
 square clear of their bodies and of the robot's own place). The refuge a robot is bound
-for already is no way, nor is a re-route for a member re-routed from where it stands (it
-did not move on the last one: in a packed fleet's cycle of ~30 standing members, one
-re-route a step moved no one for 410 steps, ``packed:n_robots=40`` at bench seed 3119,
-episode 15).
+for already is no way, nor is a re-route onto a route the member was re-routed onto
+since it last moved (in a packed fleet's cycle of ~30 standing members each was
+re-routed onto two routes in turn, one re-route a step, and no one moved for 410 steps,
+``packed:n_robots=40`` at bench seed 3119, episode 15).
 Last, where a member holds a passage from outside it (an inside claim kept near the
 mouth it leaves by, :mod:`.board`) and another member's request waits for that claim,
 it *releases* the claim (:func:`releasable`): the robots waiting at the mouth, which
@@ -225,8 +225,8 @@ def escalate(
 ) -> None:
     """Give way in one deadlock (see the module docstring); fills ``targets``,
     ``shelters``, ``attempts``, ``yields``, ``rerouted`` (where a re-routed member
-    stood) and ``events``, and drops from ``claims`` (the board's claims of the step) a
-    claim given up."""
+    stood, and the routes it was re-routed onto from there) and ``events``, and drops
+    from ``claims`` (the board's claims of the step) a claim given up."""
     rerouted = {} if rerouted is None else rerouted
     members = sorted(cycle, key=lambda n: robots[n].priority, reverse=True)
     ways = [(n, "reroute") for n in members] + [(n, "refuge") for n in members]
@@ -275,11 +275,14 @@ def escalate(
             )
             return
         if how == "reroute":
-            if rerouted.get(name) == (float(m.pose[0]), float(m.pose[1])):
-                continue  # re-routed from here already and did not move: no way
             new = _reroute(layer, m, others_of[name], parked, known)
+            at = (float(m.pose[0]), float(m.pose[1]))
+            was = rerouted.get(name)
+            routes = was[1] if was is not None and was[0] == at else frozenset()
+            if new is not None and tuple(new.plan.route.cells) in routes:
+                new = None  # a route it was re-routed onto from here already: no way
             if new is not None:
-                rerouted[name] = (float(m.pose[0]), float(m.pose[1]))
+                rerouted[name] = (at, routes | {tuple(new.plan.route.cells)})
         else:
             new = _refuge(layer, m, others_of[name], shelters, parked=parked, known=known)
             if new is not None and _same_refuge(layer.targets[name], new, _handed(name)):

@@ -102,9 +102,10 @@ class ArrivalPlan:
         fresh: robots at work on a new target, with the steps since (not counted as
             waiting until they move in position, halt, or have turned in place for as
             many steps as a half turn takes).
-        rerouted: per robot re-routed in a deadlock, ``(x, y)`` [m] where it stood then
-            (while it stands there, another re-route is no way: :func:`~.escalation.
-            escalate`).
+        rerouted: per robot re-routed in a deadlock, ``((x, y), routes)``: where [m] it
+            stood then and the routes (cell tuples) it was re-routed onto from there
+            (while it stands there, a re-route onto one of them is no way:
+            :func:`~.escalation.escalate`).
         events: what to log.
     """
 
@@ -118,7 +119,7 @@ class ArrivalPlan:
     waits: list[Wait] = field(default_factory=list)
     deadlocked: frozenset[str] = frozenset()
     fresh: Mapping[str, int] = field(default_factory=dict)
-    rerouted: dict[str, tuple[float, float]] = field(default_factory=dict)
+    rerouted: dict[str, tuple[tuple[float, float], frozenset]] = field(default_factory=dict)
     events: list[ArrivalEvent] = field(default_factory=list)
 
 

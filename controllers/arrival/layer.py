@@ -93,7 +93,7 @@ class ArrivalLayer:
     known: dict[str, frozenset[str]] = field(default_factory=dict)
     shelters: dict[str, Shelter] = field(default_factory=dict)
     yields: dict[str, int] = field(default_factory=dict)
-    rerouted: dict[str, tuple[float, float]] = field(default_factory=dict)
+    rerouted: dict[str, tuple[tuple[float, float], frozenset]] = field(default_factory=dict)
     attempts: dict[tuple[str, ...], int] = field(default_factory=dict)
     deadlocked: frozenset[str] = frozenset()
     waits: list[Wait] = field(default_factory=list)
@@ -217,8 +217,8 @@ class ArrivalLayer:
         attempts = dict(self.attempts)
         yields = dict(self.yields)
         rerouted = {
-            n: at
-            for n, at in self.rerouted.items()
+            n: (at, routes)
+            for n, (at, routes) in self.rerouted.items()
             if n in robots and (float(robots[n].pose[0]), float(robots[n].pose[1])) == at
         }
         for cycle in cycles:

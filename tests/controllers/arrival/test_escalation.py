@@ -329,28 +329,22 @@ def test_a_refuge_the_robot_was_sent_to_since_it_last_moved_is_no_way(planner):
     assert shelters[n].since(at[n] + np.array([0.01, 0.0, 0.0])) == frozenset()
 
 
-def test_a_member_re_routed_from_where_it_stands_gets_no_second_re_route(planner):
+def test_a_route_a_member_was_re_routed_onto_from_where_it_stands_is_no_way(planner):
     """Re-routes that move no one: in a cycle of ~30 standing members of a packed fleet
-    (``packed:n_robots=40`` at bench seed 3119, episode 15) each step re-routed one
-    member around the others where they stood then, 410 in all, and none moved (8 of 40
-    home). As with a refuge handed since it last moved, a re-route for a member
-    re-routed from where it stands is no way (the rotation moves on to the refuges);
-    once it has moved in position it may be re-routed again."""
+    (``packed:n_robots=40`` at bench seed 3119, episode 15) each member was re-routed
+    onto two routes in turn, one re-route a step, 410 in all, and none moved (8 of 40
+    home). As with a refuge handed since it last moved, a re-route onto a route the
+    member was re-routed onto from where it stands is no way (the rotation moves on);
+    once it has moved in position it may take it again."""
     from controllers.arrival.escalation import escalate
 
     sc = planner.scenario
     names = ("robot_0", "robot_1")
-    layer = ArrivalLayer(planner, {n: goal_target(planner.plan(i), sc.robots[i].goal)
-                                   for i, n in enumerate(names)},
-                         [], ParkingMap(planner.grid, {}))  # fmt: skip
+    home = {n: goal_target(planner.plan(i), sc.robots[i].goal) for i, n in enumerate(names)}
+    layer = ArrivalLayer(planner, dict(home), [], ParkingMap(planner.grid, {}))
     rerouted: dict = {}
 
-    def middle(plan) -> np.ndarray:
-        """A pose at the centre of the middle cell of ``plan``'s route."""
-        cell = plan.stages[len(plan.stages) // 2].cell
-        return np.array([*planner.covering.polygons[cell].centroid.coords[0], 0.0])
-
-    def ways(at) -> list[tuple[str, str]]:
+    def ways(at) -> list[tuple[str, str, tuple]]:
         robots = {
             n: _view(planner, n, i, at[n], layer.targets[n].plan, 0, (o,))
             for i, (n, o) in enumerate((("robot_0", "robot_1"), ("robot_1", "robot_0")))
@@ -358,17 +352,22 @@ def test_a_member_re_routed_from_where_it_stands_gets_no_second_re_route(planner
         targets, events = {}, []
         escalate(layer, names, robots, {}, {}, targets, {}, {}, {}, events, None, rerouted)
         layer.targets.update(targets)
-        return [(e.robot, e.kind) for e in events if e.kind != "deadlock"]
+        return [(e.robot, e.kind, tuple(dict(e.detail).get("cells", ()))) for e in events]
 
+    p0 = planner.plan(0)
+    cell = p0.stages[len(p0.stages) // 2].cell  # robot_1 stands in the middle of its route
     start = np.asarray(sc.robots[0].start, float)
-    # robot_1 stands on robot_0's route: robot_0 is re-routed around it
-    assert ways({"robot_0": start, "robot_1": middle(planner.plan(0))})[:1] == [
-        ("robot_0", "reroute")
-    ]
-    assert rerouted["robot_0"] == (float(start[0]), float(start[1]))
-    # robot_1 now stands on the new route, robot_0 where it was: no second re-route
-    again = {"robot_0": start, "robot_1": middle(layer.targets["robot_0"].plan)}
-    assert ("robot_0", "reroute") not in ways(again)
-    # moved in position, it may be re-routed again
-    again["robot_0"] = start + np.array([0.01, 0.0, 0.0])
-    assert ("robot_0", "reroute") in ways(again)
+    at = {
+        "robot_0": start,
+        "robot_1": np.array([*planner.covering.polygons[cell].centroid.coords[0], 0.0]),
+    }
+    first = [w for w in ways(at) if w[1] == "reroute"]
+    assert [w[0] for w in first] == ["robot_0"], first
+    assert rerouted["robot_0"] == ((float(start[0]), float(start[1])), {first[0][2]})
+    # back on its first plan, both where they were: the same re-route is no way now
+    layer.targets["robot_0"] = home["robot_0"]
+    assert ("robot_0", "reroute", first[0][2]) not in ways(at)
+    # moved in position, it may be re-routed onto it again
+    layer.targets["robot_0"] = home["robot_0"]
+    at["robot_0"] = start + np.array([0.01, 0.0, 0.0])
+    assert [w[:2] for w in ways(at) if w[1] == "reroute"] == [("robot_0", "reroute")]
