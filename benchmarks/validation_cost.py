@@ -10,6 +10,9 @@ process (so one that never ends can be stopped at ``--timeout``) and timed:
 ``star_40k``       one 40,000-vertex star polygon
 ``boxes_25k_r1``   25,000 boxes (the 100,000-vertex limit), robots of one radius
 ``boxes_25k_r2``   the same, robots of two radii (the difference: cost per radius)
+``comb_file``      ``tests/data/scenarios/hostile_comb_obstacles.toml``: eleven stars of
+                   thin spikes that all meet (up to 2,135 vertices), 26 robots
+``stars64_1500``   1,500 stars of 64 vertices (radii 5 and 1 cm), one robot of 0.3 m
 =================  ====================================================================
 
 Prints a table (wall and CPU seconds of the load, the outcome: ``ok`` or the
@@ -100,12 +103,31 @@ def boxes(n_boxes: int = 25_000, radii: int = 1) -> str:
     return "\n".join(parts)
 
 
+def small_stars(n: int = 1_500) -> str:
+    """``n`` stars of 64 vertices (radii 5 and 1 cm) 1 m apart, and one robot of 0.3 m:
+    each is buffered as it is in the fast check (at most 64 vertices), and all its edges
+    come within the radius of each other."""
+    cols = math.ceil(math.sqrt(n))
+    parts = [HEAD, f"[workspace]\nbounds = [[0.0, {cols + 1.0}], [0.0, {cols + 2.0}]]\n"]
+    for k in range(n):
+        cx, cy = 0.5 + k % cols, 1.5 + k // cols
+        pts = []
+        for i in range(64):
+            r, t = (0.05 if i % 2 else 0.01), 2 * math.pi * i / 64
+            pts.append(f"[{cx + r * math.cos(t):.5f}, {cy + r * math.sin(t):.5f}]")
+        parts.append(f"[[obstacles]]\npolygon = [{', '.join(pts)}]\n")
+    parts.append(_robot(1.0, 0.5, cols, 0.5, radius=0.3))
+    return "\n".join(parts)
+
+
 CASES: dict[str, Callable[[], str]] = {
     "radii_800": radii_800,
     "star_16k": lambda: star(16_000),
     "star_40k": lambda: star(40_000),
     "boxes_25k_r1": lambda: boxes(25_000, 1),
     "boxes_25k_r2": lambda: boxes(25_000, 2),
+    "comb_file": lambda: (ROOT / "tests/data/scenarios/hostile_comb_obstacles.toml").read_text(),
+    "stars64_1500": small_stars,
 }
 
 _CHILD = """

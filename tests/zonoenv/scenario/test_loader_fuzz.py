@@ -131,16 +131,11 @@ def test_hostile_generated_files_stay_within_the_work_budget(text):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="known gap (2026-12-25): comb-like obstacles in this sequence cost about 30 s of "
-    "CPU within the counted budget (see the comb test below); the CPU guard then fails",
-)
 @settings(
     max_examples=100,
     deadline=WALL,
     suppress_health_check=[HealthCheck.too_slow],
-    derandomize=True,  # one fixed sequence: the comb case below was found by a random one
+    derandomize=True,  # one fixed sequence, so that CI is reproducible
 )
 @given(hostile())
 def test_many_hostile_generated_files_stay_within_the_work_budget(text):
@@ -150,18 +145,20 @@ def test_many_hostile_generated_files_stay_within_the_work_budget(text):
 COMB = Path(__file__).parents[2] / "data" / "scenarios" / "hostile_comb_obstacles.toml"
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known bug (2026-12-25): buffering thin comb-like obstacles (758-2,135 vertices, "
-    "valid and simple) costs about nv^2, 24-32 s of CPU, while the counter charges "
-    "nv * (1 + nv // 64), so the file is not refused as over the work budget",
-)
-def test_comb_obstacles_are_refused_as_over_the_work_budget():
-    # found by the random run of the test above in a clean-clone CI (2026-12-25)
+@pytest.mark.parametrize("limit", [CASE_WORK, limits.Limits().max_validation_work])
+def test_comb_obstacles_are_refused_as_over_the_work_budget(limit):
+    """Thin concave spikes that all meet (758 to 2,135 vertices, valid and simple): their
+    buffers cost about the square of the vertices, and the count says so before they are
+    computed. Found by the random run of the test above in a clean-clone CI (2026-12-25),
+    when the count was ``V * (1 + V // 64)`` and the file took 22-32 s of CPU to be found
+    unreachable."""
     text = COMB.read_text()
-    with (
-        limits.override(max_validation_work=CASE_WORK),
-        pytest.raises(ScenarioError, match="max_validation_work"),
-    ):
+    t0 = time.process_time()
+    with limits.override(max_validation_work=limit), pytest.raises(ScenarioError) as info:
         loads(text)
+    assert time.process_time() - t0 < 10.0  # a guard: about 0.3 s here (2-core VM)
+    err = info.value
+    assert err.field == "robots[12].goal"
+    assert "exact radius 0.333333 m" in str(err)
+    assert f"more than the limit of {limit} (zonoenv.limits max_validation_work" in str(err)
+    assert "reflex" in str(err)  # it names the costliest polygon

@@ -13,14 +13,20 @@ import time
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from zonoenv import limits
 from zonoenv.errors import ScenarioError
 from zonoenv.geometry import free_space
 from zonoenv.scenario import loads
-from zonoenv.scenario.connectivity import HULL_VERTICES, WorkCounter, unreachable_goal
+from zonoenv.scenario.connectivity import (
+    HULL_VERTICES,
+    WorkCounter,
+    polygon_work,
+    reflex_counts,
+    unreachable_goal,
+)
 from zonoenv.scenario.validate import last_work
 
 HEAD = 'name = "cost"\ntau = 0.3\nmax_time = 60.0\nsensing_radius = 1.0\n'
@@ -49,12 +55,12 @@ def distinct_radii(n: int) -> str:
     return "\n".join(parts)
 
 
-def star(vertices: int, robots: str | None = None) -> str:
-    """One jagged star (radii 3 and 2.5 m alternating) in a 20 m square."""
+def star(vertices: int, robots: str | None = None, inner: float = 2.5) -> str:
+    """One jagged star (radii 3 and ``inner`` m alternating) in a 20 m square."""
     pts = []
     for k in range(vertices):
         t = 2 * math.pi * k / vertices
-        r = 3.0 if k % 2 == 0 else 2.5
+        r = 3.0 if k % 2 == 0 else inner
         pts.append(f"[{10 + r * math.cos(t):.6f}, {10 + r * math.sin(t):.6f}]")
     body = robots or _robot(2.0, 10.0, 18.0, 10.0) + _robot(10.0, 2.0, 10.0, 18.0, 0.15)
     return (
@@ -106,20 +112,117 @@ def test_a_larger_jagged_polygon_costs_its_hull():
     assert cpu < 120.0
 
 
+def _in_a_spike_gap(vertices: int, radius: float) -> str:
+    """A robot of ``radius`` between the star's tips 0 and 2, near radius 2.9 (the hull
+    cannot decide it), going to the far corner."""
+    t = 2 * math.pi * 1.0 / vertices
+    return _robot(10 + 2.9 * math.cos(t), 10 + 2.9 * math.sin(t), 18.0, 18.0, radius=radius)
+
+
 def test_exact_work_over_the_budget_is_a_scenario_error_before_it_is_done():
-    """A start inside a spike gap of the star: the hull cannot decide, and the exact free
-    space of a 16,000-vertex jagged polygon would cost 16,000 * 251 vertices of work."""
-    t = 2 * math.pi * 1.0 / 16_000  # between the tips 0 and 2, near radius 2.9
-    inner = _robot(10 + 2.9 * math.cos(t), 10 + 2.9 * math.sin(t), 18.0, 18.0, radius=1e-5)
-    text = star(16_000, robots=inner + _robot(2.0, 10.0, 18.0, 10.0))
+    """A goal in a spike gap of a star whose 1,000 thin spikes all meet in its centre
+    (inner radius 1 cm): the hull cannot decide, and the exact free space at 0.1 m costs
+    about the square of the vertices (the offsets of every two spikes cross: 23 s of CPU,
+    to find the goal unreachable)."""
+    t = 2 * math.pi / 2_000
+    gx, gy = 10 + 2.9 * math.cos(t), 10 + 2.9 * math.sin(t)  # between the tips 0 and 2
+    goal = f"[{gx - 0.004:.6f}, {gx + 0.004:.6f}, {gy - 0.004:.6f}, {gy + 0.004:.6f}]"
+    robot = f"[[robots]]\nstart = [2.0, 10.0, 0.0]\nradius = 0.1\ngoal = {{ box = {goal} }}\n"
     t0 = time.process_time()
     with pytest.raises(ScenarioError, match="max_validation_work") as info:
-        loads(text)
+        loads(star(2_000, robots=robot, inner=0.01))
     assert info.value.field == "robots[0].goal"
-    assert time.process_time() - t0 < 60.0
+    assert "exact radius 0.1 m" in str(info.value)
+    assert "obstacles[0] alone, 2000 vertices (1000 reflex): at least" in str(info.value)
+    assert time.process_time() - t0 < 30.0  # a guard: about 0.4 s (the count stops early)
     with limits.override(max_validation_work=100), pytest.raises(ScenarioError) as info:
         loads(distinct_radii(40))  # 120 vertices in its one radius class
     assert "more than the limit of 100" in str(info.value)
+
+
+def test_a_jagged_polygon_whose_edges_keep_apart_costs_its_near_pairs():
+    """A start in a spike gap of the star of radii 3 and 2.5 m, at 10 um: its edges come
+    within 20 um only of their neighbours, so the exact buffer is cheap (about 0.02 s)
+    and is counted so, not as the square of its 8,000 vertices (the count before
+    2026-12-25, ``V * (1 + V // 64)`` = 1,008,000, refused it)."""
+    s, cpu = _timed_load(star(8_000, robots=_in_a_spike_gap(8_000, 1e-5)))
+    assert s.n_robots == 1
+    assert last_work() < 400_000  # (272,056: mostly the envelopes met while counting)
+    assert cpu < 60.0
+
+
+def test_many_small_concave_polygons_are_counted_by_their_near_pairs():
+    """1,500 stars of 64 vertices (radii 5 and 1 cm), each small enough to be buffered as
+    it is in the fast check, all of whose edges come within a robot's radius of each
+    other: 7 s of CPU per radius class, counted 96,000 before 2026-12-25, now refused."""
+    parts = [HEAD, "[workspace]\nbounds = [[0.0, 40.0], [0.0, 41.0]]\n"]
+    for k in range(1_500):
+        cx, cy = 0.5 + k % 39, 1.5 + k // 39
+        pts = [
+            (cx + r * math.cos(2 * math.pi * i / 64), cy + r * math.sin(2 * math.pi * i / 64))
+            for i in range(64)
+            for r in [0.05 if i % 2 else 0.01]
+        ]
+        poly = ", ".join(f"[{x:.5f}, {y:.5f}]" for x, y in pts)
+        parts.append(f"[[obstacles]]\npolygon = [{poly}]\n")
+    parts.append(_robot(1.0, 0.5, 39.0, 0.5, radius=0.3))
+    t0 = time.process_time()
+    with pytest.raises(ScenarioError, match="max_validation_work") as info:
+        loads("\n".join(parts))
+    assert "radius class 0.3 m" in str(info.value)
+    assert "64 vertices (32 reflex)" in str(info.value)
+    assert time.process_time() - t0 < 60.0  # a guard: about 3 s, most of it parsing
+
+
+def test_reflex_vertices_and_the_work_of_convex_polygons():
+    ell = shapely.Polygon([(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)])
+    polys = np.array(
+        [
+            shapely.box(0, 0, 1, 1),
+            ell,
+            shapely.Polygon(list(ell.exterior.coords)[::-1]),  # clockwise: the same vertex
+            shapely.Polygon([(0, 0), (1, 0), (2, 0), (2, 2)]),  # a straight vertex: not reflex
+            shapely.Polygon([(0, 0), (4, 0), (4, 4), (3, 1), (2, 4), (1, 1), (0, 4)]),
+        ],
+        dtype=object,
+    )
+    assert list(reflex_counts(polys)) == [0, 1, 1, 0, 2]
+    convex = np.array([shapely.box(0, 0, 1, 1), shapely.Point(0, 0).buffer(1.0)], dtype=object)
+    for grow in (1e-6, 0.3, 100.0):  # a convex polygon costs its vertices, at any distance
+        counted = polygon_work(convex, grow)
+        assert counted.work == 4 + 64 and counted.complete and counted.candidates == 0
+
+
+def _offset_crossings(poly: shapely.Polygon, grow: float) -> int:
+    """Pairs of the polygon's edges, each moved out by ``grow``, that cross or touch."""
+    xy = np.asarray(poly.exterior.coords)
+    if not poly.exterior.is_ccw:
+        xy = xy[::-1]
+    a, b = xy[:-1], xy[1:]
+    d = b - a
+    out = np.c_[d[:, 1], -d[:, 0]] / np.hypot(d[:, 0], d[:, 1])[:, None]
+    segs = shapely.linestrings(np.stack([a + grow * out, b + grow * out], axis=1))
+    i, j = np.triu_indices(len(segs), 1)
+    return int(shapely.intersects(segs[i], segs[j]).sum())
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(0.2, 2.0)), min_size=4, max_size=40),
+    st.floats(0.01, 1.5),
+    st.booleans(),
+)
+def test_the_pairs_counted_bound_the_crossings_of_the_offset_edges(vertices, grow, clockwise):
+    """Two offset edges cross only where their edges come within ``2 * grow`` and lie on
+    two convex chains: every crossing is a pair counted (the count is an upper bound)."""
+    turns = sorted(2 * math.pi * t for t, _ in vertices)
+    gaps = np.diff([*turns, turns[0] + 2 * math.pi])
+    assume(gaps.min() > 1e-3 and gaps.max() < math.pi)  # star-shaped about 0: simple
+    pts = [(r * math.cos(t), r * math.sin(t)) for t, (_, r) in zip(turns, vertices, strict=True)]
+    poly = shapely.Polygon(pts[::-1] if clockwise else pts)
+    assume(poly.is_valid)
+    counted = polygon_work(np.array([poly], dtype=object), grow)
+    assert counted.pairs[0] >= _offset_crossings(poly, grow)
 
 
 @pytest.mark.slow
