@@ -39,11 +39,13 @@ def start(env, i=0) -> np.ndarray:
     return np.asarray(env.scenario.robots[i].start, dtype=float)
 
 
-def wall(agent, name="robot_1") -> Neighbour:
-    """A higher-priority neighbour whose every swept box covers the whole map, and whose
-    current cell is far away: no motion and no standing still avoids it."""
+FAR = np.array([1e5, 1e5 + 1, 1e5, 1e5 + 1])  # a box far from the map
+
+
+def higher(agent, name: str, swept_box, at, **asks) -> Neighbour:
+    """A higher-priority neighbour at ``at`` whose current box is far away, every swept
+    box ``swept_box``; ``asks``: its ``wanted`` and ``push`` (a make-way request)."""
     n = agent.horizon
-    far = np.array([1e5, 1e5 + 1, 1e5, 1e5 + 1])
     msg = Message(
         sender=name,
         priority=(0, -1),
@@ -53,10 +55,17 @@ def wall(agent, name="robot_1") -> Neighbour:
         final=True,
         radius=0.2,
         sagitta=0.0,
-        swept=np.tile(EVERYWHERE, (n, 1)),
-        box0=far,
+        swept=np.tile(swept_box, (n, 1)),
+        box0=FAR,
+        **asks,
     )
-    return Neighbour(name, msg, np.array([50.0, 50.0, 0.0]), 0.2, higher=True)
+    return Neighbour(name, msg, np.asarray(at, dtype=float), 0.2, higher=True)
+
+
+def wall(agent, name="robot_1") -> Neighbour:
+    """A higher-priority neighbour whose every swept box covers the whole map, and whose
+    current cell is far away: no motion and no standing still avoids it."""
+    return higher(agent, name, EVERYWHERE, [50.0, 50.0, 0.0])
 
 
 def memory(agent) -> tuple:
@@ -178,23 +187,8 @@ def test_modes_are_the_logged_strings():
 def asker(agent, name="robot_1") -> Neighbour:
     """A higher-priority neighbour far away (no conflict, in no wanted path) that asks
     ``agent`` to make way for a path through the whole map."""
-    n = agent.horizon
-    far = np.array([1e5, 1e5 + 1, 1e5, 1e5 + 1])
-    msg = Message(
-        sender=name,
-        priority=(0, -1),
-        cells=np.zeros((n + 1, 2), np.int64),
-        states=np.zeros((n + 1, 3)),
-        route_cells=frozenset(),
-        final=True,
-        radius=0.2,
-        sagitta=0.0,
-        swept=np.tile(far, (n, 1)),
-        box0=far,
-        wanted=np.tile(EVERYWHERE, (n, 1)),
-        push=frozenset({agent.name}),
-    )
-    return Neighbour(name, msg, np.array([1e5, 1e5, 0.0]), 0.2, higher=True)
+    wanted = np.tile(EVERYWHERE, (agent.horizon, 1))
+    return higher(agent, name, FAR, [1e5, 1e5, 0.0], wanted=wanted, push=frozenset({agent.name}))
 
 
 @pytest.mark.parametrize("first", [0.0, 0.3])
